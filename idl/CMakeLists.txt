@@ -1,0 +1,6 @@
+# Wire and file schemas. Protobuf: scenario (text format). DDS types (*.idl via idlc) join here.
+add_library(dofc_proto STATIC scenario.proto)
+add_library(dofc::proto ALIAS dofc_proto)
+protobuf_generate(TARGET dofc_proto LANGUAGE cpp)
+target_include_directories(dofc_proto PUBLIC ${CMAKE_CURRENT_BINARY_DIR})
+target_link_libraries(dofc_proto PUBLIC protobuf::libprotobuf)

@@ -1,0 +1,182 @@
+#include "design/design_report.hpp"
+
+#include <fmt/format.h>
+#include <fmt/ranges.h>
+
+#include <algorithm>
+#include <cmath>
+
+namespace dofc::design {
+namespace {
+
+using nlohmann::json;
+
+json Matrix(const Eigen::MatrixXd& a) {
+  json rows = json::array();
+  for (Eigen::Index i = 0; i < a.rows(); ++i) {
+    json row = json::array();
+    for (Eigen::Index j = 0; j < a.cols(); ++j) row.push_back(a(i, j));
+    rows.push_back(row);
+  }
+  return rows;
+}
+
+json Vector(const Eigen::VectorXd& v) {
+  json out = json::array();
+  for (Eigen::Index i = 0; i < v.size(); ++i) out.push_back(v(i));
+  return out;
+}
+
+json Poles(const ClosedLoop& loop) {
+  json out = json::array();
+  for (const auto& p : loop.poles) {
+    out.push_back({{"damping_ratio", p.damping_ratio},
+                   {"frequency", p.frequency_rad_s},
+                   {"real_part", p.lambda.real()},
+                   {"imag_part", p.lambda.imag()},
+                   {"real", p.real}});
+  }
+  return out;
+}
+
+std::string DampingName(const model::DampingModel& d) {
+  switch (d.kind) {
+    case model::DampingModel::Kind::kNone:
+      return "none";
+    case model::DampingModel::Kind::kModal:
+      return d.ratios.size() == 1 ? fmt::format("modal, xi = {:g} for every mode", d.ratios[0])
+                                  : fmt::format("modal, xi = [{:g}]", fmt::join(d.ratios, ", "));
+    case model::DampingModel::Kind::kRayleigh:
+      return fmt::format("Rayleigh, alpha = {:g} 1/s, beta = {:g} s", d.alpha_per_s, d.beta_s);
+    case model::DampingModel::Kind::kExplicit:
+      return "explicit matrix D";
+  }
+  return "?";
+}
+
+}  // namespace
+
+json DesignToJson(const DesignProblem& p, const DesignResult& r) {
+  json j;
+  j["structure"] = {{"name", p.structure.name},
+                    {"source", p.structure.source},
+                    {"dof", p.structure.dof()},
+                    {"damping", DampingName(p.structure.damping_model)}};
+  j["stations"] = r.stations;
+  j["stations_placed_by"] = r.placed ? json(CriterionName(p.criterion)) : json(nullptr);
+  j["frequencies"] = Vector(r.basis.omega_rad_s);
+  j["rate_gain"] = Matrix(r.gains.rate);
+  j["displacement_gain"] = Matrix(r.gains.displacement);
+  j["rate_diag"] = Vector(r.gains.rate_diag);
+  j["displacement_diag"] = Vector(r.gains.displacement_diag);
+  j["closed_loop"] = Poles(r.closed_loop);
+  j["closed_loop_model"] = r.closed_loop.model;
+  j["closed_loop_max_real_part"] = r.closed_loop.max_real_part;
+  j["open_loop"] = Poles(r.open_loop);
+  j["controllability"] = Vector(r.controllability);
+  j["location_index"] = r.location_index;
+  j["stable"] = r.certificate.stable;
+  json conds = json::array();
+  for (const auto& c : r.certificate.conditions) {
+    conds.push_back({{"name", c.name},
+                     {"holds", c.holds},
+                     {"value", std::isfinite(c.value) ? json(c.value) : json(nullptr)},
+                     {"decided_by", c.decided_by}});
+  }
+  j["certificate"] = {{"theorem_2_1", r.certificate.theorem_2_1},
+                      {"stable", r.certificate.stable},
+                      {"basis", r.certificate.basis},
+                      {"conditions", conds}};
+  j["theta"] = {{"sigma_min", r.gains.theta.sigma_min},
+                {"sigma_max", r.gains.theta.sigma_max},
+                {"condition", r.gains.theta.condition()}};
+  j["modal"] = {{"method", r.basis.method},
+                {"complete", r.basis.complete},
+                {"modes", r.basis.count()},
+                {"rigid_modes", r.basis.rigid_modes},
+                {"restarts", r.basis.restarts}};
+  json placements = json::array();
+  for (const auto& s : r.placements) {
+    placements.push_back({{"criterion", CriterionName(s.criterion)},
+                          {"stations", s.stations},
+                          {"location_index", s.location_index},
+                          {"sigma_min", s.sigma_min},
+                          {"condition", s.condition}});
+  }
+  j["placements"] = placements;
+  j["timing_s"] = {{"modal", r.elapsed_modal_s}, {"total", r.elapsed_total_s}};
+  return j;
+}
+
+std::string DesignToText(const DesignProblem& p, const DesignResult& r) {
+  std::string out;
+  auto line = [&out](const std::string& s) {
+    out += s;
+    out += '\n';
+  };
+  const auto n = static_cast<Eigen::Index>(r.stations.size());
+  line(fmt::format("DOFC design: {} ({} DOF, damping: {})", p.structure.name, p.structure.dof(),
+                   DampingName(p.structure.damping_model)));
+  line(fmt::format("  modes:     {}", r.basis.method));
+  line(fmt::format("  stations:  {}{}", fmt::join(r.stations, ", "),
+                   r.placed ? fmt::format("  (placed by the {} criterion)", CriterionName(p.criterion))
+                            : ""));
+  line(fmt::format("  Theta_I:   sigma_min {:.4g}, condition {:.4g}", r.gains.theta.sigma_min,
+                   r.gains.theta.condition()));
+  line(fmt::format("  Lambda*:   [{:.6g}]", fmt::join(r.gains.rate_diag, ", ")));
+  if (r.gains.displacement_diag.size() > 0) {
+    line(fmt::format("  Omega-bar: [{:.6g}]", fmt::join(r.gains.displacement_diag, ", ")));
+  }
+  auto matrix = [&](const char* title, const Eigen::MatrixXd& a) {
+    line(fmt::format("\n{} ({}x{}):", title, n, n));
+    for (Eigen::Index i = 0; i < a.rows(); ++i) {
+      std::string row = "  ";
+      for (Eigen::Index j = 0; j < a.cols(); ++j) row += fmt::format("{:>12.6g}", a(i, j));
+      line(row);
+    }
+  };
+  matrix("Rate gain C1", r.gains.rate);
+  matrix("Displacement gain C2", r.gains.displacement);
+
+  line(fmt::format("\nStability certificate: {}", r.certificate.stable ? "STABLE" : "NOT CERTIFIED"));
+  line(fmt::format("  {}", r.certificate.basis));
+  for (const auto& c : r.certificate.conditions) {
+    line(fmt::format("  [{}] {:<48} {:>12.6g}  ({})", c.holds ? "ok" : "FAIL", c.name, c.value,
+                     c.decided_by));
+  }
+
+  line(fmt::format("\nModes ({}):", r.closed_loop.model));
+  line("  mode   open-loop omega   zeta      closed-loop omega   zeta       c_j (controllability)");
+  const size_t rows = std::min(r.open_loop.poles.size(), static_cast<size_t>(40));
+  for (size_t i = 0; i < rows; ++i) {
+    const auto& o = r.open_loop.poles[i];
+    std::string cl = "";
+    if (i < r.closed_loop.poles.size()) {
+      const auto& c = r.closed_loop.poles[i];
+      cl = fmt::format("{:>14.6g}   {:>9.5f}{}", c.frequency_rad_s, c.damping_ratio,
+                       c.real ? " (real)" : "       ");
+    }
+    const double cj = i < static_cast<size_t>(r.controllability.size())
+                          ? r.controllability(static_cast<Eigen::Index>(i))
+                          : 0.0;
+    line(fmt::format("  {:>4}   {:>14.6g}   {:>8.5f}   {}   {:.4g}", i + 1, o.frequency_rad_s,
+                     o.damping_ratio, cl, cj));
+  }
+  if (r.closed_loop.poles.size() > rows) {
+    line(fmt::format("  ... {} more closed-loop poles (see --json)", r.closed_loop.poles.size() - rows));
+  }
+  line(fmt::format("  max Re(lambda) closed loop: {:.6g}", r.closed_loop.max_real_part));
+
+  line("\nLocation (thesis Ch. 3):");
+  line(fmt::format("  J of the chosen stations: {:.4g}", r.location_index));
+  for (const auto& s : r.placements) {
+    line(fmt::format("  {:<13} criterion would choose {{{}}}: J = {:.4g}, sigma_min(Theta_I) = "
+                     "{:.4g}, condition = {:.4g}",
+                     CriterionName(s.criterion), fmt::join(s.stations, ","), s.location_index,
+                     s.sigma_min, s.condition));
+  }
+  line(fmt::format("\nTime: modal {:.3f} s, total {:.3f} s", r.elapsed_modal_s, r.elapsed_total_s));
+  return out;
+}
+
+}  // namespace dofc::design

@@ -1,0 +1,65 @@
+#pragma once
+
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "design/certificate.hpp"
+#include "design/closed_loop.hpp"
+#include "design/gain_synthesis.hpp"
+#include "design/location.hpp"
+#include "modal/modal_analysis.hpp"
+#include "model/structure.hpp"
+#include "model/structure_validator.hpp"
+
+namespace dofc::design {
+
+/// Everything a DOFC design needs. Exactly one of `stations` / `place` is given, and exactly one
+/// of `added_damping` / `rate_diag`.
+struct DesignProblem {
+  model::Structure structure;
+  std::vector<int> stations;  ///< 1-based DOF indices of the n S/A pairs.
+  Eigen::Index place = 0;     ///< Or: let `criterion` place this many pairs.
+  Criterion criterion = Criterion::kThesis;
+  std::vector<double> added_damping;      ///< xi-bar_i: Lambda*_i = 2 xi-bar_i omega_i.
+  std::vector<double> rate_diag;          ///< Lambda*_i given directly [1/s].
+  std::vector<double> displacement_diag;  ///< Omega-bar_i [1/s^2]; empty: C2 = 0.
+  /// Modes computed beyond the n controlled ones (sparse solver; -1: max(n, 10)). Dense
+  /// structures always get all modes.
+  Eigen::Index residual_modes = -1;
+  ClosedLoopOptions closed_loop;
+  modal::ModalOptions modal;
+  model::ValidationOptions validation;
+  /// Refuse Theta_I with a larger condition number. Default 1e8.
+  double max_condition = 1e8;
+  /// Where the numbers came from, for messages ("scenario ex21.pbtxt", "--stations").
+  std::string stations_origin = "stations";
+  std::string targets_origin = "added damping";
+};
+
+struct DesignResult {
+  std::vector<int> stations;
+  bool placed = false;  ///< Stations chosen by `criterion`, not given.
+  modal::ModalBasis basis;
+  Gains gains;
+  Certificate certificate;
+  ClosedLoop closed_loop;
+  ClosedLoop open_loop;  ///< Same model without feedback, for comparison.
+  Eigen::VectorXd controllability;  ///< c_j for every mode of the basis.
+  Eigen::VectorXd row_minima;       ///< min_j |Phi_ij| per station (over the basis' modes).
+  double location_index = 0.0;      ///< J of the chosen stations.
+  std::vector<PlacementScore> placements;  ///< What each criterion would choose.
+  double elapsed_modal_s = 0.0;
+  double elapsed_total_s = 0.0;
+};
+
+/// Validates the problem (throws model::InputError before computing anything substantial), runs
+/// the modal analysis, places the pairs if asked, synthesises C1/C2, checks Theorem 2.1 and
+/// computes the closed-loop poles.
+DesignResult RunDesign(const DesignProblem& problem);
+
+/// The checks RunDesign starts with that need no modes: stations, counts, targets.
+/// @throws model::InputError.
+void ValidateProblem(const DesignProblem& problem);
+
+}  // namespace dofc::design

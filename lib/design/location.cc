@@ -1,0 +1,110 @@
+#include "design/location.hpp"
+
+#include <Eigen/QR>
+#include <algorithm>
+#include <numeric>
+
+#include "design/gain_synthesis.hpp"
+
+namespace dofc::design {
+
+const char* CriterionName(Criterion criterion) {
+  return criterion == Criterion::kThesis ? "thesis" : "conditioning";
+}
+
+Eigen::VectorXd RowMinima(const modal::ModalBasis& basis) {
+  return basis.phi.cwiseAbs().rowwise().minCoeff();
+}
+
+Eigen::VectorXd Controllability(const modal::ModalBasis& basis, const std::vector<int>& stations) {
+  return StationRows(basis, stations).colwise().norm().transpose();
+}
+
+double LocationIndex(const Eigen::VectorXd& row_minima, const std::vector<int>& stations) {
+  double j = 0.0;
+  for (int s : stations) j += row_minima(s - 1);
+  return j;
+}
+
+namespace {
+
+std::vector<int> ThesisPlacement(const modal::ModalBasis& basis, Eigen::Index n) {
+  const Eigen::VectorXd rm = RowMinima(basis);
+  std::vector<int> order(static_cast<size_t>(rm.size()));
+  std::iota(order.begin(), order.end(), 1);
+  const double tie = 1e-9 * std::max(rm.maxCoeff(), 1e-300);
+  std::stable_sort(order.begin(), order.end(), [&](int a, int b) {
+    const double da = rm(a - 1);
+    const double db = rm(b - 1);
+    if (std::abs(da - db) <= tie) return false;  // equal: keep station order
+    return da > db;
+  });
+  std::vector<int> chosen(order.begin(), order.begin() + n);
+  std::sort(chosen.begin(), chosen.end());
+  return chosen;
+}
+
+double SigmaMin(const modal::ModalBasis& basis, const std::vector<int>& stations) {
+  const auto n = static_cast<Eigen::Index>(stations.size());
+  return ConditionOf(StationRows(basis, stations).leftCols(n)).sigma_min;
+}
+
+std::vector<int> ConditioningPlacement(const modal::ModalBasis& basis, Eigen::Index n) {
+  const Eigen::MatrixXd phi_i = basis.phi.leftCols(n);  // N x n
+  // Column-pivoted QR of Phi_I^T picks n well-separated rows (the QR-DEIM choice).
+  Eigen::ColPivHouseholderQR<Eigen::MatrixXd> qr(phi_i.transpose());
+  const auto& perm = qr.colsPermutation().indices();
+  std::vector<int> chosen;
+  for (Eigen::Index i = 0; i < n; ++i) chosen.push_back(perm(i) + 1);
+  // Candidates for exchanges: the stations with the largest row norms over the first n modes.
+  const Eigen::VectorXd norms = phi_i.rowwise().norm();
+  std::vector<int> candidates(static_cast<size_t>(norms.size()));
+  std::iota(candidates.begin(), candidates.end(), 1);
+  const size_t keep = std::min<size_t>(candidates.size(), 400);
+  std::partial_sort(candidates.begin(), candidates.begin() + static_cast<long>(keep),
+                    candidates.end(), [&](int a, int b) { return norms(a - 1) > norms(b - 1); });
+  candidates.resize(keep);
+  double best = SigmaMin(basis, chosen);
+  for (int pass = 0; pass < 20; ++pass) {
+    bool improved = false;
+    for (size_t slot = 0; slot < chosen.size(); ++slot) {
+      for (int c : candidates) {
+        if (std::find(chosen.begin(), chosen.end(), c) != chosen.end()) continue;
+        std::vector<int> trial = chosen;
+        trial[slot] = c;
+        const double s = SigmaMin(basis, trial);
+        if (s > best * (1.0 + 1e-12)) {
+          best = s;
+          chosen = trial;
+          improved = true;
+        }
+      }
+    }
+    if (!improved) break;
+  }
+  std::sort(chosen.begin(), chosen.end());
+  return chosen;
+}
+
+}  // namespace
+
+std::vector<int> PlaceStations(const modal::ModalBasis& basis, Eigen::Index n,
+                               Criterion criterion) {
+  return criterion == Criterion::kThesis ? ThesisPlacement(basis, n)
+                                         : ConditioningPlacement(basis, n);
+}
+
+PlacementScore ScorePlacement(const modal::ModalBasis& basis, const Eigen::VectorXd& row_minima,
+                              Criterion criterion, const std::vector<int>& stations) {
+  PlacementScore p;
+  p.criterion = criterion;
+  p.stations = stations;
+  p.location_index = LocationIndex(row_minima, stations);
+  const auto n = static_cast<Eigen::Index>(stations.size());
+  const ThetaConditioning c = ConditionOf(StationRows(basis, stations).leftCols(n));
+  p.sigma_min = c.sigma_min;
+  p.condition = c.condition();
+  return p;
+}
+
+}  // namespace dofc::design

@@ -1,0 +1,3 @@
+# One folder per node; the `dofc` binary dispatches subcommands to them.
+add_subdirectory(design)
+add_subdirectory(dofc)

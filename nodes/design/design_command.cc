@@ -1,0 +1,340 @@
+#include "design/design_command.hpp"
+
+#include <fmt/format.h>
+#include <fmt/ranges.h>
+
+#include <algorithm>
+#include <filesystem>
+#include <iostream>
+#include <memory>
+#include <numeric>
+
+#include "design/design_report.hpp"
+#include "model/chain.hpp"
+#include "model/input_error.hpp"
+#include "model/matrix_market.hpp"
+#include "scenario/scenario_loader.hpp"
+
+namespace dofc::nodes {
+namespace {
+
+using model::InputError;
+
+// Flags shared by `design` and `place`: where the structure and the pairs come from.
+struct StructureFlags {
+  std::string scenario;
+  std::string mass, stiffness, damping;
+  std::vector<double> modal_damping;
+  std::vector<double> rayleigh;
+  Eigen::Index chain_dof = 0;
+  std::vector<double> chain_masses{1.0}, chain_springs{1.0};
+  std::string boundary;
+  std::vector<int> stations;
+  Eigen::Index place = 0;
+  std::string criterion = "thesis";
+  bool sparse = false;
+  Eigen::Index residual_modes = -1;
+  bool json = false;
+};
+
+struct DesignFlags {
+  std::vector<double> added_damping, rate_diag, displacement_diag;
+  double pair_mass = -1.0;
+  double sensor_lag = -1.0;
+  std::vector<double> actuator;
+  bool compensated = false;
+  double max_condition = 0.0;
+};
+
+void AddStructureOptions(CLI::App* c, StructureFlags& f) {
+  c->add_option("scenario", f.scenario, "Scenario file (protobuf text, idl/scenario.proto); flags "
+                                        "below override its entries")
+      ->check(CLI::ExistingFile);
+  auto* g = c->add_option_group("structure", "Structure on the command line (without a scenario)");
+  g->add_option("--mass", f.mass, "Mass matrix M, Matrix Market file");
+  g->add_option("--stiffness", f.stiffness, "Stiffness matrix K, Matrix Market file");
+  g->add_option("--damping", f.damping, "Explicit damping matrix D, Matrix Market file");
+  g->add_option("--chain", f.chain_dof, "Lumped-mass chain of this many masses instead of files");
+  g->add_option("--chain-masses", f.chain_masses, "Chain masses [kg]: one for all or one each")
+      ->delimiter(',');
+  g->add_option("--chain-springs", f.chain_springs,
+                "Chain springs [N/m]: one for all or one each (N+1, N or N-1 by boundary)")
+      ->delimiter(',');
+  g->add_option("--boundary", f.boundary, "Chain boundary")
+      ->check(CLI::IsMember({"FIXED_FIXED", "FIXED_FREE", "FREE_FREE"}));
+  c->add_option("--modal-damping", f.modal_damping,
+                "Modal damping ratio for every mode, or per mode 1..k (last repeats), e.g. 0.005")
+      ->delimiter(',');
+  c->add_option("--rayleigh", f.rayleigh, "Rayleigh damping ALPHA,BETA: D = alpha M + beta K")
+      ->delimiter(',')
+      ->expected(2);
+  c->add_option("--stations", f.stations, "1-based DOF indices of the S/A pairs, e.g. 5,10")
+      ->delimiter(',');
+  c->add_option("--place", f.place, "Let the location criterion place this many pairs");
+  c->add_option("--criterion", f.criterion,
+                "Location criterion: thesis (Ch. 3 row minima) or conditioning (max "
+                "sigma_min(S Phi_I), small gains)")
+      ->check(CLI::IsMember({"thesis", "conditioning"}));
+  c->add_option("--residual-modes", f.residual_modes,
+                "Modes computed beyond the n controlled ones (sparse; default max(n, 10))");
+  c->add_flag("--sparse", f.sparse, "Use the sparse Lanczos solver even for small N");
+  c->add_flag("--json", f.json, "Print one JSON object instead of the readable report");
+}
+
+void AddDesignOptions(CLI::App* c, DesignFlags& f) {
+  c->add_option("--added-damping", f.added_damping,
+                "Added damping ratio per controlled mode, e.g. 0.05,0.025 (Lambda* = 2 xi omega)")
+      ->delimiter(',');
+  c->add_option("--rate-diag", f.rate_diag, "Lambda* diagonal directly, e.g. 0.1,0.1 [1/s]")
+      ->delimiter(',');
+  c->add_option("--displacement-diag", f.displacement_diag,
+                "Omega-bar diagonal, e.g. 0.25,0.25 [1/s^2]; omitted: C2 = 0")
+      ->delimiter(',');
+  c->add_option("--pair-mass", f.pair_mass, "Lumped mass of each S/A pair [kg] (Thm 2.5)");
+  c->add_option("--sensor-lag", f.sensor_lag, "Rate-sensor lag beta [1/s] (Thm 2.3); 0 = none");
+  c->add_option("--actuator", f.actuator,
+                "Actuator BETA1,BETA2: u'' + beta1 u' + beta2 u = beta2 u_cmd (Thm 2.4)")
+      ->delimiter(',')
+      ->expected(2);
+  c->add_flag("--compensated", f.compensated, "Drive the actuator with eq. 2.28's compensation");
+  c->add_option("--max-condition", f.max_condition,
+                "Refuse stations whose Theta_I condition number exceeds this (default 1e8)");
+}
+
+model::ChainSpec::Boundary ParseBoundary(const std::string& b) {
+  if (b == "FIXED_FREE") return model::ChainSpec::Boundary::kFixedFree;
+  if (b == "FREE_FREE") return model::ChainSpec::Boundary::kFreeFree;
+  return model::ChainSpec::Boundary::kFixedFixed;
+}
+
+// The design problem from a scenario and/or flags (flags win).
+design::DesignProblem BuildProblem(const StructureFlags& f, const DesignFlags* d) {
+  design::DesignProblem p;
+  const bool has_files = !f.mass.empty() || !f.stiffness.empty();
+  const bool has_chain = f.chain_dof > 0;
+  if (!f.scenario.empty()) {
+    if (has_files || has_chain) {
+      throw InputError("dofc: give a scenario or --mass/--stiffness/--chain, not both");
+    }
+    const scenario::LoadedScenario s = scenario::LoadScenario(f.scenario);
+    p = scenario::ToDesignProblem(s, /*require_targets=*/d != nullptr);
+  } else {
+    if (has_files == has_chain) {
+      throw InputError(
+          "dofc: no structure: give a scenario file, --mass M.mtx --stiffness K.mtx, or --chain N "
+          "--boundary FIXED_FIXED");
+    }
+    if (has_files) {
+      if (f.mass.empty() || f.stiffness.empty()) {
+        throw InputError("dofc: --mass and --stiffness go together");
+      }
+      p.structure.mass = model::ReadMatrixMarket(f.mass);
+      p.structure.stiffness = model::ReadMatrixMarket(f.stiffness);
+      if (!f.damping.empty()) {
+        p.structure.damping = model::ReadMatrixMarket(f.damping);
+        p.structure.damping_model.kind = model::DampingModel::Kind::kExplicit;
+      }
+      p.structure.name = std::filesystem::path(f.stiffness).stem().string();
+      p.structure.source = fmt::format("--mass {} --stiffness {}{}", f.mass, f.stiffness,
+                                       f.damping.empty() ? "" : " --damping " + f.damping);
+    } else {
+      if (f.boundary.empty()) throw InputError("dofc: --chain needs --boundary");
+      model::ChainSpec spec;
+      spec.dof = f.chain_dof;
+      spec.masses = f.chain_masses;
+      spec.springs = f.chain_springs;
+      spec.boundary = ParseBoundary(f.boundary);
+      p.structure = model::MakeChain(spec);
+    }
+  }
+  auto& dm = p.structure.damping_model;
+  if (!f.modal_damping.empty() || !f.rayleigh.empty()) {
+    if (!f.modal_damping.empty() && !f.rayleigh.empty()) {
+      throw InputError("dofc: --modal-damping and --rayleigh exclude each other");
+    }
+    if (p.structure.damping) {
+      throw InputError("dofc: --damping D.mtx excludes --modal-damping and --rayleigh");
+    }
+    if (!f.modal_damping.empty()) {
+      dm = model::DampingModel{};
+      dm.kind = model::DampingModel::Kind::kModal;
+      dm.ratios = f.modal_damping;
+    } else {
+      dm = model::DampingModel{};
+      dm.kind = model::DampingModel::Kind::kRayleigh;
+      dm.alpha_per_s = f.rayleigh[0];
+      dm.beta_s = f.rayleigh[1];
+    }
+  }
+  if (!f.stations.empty() || f.place > 0) {
+    p.stations = f.stations;
+    p.place = f.place;
+    p.stations_origin = "--stations";
+  }
+  if (f.criterion == "conditioning") p.criterion = design::Criterion::kConditioning;
+  if (f.residual_modes >= 0) p.residual_modes = f.residual_modes;
+  p.modal.force_sparse = f.sparse;
+  if (d != nullptr) {
+    if (!d->added_damping.empty() || !d->rate_diag.empty()) {
+      p.added_damping = d->added_damping;
+      p.rate_diag = d->rate_diag;
+    }
+    if (!d->displacement_diag.empty()) p.displacement_diag = d->displacement_diag;
+    if (d->pair_mass >= 0.0) p.closed_loop.pair_mass_kg = d->pair_mass;
+    if (d->sensor_lag >= 0.0) p.closed_loop.sensor_lag_beta_per_s = d->sensor_lag;
+    if (d->actuator.size() == 2) {
+      p.closed_loop.actuator.beta1_per_s = d->actuator[0];
+      p.closed_loop.actuator.beta2_per_s2 = d->actuator[1];
+    }
+    if (d->compensated) p.closed_loop.actuator.compensated = true;
+    if (d->max_condition > 0.0) p.max_condition = d->max_condition;
+  }
+  return p;
+}
+
+int RunDesignCommand(const StructureFlags& f, const DesignFlags& d) {
+  const design::DesignProblem p = BuildProblem(f, &d);
+  const design::DesignResult r = design::RunDesign(p);
+  if (f.json) {
+    std::cout << design::DesignToJson(p, r).dump(2) << '\n';
+  } else {
+    std::cout << design::DesignToText(p, r);
+  }
+  if (!r.certificate.stable) {
+    std::cerr << "dofc design: the stability certificate does not hold (see the report)\n";
+    return kExitNotCertified;
+  }
+  return kExitOk;
+}
+
+int RunPlaceCommand(const StructureFlags& f, Eigen::Index top) {
+  // Placement needs no design targets; unit Lambda* entries make the gain sizes comparable.
+  design::DesignProblem p = BuildProblem(f, nullptr);
+  if (p.place == 0 && p.stations.empty()) throw InputError("dofc place: give --place N");
+  const Eigen::Index pairs = p.place > 0 ? p.place : static_cast<Eigen::Index>(p.stations.size());
+  p.rate_diag.assign(static_cast<size_t>(pairs), 1.0);
+  p.added_damping.clear();
+  if (p.place == 0) {
+    p.place = pairs;
+    p.stations.clear();
+  }
+  design::ValidateProblem(p);
+  model::ValidateStructure(p.structure, p.validation);
+  const Eigen::Index big_n = p.structure.dof();
+  const Eigen::Index residual =
+      p.residual_modes >= 0 ? p.residual_modes : std::max<Eigen::Index>(pairs, 10);
+  const modal::ModalBasis basis =
+      modal::ComputeModes(p.structure, std::min(big_n - 1, pairs + residual), p.modal);
+  const Eigen::VectorXd rm = design::RowMinima(basis);
+  std::vector<int> order(static_cast<size_t>(big_n));
+  std::iota(order.begin(), order.end(), 1);
+  std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return rm(a - 1) > rm(b - 1); });
+  std::vector<design::PlacementScore> scores;
+  for (auto c : {design::Criterion::kThesis, design::Criterion::kConditioning}) {
+    scores.push_back(design::ScorePlacement(basis, rm, c, design::PlaceStations(basis, pairs, c)));
+  }
+  const Eigen::Index shown = std::min(top, big_n);
+  if (f.json) {
+    nlohmann::json j;
+    j["modes_used"] = basis.count();
+    j["complete"] = basis.complete;
+    nlohmann::json ranking = nlohmann::json::array();
+    for (Eigen::Index i = 0; i < shown; ++i) {
+      const int s = order[static_cast<size_t>(i)];
+      ranking.push_back({{"rank", i + 1}, {"station", s}, {"row_min", rm(s - 1)}});
+    }
+    j["thesis_ranking"] = ranking;
+    nlohmann::json sets = nlohmann::json::array();
+    for (const auto& s : scores) {
+      sets.push_back({{"criterion", design::CriterionName(s.criterion)},
+                      {"stations", s.stations},
+                      {"location_index", s.location_index},
+                      {"sigma_min", s.sigma_min},
+                      {"condition", s.condition},
+                      {"gain_per_unit_lambda", 1.0 / (s.sigma_min * s.sigma_min)}});
+    }
+    j["placements"] = sets;
+    std::cout << j.dump(2) << '\n';
+    return kExitOk;
+  }
+  std::cout << fmt::format("Location ranking for {} pairs on {} ({} DOF; row minima over {} {} "
+                           "modes)\n\n",
+                           pairs, p.structure.name, big_n, basis.count(),
+                           basis.complete ? "(all)" : "computed");
+  std::cout << "Thesis criterion (Ch. 3, Steps 1-2): stations by row minimum min_j |Phi_ij|\n";
+  std::cout << "  rank  station   row min\n";
+  for (Eigen::Index i = 0; i < shown; ++i) {
+    const int s = order[static_cast<size_t>(i)];
+    std::cout << fmt::format("  {:>4}  {:>7}   {:.4g}\n", i + 1, s, rm(s - 1));
+  }
+  std::cout << "\nChosen sets (||C1|| <= max Lambda* / sigma_min^2):\n";
+  std::cout << "  criterion      stations                J        sigma_min   condition   "
+               "1/sigma_min^2\n";
+  for (const auto& s : scores) {
+    std::cout << fmt::format("  {:<13}  {:<22}  {:<8.4g} {:<11.4g} {:<11.4g} {:.4g}\n",
+                             design::CriterionName(s.criterion),
+                             fmt::format("{{{}}}", fmt::join(s.stations, ",")), s.location_index,
+                             s.sigma_min, s.condition, 1.0 / (s.sigma_min * s.sigma_min));
+  }
+  return kExitOk;
+}
+
+int RunModelChain(const StructureFlags& f, const std::string& out_dir) {
+  if (f.boundary.empty() || f.chain_dof <= 0) {
+    throw InputError("dofc model chain: give --chain N and --boundary");
+  }
+  model::ChainSpec spec;
+  spec.dof = f.chain_dof;
+  spec.masses = f.chain_masses;
+  spec.springs = f.chain_springs;
+  spec.boundary = ParseBoundary(f.boundary);
+  const model::Structure s = model::MakeChain(spec);
+  std::filesystem::create_directories(out_dir);
+  const auto dir = std::filesystem::path(out_dir);
+  model::WriteMatrixMarket((dir / "M.mtx").string(), s.mass, true);
+  model::WriteMatrixMarket((dir / "K.mtx").string(), s.stiffness, true);
+  std::cout << fmt::format("wrote {} and {} ({} DOF, {})\n", (dir / "M.mtx").string(),
+                           (dir / "K.mtx").string(), s.dof(), model::BoundaryName(spec.boundary));
+  return kExitOk;
+}
+
+}  // namespace
+
+void AddDesignCommands(CLI::App& app, std::function<int()>& run) {
+  auto sf = std::make_shared<StructureFlags>();
+  auto df = std::make_shared<DesignFlags>();
+  CLI::App* design = app.add_subcommand(
+      "design", "DOFC gains C1, C2, closed-loop modes and the Theorem 2.1 certificate");
+  AddStructureOptions(design, *sf);
+  AddDesignOptions(design, *df);
+  design->footer(
+      "Exit status: 0 certified stable, 2 bad input, 3 certificate failed, 1 other error.\n"
+      "Example: dofc design deploy/scenarios/ex21.pbtxt\n"
+      "         dofc design --mass M.mtx --stiffness K.mtx --modal-damping 0.005 --place 8 "
+      "--added-damping 0.05,... --json");
+  design->callback([&run, sf, df] { run = [sf, df] { return RunDesignCommand(*sf, *df); }; });
+
+  auto pf = std::make_shared<StructureFlags>();
+  auto top = std::make_shared<Eigen::Index>(20);
+  CLI::App* place = app.add_subcommand(
+      "place", "Rank S/A stations by the thesis criterion and compare with the conditioning one");
+  AddStructureOptions(place, *pf);
+  place->add_option("--top", *top, "How many stations of the ranking to list (default 20)");
+  place->callback([&run, pf, top] { run = [pf, top] { return RunPlaceCommand(*pf, *top); }; });
+
+  auto mf = std::make_shared<StructureFlags>();
+  auto out = std::make_shared<std::string>(".");
+  CLI::App* model = app.add_subcommand("model", "Write structures as Matrix Market files");
+  CLI::App* chain = model->add_subcommand("chain", "A lumped-mass chain: writes M.mtx and K.mtx");
+  chain->add_option("--chain", mf->chain_dof, "Number of masses")->required();
+  chain->add_option("--chain-masses", mf->chain_masses, "Masses [kg]")->delimiter(',');
+  chain->add_option("--chain-springs", mf->chain_springs, "Springs [N/m]")->delimiter(',');
+  chain->add_option("--boundary", mf->boundary, "FIXED_FIXED, FIXED_FREE or FREE_FREE")
+      ->required()
+      ->check(CLI::IsMember({"FIXED_FIXED", "FIXED_FREE", "FREE_FREE"}));
+  chain->add_option("--out", *out, "Output directory (default .)");
+  chain->callback([&run, mf, out] { run = [mf, out] { return RunModelChain(*mf, *out); }; });
+  model->require_subcommand(1);
+}
+
+}  // namespace dofc::nodes

@@ -1,0 +1,4 @@
+add_subdirectory(model)
+add_subdirectory(modal)
+add_subdirectory(design)
+add_subdirectory(scenario)

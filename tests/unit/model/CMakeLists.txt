@@ -1,0 +1,4 @@
+add_executable(dofc_model_matrix_market_test matrix_market_test.cc)
+target_link_libraries(dofc_model_matrix_market_test PRIVATE dofc::model GTest::gtest_main GTest::gmock)
+dofc_target_defaults(dofc_model_matrix_market_test)
+gtest_discover_tests(dofc_model_matrix_market_test)
