@@ -9,6 +9,7 @@
 #include <algorithm>
 #include <cmath>
 #include <memory>
+#include <random>
 #include <stdexcept>
 
 #include "model/input_error.hpp"
@@ -34,12 +35,31 @@ class ShiftInvertOperator {
   bool TryFactor(double sigma) {
     solver_ = std::make_unique<Eigen::CholmodDecomposition<SparseMatrix, Eigen::Lower>>();
     const SparseMatrix shifted = sigma == 0.0 ? k_ : SparseMatrix(k_ - sigma * m_);
+    // Supernodal or simplicial as CHOLMOD sees fit, but always an LL^T factor: a simplicial
+    // LDL^T would accept an indefinite K (negative pivots) without complaint. The warning CHOLMOD
+    // prints on failure is silenced: the caller turns the failure into a message.
+    solver_->cholmod().final_asis = 0;
+    solver_->cholmod().final_ll = 1;
+    solver_->cholmod().print = 0;
     solver_->compute(shifted);
-    return solver_->info() == Eigen::Success;
+    return solver_->info() == Eigen::Success && solver_->cholmod().status == CHOLMOD_OK;
   }
 
   // Spectra calls this with the shift given to the solver; the factor already exists.
   void set_shift(const Scalar& /*sigma*/) {}
+
+  // One step of inverse iteration from a seeded random start; returns the Rayleigh quotient
+  // x^T K x / x^T M x, an upper bound that is close to the lowest eigenvalue when K is nearly
+  // singular.
+  double RayleighAfterInverseIteration(const SparseMatrix& m, const SparseMatrix& k) const {
+    std::mt19937 rng(12345);
+    std::uniform_real_distribution<double> u(-1.0, 1.0);
+    Eigen::VectorXd v(rows());
+    for (Eigen::Index i = 0; i < v.size(); ++i) v(i) = u(rng);
+    const Eigen::VectorXd x = solver_->solve(m * v);
+    if (!x.allFinite()) return 0.0;
+    return x.dot(k * x) / x.dot(m * x);
+  }
 
   void perform_op(const Scalar* x_in, Scalar* y_out) const {
     Eigen::Map<const Eigen::VectorXd> x(x_in, rows());
@@ -114,10 +134,13 @@ ModalBasis Sparse(const model::Structure& s, Eigen::Index count, const ModalOpti
         s.name, count, n));
   }
   ShiftInvertOperator op(s.stiffness, s.mass);
+  const double scale = StiffnessScale(s);
   double sigma = 0.0;
-  if (!op.TryFactor(sigma)) {
-    // K is singular (rigid-body modes) or indefinite: shift just below zero.
-    sigma = -1e-8 * StiffnessScale(s);
+  // K itself when it is safely positive definite; otherwise (rigid-body modes make it singular,
+  // and a rounding-level positive pivot can hide that) a small negative shift.
+  if (!op.TryFactor(sigma) || op.RayleighAfterInverseIteration(s.mass, s.stiffness) <
+                                   options.singular_tolerance * scale) {
+    sigma = -options.singular_shift * scale;
     if (!op.TryFactor(sigma)) {
       throw InputError(fmt::format(
           "Modal analysis of '{}': K is not positive semidefinite: the Cholesky factorisation of "

@@ -17,8 +17,13 @@ struct ModalOptions {
   /// Maximum number of Lanczos restarts. Default 1000.
   Eigen::Index max_restarts = 1000;
   /// omega^2 below rigid_tolerance * max(K_ii / M_ii) is a rigid-body mode (omega = 0).
-  /// Default 1e-10.
-  double rigid_tolerance = 1e-10;
+  /// Default 1e-13 (a 1e6-mass uniform chain's first mode is at 5e-12).
+  double rigid_tolerance = 1e-13;
+  /// K counts as singular when one inverse-iteration Rayleigh quotient falls below
+  /// singular_tolerance * max(K_ii / M_ii); the sparse solver then factorises
+  /// K + singular_shift * max(K_ii / M_ii) M instead. Defaults 1e-12 and 1e-10.
+  double singular_tolerance = 1e-12;
+  double singular_shift = 1e-10;
 };
 
 /// Mass-normalised modes, ascending: Phi^T M Phi = I, Phi^T K Phi = diag(omega^2).

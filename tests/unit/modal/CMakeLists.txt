@@ -1,0 +1,4 @@
+add_executable(dofc_modal_analysis_test modal_analysis_test.cc)
+target_link_libraries(dofc_modal_analysis_test PRIVATE dofc::modal GTest::gtest_main GTest::gmock)
+dofc_target_defaults(dofc_modal_analysis_test)
+gtest_discover_tests(dofc_modal_analysis_test)

@@ -1,0 +1,117 @@
+#include "model/structure_validator.hpp"
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <limits>
+
+#include "model/chain.hpp"
+#include "model/input_error.hpp"
+
+namespace dofc::model {
+namespace {
+
+using ::testing::HasSubstr;
+
+Structure FromDense(const Eigen::MatrixXd& m, const Eigen::MatrixXd& k) {
+  Structure s;
+  s.name = "test";
+  s.source = "test.pbtxt";
+  s.mass = m.sparseView();
+  s.stiffness = k.sparseView();
+  return s;
+}
+
+std::string ErrorOf(const Structure& s, const ValidationOptions& o = {}) {
+  try {
+    ValidateStructure(s, o);
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TEST(StructureValidator, AcceptsThesisChains) {
+  for (auto b : {ChainSpec::Boundary::kFixedFixed, ChainSpec::Boundary::kFixedFree,
+                 ChainSpec::Boundary::kFreeFree}) {
+    EXPECT_EQ(ErrorOf(MakeChain({10, {1.0}, {10.0}, b})), "");
+  }
+}
+
+TEST(StructureValidator, DimensionMismatch) {
+  EXPECT_THAT(ErrorOf(FromDense(Eigen::MatrixXd::Identity(3, 3), Eigen::MatrixXd::Identity(4, 4))),
+              HasSubstr("dimension mismatch: K is 4x4 but M is 3x3"));
+  Structure s = FromDense(Eigen::MatrixXd::Identity(3, 3), Eigen::MatrixXd::Identity(3, 3));
+  s.damping = Eigen::MatrixXd::Identity(3, 2).sparseView();
+  EXPECT_THAT(ErrorOf(s), HasSubstr("D is 3x2, expected a square matrix"));
+}
+
+TEST(StructureValidator, NamesWorstAsymmetricEntry) {
+  Eigen::MatrixXd k = 4.0 * Eigen::MatrixXd::Identity(3, 3);
+  k(0, 1) = -1.0;
+  k(1, 0) = -1.0;
+  k(2, 1) = -2.0;  // K(3,2) = -2 but K(2,3) = 0: worse than nothing else
+  k(1, 2) = 0.0;
+  EXPECT_THAT(ErrorOf(FromDense(Eigen::MatrixXd::Identity(3, 3), k)),
+              HasSubstr("K is not symmetric: K(3,2) = -2 but K(2,3) = 0"));
+}
+
+TEST(StructureValidator, RefusesNonFinite) {
+  Eigen::MatrixXd m = Eigen::MatrixXd::Identity(2, 2);
+  m(1, 1) = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_THAT(ErrorOf(FromDense(m, Eigen::MatrixXd::Identity(2, 2))),
+              HasSubstr("M(2,2) = nan is not finite"));
+}
+
+TEST(StructureValidator, MassMustBePositiveDefinite) {
+  Eigen::MatrixXd m = Eigen::MatrixXd::Identity(2, 2);
+  m(1, 1) = 0.0;
+  EXPECT_THAT(ErrorOf(FromDense(m, Eigen::MatrixXd::Identity(2, 2))),
+              HasSubstr("M is not positive definite: diagonal entry M(2,2) = 0"));
+  Eigen::MatrixXd indefinite(2, 2);
+  indefinite << 1, 2, 2, 1;  // eigenvalues 3 and -1
+  EXPECT_THAT(ErrorOf(FromDense(indefinite, Eigen::MatrixXd::Identity(2, 2))),
+              HasSubstr("M is not positive definite: smallest eigenvalue -1"));
+}
+
+TEST(StructureValidator, StiffnessAndDampingMustBeSemidefinite) {
+  Eigen::MatrixXd k(2, 2);
+  k << 1, 2, 2, 1;
+  EXPECT_THAT(ErrorOf(FromDense(Eigen::MatrixXd::Identity(2, 2), k)),
+              HasSubstr("K is not positive semidefinite: smallest eigenvalue -1"));
+  Structure s = FromDense(Eigen::MatrixXd::Identity(2, 2), Eigen::MatrixXd::Identity(2, 2));
+  Eigen::MatrixXd d(2, 2);
+  d << 1, 0, 0, -0.5;
+  s.damping = d.sparseView();
+  s.damping_model.kind = DampingModel::Kind::kExplicit;
+  EXPECT_THAT(ErrorOf(s), HasSubstr("D is not positive semidefinite: diagonal entry D(2,2) = -0.5"));
+}
+
+TEST(StructureValidator, LargerDenseUsesFactorisation) {
+  // N above the exact-eigenvalue limit: the LDL^T pivot decides.
+  const Eigen::Index n = kExactEigenLimit + 10;
+  Eigen::MatrixXd k = Eigen::MatrixXd(MakeChain({n, {1.0}, {1.0}, ChainSpec::Boundary::kFixedFixed})
+                                          .stiffness);
+  k(0, n - 1) = k(n - 1, 0) = -3.0;  // makes K indefinite while keeping a positive diagonal
+  EXPECT_THAT(ErrorOf(FromDense(Eigen::MatrixXd::Identity(n, n), k)),
+              HasSubstr("K is not positive semidefinite: LDL^T pivot"));
+}
+
+TEST(StructureValidator, ModalDampingRatiosMustBeNonNegative) {
+  Structure s = MakeChain({3, {1.0}, {1.0}, ChainSpec::Boundary::kFixedFixed});
+  s.damping_model.kind = DampingModel::Kind::kModal;
+  s.damping_model.ratios = {0.01, -0.02};
+  EXPECT_THAT(ErrorOf(s), HasSubstr("modal damping ratio 2 = -0.02 must be finite and >= 0"));
+}
+
+TEST(DampingModel, RatioOfModeRepeatsTheLast) {
+  DampingModel d;
+  d.kind = DampingModel::Kind::kModal;
+  d.ratios = {0.01, 0.02};
+  EXPECT_DOUBLE_EQ(d.RatioOfMode(0), 0.01);
+  EXPECT_DOUBLE_EQ(d.RatioOfMode(1), 0.02);
+  EXPECT_DOUBLE_EQ(d.RatioOfMode(7), 0.02);
+}
+
+}  // namespace
+}  // namespace dofc::model
