@@ -1,0 +1,204 @@
+// Closed-loop poles in modal coordinates against an independent model built here in physical
+// coordinates (thesis eqs. 2.18-2.20, 2.27, 2.36, 2.68): y, y' (+ z1) (+ u, u') states.
+#include "design/closed_loop.hpp"
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <Eigen/Eigenvalues>
+#include <algorithm>
+
+#include "design/certificate.hpp"
+#include "model/chain.hpp"
+
+namespace dofc::design {
+namespace {
+
+using model::ChainSpec;
+
+struct Plant {
+  model::Structure s;
+  modal::ModalBasis basis;
+  std::vector<int> stations{2, 9};
+  Gains gains;
+};
+
+Plant Ex21(double xi = 0.005) {
+  Plant t;
+  t.s = model::MakeChain({10, {1.0}, {10.0}, ChainSpec::Boundary::kFixedFixed});
+  t.s.damping_model.kind = model::DampingModel::Kind::kModal;
+  t.s.damping_model.ratios = {xi};
+  t.basis = modal::ComputeModes(t.s, 10);
+  Eigen::Vector2d lam(2 * 0.05 * t.basis.omega_rad_s(0), 2 * 0.025 * t.basis.omega_rad_s(1));
+  Eigen::Vector2d om(0.3, 0.2);
+  t.gains = SynthesizeGains(t.basis, t.stations, lam, om, 1e8);
+  return t;
+}
+
+Eigen::MatrixXd Selector(const std::vector<int>& stations, Eigen::Index n_dof) {
+  Eigen::MatrixXd sel = Eigen::MatrixXd::Zero(static_cast<Eigen::Index>(stations.size()), n_dof);
+  for (size_t i = 0; i < stations.size(); ++i) sel(static_cast<Eigen::Index>(i), stations[i] - 1) = 1;
+  return sel;
+}
+
+// Physical damping matrix of classical modal damping: D = M Phi diag(2 xi w) Phi^T M.
+Eigen::MatrixXd PhysicalDamping(const Plant& t) {
+  const Eigen::MatrixXd m(t.s.mass);
+  const Eigen::MatrixXd& phi = t.basis.phi;
+  Eigen::VectorXd d = 2.0 * t.s.damping_model.ratios[0] * t.basis.omega_rad_s;
+  return m * phi * d.asDiagonal() * phi.transpose() * m;
+}
+
+std::vector<std::complex<double>> Sorted(const Eigen::VectorXcd& ev) {
+  std::vector<std::complex<double>> v;
+  for (Eigen::Index i = 0; i < ev.size(); ++i) {
+    if (ev(i).imag() >= -1e-12) v.push_back(ev(i));
+  }
+  std::sort(v.begin(), v.end(), [](auto a, auto b) {
+    return std::abs(a) != std::abs(b) ? std::abs(a) < std::abs(b) : a.real() < b.real();
+  });
+  return v;
+}
+
+std::vector<std::complex<double>> Poles(const ClosedLoop& loop) {
+  std::vector<std::complex<double>> v;
+  for (const auto& p : loop.poles) v.push_back(p.lambda);
+  return v;
+}
+
+void ExpectSamePoles(const std::vector<std::complex<double>>& a,
+                     const std::vector<std::complex<double>>& b, double tol) {
+  ASSERT_EQ(a.size(), b.size());
+  for (size_t i = 0; i < a.size(); ++i) {
+    EXPECT_NEAR(a[i].real(), b[i].real(), tol) << "pole " << i;
+    EXPECT_NEAR(a[i].imag(), b[i].imag(), tol) << "pole " << i;
+  }
+}
+
+// Independent 2N (+n) (+2n) state matrix in physical coordinates.
+Eigen::MatrixXd PhysicalLoop(const Plant& t, const ClosedLoopOptions& o) {
+  const Eigen::Index nd = t.s.dof();
+  const auto n = static_cast<Eigen::Index>(t.stations.size());
+  const Eigen::MatrixXd sel = Selector(t.stations, nd);
+  const Eigen::MatrixXd mt = Eigen::MatrixXd(t.s.mass) + o.pair_mass_kg * sel.transpose() * sel;
+  const Eigen::MatrixXd mi = mt.inverse();
+  const Eigen::MatrixXd k(t.s.stiffness);
+  const Eigen::MatrixXd d = PhysicalDamping(t);
+  const bool lag = o.sensor_lag_beta_per_s > 0;
+  const bool act = o.actuator.enabled();
+  const Eigen::Index dim = 2 * nd + (lag ? n : 0) + (act ? 2 * n : 0);
+  Eigen::MatrixXd a = Eigen::MatrixXd::Zero(dim, dim);
+  const Eigen::Index y = 0, v = nd, z = 2 * nd, u = 2 * nd + (lag ? n : 0), ud = u + n;
+  a.block(y, v, nd, nd).setIdentity();
+  a.block(v, y, nd, nd) = -mi * k;
+  a.block(v, v, nd, nd) = -mi * d;
+  // Command c = -C1 z1 - C2 S y as rows acting on the state.
+  Eigen::MatrixXd cmd = Eigen::MatrixXd::Zero(n, dim);
+  cmd.block(0, y, n, nd) = -t.gains.displacement * sel;
+  if (lag) {
+    cmd.block(0, z, n, n) = -t.gains.rate;
+    a.block(z, v, n, nd) = o.sensor_lag_beta_per_s * sel;
+    a.block(z, z, n, n) = -o.sensor_lag_beta_per_s * Eigen::MatrixXd::Identity(n, n);
+  } else {
+    cmd.block(0, v, n, nd) = -t.gains.rate * sel;
+  }
+  if (!act) {
+    a.block(v, 0, nd, dim) += mi * sel.transpose() * cmd;
+  } else {
+    a.block(v, u, nd, n) = mi * sel.transpose();
+    a.block(u, ud, n, n).setIdentity();
+    a.block(ud, u, n, n) = -o.actuator.beta2_per_s2 * Eigen::MatrixXd::Identity(n, n);
+    a.block(ud, ud, n, n) = -o.actuator.beta1_per_s * Eigen::MatrixXd::Identity(n, n);
+    a.block(ud, 0, n, dim) += o.actuator.beta2_per_s2 * cmd;
+  }
+  return a;
+}
+
+TEST(ClosedLoop, IdealMatchesPhysicalModel) {
+  const Plant t = Ex21();
+  const ClosedLoop loop = AnalyseClosedLoop(t.s, t.basis, t.stations, t.gains, {});
+  EXPECT_FALSE(loop.reduced);
+  EXPECT_EQ(loop.states, 20);
+  ExpectSamePoles(Poles(loop), Sorted(PhysicalLoop(t, {}).eigenvalues()), 1e-10);
+  EXPECT_LT(loop.max_real_part, 0.0);
+}
+
+TEST(ClosedLoop, PairMassMatchesEq268) {
+  const Plant t = Ex21();
+  for (double m : {0.1, 1.0}) {
+    ClosedLoopOptions o;
+    o.pair_mass_kg = m;
+    const ClosedLoop loop = AnalyseClosedLoop(t.s, t.basis, t.stations, t.gains, o);
+    ExpectSamePoles(Poles(loop), Sorted(PhysicalLoop(t, o).eigenvalues()), 1e-10);
+  }
+}
+
+TEST(ClosedLoop, SensorLagMatchesPhysicalModelAndStaysStable) {
+  const Plant t = Ex21();
+  for (double beta : {0.5, 5.0, 50.0}) {
+    ClosedLoopOptions o;
+    o.sensor_lag_beta_per_s = beta;
+    const ClosedLoop loop = AnalyseClosedLoop(t.s, t.basis, t.stations, t.gains, o);
+    EXPECT_EQ(loop.states, 22);
+    ExpectSamePoles(Poles(loop), Sorted(PhysicalLoop(t, o).eigenvalues()), 1e-9);
+    EXPECT_LT(loop.max_real_part, 0.0) << "Theorem 2.3, beta " << beta;
+  }
+}
+
+TEST(ClosedLoop, UncompensatedActuatorMatchesPhysicalModel) {
+  const Plant t = Ex21();
+  ClosedLoopOptions o;
+  o.actuator = {2.0 * 0.7 * 30.0, 900.0, false};  // 30 rad/s, 70 % damping
+  const ClosedLoop loop = AnalyseClosedLoop(t.s, t.basis, t.stations, t.gains, o);
+  ExpectSamePoles(Poles(loop), Sorted(PhysicalLoop(t, o).eigenvalues()), 1e-8);
+}
+
+TEST(ClosedLoop, CompensatedActuatorKeepsIdealPolesPlusItsOwn) {
+  // Eq. 2.28: with the compensation the loop's poles are the ideal DOFC poles and, n times, the
+  // roots of s^2 + beta1 s + beta2.
+  const Plant t = Ex21();
+  ClosedLoopOptions o;
+  o.actuator = {4.0, 100.0, true};
+  const ClosedLoop comp = AnalyseClosedLoop(t.s, t.basis, t.stations, t.gains, o);
+  std::vector<std::complex<double>> expected = Poles(AnalyseClosedLoop(t.s, t.basis, t.stations,
+                                                                       t.gains, {}));
+  const std::complex<double> act(-2.0, std::sqrt(100.0 - 4.0));
+  expected.push_back(act);
+  expected.push_back(act);
+  std::sort(expected.begin(), expected.end(), [](auto a, auto b) {
+    return std::abs(a) != std::abs(b) ? std::abs(a) < std::abs(b) : a.real() < b.real();
+  });
+  ExpectSamePoles(Poles(comp), expected, 1e-6);
+}
+
+TEST(ClosedLoop, ReducedModelConvergesToFull) {
+  // A 200-DOF chain: the lowest 30 modes give the controlled poles to 1e-4 of the full 200-mode
+  // model (the truncated modes' static flexibility is what is missing), 60 modes do better,
+  // and the result says it is reduced.
+  auto s = model::MakeChain({200, {1.0}, {100.0}, ChainSpec::Boundary::kFixedFixed});
+  s.damping_model.kind = model::DampingModel::Kind::kModal;
+  s.damping_model.ratios = {0.01};
+  const modal::ModalBasis full = modal::ComputeModes(s, 200);
+  const std::vector<int> st{37, 151};
+  const Gains g = SynthesizeGains(full, st, Eigen::Vector2d(0.01, 0.02), Eigen::VectorXd(), 1e8);
+  const ClosedLoop all = AnalyseClosedLoop(s, full, st, g, {});
+  ClosedLoopOptions o;
+  o.full_limit = 30;
+  const ClosedLoop part = AnalyseClosedLoop(s, full, st, g, o);
+  EXPECT_TRUE(part.reduced);
+  EXPECT_EQ(part.modes_used, 30);
+  EXPECT_THAT(part.model, ::testing::HasSubstr("reduced model: lowest 30 of 200 modes"));
+  o.full_limit = 60;
+  const ClosedLoop more = AnalyseClosedLoop(s, full, st, g, o);
+  for (int i = 0; i < 2; ++i) {
+    const double w = all.poles[i].frequency_rad_s;
+    const double err30 = std::abs(part.poles[i].frequency_rad_s - w) / w;
+    const double err60 = std::abs(more.poles[i].frequency_rad_s - w) / w;
+    EXPECT_LT(err30, 1e-4) << "mode " << i + 1;
+    EXPECT_LT(err60, err30) << "mode " << i + 1;
+    EXPECT_NEAR(part.poles[i].damping_ratio, all.poles[i].damping_ratio, 1e-4);
+  }
+}
+
+}  // namespace
+}  // namespace dofc::design

@@ -1,0 +1,86 @@
+#include "design/location.hpp"
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <random>
+
+#include "design/gain_synthesis.hpp"
+#include "model/chain.hpp"
+
+namespace dofc::design {
+namespace {
+
+using model::ChainSpec;
+
+modal::ModalBasis Cantilever() {
+  std::vector<double> m;
+  for (int i = 0; i < 10; ++i) m.push_back(2.0 - 0.1 * i);
+  return modal::ComputeModes(model::MakeChain({0, m, {10.0}, ChainSpec::Boundary::kFixedFree}), 10);
+}
+
+TEST(Location, ThesisCriterionOnEx32) {
+  const auto b = Cantilever();
+  EXPECT_EQ(PlaceStations(b, 2, Criterion::kThesis), (std::vector<int>{5, 10}));
+  const Eigen::VectorXd rm = RowMinima(b);
+  EXPECT_NEAR(LocationIndex(rm, {5, 10}), 0.294, 5e-4);
+  EXPECT_NEAR(LocationIndex(rm, {1, 10}), 0.213, 1.5e-3);
+  EXPECT_NEAR(LocationIndex(rm, {5, 6}), 0.157, 5e-4);
+}
+
+TEST(Location, ControllabilityIsTheColumnNorm) {
+  const auto b = Cantilever();
+  const Eigen::VectorXd c = Controllability(b, {5, 10});
+  ASSERT_EQ(c.size(), 10);
+  for (int j = 0; j < 10; ++j) {
+    EXPECT_NEAR(c(j), std::hypot(b.phi(4, j), b.phi(9, j)), 1e-15);  // eq. 3.26
+  }
+}
+
+TEST(Location, ConditioningBeatsTheThesisWhereTiesHideBadChoices) {
+  // Ex. 3.1: every station has the same row minimum, so the thesis criterion cannot tell a good
+  // pair from a bad one (it takes the first two, adjacent stations); the conditioning criterion
+  // finds a pair with sigma_min(Theta_I) 40 times larger: C1 1600 times smaller.
+  const auto b = modal::ComputeModes(
+      model::MakeChain({10, {1.0}, {10.0}, ChainSpec::Boundary::kFixedFixed}), 10);
+  const Eigen::VectorXd rm = RowMinima(b);
+  const auto thesis = ScorePlacement(b, rm, Criterion::kThesis, PlaceStations(b, 2, Criterion::kThesis));
+  const auto cond = ScorePlacement(b, rm, Criterion::kConditioning,
+                                   PlaceStations(b, 2, Criterion::kConditioning));
+  EXPECT_EQ(thesis.stations, (std::vector<int>{1, 2}));
+  EXPECT_NEAR(thesis.location_index, cond.location_index, 1e-12);
+  EXPECT_GT(cond.sigma_min, 30.0 * thesis.sigma_min);
+  // And it is the best pair there is: check all 45.
+  double best = 0.0;
+  for (int i = 1; i <= 10; ++i) {
+    for (int j = i + 1; j <= 10; ++j) {
+      best = std::max(best, ConditionOf(StationRows(b, {i, j}).leftCols(2)).sigma_min);
+    }
+  }
+  EXPECT_NEAR(cond.sigma_min, best, 1e-12);
+}
+
+TEST(Location, ConditioningFindsGoodSetsOnALargeChain) {
+  // 5000 masses, 6 pairs: exhaustive search is out of reach; compare with 2000 seeded random
+  // sets: the criterion's sigma_min beats all of them.
+  const auto s = model::MakeChain({5000, {1.0}, {10.0}, ChainSpec::Boundary::kFixedFree});
+  modal::ModalOptions o;
+  o.force_sparse = true;
+  const auto b = modal::ComputeModes(s, 12, o);
+  const auto chosen = PlaceStations(b, 6, Criterion::kConditioning);
+  const double got = ConditionOf(StationRows(b, chosen).leftCols(6)).sigma_min;
+  std::mt19937 rng(99);
+  std::uniform_int_distribution<int> pick(1, 5000);
+  for (int t = 0; t < 2000; ++t) {
+    std::vector<int> st;
+    while (st.size() < 6) {
+      const int c = pick(rng);
+      if (std::find(st.begin(), st.end(), c) == st.end()) st.push_back(c);
+    }
+    EXPECT_GE(got, ConditionOf(StationRows(b, st).leftCols(6)).sigma_min);
+  }
+}
+
+}  // namespace
+}  // namespace dofc::design
