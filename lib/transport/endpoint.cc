@@ -1,0 +1,82 @@
+#include "transport/endpoint.hpp"
+
+#include "transport/transport_error.hpp"
+
+namespace dofc::transport::detail {
+
+dds_entity_t CreateTopic(const Participant& participant, const std::string& name,
+                         const dds_topic_descriptor_t* descriptor, const Qos& qos) {
+  if (descriptor == nullptr) {
+    throw TransportError("dds_create_topic(" + name + "): null type descriptor");
+  }
+  return CheckDds(dds_create_topic(participant.handle(), descriptor, name.c_str(), qos.get(),
+                                   nullptr),
+                  "dds_create_topic", name,
+                  "is the participant alive, and is this name used with another type?");
+}
+
+dds_entity_t CreateWriter(const Participant& participant, dds_entity_t topic,
+                          const std::string& name, const Qos& qos) {
+  return CheckDds(dds_create_writer(participant.publisher(), topic, qos.get(), nullptr),
+                  "dds_create_writer", name);
+}
+
+dds_entity_t CreateReader(const Participant& participant, dds_entity_t topic,
+                          const std::string& name, const Qos& qos) {
+  return CheckDds(dds_create_reader(participant.subscriber(), topic, qos.get(), nullptr),
+                  "dds_create_reader", name);
+}
+
+void DeleteQuietly(dds_entity_t entity) noexcept {
+  if (entity > 0) (void)dds_delete(entity);
+}
+
+uint32_t PublicationMatched(dds_entity_t writer, const std::string& name) {
+  dds_publication_matched_status_t status{};
+  CheckDds(dds_get_publication_matched_status(writer, &status),
+           "dds_get_publication_matched_status", name);
+  return status.current_count;
+}
+
+uint32_t SubscriptionMatched(dds_entity_t reader, const std::string& name) {
+  dds_subscription_matched_status_t status{};
+  CheckDds(dds_get_subscription_matched_status(reader, &status),
+           "dds_get_subscription_matched_status", name);
+  return status.current_count;
+}
+
+uint32_t OfferedIncompatibleQos(dds_entity_t writer, const std::string& name) {
+  dds_offered_incompatible_qos_status_t status{};
+  CheckDds(dds_get_offered_incompatible_qos_status(writer, &status),
+           "dds_get_offered_incompatible_qos_status", name);
+  return status.total_count;
+}
+
+uint32_t RequestedIncompatibleQos(dds_entity_t reader, const std::string& name) {
+  dds_requested_incompatible_qos_status_t status{};
+  CheckDds(dds_get_requested_incompatible_qos_status(reader, &status),
+           "dds_get_requested_incompatible_qos_status", name);
+  return status.total_count;
+}
+
+dds_liveliness_changed_status_t LivelinessChanged(dds_entity_t reader, const std::string& name) {
+  dds_liveliness_changed_status_t status{};
+  CheckDds(dds_get_liveliness_changed_status(reader, &status),
+           "dds_get_liveliness_changed_status", name);
+  return status;
+}
+
+dds_sample_lost_status_t SampleLost(dds_entity_t reader, const std::string& name) {
+  dds_sample_lost_status_t status{};
+  CheckDds(dds_get_sample_lost_status(reader, &status), "dds_get_sample_lost_status", name);
+  return status;
+}
+
+dds_sample_rejected_status_t SampleRejected(dds_entity_t reader, const std::string& name) {
+  dds_sample_rejected_status_t status{};
+  CheckDds(dds_get_sample_rejected_status(reader, &status), "dds_get_sample_rejected_status",
+           name);
+  return status;
+}
+
+}  // namespace dofc::transport::detail

@@ -1,0 +1,131 @@
+#include "transport/participant.hpp"
+
+#include <map>
+#include <mutex>
+#include <utility>
+
+#include <fmt/format.h>
+
+#include "transport/qos.hpp"
+#include "transport/transport_error.hpp"
+
+namespace dofc::transport {
+namespace {
+
+// Domains this process created, reference counted by the Participants using them. Deleting a
+// domain entity deletes every participant in it, so the last user deletes it.
+struct DomainEntry {
+  dds_entity_t handle = 0;
+  int users = 0;
+  std::string config;
+};
+
+std::mutex& RegistryMutex() {
+  static std::mutex mutex;
+  return mutex;
+}
+
+std::map<uint32_t, DomainEntry>& Registry() {
+  static std::map<uint32_t, DomainEntry> registry;
+  return registry;
+}
+
+void AcquireDomain(uint32_t domain_id, const std::string& config) {
+  const std::lock_guard lock(RegistryMutex());
+  auto& registry = Registry();
+  if (auto it = registry.find(domain_id); it != registry.end()) {
+    if (it->second.config != config) {
+      throw TransportError(fmt::format(
+          "Participant(domain {}): this process already uses domain {} with a different "
+          "configuration; give every Participant of one domain the same loopback/config_xml",
+          domain_id, domain_id));
+    }
+    ++it->second.users;
+    return;
+  }
+  const dds_entity_t domain = dds_create_domain(domain_id, config.c_str());
+  CheckDds(domain, "dds_create_domain", fmt::format("domain {}", domain_id),
+           domain == DDS_RETCODE_PRECONDITION_NOT_MET
+               ? "the domain already exists in this process (created outside dofc::transport?)"
+               : "check TransportOptions::config_xml / CYCLONEDDS_URI; Cyclone prints the "
+                 "rejected configuration element on stderr");
+  registry.emplace(domain_id, DomainEntry{domain, 1, config});
+}
+
+void ReleaseDomain(uint32_t domain_id) noexcept {
+  const std::lock_guard lock(RegistryMutex());
+  auto& registry = Registry();
+  auto it = registry.find(domain_id);
+  if (it == registry.end()) return;
+  if (--it->second.users == 0) {
+    // Nothing useful to do with a failure while tearing down.
+    (void)dds_delete(it->second.handle);
+    registry.erase(it);
+  }
+}
+
+}  // namespace
+
+Participant::Participant(const TransportOptions& options)
+    : domain_id_(options.domain_id), partition_(options.partition) {
+  if (options.domain_id > kMaxDomainId) {
+    throw TransportError(fmt::format(
+        "Participant: domain id {} is above {}, the highest whose DDSI ports fit in 16 bits; "
+        "choose a domain id in 0..{}",
+        options.domain_id, kMaxDomainId, kMaxDomainId));
+  }
+  AcquireDomain(domain_id_, BuildDomainConfig(options));
+  holds_domain_ = true;
+  try {
+    const std::string where = fmt::format("domain {}", domain_id_);
+    participant_ = CheckDds(dds_create_participant(domain_id_, nullptr, nullptr),
+                            "dds_create_participant", where);
+    Qos qos;
+    if (!partition_.empty()) dds_qset_partition1(qos.get(), partition_.c_str());
+    const std::string scoped = fmt::format("{}, partition '{}'", where, partition_);
+    publisher_ = CheckDds(dds_create_publisher(participant_, qos.get(), nullptr),
+                          "dds_create_publisher", scoped);
+    subscriber_ = CheckDds(dds_create_subscriber(participant_, qos.get(), nullptr),
+                           "dds_create_subscriber", scoped);
+  } catch (...) {
+    Reset();
+    throw;
+  }
+}
+
+Participant::~Participant() { Reset(); }
+
+Participant::Participant(Participant&& other) noexcept
+    : domain_id_(other.domain_id_),
+      holds_domain_(std::exchange(other.holds_domain_, false)),
+      partition_(std::move(other.partition_)),
+      participant_(std::exchange(other.participant_, 0)),
+      publisher_(std::exchange(other.publisher_, 0)),
+      subscriber_(std::exchange(other.subscriber_, 0)) {}
+
+Participant& Participant::operator=(Participant&& other) noexcept {
+  if (this != &other) {
+    Reset();
+    domain_id_ = other.domain_id_;
+    holds_domain_ = std::exchange(other.holds_domain_, false);
+    partition_ = std::move(other.partition_);
+    participant_ = std::exchange(other.participant_, 0);
+    publisher_ = std::exchange(other.publisher_, 0);
+    subscriber_ = std::exchange(other.subscriber_, 0);
+  }
+  return *this;
+}
+
+void Participant::Reset() noexcept {
+  if (participant_ > 0) {
+    // Deletes publisher, subscriber and all topics, readers, writers and conditions under it.
+    (void)dds_delete(participant_);
+  }
+  participant_ = publisher_ = subscriber_ = 0;
+  if (holds_domain_) {
+    ReleaseDomain(domain_id_);
+    holds_domain_ = false;
+  }
+}
+
+}  // namespace dofc::transport

@@ -1,0 +1,57 @@
+#pragma once
+
+#include <cstdint>
+#include <string>
+
+#include <dds/dds.h>
+
+#include "transport/transport_options.hpp"
+
+namespace dofc::transport {
+
+/// One process's membership of a DDS domain: the domain (created explicitly from
+/// BuildDomainConfig(options), so CYCLONEDDS_URI is not needed), a domain participant, and one
+/// publisher and one subscriber in `options.partition`. RAII: the destructor deletes the
+/// participant with everything created under it (topics, readers, writers, conditions) and the
+/// domain once no Participant of this process uses it any more. Non-copyable, movable (a
+/// moved-from Participant holds no entities; only its destructor and assignment are valid).
+///
+/// Several Participants of one process may share a domain id if their configuration strings are
+/// equal (the domain is reference counted). Create Participants only after any fork() that does
+/// not exec: Cyclone's threads do not survive fork.
+class Participant {
+ public:
+  /// Creates domain, participant, publisher and subscriber.
+  /// @throws TransportError if domain_id > kMaxDomainId, if this process already has the domain
+  ///   with a different configuration, or if any dds_create_* call fails (the message names it;
+  ///   for a configuration error Cyclone also prints the offending element on stderr).
+  explicit Participant(const TransportOptions& options);
+  ~Participant();
+
+  Participant(const Participant&) = delete;
+  Participant& operator=(const Participant&) = delete;
+  Participant(Participant&& other) noexcept;
+  Participant& operator=(Participant&& other) noexcept;
+
+  /// The domain participant entity (parent of topics); 0 after a move.
+  dds_entity_t handle() const { return participant_; }
+  /// Parent for writers (carries the partition).
+  dds_entity_t publisher() const { return publisher_; }
+  /// Parent for readers (carries the partition).
+  dds_entity_t subscriber() const { return subscriber_; }
+  uint32_t domain_id() const { return domain_id_; }
+  /// The partition of publisher and subscriber ("" = default partition).
+  const std::string& partition() const { return partition_; }
+
+ private:
+  void Reset() noexcept;
+
+  uint32_t domain_id_ = 0;
+  bool holds_domain_ = false;
+  std::string partition_;
+  dds_entity_t participant_ = 0;
+  dds_entity_t publisher_ = 0;
+  dds_entity_t subscriber_ = 0;
+};
+
+}  // namespace dofc::transport

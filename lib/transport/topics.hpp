@@ -1,0 +1,129 @@
+#pragma once
+
+#include <chrono>
+#include <cstdint>
+
+#include <dds/dds.h>
+
+#include "dofc.h"  // idlc-generated wire types (idl/dofc.idl)
+#include "transport/qos.hpp"
+
+namespace dofc::transport {
+
+// Topic names (DESIGN.md §5). Runs are isolated by domain id or partition, never by renaming.
+inline constexpr char kSensorTopic[] = "dofc/sensor";
+inline constexpr char kMeasurementTopic[] = "dofc/measurement";
+inline constexpr char kCommandTopic[] = "dofc/command";
+inline constexpr char kGainTopic[] = "dofc/gain";
+inline constexpr char kStatusTopic[] = "dofc/status";
+inline constexpr char kPlantStateTopic[] = "dofc/plant_state";
+
+/// Per-key history of the cycle topics (sensor, measurement, command): the newest sample of a
+/// station is the only one worth acting on.
+inline constexpr int32_t kCycleHistoryDepth = 1;
+/// Liveliness lease of dofc/status writers and readers [ns]: a node that stops (crash, SIGKILL,
+/// hang of its DDS threads) is reported not alive within about one lease.
+inline constexpr std::chrono::nanoseconds kDefaultStatusLease = std::chrono::seconds(1);
+/// History of dofc/plant_state: 8192 samples = 8 s at 1 kHz of recorder lag before anything is
+/// dropped.
+inline constexpr int32_t kPlantStateHistoryDepth = 8192;
+
+// QoS per topic. Writers and readers of one topic use the same function (and, for depth/lease
+// parameters, compatible values: a reader's requested lease must be >= the writer's offered one).
+// All throw TransportError if Cyclone cannot allocate the QoS and std::invalid_argument for a
+// depth < 1 or a lease <= 0.
+
+/// dofc/sensor (plant -> pair): RELIABLE, KEEP_LAST(depth) per station, VOLATILE.
+/// Reliable because in lockstep a lost sample stalls the loop (the plant waits for the command
+/// answering it); keep-last because a newer sample of the same station supersedes an older one,
+/// so a slow reader gets fresh data instead of a backlog, and the writer never blocks on it.
+/// Volatile: a sample from before a reader joined is stale by definition.
+Qos SensorQos(int32_t depth = kCycleHistoryDepth);
+
+/// dofc/measurement (pair -> peers): same as sensor and for the same reasons; a peer that
+/// misses step k of station j uses the newest it has and reports fewer `terms_used`.
+Qos MeasurementQos(int32_t depth = kCycleHistoryDepth);
+
+/// dofc/command (pair -> plant): same as sensor. In lockstep the plant must not lose a command:
+/// reliability repairs packet loss, and depth 1 suffices because pair i writes command k+1 only
+/// after sensor k+1, which the plant publishes only after taking every command k. In realtime
+/// mode the plant holds the newest command (zero-order hold), so older ones are worthless.
+Qos CommandQos(int32_t depth = kCycleHistoryDepth);
+
+/// dofc/gain (coordinator -> pairs): RELIABLE, TRANSIENT_LOCAL, KEEP_LAST(1) per station.
+/// Every pair must get its row, including a pair that (re)starts after the coordinator
+/// published: the writer keeps the newest row per station for late joiners. Only the newest
+/// epoch matters, so depth 1.
+Qos GainQos();
+
+/// dofc/status (every node): RELIABLE, TRANSIENT_LOCAL, KEEP_LAST(1) per node name, liveliness
+/// AUTOMATIC with `lease`. A late-joining launcher/recorder sees each node's last state; a dead
+/// node's writer loses liveliness after `lease` (reader: liveliness-changed status, and the
+/// instance becomes NOT_ALIVE_NO_WRITERS).
+Qos StatusQos(std::chrono::nanoseconds lease = kDefaultStatusLease);
+
+/// dofc/plant_state (plant -> recorder/analysis): RELIABLE, KEEP_LAST(depth), VOLATILE.
+/// The recorder must not miss a step: reliable with a deep history absorbs `depth` samples of
+/// recorder lag without loss, yet (unlike KEEP_ALL) a stalled recorder can never block the
+/// plant's cycle; a recorder that falls further behind loses the oldest samples, which shows as
+/// step gaps and in the sample-lost status.
+Qos PlantStateQos(int32_t depth = kPlantStateHistoryDepth);
+
+/// Static description of one wire type: topic name, type descriptor, default QoS and whether
+/// the C struct is flat (no sequences/unbounded strings, so a plain struct copy is a deep copy).
+template <class T>
+struct WireTopic;
+
+template <>
+struct WireTopic<dofc_wire_SensorSample> {
+  static constexpr const char* kName = kSensorTopic;
+  static constexpr bool kFlat = true;
+  static const dds_topic_descriptor_t* descriptor() { return &dofc_wire_SensorSample_desc; }
+  static Qos DefaultQos() { return SensorQos(); }
+};
+
+template <>
+struct WireTopic<dofc_wire_Measurement> {
+  static constexpr const char* kName = kMeasurementTopic;
+  static constexpr bool kFlat = true;
+  static const dds_topic_descriptor_t* descriptor() { return &dofc_wire_Measurement_desc; }
+  static Qos DefaultQos() { return MeasurementQos(); }
+};
+
+template <>
+struct WireTopic<dofc_wire_Command> {
+  static constexpr const char* kName = kCommandTopic;
+  static constexpr bool kFlat = true;
+  static const dds_topic_descriptor_t* descriptor() { return &dofc_wire_Command_desc; }
+  static Qos DefaultQos() { return CommandQos(); }
+};
+
+template <>
+struct WireTopic<dofc_wire_GainRow> {
+  static constexpr const char* kName = kGainTopic;
+  static constexpr bool kFlat = false;  // three sequences
+  static const dds_topic_descriptor_t* descriptor() { return &dofc_wire_GainRow_desc; }
+  static Qos DefaultQos() { return GainQos(); }
+};
+
+template <>
+struct WireTopic<dofc_wire_NodeStatus> {
+  static constexpr const char* kName = kStatusTopic;
+  static constexpr bool kFlat = true;  // bounded strings are inline char arrays
+  static const dds_topic_descriptor_t* descriptor() { return &dofc_wire_NodeStatus_desc; }
+  static Qos DefaultQos() { return StatusQos(); }
+};
+
+template <>
+struct WireTopic<dofc_wire_PlantState> {
+  static constexpr const char* kName = kPlantStateTopic;
+  static constexpr bool kFlat = false;  // three sequences
+  static const dds_topic_descriptor_t* descriptor() { return &dofc_wire_PlantState_desc; }
+  static Qos DefaultQos() { return PlantStateQos(); }
+};
+
+/// True for wire types whose samples may be copied as plain structs (see WireTopic::kFlat).
+template <class T>
+concept FlatWireType = requires { WireTopic<T>::kFlat; } && WireTopic<T>::kFlat;
+
+}  // namespace dofc::transport
