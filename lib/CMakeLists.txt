@@ -1,6 +1,8 @@
 # One folder per module, each one target dofc::<module>; dependencies point one way:
-#   model <- modal <- design <- scenario
+#   model <- modal <- sim <- design <- scenario; transport depends on none of them
 add_subdirectory(model)
 add_subdirectory(modal)
+add_subdirectory(sim)
 add_subdirectory(design)
 add_subdirectory(scenario)
+add_subdirectory(transport)  # DDS: depends only on the idlc-generated wire types, fmt, ddsc

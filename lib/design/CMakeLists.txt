@@ -4,8 +4,9 @@ add_library(dofc_design
   design_report.cc
   designer.cc
   gain_synthesis.cc
-  location.cc)
+  location.cc
+  sampled_data.cc)
 add_library(dofc::design ALIAS dofc_design)
 target_include_directories(dofc_design PUBLIC ${PROJECT_SOURCE_DIR}/lib)
-target_link_libraries(dofc_design PUBLIC dofc::modal nlohmann_json::nlohmann_json)
+target_link_libraries(dofc_design PUBLIC dofc::sim nlohmann_json::nlohmann_json)
 dofc_target_defaults(dofc_design)

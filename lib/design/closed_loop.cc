@@ -6,31 +6,12 @@
 #include <algorithm>
 #include <cmath>
 
+#include "sim/plant_state_space.hpp"
+
 namespace dofc::design {
 
 Eigen::MatrixXd ModalDamping(const model::Structure& s, const modal::ModalBasis& basis) {
-  const Eigen::Index r = basis.count();
-  const auto& w = basis.omega_rad_s;
-  const auto& dm = s.damping_model;
-  switch (dm.kind) {
-    case model::DampingModel::Kind::kNone:
-      return Eigen::MatrixXd::Zero(r, r);
-    case model::DampingModel::Kind::kModal: {
-      Eigen::VectorXd d(r);
-      for (Eigen::Index j = 0; j < r; ++j) d(j) = 2.0 * dm.RatioOfMode(j) * w(j);
-      return d.asDiagonal();
-    }
-    case model::DampingModel::Kind::kRayleigh: {
-      const Eigen::VectorXd d =
-          (dm.alpha_per_s + dm.beta_s * w.array().square()).matrix();
-      return d.asDiagonal();
-    }
-    case model::DampingModel::Kind::kExplicit: {
-      Eigen::MatrixXd d = basis.phi.transpose() * (*s.damping * basis.phi);
-      return 0.5 * (d + d.transpose());
-    }
-  }
-  return Eigen::MatrixXd::Zero(r, r);
+  return sim::ModalDampingMatrix(s, basis);
 }
 
 ClosedLoop AnalyseClosedLoop(const model::Structure& structure, const modal::ModalBasis& basis,
@@ -39,71 +20,37 @@ ClosedLoop AnalyseClosedLoop(const model::Structure& structure, const modal::Mod
   const auto n = static_cast<Eigen::Index>(stations.size());
   Eigen::Index r = basis.count();
   const bool full = basis.complete && structure.dof() <= options.full_limit;
-  if (basis.complete && !full) r = std::min<Eigen::Index>(r, options.full_limit);
-  const modal::ModalBasis* b = &basis;
-  modal::ModalBasis trimmed;
-  if (r < basis.count()) {
-    trimmed = basis;
-    trimmed.phi = basis.phi.leftCols(r);
-    trimmed.omega_rad_s = basis.omega_rad_s.head(r);
-    trimmed.complete = false;
-    b = &trimmed;
-  }
-  const Eigen::MatrixXd theta = StationRows(*b, stations);  // n x r
-  const Eigen::MatrixXd mm =
-      Eigen::MatrixXd::Identity(r, r) + options.pair_mass_kg * theta.transpose() * theta;
-  const Eigen::MatrixXd dm = ModalDamping(structure, *b);
-  const Eigen::MatrixXd km = b->omega_rad_s.array().square().matrix().asDiagonal();
-  const Eigen::MatrixXd minv = mm.inverse();  // r x r, SPD
-
+  if (!full) r = std::min<Eigen::Index>(r, basis.complete ? options.full_limit : r);
   const bool lag = options.sensor_lag_beta_per_s > 0.0;
   const bool act = options.actuator.enabled();
-  const Eigen::Index nz = lag ? n : 0;
-  const Eigen::Index na = act ? 2 * n : 0;
-  const Eigen::Index dim = 2 * r + nz + na;
-  // State x = [q, q', z1 (lag), a, a' (actuator)], where a = u (plain) or a = epsilon =
-  // u + C1 z1 + C2 z2 (compensated, eq. 2.29).
-  Eigen::MatrixXd a = Eigen::MatrixXd::Zero(dim, dim);
-  const Eigen::Index iq = 0, iv = r, iz = 2 * r, ia = 2 * r + nz, iad = ia + n;
-  a.block(iq, iv, r, r).setIdentity();
-  // Plant: q'' = M^{-1} (-D q' - K q + Theta^T u).
-  a.block(iv, iq, r, r) = -minv * km;
-  a.block(iv, iv, r, r) = -minv * dm;
-  const Eigen::MatrixXd f = minv * theta.transpose();  // r x n, force input
-  // z1 as a function of the state: Theta q' (no lag) or the lag state.
-  // The control law's contribution -C1 z1 - C2 Theta q enters through u.
-  auto add_law = [&](Eigen::Index row, Eigen::Index rows, const Eigen::MatrixXd& g) {
-    // adds g * (-C1 z1 - C2 Theta q) into rows [row, row + rows)
-    a.block(row, iq, rows, r) += -g * gains.displacement * theta;
-    if (lag) {
-      a.block(row, iz, rows, n) += -g * gains.rate;
-    } else {
-      a.block(row, iv, rows, r) += -g * gains.rate * theta;
-    }
-  };
-  if (lag) {
-    const double beta = options.sensor_lag_beta_per_s;
-    a.block(iz, iv, n, r) = beta * theta;
-    a.block(iz, iz, n, n) = -beta * Eigen::MatrixXd::Identity(n, n);
+  const bool compensated = act && options.actuator.compensated;
+
+  sim::PlantOptions po;
+  po.pair_mass_kg = options.pair_mass_kg;
+  po.sensor_lag_beta_per_s = options.sensor_lag_beta_per_s;
+  if (act && !compensated) {
+    po.actuator_beta1_per_s = options.actuator.beta1_per_s;
+    po.actuator_beta2_per_s2 = options.actuator.beta2_per_s2;
   }
-  if (!act) {
-    add_law(iv, r, f);
-  } else {
-    const double b1 = options.actuator.beta1_per_s;
-    const double b2 = options.actuator.beta2_per_s2;
-    a.block(ia, iad, n, n).setIdentity();
-    a.block(iad, ia, n, n) = -b2 * Eigen::MatrixXd::Identity(n, n);
-    a.block(iad, iad, n, n) = -b1 * Eigen::MatrixXd::Identity(n, n);
-    if (options.actuator.compensated) {
-      // u = epsilon - C1 z1 - C2 Theta q; epsilon obeys its own homogeneous dynamics.
-      a.block(iv, ia, r, n) = f;
-      add_law(iv, r, f);
-    } else {
-      // Plant force is the actuator state u; its input is the DOFC command.
-      a.block(iv, ia, r, n) = f;
-      add_law(iad, n, b2 * Eigen::MatrixXd::Identity(n, n));
-    }
+  const sim::PlantStateSpace plant = sim::BuildPlant(structure, basis, stations, po, r);
+  // u_cmd = -C1 z1 - C2 z2 as a function of the plant state.
+  const Eigen::MatrixXd law = -(gains.rate * plant.c_rate + gains.displacement * plant.c_disp);
+  Eigen::MatrixXd a = plant.a + plant.b * law;
+  if (compensated) {
+    // Eq. 2.28-2.30: epsilon = u + C1 z1 + C2 z2 obeys eps'' + beta1 eps' + beta2 eps = 0 and
+    // adds to the ideal force: a block-triangular system, ideal poles plus the actuator's own.
+    const Eigen::Index dim = plant.dim();
+    Eigen::MatrixXd full_a = Eigen::MatrixXd::Zero(dim + 2 * n, dim + 2 * n);
+    full_a.topLeftCorner(dim, dim) = a;
+    full_a.block(0, dim, dim, n) = plant.b;  // epsilon enters like a force command
+    full_a.block(dim, dim + n, n, n).setIdentity();
+    full_a.block(dim + n, dim, n, n) =
+        -options.actuator.beta2_per_s2 * Eigen::MatrixXd::Identity(n, n);
+    full_a.block(dim + n, dim + n, n, n) =
+        -options.actuator.beta1_per_s * Eigen::MatrixXd::Identity(n, n);
+    a = full_a;
   }
+  const Eigen::Index dim = a.rows();
 
   Eigen::EigenSolver<Eigen::MatrixXd> eig(a, /*computeEigenvectors=*/false);
   ClosedLoop out;

@@ -1,0 +1,71 @@
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "sim/plant_state_space.hpp"
+
+namespace dofc::sim {
+
+/// Exact zero-order-hold discretisation of a linear plant at a fixed period:
+/// x_{k+1} = Ad x_k + Bd u_k with Ad = e^{A T}, Bd = int_0^T e^{A s} ds B (one matrix
+/// exponential of the augmented [[A, B], [0, 0]] T). A lockstep run with this plant equals the
+/// sampled-data model to rounding.
+class DiscretePlant {
+ public:
+  /// @param period_s sampling period T > 0 [s].
+  /// @param saturation_n |u_cmd| limit [N] applied before the hold; 0 = none.
+  DiscretePlant(PlantStateSpace plant, double period_s, double saturation_n = 0.0);
+
+  const PlantStateSpace& continuous() const { return plant_; }
+  const Eigen::MatrixXd& ad() const { return ad_; }
+  const Eigen::MatrixXd& bd() const { return bd_; }
+  double period_s() const { return period_s_; }
+  Eigen::Index pairs() const { return plant_.pairs; }
+  int64_t step() const { return step_; }
+  const Eigen::VectorXd& state() const { return x_; }
+
+  /// Sets the state (dim entries) and the step counter.
+  void Reset(const Eigen::VectorXd& x, int64_t step = 0);
+
+  /// Measurements at the current step (n each) [m/s], [m].
+  void Outputs(Eigen::VectorXd& rate, Eigen::VectorXd& displacement) const;
+
+  /// Advances one period holding `command` (n entries, saturated first). Returns how many
+  /// entries were clipped. Does not allocate.
+  int Step(const Eigen::VectorXd& command);
+
+  /// The force applied at the stations at the start of the last step (after saturation and
+  /// actuator dynamics), n entries.
+  const Eigen::VectorXd& last_force() const { return force_; }
+
+ private:
+  PlantStateSpace plant_;
+  double period_s_;
+  double saturation_n_;
+  Eigen::MatrixXd ad_, bd_;
+  Eigen::VectorXd x_, next_, held_, force_;
+  int64_t step_ = 0;
+};
+
+/// Initial plant state from modal displacements/velocities (missing entries 0), or the thesis'
+/// step response x_i(0) = omega_1^2 / omega_i^2 (eq. 2.65) when `thesis_step`.
+Eigen::VectorXd InitialModalState(const PlantStateSpace& plant, const Eigen::VectorXd& omega_rad_s,
+                                  const std::vector<double>& displacement,
+                                  const std::vector<double>& velocity, bool thesis_step);
+
+/// Offline run of the sampled-data DOFC loop u_k = -C1 z1_{k-d} - C2 z2_{k-d} (u = 0 before the
+/// first delayed sample): the reference a lockstep testbed run must reproduce.
+struct LoopRun {
+  Eigen::MatrixXd states;    ///< dim x (steps + 1).
+  Eigen::MatrixXd commands;  ///< n x steps.
+};
+LoopRun SimulateSampledLoop(DiscretePlant plant, const Eigen::MatrixXd& c1,
+                            const Eigen::MatrixXd& c2, Eigen::Index steps, int delay_steps = 0);
+
+/// One-step matrix of the sampled loop with a delay of `delay_steps` periods, on the state
+/// [x_k, c_{k-1}, ..., c_{k-d}] (dim + d n).
+Eigen::MatrixXd SampledLoopMatrix(const DiscretePlant& plant, const Eigen::MatrixXd& c1,
+                                  const Eigen::MatrixXd& c2, int delay_steps);
+
+}  // namespace dofc::sim

@@ -1,0 +1,55 @@
+#include "sim/pole_identification.hpp"
+
+#include <Eigen/Eigenvalues>
+#include <Eigen/QR>
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+namespace dofc::sim {
+
+std::vector<Pole> DiscreteToContinuousPoles(const Eigen::MatrixXd& f, double period_s) {
+  Eigen::EigenSolver<Eigen::MatrixXd> eig(f, /*computeEigenvectors=*/false);
+  std::vector<Pole> out;
+  for (Eigen::Index i = 0; i < f.rows(); ++i) {
+    const std::complex<double> z = eig.eigenvalues()(i);
+    if (z.imag() < 0.0) continue;
+    if (std::abs(z) == 0.0) continue;  // a pure delay state: no continuous counterpart
+    const std::complex<double> s = std::log(z) / period_s;
+    Pole p;
+    p.s = s;
+    p.frequency_rad_s = std::abs(s);
+    p.damping_ratio = p.frequency_rad_s > 0.0 ? -s.real() / p.frequency_rad_s : 0.0;
+    out.push_back(p);
+  }
+  std::sort(out.begin(), out.end(),
+            [](const Pole& a, const Pole& b) { return a.frequency_rad_s < b.frequency_rad_s; });
+  return out;
+}
+
+std::vector<Pole> IdentifyPoles(const Eigen::MatrixXd& states, double period_s, double floor) {
+  const double first = states.col(0).norm();
+  Eigen::Index k = states.cols();
+  while (k > states.rows() + 1 && states.col(k - 1).norm() < floor * first) --k;
+  const Eigen::MatrixXd x0 = states.leftCols(k - 1);
+  const Eigen::MatrixXd x1 = states.middleCols(1, k - 1);
+  // F = X1 X0^+ solved as X0^T F^T = X1^T.
+  const Eigen::MatrixXd ft = x0.transpose().colPivHouseholderQr().solve(x1.transpose());
+  return DiscreteToContinuousPoles(ft.transpose(), period_s);
+}
+
+Pole NearestPole(const std::vector<Pole>& candidates, const Pole& target) {
+  Pole best;
+  double dist = std::numeric_limits<double>::infinity();
+  const double scale = std::max(std::abs(target.s), 1e-300);
+  for (const auto& c : candidates) {
+    const double d = std::abs(c.s - target.s) / scale;
+    if (d < dist) {
+      dist = d;
+      best = c;
+    }
+  }
+  return best;
+}
+
+}  // namespace dofc::sim

@@ -1,0 +1,31 @@
+#pragma once
+
+#include <complex>
+#include <vector>
+
+#include <Eigen/Core>
+
+namespace dofc::sim {
+
+/// A continuous-time pole s with its damping ratio -Re s / |s| and natural frequency |s|.
+struct Pole {
+  std::complex<double> s;
+  double damping_ratio = 0.0;
+  double frequency_rad_s = 0.0;
+};
+
+/// Continuous poles s = ln(z) / T of the discrete eigenvalues of `f`, oscillatory ones (Im > 0)
+/// and real ones, ascending by frequency.
+std::vector<Pole> DiscreteToContinuousPoles(const Eigen::MatrixXd& f, double period_s);
+
+/// Identifies the poles of a free (unforced) sampled response: the least-squares one-step map
+/// X_{1..K} = F X_{0..K-1} of the recorded states (columns), then DiscreteToContinuousPoles(F).
+/// Columns after the response has decayed below `floor` times its initial norm are ignored.
+/// Preconditions: states has at least rows + 1 columns.
+std::vector<Pole> IdentifyPoles(const Eigen::MatrixXd& states, double period_s,
+                                double floor = 1e-9);
+
+/// The pole of `candidates` closest to `target` (relative distance |s - t| / |t|).
+Pole NearestPole(const std::vector<Pole>& candidates, const Pole& target);
+
+}  // namespace dofc::sim
