@@ -1,3 +1,4 @@
 # One folder per node; the `dofc` binary dispatches subcommands to them.
 add_subdirectory(design)
+add_subdirectory(testbed)
 add_subdirectory(dofc)

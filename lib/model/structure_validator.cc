@@ -64,15 +64,22 @@ void CheckDefinite(const Named& a, const std::string& source, bool strict,
   const Eigen::Index n = a.matrix.rows();
   const double tol = options.definiteness_tolerance * MaxAbsDiagonal(a.matrix);
   const char* want = strict ? "positive definite" : "positive semidefinite";
-  const char* hint = strict ? "every mass must be positive" : "check signs and units of the export";
   // A negative (or, for PD, non-positive) diagonal entry is decisive and easy to locate.
   for (Eigen::Index i = 0; i < n; ++i) {
     const double d = a.matrix.coeff(i, i);
     if (strict ? d <= 0.0 : d < -tol) {
-      throw InputError(fmt::format("Structure '{}': {} is not {}: diagonal entry {}({},{}) = {}; {}",
-                                   source, a.name, want, a.name, i + 1, i + 1, d, hint));
+      throw InputError(fmt::format(
+          "Structure '{}': {} is not {}: diagonal entry {}({},{}) = {}; {}", source, a.name, want,
+          a.name, i + 1, i + 1, d,
+          strict ? "every DOF needs a positive mass (a massless DOF must be condensed out)"
+                 : "check signs and units of the export"));
     }
   }
+  // Every diagonal entry is fine, so the coupling terms are at fault.
+  const char* hint = strict ? "the diagonal masses are positive, so the off-diagonal (consistent "
+                              "mass) terms are too large; check the element mass matrices and "
+                              "the export"
+                            : "check signs and units of the export";
   if (n <= kExactEigenLimit) {
     const Eigen::MatrixXd dense(a.matrix);
     Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(dense, Eigen::EigenvaluesOnly);
@@ -118,8 +125,10 @@ void ValidateStructure(const Structure& s, const ValidationOptions& options) {
                                    name, a.rows(), a.cols()));
     }
     if (a.rows() != n) {
-      throw InputError(fmt::format("Structure '{}': dimension mismatch: {} is {}x{} but M is {}x{}",
-                                   source, name, a.rows(), a.cols(), n, n));
+      throw InputError(fmt::format(
+          "Structure '{}': dimension mismatch: {} is {}x{} but M is {}x{}; M, K and D must have "
+          "one row and column per DOF of the same model",
+          source, name, a.rows(), a.cols(), n, n));
     }
   };
   check_shape("M", s.mass);

@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 #include <fmt/ranges.h>
 #include <google/protobuf/io/tokenizer.h>
+#include <google/protobuf/io/zero_copy_stream_impl_lite.h>
 #include <google/protobuf/text_format.h>
 
 #include <cerrno>
@@ -11,6 +12,10 @@
 #include <fstream>
 #include <set>
 #include <sstream>
+#include <string>
+#include <system_error>
+#include <utility>
+#include <vector>
 
 #include "model/chain.hpp"
 #include "model/input_error.hpp"
@@ -23,12 +28,67 @@ using model::InputError;
 
 struct LoadedScenario::Locations {
   TextFormat::ParseInfoTree tree;
+  std::string text;  // The parsed text, to find the entries of `field: [a, b, ...]` lists.
 };
 
 LoadedScenario::LoadedScenario() : locations_(std::make_unique<Locations>()) {}
 LoadedScenario::~LoadedScenario() = default;
 LoadedScenario::LoadedScenario(LoadedScenario&&) noexcept = default;
 LoadedScenario& LoadedScenario::operator=(LoadedScenario&&) noexcept = default;
+
+namespace {
+
+using ParseLocation = TextFormat::ParseLocation;
+
+class SilentErrors : public google::protobuf::io::ErrorCollector {
+ public:
+  void AddError(int, google::protobuf::io::ColumnNumber, const std::string&) override {}
+};
+
+bool Before(const google::protobuf::io::Tokenizer::Token& t, const ParseLocation& at) {
+  return t.line < at.line || (t.line == at.line && t.column < at.column);
+}
+
+// The 0-based line of every entry of a repeated scalar field, in order. ParseInfoTree records
+// one location per occurrence of the field (`stations: 2` or a whole list `stations: [2, 9]`),
+// so each occurrence starting at `occurrences[k]` is re-tokenized here: a list gives the line
+// of each of its values, a single `field: value` the field's line.
+std::vector<int> EntryLines(const std::string& text,
+                            const std::vector<ParseLocation>& occurrences) {
+  using google::protobuf::io::Tokenizer;
+  std::vector<int> lines;
+  google::protobuf::io::ArrayInputStream input(text.data(), static_cast<int>(text.size()));
+  SilentErrors errors;
+  Tokenizer tok(&input, &errors);
+  tok.set_allow_f_after_float(true);  // As TextFormat::Parser tokenizes.
+  tok.set_comment_style(Tokenizer::SH_COMMENT_STYLE);
+  tok.set_require_space_after_number(false);
+  tok.Next();
+  auto is = [&tok](const char* symbol) {
+    return tok.current().type == Tokenizer::TYPE_SYMBOL && tok.current().text == symbol;
+  };
+  for (const ParseLocation& at : occurrences) {
+    while (tok.current().type != Tokenizer::TYPE_END && Before(tok.current(), at)) tok.Next();
+    if (tok.current().type == Tokenizer::TYPE_END) break;
+    const int field_line = tok.current().line;
+    tok.Next();  // The field name.
+    if (is(":")) tok.Next();
+    if (!is("[")) {
+      lines.push_back(field_line);
+      continue;
+    }
+    tok.Next();
+    while (tok.current().type != Tokenizer::TYPE_END && !is("]")) {
+      lines.push_back(tok.current().line);
+      if (is("-")) tok.Next();  // A negative number is two tokens.
+      tok.Next();
+      if (is(",")) tok.Next();
+    }
+  }
+  return lines;
+}
+
+}  // namespace
 
 std::string LoadedScenario::Where(const std::string& dotted, int index) const {
   const google::protobuf::Descriptor* desc = Scenario::descriptor();
@@ -42,6 +102,20 @@ std::string LoadedScenario::Where(const std::string& dotted, int index) const {
     const google::protobuf::FieldDescriptor* field = desc->FindFieldByName(names[i]);
     if (field == nullptr) break;
     const bool last = i + 1 == names.size();
+    if (last && field->is_repeated() && index >= 0 &&
+        field->cpp_type() != google::protobuf::FieldDescriptor::CPPTYPE_MESSAGE) {
+      std::vector<ParseLocation> occurrences;
+      for (int k = 0; tree->GetLocation(field, k).line >= 0; ++k) {
+        occurrences.push_back(tree->GetLocation(field, k));
+      }
+      const std::vector<int> lines = EntryLines(locations_->text, occurrences);
+      if (static_cast<size_t>(index) < lines.size()) {
+        line = lines[static_cast<size_t>(index)];
+      } else if (!occurrences.empty()) {
+        line = occurrences.front().line;
+      }
+      break;
+    }
     const int at = field->is_repeated() ? (last && index >= 0 ? index : 0) : -1;
     const auto loc = tree->GetLocation(field, at);
     if (loc.line >= 0) {
@@ -128,6 +202,23 @@ model::Structure BuildStructure(const LoadedScenario& s) {
               "FREE_FREE",
               s.Where("structure.chain")));
       }
+      // The counts are checked here, not only in MakeChain, so the message points at the list.
+      const Eigen::Index n = c.dof() > 0 ? Eigen::Index{c.dof()}
+                                         : (c.masses_size() > 1 ? c.masses_size() : 0);
+      if (n > 0 && c.masses_size() > 1 && c.masses_size() != n) {
+        throw InputError(fmt::format(
+            "{}: structure.chain.masses: got {} masses, expected {} (dof {}); give one mass per "
+            "DOF, or a single value for all",
+            s.Where("structure.chain.masses"), c.masses_size(), n, n));
+      }
+      const Eigen::Index springs = n > 0 ? model::SpringCount(n, spec.boundary) : 0;
+      if (springs > 0 && c.springs_size() > 1 && c.springs_size() != springs) {
+        throw InputError(fmt::format(
+            "{}: structure.chain.springs: got {} springs, expected {} for {} masses {}; give one "
+            "spring per link from the first end, or a single value for all",
+            s.Where("structure.chain.springs"), c.springs_size(), springs, n,
+            model::BoundaryName(spec.boundary)));
+      }
       try {
         out = model::MakeChain(spec);
       } catch (const InputError& e) {
@@ -142,22 +233,46 @@ model::Structure BuildStructure(const LoadedScenario& s) {
             "{}: structure.matrix_market needs both mass and stiffness file names",
             s.Where("structure.matrix_market")));
       }
-      out.mass = model::ReadMatrixMarket(Resolve(s, mm.mass()));
-      out.stiffness = model::ReadMatrixMarket(Resolve(s, mm.stiffness()));
-      if (!mm.damping().empty()) out.damping = model::ReadMatrixMarket(Resolve(s, mm.damping()));
+      // Errors name the scenario entry as well as the file: "s.pbtxt:3: ...mass: M.mtx:7: ...".
+      auto read = [&s](const std::string& file, const std::string& field) {
+        const std::string where = s.Where("structure.matrix_market." + field);
+        const std::string path = Resolve(s, file);
+        std::error_code error;
+        if (!std::filesystem::exists(path, error)) {
+          throw InputError(fmt::format(
+              "{}: structure.matrix_market.{}: file '{}' does not exist (relative paths are "
+              "resolved against the scenario's directory '{}'); fix the path or write the file",
+              where, field, path, s.directory()));
+        }
+        try {
+          return model::ReadMatrixMarket(path);
+        } catch (const InputError& e) {
+          throw InputError(
+              fmt::format("{}: structure.matrix_market.{}: {}", where, field, e.what()));
+        }
+      };
+      out.mass = read(mm.mass(), "mass");
+      out.stiffness = read(mm.stiffness(), "stiffness");
+      if (!mm.damping().empty()) out.damping = read(mm.damping(), "damping");
       out.source = fmt::format("{} (M {}, K {}{})", s.path(), mm.mass(), mm.stiffness(),
                                mm.damping().empty() ? "" : ", D " + mm.damping());
       break;
     }
     case Structure::kMatrices: {
       const DenseMatrices& d = st.matrices();
-      const std::string where = s.Where("structure.matrices");
       if (d.dof() == 0) {
-        throw InputError(fmt::format("{}: structure.matrices.dof is missing or 0", where));
+        throw InputError(fmt::format(
+            "{}: structure.matrices.dof is missing or 0; give the number of DOF (the matrices are "
+            "dof x dof, row-major)",
+            s.Where("structure.matrices")));
       }
-      out.mass = DenseToSparse(d.mass(), d.dof(), where, "mass");
-      out.stiffness = DenseToSparse(d.stiffness(), d.dof(), where, "stiffness");
-      if (d.damping_size() > 0) out.damping = DenseToSparse(d.damping(), d.dof(), where, "damping");
+      out.mass = DenseToSparse(d.mass(), d.dof(), s.Where("structure.matrices.mass"), "mass");
+      out.stiffness = DenseToSparse(d.stiffness(), d.dof(),
+                                    s.Where("structure.matrices.stiffness"), "stiffness");
+      if (d.damping_size() > 0) {
+        out.damping =
+            DenseToSparse(d.damping(), d.dof(), s.Where("structure.matrices.damping"), "damping");
+      }
       out.source = fmt::format("{} (inline matrices)", s.path());
       break;
     }
@@ -167,14 +282,25 @@ model::Structure BuildStructure(const LoadedScenario& s) {
   out.name = sc.name().empty() ? out.name : sc.name();
   if (out.source.empty()) out.source = s.path();
 
-  // Damping: at most one model.
-  const int models = (st.has_modal_damping() ? 1 : 0) + (st.modal_damping_ratios_size() > 0) +
-                     (st.has_rayleigh() ? 1 : 0) + (out.damping ? 1 : 0);
-  if (models > 1) {
+  // Damping: at most one model. The message lists every one given and points at the second.
+  std::vector<std::pair<std::string, std::string>> models;  // Field, where.
+  auto given = [&](bool has, const std::string& field) {
+    if (has) models.emplace_back(field, s.Where("structure." + field));
+  };
+  given(st.has_modal_damping(), "modal_damping");
+  given(st.modal_damping_ratios_size() > 0, "modal_damping_ratios");
+  given(st.has_rayleigh(), "rayleigh");
+  given(out.damping.has_value(),
+        st.has_matrix_market() ? "matrix_market.damping" : "matrices.damping");
+  if (models.size() > 1) {
+    std::vector<std::string> listed;
+    for (const auto& [field, where] : models) {
+      listed.push_back(fmt::format("{} ({})", field, where));
+    }
     throw InputError(fmt::format(
-        "{}: structure: more than one damping model (modal_damping, modal_damping_ratios, "
-        "rayleigh, explicit D); keep one",
-        s.Where("structure")));
+        "{}: structure: more than one damping model: {}; keep one of modal_damping, "
+        "modal_damping_ratios, rayleigh or an explicit damping matrix",
+        models[1].second, fmt::join(listed, ", ")));
   }
   auto& dm = out.damping_model;
   if (st.has_modal_damping()) {
@@ -204,6 +330,7 @@ LoadedScenario ParseScenario(const std::string& text, const std::string& name,
   Collector errors(name);
   parser.RecordErrorsTo(&errors);
   parser.WriteLocationsTo(&out.locations_->tree);
+  out.locations_->text = text;
   if (!parser.ParseFromString(text, &out.proto_)) {
     throw InputError(fmt::format("{} (scenario syntax; schema idl/scenario.proto)", errors.first()));
   }
@@ -254,8 +381,9 @@ design::DesignProblem ToDesignProblem(const LoadedScenario& s, bool require_targ
         s.path()));
   }
   if (p.place > big_n) {
-    throw InputError(fmt::format("{}: pairs.place = {} but the structure has {} DOF",
-                                 s.Where("pairs.place"), p.place, big_n));
+    throw InputError(fmt::format(
+        "{}: pairs.place = {} but the structure has {} DOF; place at most {} pairs",
+        s.Where("pairs.place"), p.place, big_n, big_n));
   }
   p.criterion = pairs.criterion() == CONDITIONING ? design::Criterion::kConditioning
                                                    : design::Criterion::kThesis;

@@ -4,10 +4,14 @@
 #include <fmt/ranges.h>
 
 #include <algorithm>
+#include <cmath>
 #include <filesystem>
 #include <iostream>
 #include <memory>
 #include <numeric>
+#include <string>
+#include <system_error>
+#include <vector>
 
 #include "design/design_report.hpp"
 #include "model/chain.hpp"
@@ -107,6 +111,79 @@ model::ChainSpec::Boundary ParseBoundary(const std::string& b) {
   return model::ChainSpec::Boundary::kFixedFixed;
 }
 
+// The chain the --chain flags describe; errors name the flags.
+model::Structure ChainFromFlags(const StructureFlags& f) {
+  model::ChainSpec spec;
+  spec.dof = f.chain_dof;
+  spec.masses = f.chain_masses;
+  spec.springs = f.chain_springs;
+  spec.boundary = ParseBoundary(f.boundary);
+  try {
+    return model::MakeChain(spec);
+  } catch (const InputError& e) {
+    throw InputError(fmt::format("Command line (--chain {} --boundary {}, --chain-masses, "
+                                 "--chain-springs): {}",
+                                 f.chain_dof, f.boundary, e.what()));
+  }
+}
+
+// Pairs and design targets may come from the scenario or from flags; when they disagree in
+// count, say where each came from (ValidateProblem only knows the numbers).
+void CheckTargetCounts(const design::DesignProblem& p, const StructureFlags& f,
+                       const DesignFlags& d) {
+  const auto n = static_cast<size_t>(p.stations.empty() ? p.place : p.stations.size());
+  if (n == 0) return;  // ValidateProblem explains.
+  const std::string pairs_from =
+      !f.stations.empty() ? fmt::format("--stations {}", fmt::join(f.stations, ","))
+      : f.place > 0       ? fmt::format("--place {}", f.place)
+                          : fmt::format("pairs in {}", f.scenario);
+  const bool targets_from_flags = !d.added_damping.empty() || !d.rate_diag.empty();
+  auto check = [&](const std::vector<double>& v, const char* flag, const char* field,
+                   bool from_flags) {
+    if (v.empty() || v.size() == n) return;
+    const std::string from =
+        from_flags ? std::string(flag) : fmt::format("design.{} in {}", field, f.scenario);
+    throw InputError(fmt::format(
+        "Command line: {} has {} values but there are {} S/A pairs ({}); give one value per pair",
+        from, v.size(), n, pairs_from));
+  };
+  check(p.added_damping, "--added-damping", "added_damping", targets_from_flags);
+  check(p.rate_diag, "--rate-diag", "rate_diag", targets_from_flags);
+  check(p.displacement_diag, "--displacement-diag", "displacement_diag",
+        !d.displacement_diag.empty());
+}
+
+// One line naming the Theorem 2.1 hypotheses that fail and what to do, for stderr.
+std::string NotCertifiedReason(const design::DesignResult& r) {
+  std::vector<std::string> failed;
+  for (const auto& cond : r.certificate.conditions) {
+    if (!cond.holds) {
+      failed.push_back(std::isfinite(cond.value)
+                           ? fmt::format("{} fails: {} (value {:.6g})", cond.name,
+                                         cond.decided_by, cond.value)
+                           : fmt::format("{} fails: {}", cond.name, cond.decided_by));
+    }
+  }
+  const std::string what = failed.empty() ? r.certificate.basis
+                                          : fmt::format("{}", fmt::join(failed, "; "));
+  // With every mode in the model the closed-loop eigenvalues were the last word; otherwise
+  // solving densely lets them decide when only D + B1 > 0 fails.
+  std::string reason =
+      r.basis.complete
+          ? fmt::format("dofc: not certified: the stability certificate does not hold: {}; the "
+                        "full closed loop has max Re(lambda) = {:.3g}; add structural damping "
+                        "(--modal-damping, --rayleigh) or move or add S/A pairs so that every "
+                        "mode is damped",
+                        what, r.closed_loop.max_real_part)
+          : fmt::format("dofc: not certified: the stability certificate does not hold: {}; add "
+                        "structural damping (--modal-damping, --rayleigh), or drop --sparse "
+                        "(N <= 2000) so that all modes are computed and the closed-loop "
+                        "eigenvalues decide",
+                        what);
+  std::replace(reason.begin(), reason.end(), '\n', ' ');
+  return reason;
+}
+
 // The design problem from a scenario and/or flags (flags win).
 design::DesignProblem BuildProblem(const StructureFlags& f, const DesignFlags* d) {
   design::DesignProblem p;
@@ -114,19 +191,24 @@ design::DesignProblem BuildProblem(const StructureFlags& f, const DesignFlags* d
   const bool has_chain = f.chain_dof > 0;
   if (!f.scenario.empty()) {
     if (has_files || has_chain) {
-      throw InputError("dofc: give a scenario or --mass/--stiffness/--chain, not both");
+      throw InputError(
+          "Command line: give a scenario or --mass/--stiffness/--chain, not both; the scenario "
+          "already describes the structure");
     }
     const scenario::LoadedScenario s = scenario::LoadScenario(f.scenario);
     p = scenario::ToDesignProblem(s, /*require_targets=*/d != nullptr);
   } else {
     if (has_files == has_chain) {
       throw InputError(
-          "dofc: no structure: give a scenario file, --mass M.mtx --stiffness K.mtx, or --chain N "
-          "--boundary FIXED_FIXED");
+          "Command line: no structure, or more than one: give a scenario file, --mass M.mtx "
+          "--stiffness K.mtx, or --chain N --boundary FIXED_FIXED");
     }
     if (has_files) {
       if (f.mass.empty() || f.stiffness.empty()) {
-        throw InputError("dofc: --mass and --stiffness go together");
+        throw InputError(fmt::format(
+            "Command line: --mass and --stiffness go together, got only {}; give both Matrix "
+            "Market files",
+            f.mass.empty() ? "--stiffness" : "--mass"));
       }
       p.structure.mass = model::ReadMatrixMarket(f.mass);
       p.structure.stiffness = model::ReadMatrixMarket(f.stiffness);
@@ -138,22 +220,22 @@ design::DesignProblem BuildProblem(const StructureFlags& f, const DesignFlags* d
       p.structure.source = fmt::format("--mass {} --stiffness {}{}", f.mass, f.stiffness,
                                        f.damping.empty() ? "" : " --damping " + f.damping);
     } else {
-      if (f.boundary.empty()) throw InputError("dofc: --chain needs --boundary");
-      model::ChainSpec spec;
-      spec.dof = f.chain_dof;
-      spec.masses = f.chain_masses;
-      spec.springs = f.chain_springs;
-      spec.boundary = ParseBoundary(f.boundary);
-      p.structure = model::MakeChain(spec);
+      if (f.boundary.empty()) {
+        throw InputError(
+            "Command line: --chain needs --boundary FIXED_FIXED, FIXED_FREE or FREE_FREE");
+      }
+      p.structure = ChainFromFlags(f);
     }
   }
   auto& dm = p.structure.damping_model;
   if (!f.modal_damping.empty() || !f.rayleigh.empty()) {
     if (!f.modal_damping.empty() && !f.rayleigh.empty()) {
-      throw InputError("dofc: --modal-damping and --rayleigh exclude each other");
+      throw InputError("Command line: --modal-damping and --rayleigh exclude each other; keep one");
     }
     if (p.structure.damping) {
-      throw InputError("dofc: --damping D.mtx excludes --modal-damping and --rayleigh");
+      throw InputError(
+          "Command line: an explicit damping matrix (--damping D.mtx or one in the scenario) "
+          "excludes --modal-damping and --rayleigh; keep one damping model");
     }
     if (!f.modal_damping.empty()) {
       dm = model::DampingModel{};
@@ -170,6 +252,12 @@ design::DesignProblem BuildProblem(const StructureFlags& f, const DesignFlags* d
     p.stations = f.stations;
     p.place = f.place;
     p.stations_origin = "--stations";
+  }
+  if (f.place > p.structure.dof()) {
+    throw InputError(fmt::format(
+        "Command line: --place {} asks for more S/A pairs than the {} DOF of '{}'; place at most "
+        "{}",
+        f.place, p.structure.dof(), p.structure.source, p.structure.dof()));
   }
   if (f.criterion == "conditioning") p.criterion = design::Criterion::kConditioning;
   if (f.residual_modes >= 0) p.residual_modes = f.residual_modes;
@@ -188,6 +276,7 @@ design::DesignProblem BuildProblem(const StructureFlags& f, const DesignFlags* d
     }
     if (d->compensated) p.closed_loop.actuator.compensated = true;
     if (d->max_condition > 0.0) p.max_condition = d->max_condition;
+    CheckTargetCounts(p, f, *d);
   }
   return p;
 }
@@ -201,7 +290,7 @@ int RunDesignCommand(const StructureFlags& f, const DesignFlags& d) {
     std::cout << design::DesignToText(p, r);
   }
   if (!r.certificate.stable) {
-    std::cerr << "dofc design: the stability certificate does not hold (see the report)\n";
+    std::cerr << NotCertifiedReason(r) << '\n';
     return kExitNotCertified;
   }
   return kExitOk;
@@ -210,7 +299,10 @@ int RunDesignCommand(const StructureFlags& f, const DesignFlags& d) {
 int RunPlaceCommand(const StructureFlags& f, Eigen::Index top) {
   // Placement needs no design targets; unit Lambda* entries make the gain sizes comparable.
   design::DesignProblem p = BuildProblem(f, nullptr);
-  if (p.place == 0 && p.stations.empty()) throw InputError("dofc place: give --place N");
+  if (p.place == 0 && p.stations.empty()) {
+    throw InputError(
+        "place: how many S/A pairs? give --place N (or --stations to score a given set)");
+  }
   const Eigen::Index pairs = p.place > 0 ? p.place : static_cast<Eigen::Index>(p.stations.size());
   p.rate_diag.assign(static_cast<size_t>(pairs), 1.0);
   p.added_damping.clear();
@@ -281,20 +373,22 @@ int RunPlaceCommand(const StructureFlags& f, Eigen::Index top) {
 
 int RunModelChain(const StructureFlags& f, const std::string& out_dir) {
   if (f.boundary.empty() || f.chain_dof <= 0) {
-    throw InputError("dofc model chain: give --chain N and --boundary");
+    throw InputError("model chain: give --chain N (>= 1) and --boundary");
   }
-  model::ChainSpec spec;
-  spec.dof = f.chain_dof;
-  spec.masses = f.chain_masses;
-  spec.springs = f.chain_springs;
-  spec.boundary = ParseBoundary(f.boundary);
-  const model::Structure s = model::MakeChain(spec);
-  std::filesystem::create_directories(out_dir);
+  const model::Structure s = ChainFromFlags(f);
   const auto dir = std::filesystem::path(out_dir);
+  std::error_code error;
+  std::filesystem::create_directories(dir, error);
+  if (error || !std::filesystem::is_directory(dir)) {
+    throw InputError(fmt::format(
+        "model chain: --out '{}' is not a directory and cannot be created ({}); give a "
+        "directory (created if missing)",
+        out_dir, error ? error.message() : "a file of that name exists"));
+  }
   model::WriteMatrixMarket((dir / "M.mtx").string(), s.mass, true);
   model::WriteMatrixMarket((dir / "K.mtx").string(), s.stiffness, true);
   std::cout << fmt::format("wrote {} and {} ({} DOF, {})\n", (dir / "M.mtx").string(),
-                           (dir / "K.mtx").string(), s.dof(), model::BoundaryName(spec.boundary));
+                           (dir / "K.mtx").string(), s.dof(), f.boundary);
   return kExitOk;
 }
 

@@ -1,10 +1,14 @@
 // dofc: direct output feedback control of flexible structures, one binary with subcommands.
 #include <CLI/CLI.hpp>
+#include <algorithm>
 #include <exception>
 #include <functional>
 #include <iostream>
+#include <string>
+#include <vector>
 
 #include "design/design_command.hpp"
+#include "testbed/testbed_commands.hpp"
 #include "model/input_error.hpp"
 
 int main(int argc, char** argv) {
@@ -14,10 +18,28 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   std::function<int()> run;
   dofc::nodes::AddDesignCommands(app, run);
+  dofc::nodes::AddTestbedCommands(app, run);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
-    return app.exit(e) == 0 ? 0 : dofc::nodes::kExitBadInput;
+    if (e.get_exit_code() == 0) return app.exit(e);  // --help prints the usage and succeeds.
+    // Usage errors follow the same contract as every other bad input: one line on stderr.
+    std::string usage = "dofc";
+    for (const CLI::App* a = &app; !a->get_subcommands().empty();) {
+      a = a->get_subcommands().front();
+      usage += " " + a->get_name();
+    }
+    std::string message = e.what();
+    // "A subcommand is required" alone hides a mistyped subcommand or flag: name what was left.
+    const std::vector<std::string> left = app.remaining(/*recurse=*/true);
+    if (!left.empty() && message.find(left.front()) == std::string::npos) {
+      message += " (not understood:";
+      for (const std::string& arg : left) message += " " + arg;
+      message += ")";
+    }
+    std::replace(message.begin(), message.end(), '\n', ' ');
+    std::cerr << "dofc: error: " << message << "; see '" << usage << " --help'\n";
+    return dofc::nodes::kExitBadInput;
   }
   try {
     return run ? run() : dofc::nodes::kExitBadInput;

@@ -1,0 +1,14 @@
+add_library(dofc_testbed
+  coordinator_node.cc
+  launcher.cc
+  node_common.cc
+  plant_node.cc
+  process_group.cc
+  run_model.cc
+  sa_node.cc
+  testbed_commands.cc)
+add_library(dofc::testbed ALIAS dofc_testbed)
+target_include_directories(dofc_testbed PUBLIC ${PROJECT_SOURCE_DIR}/nodes)
+target_link_libraries(dofc_testbed PUBLIC dofc::scenario dofc::transport dofc::design_command
+                      CLI11::CLI11)
+dofc_target_defaults(dofc_testbed)

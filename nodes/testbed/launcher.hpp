@@ -1,0 +1,28 @@
+#pragma once
+
+#include <string>
+
+namespace dofc::nodes {
+
+struct LauncherOptions {
+  std::string scenario;    ///< Empty: the embedded thesis Example 2.1.
+  std::string out_dir;     ///< Empty: ./testbed-<time>.
+  std::string mode;        ///< "lockstep" | "realtime" | "" (scenario's).
+  double rate_hz = 0.0;
+  double duration_s = 0.0;
+  double watchdog_s = 0.5;
+  std::string self;        ///< Path of the dofc binary to start the nodes with.
+};
+
+/// `dofc testbed run`: validates the scenario (refusing before any process starts), starts the
+/// coordinator, one `sa` per station and the plant as separate processes in one process group
+/// on a domain and partition of their own, waits for the plant, stops everything, and writes
+/// report.json (modes predicted vs measured, energy, loop latency, nodes) into out_dir.
+int RunTestbed(const LauncherOptions& options);
+
+/// `dofc simulate`: the same sampled-data loop offline, in one process; writes the
+/// trajectory.csv a lockstep run must reproduce.
+int RunSimulate(const std::string& scenario, const std::string& out, double rate_hz,
+                double duration_s);
+
+}  // namespace dofc::nodes

@@ -1,0 +1,91 @@
+#include "testbed/node_common.hpp"
+
+#include <fmt/format.h>
+#include <signal.h>
+#include <unistd.h>
+
+#include <ctime>
+#include <stdexcept>
+
+namespace dofc::nodes {
+
+transport::TransportOptions JoinOptions::transport() const {
+  transport::TransportOptions t;
+  t.domain_id = domain_id;
+  t.partition = partition;
+  t.loopback = !all_interfaces;
+  return t;
+}
+
+void AddJoinOptions(CLI::App* app, JoinOptions& o) {
+  app->add_option("--domain", o.domain_id, "DDS domain id of the run (0..232)")->required();
+  app->add_option("--partition", o.partition, "DDS partition of the run");
+  app->add_flag("--all-interfaces", o.all_interfaces,
+                "Use Cyclone's default interfaces (or CYCLONEDDS_URI) instead of loopback");
+}
+
+std::atomic<bool>& StopRequested() {
+  static std::atomic<bool> flag{false};
+  return flag;
+}
+
+namespace {
+void OnSignal(int) { StopRequested().store(true); }
+}  // namespace
+
+void InstallStopHandlers() {
+  struct sigaction sa {};
+  sa.sa_handler = OnSignal;
+  sigemptyset(&sa.sa_mask);
+  sigaction(SIGINT, &sa, nullptr);
+  sigaction(SIGTERM, &sa, nullptr);
+}
+
+int64_t NowRealtimeNs() {
+  timespec ts{};
+  clock_gettime(CLOCK_REALTIME, &ts);
+  return static_cast<int64_t>(ts.tv_sec) * 1000000000 + ts.tv_nsec;
+}
+
+DataWait::DataWait(dds_entity_t participant) {
+  waitset_ = dds_create_waitset(participant);
+  if (waitset_ < 0) {
+    throw std::runtime_error(
+        fmt::format("dds_create_waitset: {}", dds_strretcode(waitset_)));
+  }
+}
+
+DataWait::~DataWait() { dds_delete(waitset_); }
+
+void DataWait::Attach(dds_entity_t reader) {
+  const dds_entity_t cond = dds_create_readcondition(reader, DDS_ANY_STATE);
+  if (cond < 0) {
+    throw std::runtime_error(fmt::format("dds_create_readcondition: {}", dds_strretcode(cond)));
+  }
+  const dds_return_t rc = dds_waitset_attach(waitset_, cond, reader);
+  if (rc < 0) throw std::runtime_error(fmt::format("dds_waitset_attach: {}", dds_strretcode(rc)));
+}
+
+bool DataWait::Wait(std::chrono::nanoseconds timeout) {
+  const dds_return_t rc =
+      dds_waitset_wait(waitset_, nullptr, 0, static_cast<dds_duration_t>(timeout.count()));
+  return rc > 0;
+}
+
+StatusPublisher::StatusPublisher(transport::Participant& p, std::string name)
+    : writer_(p), name_(std::move(name)) {}
+
+void StatusPublisher::Publish(dofc_wire_NodeState state, int64_t step, uint32_t epoch,
+                              const std::string& detail) {
+  dofc_wire_NodeStatus s{};
+  CopyBounded(s.name, name_);
+  s.pid = static_cast<int32_t>(::getpid());
+  s.state = state;
+  s.step = step;
+  s.epoch = epoch;
+  s.source_time_ns = NowRealtimeNs();
+  CopyBounded(s.detail, detail);
+  writer_.Write(s);
+}
+
+}  // namespace dofc::nodes

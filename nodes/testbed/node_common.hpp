@@ -1,0 +1,66 @@
+#pragma once
+
+#include <CLI/CLI.hpp>
+#include <atomic>
+#include <chrono>
+#include <cstdint>
+#include <string>
+
+#include "dofc.h"
+#include "transport/endpoint.hpp"
+#include "transport/participant.hpp"
+
+namespace dofc::nodes {
+
+/// Where a node joins the run: domain and partition (unique per run), loopback by default.
+struct JoinOptions {
+  uint32_t domain_id = 0;
+  std::string partition;
+  bool all_interfaces = false;  ///< Not loopback: Cyclone defaults / CYCLONEDDS_URI.
+  transport::TransportOptions transport() const;
+};
+void AddJoinOptions(CLI::App* app, JoinOptions& o);
+
+/// Set by SIGINT/SIGTERM; loops poll it.
+std::atomic<bool>& StopRequested();
+void InstallStopHandlers();
+
+int64_t NowRealtimeNs();
+
+/// Blocks until `reader` has data or `timeout` passes (a DDS waitset on a read condition).
+class DataWait {
+ public:
+  explicit DataWait(dds_entity_t participant);
+  ~DataWait();
+  DataWait(const DataWait&) = delete;
+  DataWait& operator=(const DataWait&) = delete;
+  void Attach(dds_entity_t reader);
+  /// Returns true when some attached reader has data.
+  bool Wait(std::chrono::nanoseconds timeout);
+
+ private:
+  dds_entity_t waitset_ = 0;
+};
+
+/// Publishes this node's NodeStatus.
+class StatusPublisher {
+ public:
+  StatusPublisher(transport::Participant& p, std::string name);
+  void Publish(dofc_wire_NodeState state, int64_t step, uint32_t epoch, const std::string& detail);
+  /// Waits until every matched reader acknowledged what was published, or `timeout`.
+  void Flush(std::chrono::nanoseconds timeout) { writer_.WaitForAcks(timeout); }
+
+ private:
+  transport::Writer<dofc_wire_NodeStatus> writer_;
+  std::string name_;
+};
+
+/// Copies a string into a bounded IDL char array.
+template <size_t N>
+void CopyBounded(char (&dst)[N], const std::string& src) {
+  const size_t n = std::min(src.size(), N - 1);
+  src.copy(dst, n);
+  dst[n] = '\0';
+}
+
+}  // namespace dofc::nodes

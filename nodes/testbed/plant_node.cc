@@ -1,0 +1,284 @@
+#include "testbed/plant_node.hpp"
+
+#include <fmt/format.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <ctime>
+#include <fstream>
+#include <iostream>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <set>
+#include <thread>
+
+#include "testbed/run_model.hpp"
+#include "transport/topics.hpp"
+
+namespace dofc::nodes {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double Percentile(std::vector<double> v, double q) {
+  if (v.empty()) return 0.0;
+  std::sort(v.begin(), v.end());
+  const size_t i = std::min(v.size() - 1, static_cast<size_t>(q * static_cast<double>(v.size())));
+  return v[i];
+}
+
+// Sleeps until an absolute CLOCK_MONOTONIC time [ns].
+void SleepUntil(int64_t t_ns) {
+  timespec ts{};
+  ts.tv_sec = t_ns / 1000000000;
+  ts.tv_nsec = t_ns % 1000000000;
+  while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
+    if (StopRequested()) return;
+  }
+}
+
+int64_t MonotonicNs() {
+  timespec ts{};
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  return static_cast<int64_t>(ts.tv_sec) * 1000000000 + ts.tv_nsec;
+}
+
+}  // namespace
+
+int RunPlantNode(const PlantNodeOptions& o) {
+  InstallStopHandlers();
+  const RunModel model = LoadRunModel(o.scenario, o.mode, o.rate_hz, o.duration_s);
+  sim::DiscretePlant plant = model.MakePlant();
+  const auto& stations = model.design.stations;
+  const auto n = static_cast<Eigen::Index>(stations.size());
+  const Eigen::VectorXd& omega = model.design.basis.omega_rad_s;
+  const int64_t steps = model.steps();
+  const bool realtime = model.mode == ClockMode::kRealtime;
+  const double period_s = 1.0 / model.rate_hz;
+
+  transport::Participant participant(o.join.transport());
+  transport::Writer<dofc_wire_SensorSample> sensor(participant);
+  transport::Writer<dofc_wire_PlantState> state_writer(participant);
+  transport::Reader<dofc_wire_Command> commands(participant);
+  transport::Reader<dofc_wire_NodeStatus> status_reader(participant);
+  StatusPublisher status(participant, "plant");
+  DataWait wait(participant.handle());
+  wait.Attach(commands.handle());
+  wait.Attach(status_reader.handle());
+
+  // Start gate: every pair and the coordinator ready (they have their gains and matched us).
+  std::set<std::string> expected{"coordinator"};
+  for (int s : stations) expected.insert(fmt::format("sa-{}", s));
+  std::set<std::string> ready;
+  std::map<std::string, int> pids;
+  status.Publish(dofc_wire_NODE_STARTING, 0, 0, "waiting for pairs");
+  std::vector<dofc_wire_NodeStatus> st;
+  const auto start_deadline = Clock::now() + std::chrono::duration_cast<Clock::duration>(
+                                                  std::chrono::duration<double>(o.start_timeout_s));
+  while (ready.size() < expected.size()) {
+    if (StopRequested() || Clock::now() > start_deadline) {
+      std::string missing;
+      for (const auto& e : expected) {
+        if (!ready.count(e)) missing += " " + e;
+      }
+      std::cerr << "dofc plant: error: not ready after " << o.start_timeout_s << " s:" << missing
+                << '\n';
+      status.Publish(dofc_wire_NODE_FAILED, 0, 0, "start timeout");
+      return 1;
+    }
+    wait.Wait(std::chrono::milliseconds(50));
+    status_reader.Take(st, 64);
+    for (const auto& s : st) {
+      if (s.state == dofc_wire_NODE_READY && expected.count(s.name)) ready.insert(s.name);
+      if (s.state == dofc_wire_NODE_FAILED && expected.count(s.name)) {
+        std::cerr << "dofc plant: error: " << s.name << " failed: " << s.detail << '\n';
+        status.Publish(dofc_wire_NODE_FAILED, 0, 0, std::string(s.name) + " failed");
+        return 1;
+      }
+    }
+    if (!transport::WaitForMatched(sensor, static_cast<uint32_t>(n), Clock::now())) continue;
+  }
+  transport::WaitForMatched(commands, static_cast<uint32_t>(n), start_deadline);
+  status.Publish(dofc_wire_NODE_RUNNING, 0, 0, realtime ? "realtime" : "lockstep");
+  std::cerr << fmt::format("dofc plant: running {} steps ({}), {} pairs\n", steps,
+                           realtime ? "realtime" : "lockstep", n);
+
+  // The loop.
+  std::map<int, Eigen::Index> index_of;
+  for (Eigen::Index i = 0; i < n; ++i) index_of[stations[static_cast<size_t>(i)]] = i;
+  Eigen::VectorXd rate(n), disp(n), u = Eigen::VectorXd::Zero(n);
+  Eigen::VectorXd last_u = Eigen::VectorXd::Zero(n);
+  std::vector<int64_t> last_cmd_step(static_cast<size_t>(n), -1);
+  std::vector<int64_t> last_cmd_mono(static_cast<size_t>(n), MonotonicNs());
+  std::vector<bool> zeroed(static_cast<size_t>(n), false);
+  std::vector<double> latency_us;
+  latency_us.reserve(static_cast<size_t>(steps * n));
+  std::vector<dofc_wire_Command> got;
+  got.reserve(64);
+  nlohmann::json events = nlohmann::json::array();
+  int64_t late = 0, missing = 0, stale = 0, held = 0, clipped = 0, overruns = 0;
+  Trajectory traj;
+  traj.modes = plant.continuous().modes;
+  traj.pairs = n;
+  traj.rows.reserve(static_cast<size_t>(steps + 1) * traj.width());
+  std::vector<double> modal_x(static_cast<size_t>(traj.modes)), modal_v(modal_x.size()),
+      force(static_cast<size_t>(n));
+  const int64_t t0 = MonotonicNs();
+  const auto watchdog_ns = static_cast<int64_t>(o.watchdog_s * 1e9);
+  const auto period_ns = static_cast<int64_t>(period_s * 1e9);
+
+  auto publish_state = [&](int64_t k, const Eigen::VectorXd& f) {
+    const Eigen::VectorXd& x = plant.state();
+    for (Eigen::Index i = 0; i < traj.modes; ++i) {
+      modal_x[static_cast<size_t>(i)] = x(i);
+      modal_v[static_cast<size_t>(i)] = x(traj.modes + i);
+    }
+    for (Eigen::Index i = 0; i < n; ++i) force[static_cast<size_t>(i)] = f(i);
+    dofc_wire_PlantState ps{};
+    ps.step = k;
+    ps.time_s = static_cast<double>(k) * period_s;
+    ps.source_time_ns = NowRealtimeNs();
+    ps.energy = sim::ModalEnergy(omega.head(traj.modes), x);
+    ps.modal_displacement = {static_cast<uint32_t>(modal_x.size()),
+                             static_cast<uint32_t>(modal_x.size()), modal_x.data(), false};
+    ps.modal_velocity = {static_cast<uint32_t>(modal_v.size()),
+                         static_cast<uint32_t>(modal_v.size()), modal_v.data(), false};
+    ps.force = {static_cast<uint32_t>(force.size()), static_cast<uint32_t>(force.size()),
+                force.data(), false};
+    state_writer.Write(ps);
+  };
+
+  int64_t k = 0;
+  for (; k < steps && !StopRequested(); ++k) {
+    if (realtime) {
+      if (MonotonicNs() > t0 + (k + 1) * period_ns) ++overruns;  // a whole period behind
+      SleepUntil(t0 + k * period_ns);
+    }
+    plant.Outputs(rate, disp);
+    const int64_t sample_ns = NowRealtimeNs();
+    const int64_t sample_mono = MonotonicNs();
+    for (Eigen::Index i = 0; i < n; ++i) {
+      dofc_wire_SensorSample s{};
+      s.station = static_cast<uint32_t>(stations[static_cast<size_t>(i)]);
+      s.step = k;
+      s.source_time_ns = sample_ns;
+      s.rate = rate(i);
+      s.displacement = disp(i);
+      sensor.Write(s);
+    }
+    // Collect the commands of step k. Lockstep waits for every pair not given up on by the
+    // watchdog; realtime collects until the step's deadline and then applies what it has.
+    std::vector<bool> have(static_cast<size_t>(n), false);
+    Eigen::Index count = 0;
+    Eigen::Index need = n;
+    if (!realtime) {
+      need = 0;
+      for (Eigen::Index i = 0; i < n; ++i) {
+        if (!zeroed[static_cast<size_t>(i)]) ++need;
+      }
+    }
+    const int64_t collect_until =
+        realtime ? t0 + k * period_ns +
+                       static_cast<int64_t>(o.deadline_fraction * static_cast<double>(period_ns))
+                 : sample_mono + watchdog_ns;
+    // Take what is there first (a plant running late must still read its commands), then
+    // wait for the rest until the deadline.
+    for (bool first = true; (count < need || first) && !StopRequested(); first = false) {
+      if (!first) {
+        const int64_t before = MonotonicNs();
+        if (before >= collect_until) break;
+        wait.Wait(std::chrono::nanoseconds(std::min<int64_t>(collect_until - before, 10'000'000)));
+      }
+      commands.Take(got, 64);
+      const int64_t recv_mono = MonotonicNs();
+      for (const auto& c : got) {
+        const auto it = index_of.find(static_cast<int>(c.station));
+        if (it == index_of.end()) continue;
+        const auto i = static_cast<size_t>(it->second);
+        if (c.step != k) {
+          // An answer to an earlier step, arriving late: realtime holds it from now on.
+          ++stale;
+          if (realtime && c.step < k && c.step > last_cmd_step[i]) {
+            last_u(it->second) = c.force;
+            last_cmd_step[i] = c.step;
+            last_cmd_mono[i] = recv_mono;
+          }
+          continue;
+        }
+        if (have[i]) continue;
+        have[i] = true;
+        u(it->second) = c.force;
+        last_u(it->second) = c.force;
+        last_cmd_step[i] = k;
+        last_cmd_mono[i] = recv_mono;
+        latency_us.push_back(static_cast<double>(recv_mono - sample_mono) / 1e3);
+        const bool was_zeroed = zeroed[i];
+        if (was_zeroed) {
+          zeroed[i] = false;
+          events.push_back({{"step", k}, {"station", stations[i]}, {"event", "command_resumed"}});
+          std::cerr << fmt::format("dofc plant: station {} commands again at step {}\n",
+                                   stations[i], k);
+        }
+        if (realtime || !was_zeroed) ++count;
+      }
+    }
+    // Commands that did not arrive in time: hold the last one while it is fresh, else zero.
+    const int64_t now = MonotonicNs();
+    for (Eigen::Index i = 0; i < n; ++i) {
+      const auto si = static_cast<size_t>(i);
+      if (have[si]) continue;
+      if (realtime) ++late;
+      if (realtime && last_cmd_step[si] >= 0 && now - last_cmd_mono[si] <= watchdog_ns) {
+        u(i) = last_u(i);
+        ++held;
+        continue;
+      }
+      u(i) = 0.0;
+      ++missing;
+      if (!zeroed[si] && last_cmd_step[si] >= 0) {
+        zeroed[si] = true;
+        events.push_back({{"step", k}, {"station", stations[si]}, {"event", "watchdog_zero"}});
+        std::cerr << fmt::format("dofc plant: watchdog: no command from station {} for step {}; "
+                                 "its actuator goes to zero\n",
+                                 stations[si], k);
+      }
+    }
+    publish_state(k, u);
+    traj.Append(k, static_cast<double>(k) * period_s, omega, plant.state(), u);
+    clipped += plant.Step(u);
+    if (k % 100 == 0) status.Publish(dofc_wire_NODE_RUNNING, k, 0, "");
+  }
+  const bool interrupted = k < steps;
+  publish_state(k, Eigen::VectorXd::Zero(n));
+  traj.Append(k, static_cast<double>(k) * period_s, omega, plant.state(), Eigen::VectorXd::Zero(n));
+  state_writer.WaitForAcks(std::chrono::seconds(2));
+  status.Publish(dofc_wire_NODE_DONE, k, 0, interrupted ? "interrupted" : "finished");
+
+  traj.WriteCsv(o.out_dir + "/trajectory.csv");
+  nlohmann::json summary;
+  summary["mode"] = realtime ? "realtime" : "lockstep";
+  summary["rate_hz"] = model.rate_hz;
+  summary["steps"] = k;
+  summary["interrupted"] = interrupted;
+  summary["latency_us"] = {{"p50", Percentile(latency_us, 0.5)},
+                           {"p99", Percentile(latency_us, 0.99)},
+                           {"max", latency_us.empty() ? 0.0 : *std::max_element(
+                                                                 latency_us.begin(), latency_us.end())},
+                           {"samples", latency_us.size()}};
+  summary["late"] = late;
+  summary["missing"] = missing;
+  summary["held"] = held;
+  summary["stale"] = stale;
+  summary["saturated"] = clipped;
+  summary["overruns"] = overruns;
+  summary["watchdog_s"] = o.watchdog_s;
+  summary["events"] = events;
+  summary["dds_sample_lost"] = commands.SampleLost().total_count;
+  summary["dds_sample_rejected"] = commands.SampleRejected().total_count;
+  std::ofstream(o.out_dir + "/plant.json") << summary.dump(2) << '\n';
+  // Let the DONE status reach everyone before the participant goes away.
+  status.Flush(std::chrono::seconds(2));
+  return interrupted ? 130 : 0;
+}
+
+}  // namespace dofc::nodes

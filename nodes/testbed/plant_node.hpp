@@ -1,0 +1,28 @@
+#pragma once
+
+#include <string>
+
+#include "testbed/node_common.hpp"
+
+namespace dofc::nodes {
+
+struct PlantNodeOptions {
+  JoinOptions join;
+  std::string scenario;        ///< Empty: the embedded Ex. 2.1.
+  std::string mode;            ///< "lockstep" | "realtime" | "" (scenario's).
+  double rate_hz = 0.0;        ///< <= 0: scenario's.
+  double duration_s = 0.0;     ///< <= 0: scenario's.
+  std::string out_dir = ".";   ///< trajectory.csv and plant.json go here.
+  /// Actuator watchdog: a station whose last command is older than this [s] gets zero force.
+  /// Lockstep: how long the plant waits for a command of step k before zeroing it. Default 0.5.
+  double watchdog_s = 0.5;
+  /// Realtime: commands of step k are collected until this fraction of the period. Default 0.5.
+  double deadline_fraction = 0.5;
+  double start_timeout_s = 60.0;  ///< Wait for every pair and the coordinator to be ready.
+};
+
+/// The plant emulator: integrates the structure exactly (ZOH, DiscretePlant), publishes one
+/// SensorSample per station and a PlantState per step, applies the pairs' commands.
+int RunPlantNode(const PlantNodeOptions& options);
+
+}  // namespace dofc::nodes

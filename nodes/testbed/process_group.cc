@@ -1,0 +1,104 @@
+#include "testbed/process_group.hpp"
+
+#include <fcntl.h>
+#include <fmt/format.h>
+#include <signal.h>
+#include <sys/prctl.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstring>
+#include <stdexcept>
+#include <thread>
+
+namespace dofc::nodes {
+
+ProcessGroup::~ProcessGroup() { Stop(std::chrono::milliseconds(0)); }
+
+pid_t ProcessGroup::Spawn(const std::string& name, const std::vector<std::string>& argv,
+                          const std::string& log_path) {
+  const int log = ::open(log_path.c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644);
+  if (log < 0) {
+    throw std::runtime_error(fmt::format("Testbed: cannot open log '{}' for {}: {}", log_path,
+                                         name, std::strerror(errno)));
+  }
+  std::vector<char*> args;
+  for (const auto& a : argv) args.push_back(const_cast<char*>(a.c_str()));
+  args.push_back(nullptr);
+  const pid_t parent = ::getpid();
+  const pid_t leader = group_;
+  const pid_t pid = ::fork();
+  if (pid < 0) {
+    ::close(log);
+    throw std::runtime_error(fmt::format("Testbed: fork for {} failed: {}", name,
+                                         std::strerror(errno)));
+  }
+  if (pid == 0) {
+    // Child: join the run's group, die with the launcher, log to the file.
+    ::setpgid(0, leader > 0 ? leader : 0);
+    ::prctl(PR_SET_PDEATHSIG, SIGKILL);
+    if (::getppid() != parent) ::_exit(127);
+    ::dup2(log, STDOUT_FILENO);
+    ::dup2(log, STDERR_FILENO);
+    ::execv(args[0], args.data());
+    const std::string msg = fmt::format("exec {} failed: {}\n", args[0], std::strerror(errno));
+    [[maybe_unused]] const ssize_t w = ::write(STDERR_FILENO, msg.data(), msg.size());
+    ::_exit(127);
+  }
+  // Parent: set the group too (whichever runs first wins; both are the same).
+  ::setpgid(pid, leader > 0 ? leader : pid);
+  if (group_ < 0) group_ = pid;
+  ::close(log);
+  children_.push_back(Child{name, pid, -1});
+  return pid;
+}
+
+bool ProcessGroup::Poll() {
+  bool none = true;
+  for (auto& c : children_) {
+    if (!c.running()) continue;
+    int status = 0;
+    const pid_t r = ::waitpid(c.pid, &status, WNOHANG);
+    if (r == c.pid) {
+      c.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+    } else {
+      none = false;
+    }
+  }
+  return none;
+}
+
+bool ProcessGroup::WaitAll(std::chrono::steady_clock::time_point deadline) {
+  while (!Poll()) {
+    if (std::chrono::steady_clock::now() >= deadline) return false;
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  return true;
+}
+
+void ProcessGroup::Signal(int signal) {
+  if (group_ > 0) ::kill(-group_, signal);
+}
+
+void ProcessGroup::Stop(std::chrono::milliseconds grace) {
+  if (Poll()) return;
+  if (grace.count() > 0) {
+    Signal(SIGTERM);
+    if (WaitAll(std::chrono::steady_clock::now() + grace)) return;
+  }
+  Signal(SIGKILL);
+  for (auto& c : children_) {
+    if (c.running()) ::kill(c.pid, SIGKILL);  // a child that left the group
+  }
+  WaitAll(std::chrono::steady_clock::now() + std::chrono::seconds(5));
+}
+
+ProcessGroup::Child* ProcessGroup::Find(const std::string& name) {
+  for (auto& c : children_) {
+    if (c.name == name) return &c;
+  }
+  return nullptr;
+}
+
+}  // namespace dofc::nodes

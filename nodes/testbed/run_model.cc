@@ -1,0 +1,122 @@
+#include "testbed/run_model.hpp"
+
+#include <fmt/format.h>
+
+#include <cmath>
+#include <fstream>
+#include <sstream>
+#include <stdexcept>
+
+#include "model/input_error.hpp"
+
+namespace dofc::nodes {
+
+int64_t RunModel::steps() const { return static_cast<int64_t>(std::llround(duration_s * rate_hz)); }
+
+sim::DiscretePlant RunModel::MakePlant() const {
+  sim::DiscretePlant plant(
+      sim::BuildPlant(problem.structure, design.basis, design.stations, plant_options),
+      1.0 / rate_hz, saturation_n);
+  plant.Reset(initial_state);
+  return plant;
+}
+
+RunModel LoadRunModel(const std::string& path, const std::string& mode, double rate_hz,
+                      double duration_s) {
+  const scenario::LoadedScenario s =
+      path.empty() ? scenario::ParseScenario(scenario::DefaultScenarioText(), "<embedded ex21>", ".")
+                   : scenario::LoadScenario(path);
+  RunModel m;
+  m.problem = scenario::ToDesignProblem(s);
+  const auto& run = s.proto().run();
+  m.mode = run.mode() == scenario::Run::REALTIME ? ClockMode::kRealtime : ClockMode::kLockstep;
+  if (run.rate_hz() > 0) m.rate_hz = run.rate_hz();
+  if (run.duration_s() > 0) m.duration_s = run.duration_s();
+  if (mode == "realtime") m.mode = ClockMode::kRealtime;
+  if (mode == "lockstep") m.mode = ClockMode::kLockstep;
+  if (rate_hz > 0) m.rate_hz = rate_hz;
+  if (duration_s > 0) m.duration_s = duration_s;
+  if (!(m.rate_hz > 0.0 && m.rate_hz <= 100000.0) || !(m.duration_s > 0.0)) {
+    throw model::InputError(fmt::format("{}: run: rate_hz = {} and duration_s = {}, expected "
+                                        "0 < rate_hz <= 100000 and duration_s > 0",
+                                        s.Where("run"), m.rate_hz, m.duration_s));
+  }
+  if (m.steps() > 10'000'000) {
+    throw model::InputError(fmt::format("{}: run: {} steps is too long a run (at most 1e7)",
+                                        s.Where("run"), m.steps()));
+  }
+  m.design = design::RunDesign(m.problem);
+  m.plant_options.pair_mass_kg = m.problem.closed_loop.pair_mass_kg;
+  m.plant_options.sensor_lag_beta_per_s = m.problem.closed_loop.sensor_lag_beta_per_s;
+  if (!m.problem.closed_loop.actuator.compensated) {
+    m.plant_options.actuator_beta1_per_s = m.problem.closed_loop.actuator.beta1_per_s;
+    m.plant_options.actuator_beta2_per_s2 = m.problem.closed_loop.actuator.beta2_per_s2;
+  }
+  m.saturation_n = s.proto().design().actuator().saturation();
+  const auto& init = s.proto().initial();
+  const sim::PlantStateSpace plant =
+      sim::BuildPlant(m.problem.structure, m.design.basis, m.design.stations, m.plant_options);
+  m.initial_state = sim::InitialModalState(
+      plant, m.design.basis.omega_rad_s,
+      std::vector<double>(init.modal_displacement().begin(), init.modal_displacement().end()),
+      std::vector<double>(init.modal_velocity().begin(), init.modal_velocity().end()),
+      init.thesis_step() || (init.modal_displacement_size() == 0 && init.modal_velocity_size() == 0));
+  return m;
+}
+
+void Trajectory::Append(int64_t step, double time_s, const Eigen::VectorXd& omega,
+                        const Eigen::VectorXd& state, const Eigen::VectorXd& force) {
+  rows.push_back(static_cast<double>(step));
+  rows.push_back(time_s);
+  rows.push_back(sim::ModalEnergy(omega.head(modes), state));
+  for (Eigen::Index i = 0; i < 2 * modes; ++i) rows.push_back(state(i));
+  for (Eigen::Index i = 0; i < pairs; ++i) rows.push_back(i < force.size() ? force(i) : 0.0);
+}
+
+Eigen::MatrixXd Trajectory::ModalStates() const {
+  Eigen::MatrixXd x(2 * modes, static_cast<Eigen::Index>(count()));
+  for (size_t k = 0; k < count(); ++k) {
+    for (Eigen::Index i = 0; i < 2 * modes; ++i) {
+      x(i, static_cast<Eigen::Index>(k)) = rows[k * width() + 3 + static_cast<size_t>(i)];
+    }
+  }
+  return x;
+}
+
+void Trajectory::WriteCsv(const std::string& path) const {
+  std::string out = "step,time_s,energy";
+  for (Eigen::Index i = 1; i <= modes; ++i) out += fmt::format(",x{}", i);
+  for (Eigen::Index i = 1; i <= modes; ++i) out += fmt::format(",v{}", i);
+  for (Eigen::Index i = 1; i <= pairs; ++i) out += fmt::format(",u{}", i);
+  out += '\n';
+  for (size_t k = 0; k < count(); ++k) {
+    for (size_t j = 0; j < width(); ++j) {
+      if (j > 0) out += ',';
+      out += j == 0 ? fmt::format("{}", static_cast<int64_t>(rows[k * width()]))
+                    : fmt::format("{:.17g}", rows[k * width() + j]);
+    }
+    out += '\n';
+  }
+  std::ofstream f(path, std::ios::binary);
+  f << out;
+  if (!f) throw std::runtime_error(fmt::format("Trajectory: cannot write '{}'", path));
+}
+
+Trajectory Trajectory::ReadCsv(const std::string& path) {
+  std::ifstream f(path);
+  if (!f) throw std::runtime_error(fmt::format("Trajectory: cannot read '{}'", path));
+  std::string header;
+  std::getline(f, header);
+  Trajectory t;
+  for (size_t p = 0; (p = header.find(",x", p)) != std::string::npos; ++p) ++t.modes;
+  for (size_t p = 0; (p = header.find(",u", p)) != std::string::npos; ++p) ++t.pairs;
+  std::string line;
+  while (std::getline(f, line)) {
+    std::stringstream ss(line);
+    std::string cell;
+    while (std::getline(ss, cell, ',')) t.rows.push_back(std::stod(cell));
+  }
+  return t;
+}
+
+}  // namespace dofc::nodes

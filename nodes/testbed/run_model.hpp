@@ -1,0 +1,52 @@
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "design/designer.hpp"
+#include "scenario/scenario_loader.hpp"
+#include "sim/discrete_plant.hpp"
+
+namespace dofc::nodes {
+
+/// How a testbed run is clocked.
+enum class ClockMode { kLockstep, kRealtime };
+
+/// Everything the plant, the coordinator, the launcher and `dofc simulate` derive from one
+/// scenario, computed the same way in every process.
+struct RunModel {
+  design::DesignProblem problem;
+  design::DesignResult design;
+  ClockMode mode = ClockMode::kLockstep;
+  double rate_hz = 100.0;
+  double duration_s = 10.0;
+  double saturation_n = 0.0;
+  sim::PlantOptions plant_options;
+  Eigen::VectorXd initial_state;  ///< Of the plant below.
+  int64_t steps() const;
+  /// The plant discretised at rate_hz, in the initial state.
+  sim::DiscretePlant MakePlant() const;
+};
+
+/// Loads and validates a scenario (file, or the embedded Ex. 2.1 when `path` is empty) and
+/// designs the gains. Overrides (mode "", rate <= 0, duration <= 0: keep the scenario's).
+/// @throws model::InputError before anything is started.
+RunModel LoadRunModel(const std::string& path, const std::string& mode, double rate_hz,
+                      double duration_s);
+
+/// One row per step: step, time_s, energy, x_1..x_r, v_1..v_r, u_1..u_n (17 significant digits).
+struct Trajectory {
+  Eigen::Index modes = 0;
+  Eigen::Index pairs = 0;
+  std::vector<double> rows;  ///< Flattened, (3 + 2 modes + pairs) per row.
+  size_t width() const { return static_cast<size_t>(3 + 2 * modes + pairs); }
+  size_t count() const { return rows.size() / std::max<size_t>(width(), 1); }
+  void Append(int64_t step, double time_s, const Eigen::VectorXd& omega,
+              const Eigen::VectorXd& state, const Eigen::VectorXd& force);
+  /// The modal states (2 modes x count) for identification.
+  Eigen::MatrixXd ModalStates() const;
+  void WriteCsv(const std::string& path) const;
+  static Trajectory ReadCsv(const std::string& path);
+};
+
+}  // namespace dofc::nodes

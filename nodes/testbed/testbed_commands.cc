@@ -1,0 +1,91 @@
+#include "testbed/testbed_commands.hpp"
+
+#include <unistd.h>
+
+#include <climits>
+#include <memory>
+#include <string>
+
+#include "testbed/coordinator_node.hpp"
+#include "testbed/launcher.hpp"
+#include "testbed/plant_node.hpp"
+#include "testbed/sa_node.hpp"
+
+namespace dofc::nodes {
+namespace {
+
+std::string SelfPath() {
+  char buf[PATH_MAX];
+  const ssize_t n = ::readlink("/proc/self/exe", buf, sizeof buf - 1);
+  return n > 0 ? std::string(buf, static_cast<size_t>(n)) : std::string("dofc");
+}
+
+}  // namespace
+
+void AddTestbedCommands(CLI::App& app, std::function<int()>& run) {
+  CLI::App* testbed = app.add_subcommand("testbed", "The distributed DOFC testbed");
+  testbed->require_subcommand(1);
+  auto lo = std::make_shared<LauncherOptions>();
+  CLI::App* trun = testbed->add_subcommand(
+      "run", "Launch plant, coordinator and one sa node per station as processes, run the closed "
+             "loop over DDS, write report.json");
+  trun->add_option("scenario", lo->scenario, "Scenario file (default: thesis Example 2.1)")
+      ->check(CLI::ExistingFile);
+  trun->add_option("--out", lo->out_dir, "Output directory (report.json, logs, trajectory.csv)");
+  trun->add_option("--mode", lo->mode, "lockstep (deterministic) or realtime (wall clock)")
+      ->check(CLI::IsMember({"lockstep", "realtime"}));
+  trun->add_option("--rate", lo->rate_hz, "Loop rate [Hz] (default: scenario's, else 100)");
+  trun->add_option("--duration", lo->duration_s, "Simulated time [s] (default: scenario's)");
+  trun->add_option("--watchdog", lo->watchdog_s,
+                   "Actuator watchdog [s]: older commands mean zero force (default 0.5)");
+  trun->callback([&run, lo] {
+    run = [lo] {
+      lo->self = SelfPath();
+      return RunTestbed(*lo);
+    };
+  });
+
+  auto so = std::make_shared<std::tuple<std::string, std::string, double, double>>();
+  CLI::App* simulate = app.add_subcommand(
+      "simulate", "Run the sampled-data DOFC loop offline (the reference of a lockstep run)");
+  simulate->add_option("scenario", std::get<0>(*so), "Scenario file (default: Example 2.1)")
+      ->check(CLI::ExistingFile);
+  simulate->add_option("--out", std::get<1>(*so), "trajectory CSV to write")->required();
+  simulate->add_option("--rate", std::get<2>(*so), "Loop rate [Hz]");
+  simulate->add_option("--duration", std::get<3>(*so), "Simulated time [s]");
+  simulate->callback([&run, so] {
+    run = [so] {
+      return RunSimulate(std::get<0>(*so), std::get<1>(*so), std::get<2>(*so), std::get<3>(*so));
+    };
+  });
+
+  auto po = std::make_shared<PlantNodeOptions>();
+  CLI::App* plant = app.add_subcommand("plant", "The plant emulator node");
+  AddJoinOptions(plant, po->join);
+  plant->add_option("--scenario", po->scenario, "Scenario file (default: Example 2.1)");
+  plant->add_option("--mode", po->mode, "lockstep or realtime")
+      ->check(CLI::IsMember({"lockstep", "realtime"}));
+  plant->add_option("--rate", po->rate_hz, "Loop rate [Hz]");
+  plant->add_option("--duration", po->duration_s, "Simulated time [s]");
+  plant->add_option("--out", po->out_dir, "Where trajectory.csv and plant.json go");
+  plant->add_option("--watchdog", po->watchdog_s, "Actuator watchdog [s]");
+  plant->add_option("--start-timeout", po->start_timeout_s, "Wait for the pairs [s]");
+  plant->callback([&run, po] { run = [po] { return RunPlantNode(*po); }; });
+
+  auto sa = std::make_shared<SaNodeOptions>();
+  CLI::App* sap = app.add_subcommand("sa", "One collocated sensor/actuator pair node");
+  AddJoinOptions(sap, sa->join);
+  sap->add_option("--station", sa->station, "1-based DOF index of this pair")->required();
+  sap->add_option("--peer-deadline", sa->peer_deadline_s,
+                  "Wait for peers' measurements this long [s], then hold-last, then leave out");
+  sap->add_option("--max-age", sa->max_age_steps, "Oldest peer measurement used [steps]");
+  sap->callback([&run, sa] { run = [sa] { return RunSaNode(*sa); }; });
+
+  auto co = std::make_shared<CoordinatorNodeOptions>();
+  CLI::App* coord = app.add_subcommand("coordinator", "Designs and distributes the gain rows");
+  AddJoinOptions(coord, co->join);
+  coord->add_option("--scenario", co->scenario, "Scenario file (default: Example 2.1)");
+  coord->callback([&run, co] { run = [co] { return RunCoordinatorNode(*co); }; });
+}
+
+}  // namespace dofc::nodes

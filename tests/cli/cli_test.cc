@@ -1,0 +1,597 @@
+// End-to-end tests of the `dofc` binary: every bad input gives exit status 2, one line on stderr
+// starting "dofc: error: " that says what, where and what to do, and nothing on stdout.
+#include <fcntl.h>
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+#include <poll.h>
+#include <signal.h>
+#include <stdlib.h>
+#include <sys/types.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <chrono>
+#include <cmath>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <initializer_list>
+#include <nlohmann/json.hpp>
+#include <numbers>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "process_runner.hpp"
+
+namespace {
+
+using dofc::testing::RunDofc;
+using dofc::testing::RunResult;
+using nlohmann::json;
+using ::testing::ContainsRegex;
+using ::testing::EndsWith;
+using ::testing::HasSubstr;
+using ::testing::Not;
+using ::testing::StartsWith;
+
+// Bad input: status 2, stdout empty (nothing half-written), exactly one stderr line that starts
+// with "dofc: error: " and contains every one of `parts`.
+void ExpectBadInput(const RunResult& r, std::initializer_list<std::string> parts) {
+  EXPECT_FALSE(r.timed_out) << r;
+  EXPECT_EQ(r.exit_code, 2) << r;
+  EXPECT_EQ(r.out, "") << "stdout must stay empty on error\n" << r;
+  EXPECT_THAT(r.err, StartsWith("dofc: error: ")) << r;
+  EXPECT_THAT(r.err, EndsWith("\n"));
+  EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << "one line on stderr\n" << r;
+  for (const std::string& part : parts) EXPECT_THAT(r.err, HasSubstr(part));
+}
+
+// The location of a failure is the test line, not the helper's.
+#define EXPECT_BAD_INPUT(result, ...)    \
+  do {                                   \
+    SCOPED_TRACE("bad input expected");  \
+    ExpectBadInput(result, __VA_ARGS__); \
+  } while (false)
+
+std::string Scenario(const std::string& name) {
+  return std::string(DOFC_SOURCE_DIR) + "/deploy/scenarios/" + name;
+}
+
+// ----------------------------------------------------------------------------------------------
+// Fixture: one mkdtemp directory per test, so tests run in parallel under ctest -j.
+
+class CliTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    std::string pattern = (std::filesystem::temp_directory_path() / "dofc_cli_XXXXXX").string();
+    ASSERT_NE(mkdtemp(pattern.data()), nullptr) << "mkdtemp " << pattern;
+    dir_ = pattern;
+  }
+  void TearDown() override {
+    std::error_code ignored;
+    std::filesystem::remove_all(dir_, ignored);
+  }
+
+  std::string Path(const std::string& name) const { return (dir_ / name).string(); }
+
+  // Writes `text` to `name` in the test directory; returns its path.
+  std::string Write(const std::string& name, const std::string& text) const {
+    const std::string path = Path(name);
+    std::ofstream out(path, std::ios::binary);
+    out << text;
+    EXPECT_TRUE(out.good()) << path;
+    return path;
+  }
+
+  // Writes an n x n `coordinate real general` Matrix Market file with entries "row col value".
+  std::string WriteMatrix(const std::string& name, int n,
+                          std::initializer_list<const char*> entries) const {
+    std::ostringstream text;
+    text << "%%MatrixMarket matrix coordinate real general\n"
+         << n << ' ' << n << ' ' << entries.size() << '\n';
+    for (const char* e : entries) text << e << '\n';
+    return Write(name, text.str());
+  }
+
+  std::string Identity3() const { return WriteMatrix("I3.mtx", 3, {"1 1 1", "2 2 1", "3 3 1"}); }
+  // FIXED_FIXED chain of 3 unit springs.
+  std::string Chain3() const {
+    return WriteMatrix("K3.mtx", 3,
+                       {"1 1 2", "2 2 2", "3 3 2", "2 1 -1", "1 2 -1", "3 2 -1", "2 3 -1"});
+  }
+
+  std::filesystem::path dir_;
+};
+
+// ----------------------------------------------------------------------------------------------
+// Help and a successful design.
+
+TEST_F(CliTest, HelpListsTheSubcommands) {
+  const RunResult r = RunDofc({"--help"});
+  EXPECT_EQ(r.exit_code, 0) << r;
+  EXPECT_EQ(r.err, "");
+  for (const char* sub : {"design", "place", "model"}) EXPECT_THAT(r.out, HasSubstr(sub));
+}
+
+TEST_F(CliTest, DesignHelpMentionsEveryFlag) {
+  const RunResult r = RunDofc({"design", "--help"});
+  EXPECT_EQ(r.exit_code, 0) << r;
+  EXPECT_EQ(r.err, "");
+  for (const char* flag :
+       {"--mass", "--stiffness", "--damping", "--modal-damping", "--rayleigh", "--stations",
+        "--place", "--criterion", "--added-damping", "--rate-diag", "--displacement-diag",
+        "--residual-modes", "--json", "--chain", "--boundary", "--sparse"}) {
+    EXPECT_THAT(r.out, HasSubstr(flag));
+  }
+  EXPECT_THAT(r.out, HasSubstr("Exit status: 0"));
+}
+
+TEST_F(CliTest, DesignExample21Json) {
+  const RunResult r = RunDofc({"design", Scenario("ex21.pbtxt"), "--json"});
+  ASSERT_EQ(r.exit_code, 0) << r;
+  EXPECT_EQ(r.err, "");
+  const json j = json::parse(r.out);
+  for (const char* key : {"stations", "frequencies", "rate_gain", "displacement_gain",
+                          "closed_loop", "controllability", "location_index", "stable"}) {
+    EXPECT_TRUE(j.contains(key)) << key;
+  }
+  EXPECT_EQ(j["stations"], json({2, 9}));
+  EXPECT_EQ(j["stable"], true);
+
+  // Ten unit masses, springs of 10, FIXED_FIXED: omega_j = 2 sqrt(10) sin(j pi / 22).
+  const auto& w = j["frequencies"];
+  ASSERT_EQ(w.size(), 10u);
+  for (size_t i = 0; i < w.size(); ++i) {
+    const double exact =
+        2.0 * std::sqrt(10.0) * std::sin(static_cast<double>(i + 1) * std::numbers::pi / 22.0);
+    EXPECT_NEAR(w[i].get<double>(), exact, 1e-9) << "mode " << i + 1;
+    if (i > 0) {
+      EXPECT_LT(w[i - 1].get<double>(), w[i].get<double>());
+    }
+  }
+  for (const char* gain : {"rate_gain", "displacement_gain"}) {
+    const auto& g = j[gain];
+    ASSERT_EQ(g.size(), 2u) << gain;
+    ASSERT_EQ(g[0].size(), 2u) << gain;
+    ASSERT_EQ(g[1].size(), 2u) << gain;
+    EXPECT_NEAR(g[0][1].get<double>(), g[1][0].get<double>(), 1e-12) << gain << " symmetric";
+  }
+  EXPECT_GT(j["rate_gain"][0][0].get<double>(), 0.0);
+  EXPECT_EQ(j["displacement_gain"], json({{0.0, 0.0}, {0.0, 0.0}}));  // No Omega-bar: C2 = 0.
+
+  const auto& poles = j["closed_loop"];
+  ASSERT_EQ(poles.size(), 10u);
+  double previous = -1.0;
+  for (const auto& p : poles) {
+    ASSERT_TRUE(p.contains("damping_ratio") && p.contains("frequency")) << p;
+    EXPECT_GT(p["damping_ratio"].get<double>(), 0.0);
+    EXPECT_GE(p["frequency"].get<double>(), previous) << "ascending by frequency";
+    previous = p["frequency"].get<double>();
+  }
+  // Modes 1 and 2 get 5 % and 2.5 % on top of 0.5 % (thesis Table 2-1).
+  EXPECT_NEAR(poles[0]["damping_ratio"].get<double>(), 0.055, 2e-3);
+  EXPECT_NEAR(poles[1]["damping_ratio"].get<double>(), 0.030, 2e-3);
+  EXPECT_EQ(j["controllability"].size(), 10u);
+  EXPECT_NEAR(j["location_index"].get<double>(), 0.24, 5e-3);  // Thesis Ex. 3.1.
+}
+
+TEST_F(CliTest, DesignTextReportGoesToStdout) {
+  const RunResult r = RunDofc({"design", Scenario("ex21.pbtxt")});
+  ASSERT_EQ(r.exit_code, 0) << r;
+  EXPECT_EQ(r.err, "");
+  EXPECT_THAT(r.out, HasSubstr("Stability certificate: STABLE"));
+  EXPECT_THAT(r.out, HasSubstr("stations:  2, 9"));
+}
+
+// ----------------------------------------------------------------------------------------------
+// Structures that fail validation.
+
+TEST_F(CliTest, DimensionMismatch) {
+  const std::string k4 = WriteMatrix("K4.mtx", 4, {"1 1 1", "2 2 1", "3 3 1", "4 4 1"});
+  EXPECT_BAD_INPUT(RunDofc({"design", "--mass", Identity3(), "--stiffness", k4, "--stations", "1",
+                            "--rate-diag", "0.1"}),
+                   {"dimension mismatch", "K is 4x4 but M is 3x3", "K4.mtx", "same model"});
+}
+
+TEST_F(CliTest, NonSymmetricStiffnessNamesTheWorstEntry) {
+  const std::string k = WriteMatrix(
+      "K.mtx", 3, {"1 1 2", "2 2 2", "3 3 2", "2 1 -1", "1 2 -0.5", "3 2 -1", "2 3 -1"});
+  EXPECT_BAD_INPUT(RunDofc({"design", "--mass", Identity3(), "--stiffness", k, "--stations", "1",
+                            "--rate-diag", "0.1"}),
+                   {"K is not symmetric", "K(2,1) = -1", "K(1,2) = -0.5", "symmetric"});
+}
+
+TEST_F(CliTest, MassWithZeroOrNegativeEntry) {
+  for (const char* value : {"0", "-1"}) {
+    SCOPED_TRACE(value);
+    const std::string entry = std::string("2 2 ") + value;
+    const std::string m = WriteMatrix("M.mtx", 3, {"1 1 1", entry.c_str(), "3 3 1"});
+    EXPECT_BAD_INPUT(
+        RunDofc({"design", "--mass", m, "--stiffness", Chain3(), "--stations", "1", "--rate-diag",
+                 "0.1"}),
+        {"M is not positive definite", std::string("M(2,2) = ") + value, "positive mass", "M.mtx"});
+  }
+}
+
+TEST_F(CliTest, ConsistentMassIndefiniteWithPositiveDiagonal) {
+  const std::string m = WriteMatrix("M.mtx", 2, {"1 1 1", "2 2 1", "1 2 2", "2 1 2"});
+  const std::string k = WriteMatrix("K.mtx", 2, {"1 1 1", "2 2 1"});
+  EXPECT_BAD_INPUT(
+      RunDofc({"design", "--mass", m, "--stiffness", k, "--stations", "1", "--rate-diag", "0.1"}),
+      {"M is not positive definite", "smallest eigenvalue -1", "off-diagonal"});
+}
+
+TEST_F(CliTest, StiffnessNotPositiveSemidefinite) {
+  const std::string m = WriteMatrix("M.mtx", 2, {"1 1 1", "2 2 1"});
+  const std::string k = WriteMatrix("K.mtx", 2, {"1 1 1", "2 2 1", "1 2 2", "2 1 2"});
+  EXPECT_BAD_INPUT(
+      RunDofc({"design", "--mass", m, "--stiffness", k, "--stations", "1", "--rate-diag", "0.1"}),
+      {"K is not positive semidefinite", "smallest eigenvalue -1", "K.mtx"});
+}
+
+TEST_F(CliTest, DampingNotPositiveSemidefinite) {
+  const std::string m = WriteMatrix("M.mtx", 2, {"1 1 1", "2 2 1"});
+  const std::string d = WriteMatrix("D.mtx", 2, {"1 1 1", "2 2 1", "1 2 2", "2 1 2"});
+  EXPECT_BAD_INPUT(RunDofc({"design", "--mass", m, "--stiffness", m, "--damping", d, "--stations",
+                            "1", "--rate-diag", "0.1"}),
+                   {"D is not positive semidefinite", "smallest eigenvalue -1", "--damping"});
+}
+
+TEST_F(CliTest, NanInAFileNamesTheLine) {
+  const std::string k = Write("K.mtx",
+                              "%%MatrixMarket matrix coordinate real general\n"  // 1
+                              "% exported\n"                                     // 2
+                              "3 3 3\n"                                          // 3
+                              "1 1 2\n"                                          // 4
+                              "2 2 nan\n"                                        // 5
+                              "3 3 2\n");                                        // 6
+  EXPECT_BAD_INPUT(RunDofc({"design", "--mass", Identity3(), "--stiffness", k, "--stations", "1",
+                            "--rate-diag", "0.1"}),
+                   {k + ":5:", "'nan' is not finite"});
+}
+
+TEST_F(CliTest, UnsupportedMatrixMarketHeaders) {
+  struct Case {
+    const char* word;
+    const char* text;
+  };
+  for (const Case& c : {
+           Case{"array",
+                "%%MatrixMarket matrix array real general\n3 3\n1\n0\n0\n0\n1\n0\n0\n0\n1\n"},
+           Case{"complex", "%%MatrixMarket matrix coordinate complex general\n3 3 1\n1 1 1 0\n"},
+           Case{"pattern", "%%MatrixMarket matrix coordinate pattern general\n3 3 1\n1 1\n"},
+       }) {
+    SCOPED_TRACE(c.word);
+    const std::string k = Write(std::string(c.word) + ".mtx", c.text);
+    EXPECT_BAD_INPUT(RunDofc({"design", "--mass", Identity3(), "--stiffness", k, "--stations", "1",
+                              "--rate-diag", "0.1"}),
+                     {k + ":1:", std::string("'") + c.word + "'", "unsupported",
+                      "supported: 'coordinate real|integer general|symmetric'"});
+  }
+}
+
+TEST_F(CliTest, MissingMatrixFile) {
+  EXPECT_BAD_INPUT(RunDofc({"design", "--mass", Identity3(), "--stiffness", Path("none.mtx"),
+                            "--stations", "1", "--rate-diag", "0.1"}),
+                   {"cannot open '" + Path("none.mtx") + "'", "No such file"});
+}
+
+TEST_F(CliTest, MassWithoutStiffness) {
+  EXPECT_BAD_INPUT(
+      RunDofc({"design", "--mass", Identity3(), "--stations", "1", "--rate-diag", "0.1"}),
+      {"--mass and --stiffness go together", "give both"});
+}
+
+// ----------------------------------------------------------------------------------------------
+// Pairs and targets.
+
+TEST_F(CliTest, StationOutOfRange) {
+  EXPECT_BAD_INPUT(RunDofc({"design", "--mass", Identity3(), "--stiffness", Chain3(), "--stations",
+                            "0,3", "--rate-diag", "0.1,0.1"}),
+                   {"--stations[1] = 0 is out of range 1..3", "1-based"});
+  EXPECT_BAD_INPUT(RunDofc({"design", "--mass", Identity3(), "--stiffness", Chain3(), "--stations",
+                            "4", "--rate-diag", "0.1"}),
+                   {"--stations[1] = 4 is out of range 1..3"});
+}
+
+TEST_F(CliTest, RepeatedStation) {
+  EXPECT_BAD_INPUT(RunDofc({"design", "--mass", Identity3(), "--stiffness", Chain3(), "--stations",
+                            "2,2", "--rate-diag", "0.1,0.1"}),
+                   {"--stations[2] = 2 is repeated", "one S/A pair"});
+}
+
+TEST_F(CliTest, MorePairsThanDof) {
+  EXPECT_BAD_INPUT(RunDofc({"design", "--mass", Identity3(), "--stiffness", Chain3(), "--place",
+                            "5", "--rate-diag", "0.1,0.1,0.1,0.1,0.1"}),
+                   {"--place 5", "3 DOF", "at most 3"});
+  EXPECT_BAD_INPUT(
+      RunDofc({"place", "--mass", Identity3(), "--stiffness", Chain3(), "--place", "5"}),
+      {"--place 5", "3 DOF"});
+}
+
+// No chain can give a singular Theta_I: the first n modes of a Jacobi (chain) matrix are a
+// Chebyshev system, so any n distinct stations see them independently. Three uncoupled
+// oscillators (M = I, K = diag(1, 4, 9)) have mode 2 = e2, which stations {1, 3} cannot see.
+TEST_F(CliTest, SingularThetaSaysWhichModeIsNotSeen) {
+  const std::string k = WriteMatrix("K.mtx", 3, {"1 1 1", "2 2 4", "3 3 9"});
+  EXPECT_BAD_INPUT(RunDofc({"design", "--mass", Identity3(), "--stiffness", k, "--stations", "1,3",
+                            "--rate-diag", "0.1,0.1"}),
+                   {"Theta_I", "singular", "stations {1,3} cannot see mode 2", "--place 2"});
+  // The placement criterion avoids it (structural damping: mode 3 is seen by no pair).
+  const RunResult placed =
+      RunDofc({"design", "--mass", Identity3(), "--stiffness", k, "--place", "2", "--criterion",
+               "conditioning", "--rate-diag", "0.1,0.1", "--modal-damping", "0.01", "--json"});
+  ASSERT_EQ(placed.exit_code, 0) << placed;
+  EXPECT_EQ(json::parse(placed.out)["stations"], json({1, 2}));
+}
+
+TEST_F(CliTest, AddedDampingWithWrongCount) {
+  EXPECT_BAD_INPUT(RunDofc({"design", "--mass", Identity3(), "--stiffness", Chain3(), "--stations",
+                            "1,3", "--added-damping", "0.1"}),
+                   {"--added-damping has 1 values but there are 2 S/A pairs", "--stations 1,3",
+                    "one value per pair"});
+}
+
+TEST_F(CliTest, ScenarioTargetsDoNotMatchStationsFromFlags) {
+  EXPECT_BAD_INPUT(RunDofc({"design", Scenario("ex21.pbtxt"), "--stations", "1,5,9"}),
+                   {"design.added_damping in", "ex21.pbtxt", "3 S/A pairs", "--stations 1,5,9"});
+}
+
+TEST_F(CliTest, AddedDampingOnARigidBodyModeSuggestsRateDiag) {
+  EXPECT_BAD_INPUT(RunDofc({"design", "--chain", "5", "--boundary", "FREE_FREE", "--chain-springs",
+                            "10", "--stations", "1,5", "--added-damping", "0.05,0.05"}),
+                   {"rigid-body mode", "omega_1 = 0", "--rate-diag"});
+}
+
+TEST_F(CliTest, NoTargets) {
+  EXPECT_BAD_INPUT(
+      RunDofc({"design", "--mass", Identity3(), "--stiffness", Chain3(), "--stations", "1"}),
+      {"--added-damping", "--rate-diag"});
+}
+
+TEST_F(CliTest, ModalDampingAndRayleighExcludeEachOther) {
+  EXPECT_BAD_INPUT(RunDofc({"design", Scenario("ex21.pbtxt"), "--modal-damping", "0.01",
+                            "--rayleigh", "0.1,0.01"}),
+                   {"--modal-damping and --rayleigh exclude each other"});
+}
+
+TEST_F(CliTest, ScenarioAndFilesTogether) {
+  EXPECT_BAD_INPUT(
+      RunDofc({"design", Scenario("ex21.pbtxt"), "--mass", Identity3(), "--stiffness", Chain3()}),
+      {"give a scenario or --mass/--stiffness/--chain, not both"});
+}
+
+TEST_F(CliTest, ChainSpringsWrongCountNamesTheFlags) {
+  EXPECT_BAD_INPUT(RunDofc({"design", "--chain", "10", "--boundary", "FIXED_FIXED",
+                            "--chain-springs", "1,2,3", "--stations", "1", "--rate-diag", "1"}),
+                   {"--chain-springs", "got 3 springs", "11", "10 masses FIXED_FIXED"});
+}
+
+// ----------------------------------------------------------------------------------------------
+// Scenario files and usage errors.
+
+TEST_F(CliTest, ScenarioErrorNamesFileAndLine) {
+  const std::string s = Write("bad.pbtxt",
+                              "name: \"bad\"\n"  // 1
+                              "structure {\n"    // 2
+                              "  chain { dof: 10 masses: [1] springs: [10] "
+                              "boundary: FIXED_FIXED }\n"                    // 3
+                              "}\n"                                          // 4
+                              "pairs {\n"                                    // 5
+                              "  stations: [\n"                              // 6
+                              "    2,\n"                                     // 7
+                              "    11\n"                                     // 8
+                              "  ]\n"                                        // 9
+                              "}\n"                                          // 10
+                              "design { added_damping: [0.05, 0.025] }\n");  // 11
+  EXPECT_BAD_INPUT(RunDofc({"design", s}),
+                   {s + ":8: pairs.stations[2] = 11 is out of range 1..10"});
+}
+
+TEST_F(CliTest, ScenarioSyntaxError) {
+  const std::string s = Write("syntax.pbtxt", "name: \"x\"\npairs { stations: [2, 9 }\n");
+  EXPECT_BAD_INPUT(RunDofc({"design", s}), {s + ":2:25:", "idl/scenario.proto"});
+}
+
+TEST_F(CliTest, ScenarioMatrixFilesAreRelativeToTheScenario) {
+  const RunResult model = RunDofc(
+      {"model", "chain", "--chain", "4", "--boundary", "FIXED_FREE", "--out", Path("mats")});
+  ASSERT_EQ(model.exit_code, 0) << model;
+  const std::string s = Write("files.pbtxt",
+                              "structure {\n"
+                              "  matrix_market { mass: \"mats/M.mtx\" stiffness: \"mats/K.mtx\" }\n"
+                              "  modal_damping: 0.01\n"
+                              "}\n"
+                              "pairs { stations: [4] }\n"
+                              "design { added_damping: [0.05] }\n");
+  const RunResult r = RunDofc({"design", s, "--json"});  // Run from the build directory.
+  ASSERT_EQ(r.exit_code, 0) << r;
+  EXPECT_EQ(json::parse(r.out)["structure"]["dof"], 4);
+  // A missing file names the scenario entry and the resolved path.
+  const std::string missing =
+      Write("missing.pbtxt",
+            "structure {\n"
+            "  matrix_market { mass: \"mats/M.mtx\" stiffness: \"K.mtx\" }\n"
+            "}\n"
+            "pairs { stations: [1] }\n"
+            "design { rate_diag: [1] }\n");
+  EXPECT_BAD_INPUT(RunDofc({"design", missing}), {missing + ":2: structure.matrix_market.stiffness",
+                                                  Path("K.mtx"), "does not exist"});
+}
+
+TEST_F(CliTest, MissingScenarioFile) {
+  EXPECT_BAD_INPUT(RunDofc({"design", Path("none.pbtxt")}),
+                   {"File does not exist", Path("none.pbtxt"), "dofc design --help"});
+}
+
+TEST_F(CliTest, UnknownFlag) {
+  EXPECT_BAD_INPUT(RunDofc({"design", Scenario("ex21.pbtxt"), "--bogus"}),
+                   {"--bogus", "not expected", "dofc design --help"});
+  EXPECT_BAD_INPUT(RunDofc({"--bogus"}), {"subcommand is required", "not understood: --bogus"});
+  EXPECT_BAD_INPUT(RunDofc({"desing", "ex21.pbtxt"}), {"not understood: desing ex21.pbtxt"});
+}
+
+TEST_F(CliTest, BadFlagValue) {
+  EXPECT_BAD_INPUT(RunDofc({"design", Scenario("ex21.pbtxt"), "--stations", "a,b"}),
+                   {"--stations", "a,b"});
+  EXPECT_BAD_INPUT(RunDofc({"design", "--chain", "3", "--boundary", "FIXED"}),
+                   {"--boundary", "FIXED"});
+}
+
+TEST_F(CliTest, NoSubcommand) {
+  EXPECT_BAD_INPUT(RunDofc({}), {"subcommand is required", "dofc --help"});
+  EXPECT_BAD_INPUT(RunDofc({"model"}), {"subcommand is required", "dofc model --help"});
+}
+
+TEST_F(CliTest, NoStructure) {
+  EXPECT_BAD_INPUT(RunDofc({"design", "--stations", "1", "--rate-diag", "1"}),
+                   {"no structure", "--mass M.mtx --stiffness K.mtx", "--chain N"});
+}
+
+// ----------------------------------------------------------------------------------------------
+// Certificate failure: status 3, the report on stdout, one line of reason on stderr.
+
+TEST_F(CliTest, UndampedSparseChainIsNotCertified) {
+  // No structural damping and rank-2 feedback: D + B1 is singular on the modes the sparse
+  // solver did not compute, so Theorem 2.1 cannot hold and no full eigenvalue test can decide.
+  const RunResult r =
+      RunDofc({"design", "--chain", "300", "--boundary", "FREE_FREE", "--stations", "1,300",
+               "--rate-diag", "0.1,0.1", "--displacement-diag", "0.25,0.25", "--sparse", "--json"});
+  ASSERT_FALSE(r.timed_out);
+  EXPECT_EQ(r.exit_code, 3) << r;
+  const json j = json::parse(r.out);  // Complete JSON despite the failure.
+  EXPECT_EQ(j["stable"], false);
+  EXPECT_EQ(j["certificate"]["theorem_2_1"], false);
+  EXPECT_EQ(j["stations"], json({1, 300}));
+  EXPECT_THAT(r.err, StartsWith("dofc: not certified: "));
+  EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r;
+  EXPECT_THAT(r.err, HasSubstr("D + B1 > 0 fails"));
+  EXPECT_THAT(r.err, HasSubstr("--modal-damping"));
+  EXPECT_THAT(r.err, HasSubstr("drop --sparse"));
+
+  const RunResult text =
+      RunDofc({"design", "--chain", "300", "--boundary", "FREE_FREE", "--stations", "1,300",
+               "--rate-diag", "0.1,0.1", "--displacement-diag", "0.25,0.25", "--sparse"});
+  EXPECT_EQ(text.exit_code, 3) << text;
+  EXPECT_THAT(text.out, HasSubstr("Stability certificate: NOT CERTIFIED"));
+  EXPECT_THAT(text.err, HasSubstr("D + B1 > 0 fails"));
+}
+
+TEST_F(CliTest, UndampedModeNoPairSeesIsNotCertified) {
+  // Uncoupled oscillators without damping: pairs at 1 and 2 leave mode 3 undamped. Every mode is
+  // in the model, so the closed-loop eigenvalues decide, and they have Re(lambda) = 0.
+  const std::string k = WriteMatrix("K.mtx", 3, {"1 1 1", "2 2 4", "3 3 9"});
+  const RunResult r = RunDofc({"design", "--mass", Identity3(), "--stiffness", k, "--stations",
+                               "1,2", "--rate-diag", "0.1,0.1", "--json"});
+  EXPECT_EQ(r.exit_code, 3) << r;
+  EXPECT_EQ(json::parse(r.out)["stable"], false);
+  EXPECT_THAT(r.err, StartsWith("dofc: not certified: "));
+  EXPECT_THAT(r.err, HasSubstr("max Re(lambda) = 0"));
+  EXPECT_THAT(r.err, HasSubstr("every mode is damped"));
+  EXPECT_THAT(r.err, Not(HasSubstr("--sparse")));
+}
+
+// ----------------------------------------------------------------------------------------------
+// Placement (thesis Ex. 3.2) and generated models.
+
+const std::vector<std::string> kExample32 = {"place",
+                                             "--chain",
+                                             "10",
+                                             "--chain-springs",
+                                             "10",
+                                             "--boundary",
+                                             "FIXED_FREE",
+                                             "--chain-masses",
+                                             "2.0,1.9,1.8,1.7,1.6,1.5,1.4,1.3,1.2,1.1",
+                                             "--place",
+                                             "2"};
+
+TEST_F(CliTest, PlaceExample32Text) {
+  const RunResult r = RunDofc(kExample32);
+  ASSERT_EQ(r.exit_code, 0) << r;
+  EXPECT_EQ(r.err, "");
+  EXPECT_THAT(r.out, ContainsRegex("thesis +\\{5,10\\} +0\\.29"));
+  EXPECT_THAT(r.out, ContainsRegex("1 +10 +0\\.21"));  // Rank 1: station 10.
+  EXPECT_THAT(r.out, ContainsRegex("2 +5 +0\\.08"));   // Rank 2: station 5.
+}
+
+TEST_F(CliTest, PlaceExample32Json) {
+  std::vector<std::string> args = kExample32;
+  args.push_back("--json");
+  const RunResult r = RunDofc(args);
+  ASSERT_EQ(r.exit_code, 0) << r;
+  const json j = json::parse(r.out);
+  ASSERT_GE(j["placements"].size(), 1u);
+  const auto& thesis = j["placements"][0];
+  EXPECT_EQ(thesis["criterion"], "thesis");
+  EXPECT_EQ(thesis["stations"], json({5, 10}));
+  EXPECT_NEAR(thesis["location_index"].get<double>(), 0.294, 5e-4);
+  EXPECT_EQ(j["thesis_ranking"][0]["station"], 10);
+  EXPECT_EQ(j["thesis_ranking"][1]["station"], 5);
+  EXPECT_EQ(j["complete"], true);
+}
+
+TEST_F(CliTest, PlaceNeedsACount) {
+  EXPECT_BAD_INPUT(RunDofc({"place", "--chain", "5", "--boundary", "FIXED_FIXED"}), {"--place N"});
+}
+
+TEST_F(CliTest, ModelChainFilesAreAcceptedByDesign) {
+  const std::string out = Path("chain50");
+  const RunResult model =
+      RunDofc({"model", "chain", "--chain", "50", "--boundary", "FIXED_FIXED", "--out", out});
+  ASSERT_EQ(model.exit_code, 0) << model;
+  EXPECT_EQ(model.err, "");
+  EXPECT_THAT(model.out, HasSubstr("50 DOF, FIXED_FIXED"));
+  ASSERT_TRUE(std::filesystem::exists(out + "/M.mtx"));
+  ASSERT_TRUE(std::filesystem::exists(out + "/K.mtx"));
+
+  const RunResult r =
+      RunDofc({"design", "--mass", out + "/M.mtx", "--stiffness", out + "/K.mtx", "--modal-damping",
+               "0.005", "--stations", "10,40", "--added-damping", "0.05,0.02", "--json"});
+  ASSERT_EQ(r.exit_code, 0) << r;
+  EXPECT_EQ(r.err, "");
+  const json j = json::parse(r.out);
+  EXPECT_EQ(j["structure"]["dof"], 50);
+  EXPECT_EQ(j["stable"], true);
+  // Unit masses and springs: omega_1 = 2 sin(pi / 102).
+  EXPECT_NEAR(j["frequencies"][0].get<double>(), 2.0 * std::sin(std::numbers::pi / 102.0), 1e-9);
+}
+
+TEST_F(CliTest, ModelChainWithBadSpringsWritesNothing) {
+  const std::string out = Path("never");
+  EXPECT_BAD_INPUT(RunDofc({"model", "chain", "--chain", "10", "--boundary", "FIXED_FIXED",
+                            "--chain-springs", "1,2,3", "--out", out}),
+                   {"--chain-springs", "got 3 springs"});
+  EXPECT_FALSE(std::filesystem::exists(out));
+}
+
+TEST_F(CliTest, ModelChainOutIsAFile) {
+  const std::string file = Write("taken", "keep me\n");
+  EXPECT_BAD_INPUT(
+      RunDofc({"model", "chain", "--chain", "3", "--boundary", "FIXED_FIXED", "--out", file}),
+      {"--out '" + file + "' is not a directory"});
+  std::ifstream in(file);
+  std::string kept;
+  std::getline(in, kept);
+  EXPECT_EQ(kept, "keep me");
+}
+
+TEST_F(CliTest, ModelChainRequiresItsFlags) {
+  EXPECT_BAD_INPUT(RunDofc({"model", "chain", "--chain", "3"}),
+                   {"--boundary is required", "dofc model chain --help"});
+}
+
+TEST(ProcessRunner, KillsTheChildOnTimeout) {
+  // A child that outlives the deadline is killed; `dofc design` of a large dense problem takes
+  // far longer than 1 ms.
+  const RunResult r = RunDofc({"design", "--chain", "1500", "--boundary", "FIXED_FIXED",
+                               "--stations", "1", "--rate-diag", "1"},
+                              std::chrono::milliseconds(1));
+  EXPECT_TRUE(r.timed_out);
+  EXPECT_EQ(r.exit_code, 128 + SIGKILL);
+}
+
+}  // namespace

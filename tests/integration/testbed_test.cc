@@ -1,0 +1,252 @@
+// The distributed testbed end to end: `dofc testbed run` starts the plant, the coordinator and
+// one sa node per station as OS processes talking DDS; these tests check what a user sees in
+// report.json and trajectory.csv, against an offline simulation of the same sampled loop.
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+#include <stdlib.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "process_runner.hpp"
+
+namespace {
+
+namespace fs = std::filesystem;
+using dofc::testing::Alive;
+using dofc::testing::Background;
+using dofc::testing::RunDofc;
+using nlohmann::json;
+using ::testing::HasSubstr;
+
+class TestbedTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    char tmpl[] = "/tmp/dofc-testbed-XXXXXX";
+    ASSERT_NE(mkdtemp(tmpl), nullptr);
+    dir_ = tmpl;
+  }
+  void TearDown() override {
+    if (!HasFailure()) fs::remove_all(dir_);
+  }
+  std::string Dir(const std::string& name) const { return (dir_ / name).string(); }
+  static json Read(const fs::path& p) {
+    std::ifstream f(p);
+    return json::parse(f);
+  }
+  static std::vector<std::vector<double>> Csv(const fs::path& p) {
+    std::ifstream f(p);
+    std::string line;
+    std::getline(f, line);
+    std::vector<std::vector<double>> rows;
+    while (std::getline(f, line)) {
+      std::vector<double> row;
+      std::stringstream ss(line);
+      std::string cell;
+      while (std::getline(ss, cell, ',')) row.push_back(std::stod(cell));
+      rows.push_back(row);
+    }
+    return rows;
+  }
+  // Waits until `file` contains `text` or the deadline passes.
+  static bool WaitForText(const fs::path& file, const std::string& text,
+                          std::chrono::seconds deadline) {
+    const auto end = std::chrono::steady_clock::now() + deadline;
+    while (std::chrono::steady_clock::now() < end) {
+      std::ifstream f(file);
+      std::stringstream ss;
+      ss << f.rdbuf();
+      if (ss.str().find(text) != std::string::npos) return true;
+      std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    }
+    return false;
+  }
+  static std::vector<pid_t> NodePids(const fs::path& out) {
+    std::vector<pid_t> pids;
+    if (!fs::exists(out / "nodes.json")) return pids;
+    for (const auto& n : Read(out / "nodes.json")) pids.push_back(n["pid"].get<pid_t>());
+    return pids;
+  }
+  static void ExpectNoneAlive(const std::vector<pid_t>& pids) {
+    const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(10);
+    for (pid_t p : pids) {
+      while (Alive(p) && std::chrono::steady_clock::now() < end) {
+        std::this_thread::sleep_for(std::chrono::milliseconds(20));
+      }
+      EXPECT_FALSE(Alive(p)) << "process " << p << " outlived the testbed";
+    }
+  }
+  fs::path dir_;
+};
+
+TEST_F(TestbedTest, LockstepExample21MatchesTheOfflineLoop) {
+  const auto r = RunDofc({"testbed", "run", "--out", Dir("run"), "--mode", "lockstep", "--rate",
+                          "100", "--duration", "20"},
+                         std::chrono::seconds(240));
+  ASSERT_EQ(r.exit_code, 0) << r;
+  const json report = Read(dir_ / "run" / "report.json");
+  // Four processes, all exited cleanly.
+  ASSERT_EQ(report["nodes"].size(), 4u);
+  for (const auto& n : report["nodes"]) EXPECT_EQ(n["exit_code"], 0) << n;
+  EXPECT_EQ(report["loop"]["steps"], 2000);
+  EXPECT_EQ(report["loop"]["missing"], 0);
+  // Fig. 2.2: the energy decays.
+  EXPECT_LT(report["energy"]["final"].get<double>(), 0.5 * report["energy"]["initial"].get<double>());
+  // Modes 1 and 2: measured damping within 5 % of the sampled-data prediction, which is the
+  // thesis' 5.5 % and 3 % at 100 Hz.
+  ASSERT_EQ(report["modes"].size(), 2u);
+  for (const auto& m : report["modes"]) {
+    const double p = m["predicted_damping_ratio"];
+    EXPECT_NEAR(m["measured_damping_ratio"].get<double>(), p, 0.05 * p) << m;
+  }
+  EXPECT_NEAR(report["modes"][0]["predicted_damping_ratio"].get<double>(), 0.055, 1e-3);
+  EXPECT_NEAR(report["modes"][1]["predicted_damping_ratio"].get<double>(), 0.030, 1e-3);
+  // The plant trajectory equals the offline simulation of the same loop to rounding.
+  const auto sim = RunDofc({"simulate", "--out", Dir("offline.csv"), "--rate", "100",
+                            "--duration", "20"});
+  ASSERT_EQ(sim.exit_code, 0) << sim;
+  const auto live = Csv(dir_ / "run" / "trajectory.csv");
+  const auto offline = Csv(dir_ / "offline.csv");
+  ASSERT_EQ(live.size(), offline.size());
+  double worst = 0.0;
+  for (size_t k = 0; k < live.size(); ++k) {
+    ASSERT_EQ(live[k].size(), offline[k].size());
+    for (size_t j = 0; j < live[k].size(); ++j) {
+      worst = std::max(worst, std::abs(live[k][j] - offline[k][j]));
+    }
+  }
+  EXPECT_LT(worst, 1e-12) << "largest difference between the testbed and the offline loop";
+  ExpectNoneAlive(NodePids(dir_ / "run"));
+}
+
+TEST_F(TestbedTest, RealtimeAt200HzStaysStableAndReportsLatency) {
+  const auto r = RunDofc({"testbed", "run", "--out", Dir("rt"), "--mode", "realtime", "--rate",
+                          "200", "--duration", "15"},
+                         std::chrono::seconds(240));
+  ASSERT_EQ(r.exit_code, 0) << r;
+  const json report = Read(dir_ / "rt" / "report.json");
+  EXPECT_EQ(report["loop"]["mode"], "realtime");
+  EXPECT_LT(report["energy"]["final"].get<double>(), 0.5 * report["energy"]["initial"].get<double>());
+  for (const auto& m : report["modes"]) {
+    const double p = m["predicted_damping_ratio"];
+    EXPECT_NEAR(m["measured_damping_ratio"].get<double>(), p, 0.15 * p) << m;
+  }
+  const auto& lat = report["loop"]["latency_us"];
+  EXPECT_GT(lat["p50"].get<double>(), 0.0);
+  EXPECT_GE(lat["p99"].get<double>(), lat["p50"].get<double>());
+  EXPECT_GE(lat["max"].get<double>(), lat["p99"].get<double>());
+}
+
+TEST_F(TestbedTest, KilledPairIsZeroedByTheWatchdogAndReported) {
+  const fs::path out = dir_ / "kill";
+  Background launcher({"testbed", "run", "--out", out.string(), "--mode", "realtime", "--rate",
+                       "100", "--duration", "12", "--watchdog", "0.2"},
+                      Dir("launcher.log"));
+  ASSERT_TRUE(WaitForText(out / "plant.log", "running", std::chrono::seconds(90)));
+  std::this_thread::sleep_for(std::chrono::seconds(2));  // let the loop run a while first
+  pid_t victim = -1;
+  for (const auto& n : Read(out / "nodes.json")) {
+    if (n["name"] == "sa-9") victim = n["pid"].get<pid_t>();
+  }
+  ASSERT_GT(victim, 0);
+  ASSERT_EQ(kill(victim, SIGKILL), 0);
+  ASSERT_EQ(launcher.Wait(std::chrono::seconds(120)), 0);
+  const json report = Read(out / "report.json");
+  bool zeroed = false;
+  for (const auto& e : report["loop"]["events"]) {
+    if (e["station"] == 9 && e["event"] == "watchdog_zero") zeroed = true;
+  }
+  EXPECT_TRUE(zeroed) << report["loop"].dump(2);
+  EXPECT_GT(report["loop"]["missing"].get<int>(), 100);
+  for (const auto& n : report["nodes"]) {
+    if (n["name"] == "sa-9") {
+      EXPECT_EQ(n["exit_code"], 128 + SIGKILL);
+    }
+    if (n["name"] == "plant") {
+      EXPECT_EQ(n["exit_code"], 0);
+    }
+  }
+  ExpectNoneAlive(NodePids(out));
+}
+
+TEST_F(TestbedTest, CtrlCStopsEveryNode) {
+  const fs::path out = dir_ / "int";
+  Background launcher({"testbed", "run", "--out", out.string(), "--mode", "realtime",
+                       "--duration", "60"},
+                      Dir("launcher.log"));
+  ASSERT_TRUE(WaitForText(out / "plant.log", "running", std::chrono::seconds(90)));
+  const std::vector<pid_t> pids = NodePids(out);
+  ASSERT_EQ(pids.size(), 4u);
+  launcher.Signal(SIGINT);
+  EXPECT_EQ(launcher.Wait(std::chrono::seconds(20)), 130);
+  ExpectNoneAlive(pids);
+}
+
+TEST_F(TestbedTest, TwoTestbedsAtOnceDoNotInterfere) {
+  // Both in lockstep: each must reproduce the offline loop exactly, which any cross-talk
+  // (a command or sample from the other run) would break.
+  Background a({"testbed", "run", "--out", Dir("a"), "--mode", "lockstep", "--duration", "8"},
+               Dir("a.log"));
+  Background b({"testbed", "run", "--out", Dir("b"), "--mode", "lockstep", "--duration", "8"},
+               Dir("b.log"));
+  ASSERT_EQ(a.Wait(std::chrono::seconds(240)), 0);
+  ASSERT_EQ(b.Wait(std::chrono::seconds(240)), 0);
+  const json ra = Read(dir_ / "a" / "run.json");
+  const json rb = Read(dir_ / "b" / "run.json");
+  EXPECT_NE(ra["partition"], rb["partition"]);
+  const auto sim = RunDofc({"simulate", "--out", Dir("offline.csv"), "--duration", "8"});
+  ASSERT_EQ(sim.exit_code, 0) << sim;
+  const auto offline = Csv(dir_ / "offline.csv");
+  for (const char* run : {"a", "b"}) {
+    const auto live = Csv(dir_ / run / "trajectory.csv");
+    ASSERT_EQ(live.size(), offline.size()) << run;
+    double worst = 0.0;
+    for (size_t k = 0; k < live.size(); ++k) {
+      for (size_t j = 0; j < live[k].size(); ++j) {
+        worst = std::max(worst, std::abs(live[k][j] - offline[k][j]));
+      }
+    }
+    EXPECT_LT(worst, 1e-12) << run;
+  }
+}
+
+TEST_F(TestbedTest, BadScenarioIsRefusedBeforeAnyProcessStarts) {
+  const fs::path scenario = dir_ / "bad.pbtxt";
+  {
+    std::ofstream f(scenario);
+    f << "name: \"bad\"\n"
+         "structure {\n"
+         "  chain { dof: 10 masses: [1] springs: [10] boundary: FIXED_FIXED }\n"
+         "  modal_damping: 0.005\n"
+         "}\n"
+         "pairs { stations: [2, 11] }\n"
+         "design { added_damping: [0.05, 0.025] }\n";
+  }
+  auto r = RunDofc({"testbed", "run", scenario.string(), "--out", Dir("bad")});
+  EXPECT_EQ(r.exit_code, 2) << r;
+  EXPECT_THAT(r.err, HasSubstr(scenario.string() + ":6: pairs.stations[2] = 11 is out of range"));
+  EXPECT_FALSE(fs::exists(dir_ / "bad" / "nodes.json"));
+  {
+    std::ofstream f(scenario);
+    f << "name: \"bad\"\nstructure { chain { dof: 3 masses: [1] springs: [1] boundary: "
+         "FIXED_FIXED } }\npairs { stations: [1] }\ndesign { added_damping: [0.1] }\n"
+         "colour: \"red\"\n";
+  }
+  r = RunDofc({"testbed", "run", scenario.string(), "--out", Dir("bad")});
+  EXPECT_EQ(r.exit_code, 2) << r;
+  EXPECT_THAT(r.err, HasSubstr(scenario.string() + ":5:"));
+  EXPECT_THAT(r.err, HasSubstr("colour"));
+  {
+    std::ofstream f(scenario);
+    f << "name: \"bad\"\npairs { stations: [1] }\ndesign { added_damping: [0.1] }\n";
+  }
+  r = RunDofc({"testbed", "run", scenario.string(), "--out", Dir("bad")});
+  EXPECT_EQ(r.exit_code, 2) << r;
+  EXPECT_THAT(r.err, HasSubstr("structure is missing"));
+  EXPECT_FALSE(fs::exists(dir_ / "bad" / "nodes.json"));
+}
+
+}  // namespace
