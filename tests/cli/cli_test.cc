@@ -560,6 +560,33 @@ TEST_F(CliTest, ModelChainFilesAreAcceptedByDesign) {
   EXPECT_NEAR(j["frequencies"][0].get<double>(), 2.0 * std::sin(std::numbers::pi / 102.0), 1e-9);
 }
 
+TEST_F(CliTest, HundredThousandDofMatrixMarketChainWithEightPairs) {
+  // Issue acceptance: a 100,000-DOF sparse chain exported as Matrix Market, 8 pairs placed by the
+  // criterion; the first 8 frequencies against the closed form 2 sqrt(k/m) sin(j pi / (2(N+1))).
+  const std::string out = Path("chain1e5");
+  const RunResult model = RunDofc({"model", "chain", "--chain", "100000", "--chain-springs",
+                                   "10", "--boundary", "FIXED_FIXED", "--out", out});
+  ASSERT_EQ(model.exit_code, 0) << model;
+  const RunResult r = RunDofc(
+      {"design", "--mass", out + "/M.mtx", "--stiffness", out + "/K.mtx", "--modal-damping",
+       "0.005", "--place", "8", "--added-damping", "0.05,0.05,0.05,0.05,0.05,0.05,0.05,0.05",
+       "--json"},
+      std::chrono::seconds(120));
+  ASSERT_EQ(r.exit_code, 0) << r;
+  const json j = json::parse(r.out);
+  EXPECT_EQ(j["structure"]["dof"], 100000);
+  EXPECT_EQ(j["modal"]["complete"], false);
+  EXPECT_EQ(j["stations"].size(), 8u);
+  EXPECT_EQ(j["stable"], true);
+  ASSERT_GE(j["frequencies"].size(), 8u);
+  for (int m = 1; m <= 8; ++m) {
+    const double exact = 2.0 * std::sqrt(10.0) * std::sin(m * std::numbers::pi / 200002.0);
+    const double got = j["frequencies"][m - 1].get<double>();
+    EXPECT_LT(std::abs(got - exact) / exact, 1e-8) << "mode " << m;
+  }
+  EXPECT_THAT(j["closed_loop_model"].get<std::string>(), HasSubstr("reduced model"));
+}
+
 TEST_F(CliTest, ModelChainWithBadSpringsWritesNothing) {
   const std::string out = Path("never");
   EXPECT_BAD_INPUT(RunDofc({"model", "chain", "--chain", "10", "--boundary", "FIXED_FIXED",
