@@ -179,4 +179,67 @@ std::string DesignToText(const DesignProblem& p, const DesignResult& r) {
   return out;
 }
 
+DelayMargin DelayMarginOf(const DesignProblem& p, const DesignResult& r, double rate_hz,
+                          int max_delay_steps) {
+  sim::PlantOptions po;
+  po.pair_mass_kg = p.closed_loop.pair_mass_kg;
+  po.sensor_lag_beta_per_s = p.closed_loop.sensor_lag_beta_per_s;
+  if (!p.closed_loop.actuator.compensated) {
+    po.actuator_beta1_per_s = p.closed_loop.actuator.beta1_per_s;
+    po.actuator_beta2_per_s2 = p.closed_loop.actuator.beta2_per_s2;
+  }
+  const Eigen::Index modes = std::min<Eigen::Index>(r.basis.count(), p.closed_loop.full_limit);
+  const sim::DiscretePlant plant(sim::BuildPlant(p.structure, r.basis, r.stations, po, modes),
+                                 1.0 / rate_hz);
+  std::vector<sim::Pole> reference;
+  for (const auto& pole : r.closed_loop.poles) {
+    if (!pole.real && reference.size() < r.stations.size()) {
+      reference.push_back({pole.lambda, pole.damping_ratio, pole.frequency_rad_s});
+    }
+  }
+  return ComputeDelayMargin(plant, r.gains, reference, max_delay_steps);
+}
+
+json DelayMarginToJson(const DelayMargin& m) {
+  json curve = json::array();
+  for (const auto& pt : m.curve) {
+    json modes = json::array();
+    for (size_t i = 0; i < pt.controlled.size(); ++i) {
+      modes.push_back({{"mode", i + 1},
+                       {"damping_ratio", pt.controlled[i].damping_ratio},
+                       {"frequency", pt.controlled[i].frequency_rad_s}});
+    }
+    curve.push_back({{"delay_steps", pt.delay_steps},
+                     {"delay_s", pt.delay_steps / m.rate_hz},
+                     {"spectral_radius", pt.spectral_radius},
+                     {"stable", pt.spectral_radius < 1.0},
+                     {"modes", modes}});
+  }
+  return {{"rate_hz", m.rate_hz},
+          {"max_stable_delay_steps", m.max_stable_delay_steps},
+          {"max_stable_delay_s", m.max_stable_delay_steps >= 0 ? json(m.max_stable_delay_s())
+                                                               : json(nullptr)},
+          {"beyond_search", m.beyond_search},
+          {"curve", curve}};
+}
+
+std::string DelayMarginToText(const DelayMargin& m) {
+  std::string out = fmt::format("\nDelay margin at {:g} Hz (sampled loop, ZOH, constant delay):\n",
+                                m.rate_hz);
+  if (m.max_stable_delay_steps < 0) {
+    out += "  unstable even without delay\n";
+  } else {
+    out += fmt::format("  stable up to {} periods = {:.6g} s{}\n", m.max_stable_delay_steps,
+                       m.max_stable_delay_s(), m.beyond_search ? " (and beyond the search)" : "");
+  }
+  out += "  delay [steps]   [s]        max|z|     damping of the controlled modes\n";
+  for (const auto& pt : m.curve) {
+    std::string z;
+    for (const auto& c : pt.controlled) z += fmt::format(" {:>9.5f}", c.damping_ratio);
+    out += fmt::format("  {:>8}   {:>10.5g}   {:>8.5f}  {}\n", pt.delay_steps,
+                       pt.delay_steps / m.rate_hz, pt.spectral_radius, z);
+  }
+  return out;
+}
+
 }  // namespace dofc::design

@@ -4,6 +4,7 @@
 #include <string>
 
 #include "design/designer.hpp"
+#include "design/sampled_data.hpp"
 
 namespace dofc::design {
 
@@ -16,5 +17,15 @@ nlohmann::json DesignToJson(const DesignProblem& problem, const DesignResult& re
 
 /// A readable multi-line report of the same content.
 std::string DesignToText(const DesignProblem& problem, const DesignResult& result);
+
+/// The delay margin of the designed loop sampled at `rate_hz` (plant with the problem's pair
+/// masses, sensor lag and uncompensated actuator), searching up to `max_delay_steps` periods.
+DelayMargin DelayMarginOf(const DesignProblem& problem, const DesignResult& result,
+                          double rate_hz, int max_delay_steps);
+/// `delay_margin` JSON: rate_hz, max_stable_delay_steps, max_stable_delay_s, beyond_search,
+/// curve [{delay_steps, delay_s, spectral_radius, stable, modes [{mode, damping_ratio,
+/// frequency}]}].
+nlohmann::json DelayMarginToJson(const DelayMargin& margin);
+std::string DelayMarginToText(const DelayMargin& margin);
 
 }  // namespace dofc::design

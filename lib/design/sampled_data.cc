@@ -27,3 +27,32 @@ std::vector<sim::Pole> MatchPoles(const std::vector<sim::Pole>& reference,
 }
 
 }  // namespace dofc::design
+
+namespace dofc::design {
+
+DelayMargin ComputeDelayMargin(const sim::DiscretePlant& plant, const Gains& gains,
+                               const std::vector<sim::Pole>& reference, int max_delay_steps) {
+  DelayMargin m;
+  m.rate_hz = 1.0 / plant.period_s();
+  int unstable_seen = 0;
+  for (int d = 0; d <= max_delay_steps; ++d) {
+    const SampledPrediction p = PredictSampledLoop(plant, gains, d);
+    DelayPoint pt;
+    pt.delay_steps = d;
+    pt.spectral_radius = p.spectral_radius;
+    // Follow each controlled pole from the previous delay (delay states add poles near z = 0).
+    const std::vector<sim::Pole>& from =
+        m.curve.empty() ? reference : m.curve.back().controlled;
+    pt.controlled = MatchPoles(from, p.poles, from.size());
+    m.curve.push_back(pt);
+    if (p.stable()) {
+      if (unstable_seen == 0) m.max_stable_delay_steps = d;
+    } else if (++unstable_seen >= 2) {
+      break;
+    }
+  }
+  m.beyond_search = unstable_seen == 0;
+  return m;
+}
+
+}  // namespace dofc::design

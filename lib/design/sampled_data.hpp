@@ -28,3 +28,27 @@ std::vector<sim::Pole> MatchPoles(const std::vector<sim::Pole>& reference,
                                   const std::vector<sim::Pole>& sampled, size_t modes);
 
 }  // namespace dofc::design
+
+namespace dofc::design {
+
+/// The sampled loop's behaviour as the loop delay grows, one period at a time.
+struct DelayPoint {
+  int delay_steps = 0;
+  double spectral_radius = 0.0;
+  std::vector<sim::Pole> controlled;  ///< The continuations of the n controlled modes' poles.
+};
+struct DelayMargin {
+  double rate_hz = 0.0;
+  int max_stable_delay_steps = -1;  ///< Largest d with every delay 0..d stable; -1: none.
+  bool beyond_search = false;       ///< Stable for every delay searched (max_delay_steps).
+  std::vector<DelayPoint> curve;    ///< d = 0 .. last searched.
+  double max_stable_delay_s() const { return max_stable_delay_steps / rate_hz; }
+};
+
+/// Sweeps d = 0 .. max_delay_steps for the loop on `plant` (already discretised at the rate)
+/// and stops two delays after the first unstable one.
+/// `reference`: the continuous closed-loop poles of the controlled modes (to follow them).
+DelayMargin ComputeDelayMargin(const sim::DiscretePlant& plant, const Gains& gains,
+                               const std::vector<sim::Pole>& reference, int max_delay_steps);
+
+}  // namespace dofc::design

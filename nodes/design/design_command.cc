@@ -9,6 +9,7 @@
 #include <iostream>
 #include <memory>
 #include <numeric>
+#include <optional>
 #include <string>
 #include <system_error>
 #include <vector>
@@ -48,6 +49,9 @@ struct DesignFlags {
   std::vector<double> actuator;
   bool compensated = false;
   double max_condition = 0.0;
+  bool delay_margin = false;
+  double rate_hz = 0.0;
+  int max_delay_steps = 50;
 };
 
 void AddStructureOptions(CLI::App* c, StructureFlags& f) {
@@ -103,6 +107,12 @@ void AddDesignOptions(CLI::App* c, DesignFlags& f) {
   c->add_flag("--compensated", f.compensated, "Drive the actuator with eq. 2.28's compensation");
   c->add_option("--max-condition", f.max_condition,
                 "Refuse stations whose Theta_I condition number exceeds this (default 1e8)");
+  c->add_flag("--delay-margin", f.delay_margin,
+              "Also predict the largest constant loop delay (whole periods at --rate) for which the "
+              "sampled loop stays stable, and the controlled modes' damping versus delay");
+  c->add_option("--rate", f.rate_hz, "Loop rate [Hz] for --delay-margin (default: scenario's run)");
+  c->add_option("--max-delay-steps", f.max_delay_steps,
+                "Longest delay searched by --delay-margin [periods] (default 50)");
 }
 
 model::ChainSpec::Boundary ParseBoundary(const std::string& b) {
@@ -284,10 +294,29 @@ design::DesignProblem BuildProblem(const StructureFlags& f, const DesignFlags* d
 int RunDesignCommand(const StructureFlags& f, const DesignFlags& d) {
   const design::DesignProblem p = BuildProblem(f, &d);
   const design::DesignResult r = design::RunDesign(p);
+  std::optional<design::DelayMargin> margin;
+  if (d.delay_margin) {
+    double rate = d.rate_hz;
+    if (rate <= 0.0 && !f.scenario.empty()) {
+      rate = scenario::LoadScenario(f.scenario).proto().run().rate_hz();
+    }
+    if (!(rate > 0.0)) {
+      throw InputError("design: --delay-margin needs the loop rate: give --rate HZ (or run { "
+                       "rate_hz } in the scenario)");
+    }
+    if (d.max_delay_steps < 0 || d.max_delay_steps > 10000) {
+      throw InputError(fmt::format("design: --max-delay-steps {} out of range 0..10000",
+                                   d.max_delay_steps));
+    }
+    margin = design::DelayMarginOf(p, r, rate, d.max_delay_steps);
+  }
   if (f.json) {
-    std::cout << design::DesignToJson(p, r).dump(2) << '\n';
+    nlohmann::json j = design::DesignToJson(p, r);
+    if (margin) j["delay_margin"] = design::DelayMarginToJson(*margin);
+    std::cout << j.dump(2) << '\n';
   } else {
     std::cout << design::DesignToText(p, r);
+    if (margin) std::cout << design::DelayMarginToText(*margin);
   }
   if (!r.certificate.stable) {
     std::cerr << NotCertifiedReason(r) << '\n';

@@ -587,6 +587,29 @@ TEST_F(CliTest, HundredThousandDofMatrixMarketChainWithEightPairs) {
   EXPECT_THAT(j["closed_loop_model"].get<std::string>(), HasSubstr("reduced model"));
 }
 
+TEST_F(CliTest, DelayMarginJsonAndItsErrors) {
+  const RunResult r = RunDofc({"design", Scenario("ex21.pbtxt"), "--delay-margin", "--rate",
+                               "100", "--max-delay-steps", "400", "--json"});
+  ASSERT_EQ(r.exit_code, 0) << r;
+  const json m = json::parse(r.out)["delay_margin"];
+  EXPECT_EQ(m["rate_hz"], 100.0);
+  const int d = m["max_stable_delay_steps"];
+  EXPECT_GT(d, 0);
+  EXPECT_NEAR(m["max_stable_delay_s"].get<double>(), d / 100.0, 1e-12);
+  ASSERT_GT(m["curve"].size(), static_cast<size_t>(d));
+  EXPECT_EQ(m["curve"][d]["stable"], true);
+  EXPECT_EQ(m["curve"][d + 1]["stable"], false);
+  EXPECT_EQ(m["curve"][0]["modes"].size(), 2u);
+  // The scenario has run { rate_hz: 100 }: --rate may be left out.
+  const RunResult s = RunDofc({"design", Scenario("ex21.pbtxt"), "--delay-margin", "--json"});
+  ASSERT_EQ(s.exit_code, 0) << s;
+  EXPECT_EQ(json::parse(s.out)["delay_margin"]["rate_hz"], 100.0);
+  EXPECT_BAD_INPUT(RunDofc({"design", "--chain", "10", "--boundary", "FIXED_FIXED",
+                            "--chain-springs", "10", "--stations", "2,9", "--added-damping",
+                            "0.05,0.025", "--delay-margin"}),
+                   {"--delay-margin needs the loop rate", "--rate"});
+}
+
 TEST_F(CliTest, ModelChainWithBadSpringsWritesNothing) {
   const std::string out = Path("never");
   EXPECT_BAD_INPUT(RunDofc({"model", "chain", "--chain", "10", "--boundary", "FIXED_FIXED",
