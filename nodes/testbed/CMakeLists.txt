@@ -1,6 +1,7 @@
 add_library(dofc_testbed
   coordinator_node.cc
   launcher.cc
+  live_plant.cc
   node_common.cc
   plant_node.cc
   process_group.cc

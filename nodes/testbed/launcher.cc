@@ -231,21 +231,35 @@ int RunTestbed(const LauncherOptions& o) {
 int RunSimulate(const std::string& scenario, const std::string& out, double rate_hz,
                 double duration_s) {
   const RunModel m = LoadRunModel(scenario, "lockstep", rate_hz, duration_s);
-  const sim::DiscretePlant plant = m.MakePlant();
-  const sim::LoopRun run =
-      sim::SimulateSampledLoop(plant, m.design.gains.rate, m.design.gains.displacement, m.steps());
+  std::unique_ptr<LivePlant> plant = m.MakeLivePlant();
+  const auto n = static_cast<Eigen::Index>(m.design.stations.size());
+  const Eigen::MatrixXd& c1 = m.design.gains.rate;
+  const Eigen::MatrixXd& c2 = m.design.gains.displacement;
   Trajectory t;
-  t.modes = plant.continuous().modes;
-  t.pairs = plant.pairs();
+  t.modes = plant->modes();
+  t.pairs = n;
   const Eigen::VectorXd& omega = m.design.basis.omega_rad_s;
-  for (Eigen::Index k = 0; k <= m.steps(); ++k) {
-    const Eigen::VectorXd u = k < m.steps() ? Eigen::VectorXd(run.commands.col(k))
-                                            : Eigen::VectorXd::Zero(t.pairs);
-    t.Append(k, static_cast<double>(k) / m.rate_hz, omega, run.states.col(k), u);
+  Eigen::VectorXd rate(n), disp(n), u(n);
+  for (int64_t k = 0; k < m.steps(); ++k) {
+    plant->Outputs(rate, disp);
+    // The pair nodes' arithmetic: u_i = -(sum_j C1_ij z1_j + sum_j C2_ij z2_j), in order.
+    for (Eigen::Index i = 0; i < n; ++i) {
+      double rate_sum = 0.0;
+      double disp_sum = 0.0;
+      for (Eigen::Index j = 0; j < n; ++j) {
+        rate_sum += c1(i, j) * rate(j);
+        disp_sum += c2(i, j) * disp(j);
+      }
+      u(i) = -(rate_sum + disp_sum);
+    }
+    t.Append(k, static_cast<double>(k) / m.rate_hz, omega, plant->ModalState(), u);
+    plant->Step(u);
   }
+  t.Append(m.steps(), static_cast<double>(m.steps()) / m.rate_hz, omega, plant->ModalState(),
+           Eigen::VectorXd::Zero(n));
   t.WriteCsv(out);
-  std::cout << fmt::format("dofc simulate: {} steps at {} Hz written to {}\n", m.steps(),
-                           m.rate_hz, out);
+  std::cout << fmt::format("dofc simulate: {} steps at {} Hz ({}) written to {}\n", m.steps(),
+                           m.rate_hz, plant->integrator(), out);
   return 0;
 }
 

@@ -48,7 +48,7 @@ int64_t MonotonicNs() {
 int RunPlantNode(const PlantNodeOptions& o) {
   InstallStopHandlers();
   const RunModel model = LoadRunModel(o.scenario, o.mode, o.rate_hz, o.duration_s);
-  sim::DiscretePlant plant = model.MakePlant();
+  std::unique_ptr<LivePlant> plant = model.MakeLivePlant();
   const auto& stations = model.design.stations;
   const auto n = static_cast<Eigen::Index>(stations.size());
   const Eigen::VectorXd& omega = model.design.basis.omega_rad_s;
@@ -116,9 +116,10 @@ int RunPlantNode(const PlantNodeOptions& o) {
   std::vector<dofc_wire_Command> got;
   got.reserve(64);
   nlohmann::json events = nlohmann::json::array();
-  int64_t late = 0, missing = 0, stale = 0, held = 0, clipped = 0, overruns = 0;
+  int64_t late = 0, missing = 0, stale = 0, held = 0, clipped = 0, overruns = 0,
+          unconverged = 0;
   Trajectory traj;
-  traj.modes = plant.continuous().modes;
+  traj.modes = plant->modes();
   traj.pairs = n;
   traj.rows.reserve(static_cast<size_t>(steps + 1) * traj.width());
   std::vector<double> modal_x(static_cast<size_t>(traj.modes)), modal_v(modal_x.size()),
@@ -127,8 +128,8 @@ int RunPlantNode(const PlantNodeOptions& o) {
   const auto watchdog_ns = static_cast<int64_t>(o.watchdog_s * 1e9);
   const auto period_ns = static_cast<int64_t>(period_s * 1e9);
 
+  Eigen::VectorXd x = plant->ModalState();
   auto publish_state = [&](int64_t k, const Eigen::VectorXd& f) {
-    const Eigen::VectorXd& x = plant.state();
     for (Eigen::Index i = 0; i < traj.modes; ++i) {
       modal_x[static_cast<size_t>(i)] = x(i);
       modal_v[static_cast<size_t>(i)] = x(traj.modes + i);
@@ -154,7 +155,7 @@ int RunPlantNode(const PlantNodeOptions& o) {
       if (MonotonicNs() > t0 + (k + 1) * period_ns) ++overruns;  // a whole period behind
       SleepUntil(t0 + k * period_ns);
     }
-    plant.Outputs(rate, disp);
+    plant->Outputs(rate, disp);
     const int64_t sample_ns = NowRealtimeNs();
     const int64_t sample_mono = MonotonicNs();
     for (Eigen::Index i = 0; i < n; ++i) {
@@ -244,13 +245,19 @@ int RunPlantNode(const PlantNodeOptions& o) {
       }
     }
     publish_state(k, u);
-    traj.Append(k, static_cast<double>(k) * period_s, omega, plant.state(), u);
-    clipped += plant.Step(u);
+    traj.Append(k, static_cast<double>(k) * period_s, omega, x, u);
+    const int c = plant->Step(u);
+    if (c < 0) {
+      ++unconverged;
+    } else {
+      clipped += c;
+    }
+    x = plant->ModalState();
     if (k % 100 == 0) status.Publish(dofc_wire_NODE_RUNNING, k, 0, "");
   }
   const bool interrupted = k < steps;
   publish_state(k, Eigen::VectorXd::Zero(n));
-  traj.Append(k, static_cast<double>(k) * period_s, omega, plant.state(), Eigen::VectorXd::Zero(n));
+  traj.Append(k, static_cast<double>(k) * period_s, omega, x, Eigen::VectorXd::Zero(n));
   state_writer.WaitForAcks(std::chrono::seconds(2));
   status.Publish(dofc_wire_NODE_DONE, k, 0, interrupted ? "interrupted" : "finished");
 
@@ -271,6 +278,8 @@ int RunPlantNode(const PlantNodeOptions& o) {
   summary["stale"] = stale;
   summary["saturated"] = clipped;
   summary["overruns"] = overruns;
+  summary["unconverged_steps"] = unconverged;
+  summary["integrator"] = plant->integrator();
   summary["watchdog_s"] = o.watchdog_s;
   summary["events"] = events;
   summary["dds_sample_lost"] = commands.SampleLost().total_count;

@@ -21,6 +21,17 @@ sim::DiscretePlant RunModel::MakePlant() const {
   return plant;
 }
 
+std::unique_ptr<LivePlant> RunModel::MakeLivePlant() const {
+  if (!newmark) return MakeExactPlant(MakePlant());
+  sim::NewmarkOptions o;
+  o.pair_mass_kg = plant_options.pair_mass_kg;
+  o.cubic_ratio = cubic_ratio;
+  o.saturation_n = saturation_n;
+  auto p = std::make_unique<sim::NewmarkPlant>(problem.structure, design.stations, o,
+                                               1.0 / rate_hz);
+  return MakeNewmarkPlant(std::move(p), design.basis.phi, initial_state);
+}
+
 RunModel LoadRunModel(const std::string& path, const std::string& mode, double rate_hz,
                       double duration_s) {
   const scenario::LoadedScenario s =
@@ -53,6 +64,22 @@ RunModel LoadRunModel(const std::string& path, const std::string& mode, double r
     m.plant_options.actuator_beta2_per_s2 = m.problem.closed_loop.actuator.beta2_per_s2;
   }
   m.saturation_n = s.proto().design().actuator().saturation();
+  m.cubic_ratio = s.proto().structure().cubic_ratio();
+  const auto integrator = run.integrator();
+  m.newmark = integrator == scenario::Run::NEWMARK ||
+              (integrator == scenario::Run::INTEGRATOR_UNSPECIFIED && m.cubic_ratio > 0.0);
+  if (m.cubic_ratio < 0.0 || (m.cubic_ratio > 0.0 && !m.newmark)) {
+    throw model::InputError(fmt::format(
+        "{}: structure.cubic_ratio = {}: expected >= 0, and cubic springs need run {{ integrator: "
+        "NEWMARK }} (the exact integrator is linear)",
+        s.Where("structure.cubic_ratio"), m.cubic_ratio));
+  }
+  if (m.newmark && (m.plant_options.has_lag() || m.plant_options.has_actuator())) {
+    throw model::InputError(fmt::format(
+        "{}: the NEWMARK integrator does not model sensor lag or actuator dynamics yet; remove "
+        "design.sensor_lag_beta / design.actuator or use the EXACT integrator",
+        s.Where("run.integrator")));
+  }
   const auto& init = s.proto().initial();
   const sim::PlantStateSpace plant =
       sim::BuildPlant(m.problem.structure, m.design.basis, m.design.stations, m.plant_options);
@@ -61,6 +88,15 @@ RunModel LoadRunModel(const std::string& path, const std::string& mode, double r
       std::vector<double>(init.modal_displacement().begin(), init.modal_displacement().end()),
       std::vector<double>(init.modal_velocity().begin(), init.modal_velocity().end()),
       init.thesis_step() || (init.modal_displacement_size() == 0 && init.modal_velocity_size() == 0));
+  if (m.newmark) {
+    // Build it once here so a model it cannot integrate is refused before anything starts.
+    try {
+      m.MakeLivePlant();
+    } catch (const std::invalid_argument& e) {
+      throw model::InputError(fmt::format("{}: run.integrator NEWMARK: {}", s.Where("run"),
+                                          e.what()));
+    }
+  }
   return m;
 }
 

@@ -6,6 +6,7 @@
 #include "design/designer.hpp"
 #include "scenario/scenario_loader.hpp"
 #include "sim/discrete_plant.hpp"
+#include "testbed/live_plant.hpp"
 
 namespace dofc::nodes {
 
@@ -22,10 +23,15 @@ struct RunModel {
   double duration_s = 10.0;
   double saturation_n = 0.0;
   sim::PlantOptions plant_options;
-  Eigen::VectorXd initial_state;  ///< Of the plant below.
+  Eigen::VectorXd initial_state;  ///< Of the exact plant below ([q, q', extra states]).
+  bool newmark = false;           ///< Integrate with Newmark on the physical model.
+  double cubic_ratio = 0.0;       ///< Cubic hardening springs (Thm 2.2), Newmark only.
   int64_t steps() const;
-  /// The plant discretised at rate_hz, in the initial state.
+  /// The linear plant discretised exactly at rate_hz, in the initial state (the prediction's
+  /// model, and the testbed's plant unless `newmark`).
   sim::DiscretePlant MakePlant() const;
+  /// The plant the testbed runs, in the initial state.
+  std::unique_ptr<LivePlant> MakeLivePlant() const;
 };
 
 /// Loads and validates a scenario (file, or the embedded Ex. 2.1 when `path` is empty) and

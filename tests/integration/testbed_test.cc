@@ -213,6 +213,47 @@ TEST_F(TestbedTest, TwoTestbedsAtOnceDoNotInterfere) {
   }
 }
 
+TEST_F(TestbedTest, CubicSpringsOnNewmarkDecayAndMatchTheOfflineLoop) {
+  // Theorem 2.2: hardening springs h(y) = grad H, H >= 0, keep the DOFC loop stable. The plant
+  // integrates the physical model with Newmark (Newton per step); the recorded modal energy
+  // decays and the lockstep run equals `dofc simulate` with the same integrator.
+  const fs::path scenario = dir_ / "cubic.pbtxt";
+  {
+    std::ofstream f(scenario);
+    f << "name: \"cubic\"\n"
+         "structure {\n"
+         "  chain { dof: 10 masses: [1] springs: [10] boundary: FIXED_FIXED }\n"
+         "  rayleigh { alpha: 0.005 beta: 0.0005 }\n"
+         "  cubic_ratio: 5\n"
+         "}\n"
+         "pairs { stations: [2, 9] }\n"
+         "design { added_damping: [0.05, 0.025] }\n"
+         "initial { modal_displacement: [2.0, 1.0] }\n"
+         "run { mode: LOCKSTEP rate_hz: 100 duration_s: 15 }\n";
+  }
+  const auto r = RunDofc({"testbed", "run", scenario.string(), "--out", Dir("nl")},
+                         std::chrono::seconds(240));
+  ASSERT_EQ(r.exit_code, 0) << r;
+  const json plant = Read(dir_ / "nl" / "plant.json");
+  EXPECT_THAT(plant["integrator"].get<std::string>(), HasSubstr("cubic springs"));
+  EXPECT_EQ(plant["unconverged_steps"], 0);
+  const json report = Read(dir_ / "nl" / "report.json");
+  EXPECT_LT(report["energy"]["final"].get<double>(), 0.3 * report["energy"]["initial"].get<double>());
+  const auto sim = RunDofc({"simulate", scenario.string(), "--out", Dir("nl.csv")});
+  ASSERT_EQ(sim.exit_code, 0) << sim;
+  EXPECT_THAT(sim.out, HasSubstr("cubic springs"));
+  const auto live = Csv(dir_ / "nl" / "trajectory.csv");
+  const auto offline = Csv(dir_ / "nl.csv");
+  ASSERT_EQ(live.size(), offline.size());
+  double worst = 0.0;
+  for (size_t k = 0; k < live.size(); ++k) {
+    for (size_t j = 0; j < live[k].size(); ++j) {
+      worst = std::max(worst, std::abs(live[k][j] - offline[k][j]));
+    }
+  }
+  EXPECT_LT(worst, 1e-12);
+}
+
 TEST_F(TestbedTest, BadScenarioIsRefusedBeforeAnyProcessStarts) {
   const fs::path scenario = dir_ / "bad.pbtxt";
   {
@@ -246,6 +287,17 @@ TEST_F(TestbedTest, BadScenarioIsRefusedBeforeAnyProcessStarts) {
   r = RunDofc({"testbed", "run", scenario.string(), "--out", Dir("bad")});
   EXPECT_EQ(r.exit_code, 2) << r;
   EXPECT_THAT(r.err, HasSubstr("structure is missing"));
+  {
+    // Cubic springs need a damping model the physical integrator can represent.
+    std::ofstream f(scenario);
+    f << "name: \"bad\"\nstructure { chain { dof: 4 masses: [1] springs: [1] boundary: "
+         "FIXED_FIXED }\n modal_damping: 0.01\n cubic_ratio: 2 }\npairs { stations: [1] }\n"
+         "design { added_damping: [0.1] }\n";
+  }
+  r = RunDofc({"testbed", "run", scenario.string(), "--out", Dir("bad")});
+  EXPECT_EQ(r.exit_code, 2) << r;
+  EXPECT_THAT(r.err, HasSubstr("NEWMARK"));
+  EXPECT_THAT(r.err, HasSubstr("modal"));
   EXPECT_FALSE(fs::exists(dir_ / "bad" / "nodes.json"));
 }
 

@@ -1,0 +1,470 @@
+#include "sim/newmark_plant.hpp"
+
+#include <fmt/format.h>
+// Included by path: the sim target does not carry CHOLMOD's include directory (Eigen's
+// CholmodSupport would need it); the library itself comes with dofc::modal.
+#include <suitesparse/cholmod.h>
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+#include <utility>
+
+namespace dofc::sim {
+namespace {
+
+using model::SparseMatrix;
+
+// Non-owning CHOLMOD view of the lower triangle stored in `m` (compressed, sorted).
+cholmod_sparse LowerView(SparseMatrix& m) {
+  cholmod_sparse s{};
+  s.nrow = static_cast<size_t>(m.rows());
+  s.ncol = static_cast<size_t>(m.cols());
+  s.nzmax = static_cast<size_t>(m.nonZeros());
+  s.p = m.outerIndexPtr();
+  s.i = m.innerIndexPtr();
+  s.nz = nullptr;
+  s.x = m.valuePtr();
+  s.z = nullptr;
+  s.stype = -1;
+  s.itype = CHOLMOD_INT;
+  s.xtype = CHOLMOD_REAL;
+  s.dtype = CHOLMOD_DOUBLE;
+  s.sorted = 1;
+  s.packed = 1;
+  return s;
+}
+
+// Non-owning CHOLMOD view of a vector as an N x 1 dense matrix.
+cholmod_dense DenseView(Eigen::VectorXd& v) {
+  cholmod_dense d{};
+  d.nrow = static_cast<size_t>(v.size());
+  d.ncol = 1;
+  d.nzmax = static_cast<size_t>(v.size());
+  d.d = static_cast<size_t>(v.size());
+  d.x = v.data();
+  d.z = nullptr;
+  d.xtype = CHOLMOD_REAL;
+  d.dtype = CHOLMOD_DOUBLE;
+  return d;
+}
+
+// x^T A x over the stored entries of a full (both triangles) sparse matrix; no allocation.
+double QuadraticForm(const SparseMatrix& a, const Eigen::VectorXd& x) {
+  double sum = 0.0;
+  for (Eigen::Index j = 0; j < a.outerSize(); ++j) {
+    double column = 0.0;
+    for (SparseMatrix::InnerIterator it(a, j); it; ++it) column += it.value() * x(it.index());
+    sum += x(j) * column;
+  }
+  return sum;
+}
+
+// Index into the values of compressed `m` of entry (row, col), or -1 if not stored.
+int ValueIndex(const SparseMatrix& m, int row, int col) {
+  const int* begin = m.innerIndexPtr() + m.outerIndexPtr()[col];
+  const int* end = m.innerIndexPtr() + m.outerIndexPtr()[col + 1];
+  const int* at = std::lower_bound(begin, end, row);
+  if (at == end || *at != row) return -1;
+  return static_cast<int>(at - m.innerIndexPtr());
+}
+
+void CheckOption(double value, const char* name) {
+  if (!std::isfinite(value) || value < 0.0) {
+    throw std::invalid_argument(
+        fmt::format("NewmarkPlant: option {} = {} must be finite and >= 0", name, value));
+  }
+}
+
+}  // namespace
+
+// CHOLMOD workspace, the factor of A (or of the Newton tangent) and the reused solve buffers.
+struct NewmarkPlant::Cholmod {
+  cholmod_common common{};
+  cholmod_factor* factor = nullptr;
+  cholmod_dense* x = nullptr;  // Solution, owned by CHOLMOD, reused by cholmod_solve2.
+  cholmod_dense* y = nullptr;  // Solve workspace.
+  cholmod_dense* e = nullptr;  // Solve workspace (supernodal).
+
+  Cholmod() {
+    cholmod_start(&common);
+    // Always an LL^T factor (as in modal_analysis.cc): a simplicial LDL^T would accept an
+    // indefinite matrix. Failures are reported by status, not printed.
+    common.final_asis = 0;
+    common.final_ll = 1;
+    common.print = 0;
+    common.error_handler = nullptr;
+  }
+  ~Cholmod() {
+    cholmod_free_dense(&x, &common);
+    cholmod_free_dense(&y, &common);
+    cholmod_free_dense(&e, &common);
+    cholmod_free_factor(&factor, &common);
+    cholmod_finish(&common);
+  }
+  Cholmod(const Cholmod&) = delete;
+  Cholmod& operator=(const Cholmod&) = delete;
+
+  bool Analyze(SparseMatrix& lower) {
+    cholmod_sparse a = LowerView(lower);
+    factor = cholmod_analyze(&a, &common);
+    return factor != nullptr && common.status == CHOLMOD_OK;
+  }
+  bool Factorize(SparseMatrix& lower) {
+    cholmod_sparse a = LowerView(lower);
+    const int ok = cholmod_factorize(&a, factor, &common);
+    return ok != 0 && common.status == CHOLMOD_OK;
+  }
+  // x = A^{-1} b into the CHOLMOD-owned buffer `x` (allocated on the first call only).
+  bool Solve(Eigen::VectorXd& b) {
+    // cholmod_solve2 reuses X, Y and E only when their shapes equal what it asks for, but the
+    // simplicial solver leaves Y shaped for the columns it last processed (1 x n of a 4 x n
+    // buffer), so every call would free and reallocate Y. Restore the shapes it allocates
+    // (CHOLMOD 3.0 cholmod_solve2, one real right-hand side): simplicial Y = 4 x n, d = 4;
+    // supernodal Y = n x 1, E = 1 x maxesize. A different CHOLMOD is still correct, it just
+    // allocates (the unit test counts allocations).
+    const size_t n = factor->n;
+    if (factor->is_super) {
+      Reshape(y, n, 1, n);
+      Reshape(e, 1, factor->maxesize, 1);
+    } else {
+      Reshape(y, 4, n, 4);
+    }
+    cholmod_dense rhs = DenseView(b);
+    const int ok = cholmod_solve2(CHOLMOD_A, factor, &rhs, nullptr, &x, nullptr, &y, &e, &common);
+    return ok != 0 && common.status == CHOLMOD_OK;
+  }
+  static void Reshape(cholmod_dense* m, size_t nrow, size_t ncol, size_t d) {
+    if (m != nullptr && nrow * ncol <= m->nzmax && d >= nrow) {
+      m->nrow = nrow;
+      m->ncol = ncol;
+      m->d = d;
+    }
+  }
+  Eigen::Map<const Eigen::VectorXd> Solution() const {
+    return {static_cast<const double*>(x->x), static_cast<Eigen::Index>(x->nrow)};
+  }
+};
+
+NewmarkPlant::NewmarkPlant(const model::Structure& structure, std::vector<int> stations,
+                           const NewmarkOptions& options, double period_s)
+    : options_(options), period_s_(period_s) {
+  const Eigen::Index n = structure.dof();
+  const double h = period_s;
+  if (!(h > 0.0) || !std::isfinite(h)) {
+    throw std::invalid_argument(
+        fmt::format("NewmarkPlant: period_s = {} must be finite and > 0", period_s));
+  }
+  CheckOption(options.pair_mass_kg, "pair_mass_kg");
+  CheckOption(options.cubic_ratio, "cubic_ratio");
+  CheckOption(options.saturation_n, "saturation_n");
+  if (!(options.newton_tolerance > 0.0) || options.newton_max_iterations < 1) {
+    throw std::invalid_argument(
+        fmt::format("NewmarkPlant: newton_tolerance = {} must be > 0 and newton_max_iterations "
+                    "= {} >= 1",
+                    options.newton_tolerance, options.newton_max_iterations));
+  }
+  const std::string& name = structure.name;
+  if (n < 1 || structure.mass.cols() != n || structure.stiffness.rows() != n ||
+      structure.stiffness.cols() != n) {
+    throw std::invalid_argument(
+        fmt::format("NewmarkPlant '{}': M is {}x{} and K {}x{}; both must be N x N with N >= 1",
+                    name, structure.mass.rows(), structure.mass.cols(), structure.stiffness.rows(),
+                    structure.stiffness.cols()));
+  }
+  for (int s : stations) {
+    if (s < 1 || s > n) {
+      throw std::invalid_argument(fmt::format(
+          "NewmarkPlant '{}': station {} is outside 1..{} (stations are 1-based DOF indices)", name,
+          s, n));
+    }
+    stations_.push_back(s - 1);
+  }
+
+  // Damping in physical coordinates.
+  const auto& dm = structure.damping_model;
+  SparseMatrix damping(n, n);
+  rhs_velocity_factor_ = h;
+  switch (dm.kind) {
+    case model::DampingModel::Kind::kNone:
+      break;
+    case model::DampingModel::Kind::kModal:
+      throw std::invalid_argument(fmt::format(
+          "NewmarkPlant '{}': modal damping (per-mode ratios) cannot be represented as a sparse "
+          "physical damping matrix D; use Rayleigh damping D = alpha M + beta K (kRayleigh) or an "
+          "explicit D (kExplicit), or the modal DiscretePlant",
+          name));
+    case model::DampingModel::Kind::kRayleigh:
+      CheckOption(dm.alpha_per_s, "Rayleigh alpha_per_s");
+      CheckOption(dm.beta_s, "Rayleigh beta_s");
+      damping = dm.alpha_per_s * structure.mass + dm.beta_s * structure.stiffness;
+      // 2 D v = 2 alpha M_s v + 2 beta K v: the K part joins the stiffness product of b.
+      rhs_velocity_factor_ = h + 2.0 * dm.beta_s;
+      if (dm.alpha_per_s != 0.0) rhs_damping_ = (2.0 * dm.alpha_per_s) * structure.mass;
+      break;
+    case model::DampingModel::Kind::kExplicit:
+      if (!structure.damping || structure.damping->rows() != n || structure.damping->cols() != n) {
+        throw std::invalid_argument(fmt::format(
+            "NewmarkPlant '{}': explicit damping needs an N x N damping matrix (N = {})", name, n));
+      }
+      damping = *structure.damping;
+      rhs_damping_ = 2.0 * damping;
+      break;
+  }
+
+  // M with the pair masses (Thm 2.5); A = K + 2/h D + 4/h^2 M, with the diagonal always stored.
+  std::vector<Eigen::Triplet<double, int>> diag;
+  for (int s : stations_) diag.emplace_back(s, s, options.pair_mass_kg);
+  SparseMatrix pair_mass(n, n);
+  pair_mass.setFromTriplets(diag.begin(), diag.end());
+  structure_mass_ = structure.mass;
+  mass_ = structure.mass + pair_mass;
+  stiffness_ = structure.stiffness;
+  SparseMatrix identity(n, n);
+  identity.setIdentity();
+  effective_ = stiffness_ + (2.0 / h) * damping + (4.0 / (h * h)) * mass_ + 0.0 * identity;
+  effective_.makeCompressed();
+  rhs_stiffness_ = -stiffness_;
+  tangent_lower_ = effective_.triangularView<Eigen::Lower>();
+  tangent_lower_.makeCompressed();
+  effective_lower_values_.assign(tangent_lower_.valuePtr(),
+                                 tangent_lower_.valuePtr() + tangent_lower_.nonZeros());
+
+  // Spring topology of K: K_ab < 0 (a > b) is a spring; a positive row sum a ground spring.
+  Eigen::VectorXd row_sum = Eigen::VectorXd::Zero(n);
+  Eigen::VectorXd k_diag = Eigen::VectorXd::Zero(n);
+  for (Eigen::Index j = 0; j < n; ++j) {
+    for (SparseMatrix::InnerIterator it(stiffness_, j); it; ++it) {
+      row_sum(it.index()) += it.value();
+      if (it.index() == j) k_diag(j) = it.value();
+      if (it.index() > j && it.value() < 0.0) {
+        ++spring_count_;
+        if (options.cubic_ratio > 0.0) {
+          Spring s;
+          s.a = static_cast<int>(it.index());
+          s.b = static_cast<int>(j);
+          s.k3 = -options.cubic_ratio * it.value();
+          springs_.push_back(s);
+        }
+      }
+    }
+  }
+  for (Eigen::Index a = 0; a < n; ++a) {
+    if (row_sum(a) > 1e-12 * std::abs(k_diag(a))) {
+      ++spring_count_;
+      if (options.cubic_ratio > 0.0) {
+        Spring s;
+        s.a = static_cast<int>(a);
+        s.k3 = options.cubic_ratio * row_sum(a);
+        springs_.push_back(s);
+      }
+    }
+  }
+  for (Spring& s : springs_) {
+    s.pos_aa = ValueIndex(tangent_lower_, s.a, s.a);
+    if (s.b >= 0) {
+      s.pos_bb = ValueIndex(tangent_lower_, s.b, s.b);
+      s.pos_ab = ValueIndex(tangent_lower_, s.a, s.b);
+    }
+    if (s.pos_aa < 0 || (s.b >= 0 && (s.pos_bb < 0 || s.pos_ab < 0))) {
+      throw std::logic_error("NewmarkPlant: spring entry missing from the pattern of A");
+    }
+  }
+
+  // Symbolic analysis once; the numeric factor of A (also checks that A is positive definite).
+  cholmod_ = std::make_unique<Cholmod>();
+  if (!cholmod_->Analyze(tangent_lower_) || !cholmod_->Factorize(tangent_lower_)) {
+    throw std::invalid_argument(fmt::format(
+        "NewmarkPlant '{}': the effective matrix K + 2/h D + 4/h^2 M is not positive definite "
+        "(CHOLMOD status {}); check that M is positive definite and K, D semidefinite",
+        name, cholmod_->common.status));
+  }
+
+  y_ = Eigen::VectorXd::Zero(n);
+  v_ = Eigen::VectorXd::Zero(n);
+  a_ = Eigen::VectorXd::Zero(n);
+  rhs_ = Eigen::VectorXd::Zero(n);
+  increment_ = Eigen::VectorXd::Zero(n);
+  delta_ = Eigen::VectorXd::Zero(n);
+  work_ = Eigen::VectorXd::Zero(n);
+  residual_ = Eigen::VectorXd::Zero(n);
+  cubic_force_ = Eigen::VectorXd::Zero(n);
+  e0_ = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(springs_.size()));
+  held_ = Eigen::VectorXd::Zero(pairs());
+  // A first solve allocates CHOLMOD's solution and workspace buffers; Step reuses them.
+  if (!cholmod_->Solve(rhs_)) {
+    throw std::runtime_error(fmt::format("NewmarkPlant '{}': CHOLMOD solve failed (status {})",
+                                         name, cholmod_->common.status));
+  }
+}
+
+NewmarkPlant::~NewmarkPlant() = default;
+NewmarkPlant::NewmarkPlant(NewmarkPlant&&) noexcept = default;
+NewmarkPlant& NewmarkPlant::operator=(NewmarkPlant&&) noexcept = default;
+
+double NewmarkPlant::factor_nonzeros() const { return cholmod_->common.lnz; }
+
+bool NewmarkPlant::factor_supernodal() const { return cholmod_->factor->is_super != 0; }
+
+void NewmarkPlant::Reset(const Eigen::VectorXd& y0, const Eigen::VectorXd& v0, int64_t step) {
+  if (y0.size() != dof() || v0.size() != dof()) {
+    throw std::invalid_argument(
+        fmt::format("NewmarkPlant::Reset: y0 has {} and v0 {} entries, expected N = {} each",
+                    y0.size(), v0.size(), dof()));
+  }
+  y_ = y0;
+  v_ = v0;
+  a_.setZero();
+  step_ = step;
+}
+
+void NewmarkPlant::Outputs(Eigen::VectorXd& rate, Eigen::VectorXd& displacement) const {
+  rate.resize(pairs());
+  displacement.resize(pairs());
+  for (Eigen::Index i = 0; i < pairs(); ++i) {
+    const int s = stations_[static_cast<size_t>(i)];
+    rate(i) = v_(s);
+    displacement(i) = y_(s);
+  }
+}
+
+StepStatus NewmarkPlant::Step(const Eigen::VectorXd& command) {
+  StepStatus status;
+  const double sat = options_.saturation_n;
+  for (Eigen::Index i = 0; i < held_.size(); ++i) {
+    double u = command(i);
+    if (sat > 0.0 && std::abs(u) > sat) {
+      u = std::clamp(u, -sat, sat);
+      ++status.clipped;
+    }
+    held_(i) = u;
+  }
+  // b = 2 S^T u - K (2 y + h v) - 2 D v.
+  work_ = 2.0 * y_ + rhs_velocity_factor_ * v_;
+  rhs_.noalias() = rhs_stiffness_ * work_;
+  if (rhs_damping_.nonZeros() > 0) rhs_.noalias() -= rhs_damping_ * v_;
+  for (Eigen::Index i = 0; i < held_.size(); ++i) {
+    rhs_(stations_[static_cast<size_t>(i)]) += 2.0 * held_(i);
+  }
+  if (nonlinear()) {
+    const StepStatus newton = SolveNonlinear();
+    status.converged = newton.converged;
+    status.iterations = newton.iterations;
+    status.residual = newton.residual;
+    Advance(increment_);
+  } else {
+    status.iterations = 1;
+    if (cholmod_->Solve(rhs_)) {
+      Advance(cholmod_->Solution());
+    } else {
+      status.converged = false;
+      increment_.setZero();
+      Advance(increment_);
+    }
+  }
+  ++step_;
+  return status;
+}
+
+void NewmarkPlant::Advance(const Eigen::Ref<const Eigen::VectorXd>& w) {
+  const double h = period_s_;
+  y_ += h * v_ + w;
+  a_ = (2.0 / (h * h)) * w;
+  v_ += (2.0 / h) * w;
+}
+
+double NewmarkPlant::CubicForceOf(const Eigen::VectorXd& dy) {
+  cubic_force_.setZero();
+  const bool gradient = options_.cubic_force == NewmarkOptions::CubicForce::kDiscreteGradient;
+  for (size_t i = 0; i < springs_.size(); ++i) {
+    const Spring& s = springs_[i];
+    const double e0 = e0_(static_cast<Eigen::Index>(i));
+    const double e1 = e0 + Elongation(s, dy);
+    // 2 G for this spring: 2 (H(e1) - H(e0)) / (e1 - e0), or h(e0) + h(e1).
+    const double f = gradient ? 0.5 * s.k3 * (e0 + e1) * (e0 * e0 + e1 * e1)
+                              : s.k3 * (e0 * e0 * e0 + e1 * e1 * e1);
+    cubic_force_(s.a) += f;
+    if (s.b >= 0) cubic_force_(s.b) -= f;
+  }
+  return cubic_force_.norm();
+}
+
+void NewmarkPlant::AssembleTangent(const Eigen::VectorXd& dy) {
+  double* values = tangent_lower_.valuePtr();
+  std::copy(effective_lower_values_.begin(), effective_lower_values_.end(), values);
+  const bool gradient = options_.cubic_force == NewmarkOptions::CubicForce::kDiscreteGradient;
+  for (size_t i = 0; i < springs_.size(); ++i) {
+    const Spring& s = springs_[i];
+    const double e0 = e0_(static_cast<Eigen::Index>(i));
+    const double e1 = e0 + Elongation(s, dy);
+    const double t =
+        gradient ? 0.5 * s.k3 * (3.0 * e1 * e1 + 2.0 * e0 * e1 + e0 * e0) : 3.0 * s.k3 * e1 * e1;
+    values[s.pos_aa] += t;
+    if (s.b >= 0) {
+      values[s.pos_bb] += t;
+      values[s.pos_ab] -= t;
+    }
+  }
+}
+
+StepStatus NewmarkPlant::SolveNonlinear() {
+  StepStatus status;
+  status.converged = false;
+  for (size_t i = 0; i < springs_.size(); ++i) {
+    e0_(static_cast<Eigen::Index>(i)) = Elongation(springs_[i], y_);
+  }
+  const double h = period_s_;
+  const double rhs_norm = rhs_.norm();
+  increment_.setZero();  // Predictor: constant velocity.
+  for (int it = 0;; ++it) {
+    // R = A w + 2 G(h v + w) - b, relative to the largest of its terms.
+    delta_ = h * v_ + increment_;
+    residual_.noalias() = effective_ * increment_;
+    const double linear_norm = residual_.norm();
+    const double cubic_norm = CubicForceOf(delta_);
+    residual_ += cubic_force_ - rhs_;
+    const double scale = std::max({rhs_norm, linear_norm, cubic_norm});
+    status.residual = scale > 0.0 ? residual_.norm() / scale : 0.0;
+    status.iterations = it;
+    if (!std::isfinite(status.residual)) break;
+    if (status.residual <= options_.newton_tolerance) {
+      status.converged = true;
+      break;
+    }
+    if (it == options_.newton_max_iterations) break;
+    AssembleTangent(delta_);
+    if (!cholmod_->Factorize(tangent_lower_) || !cholmod_->Solve(residual_)) {
+      status.iterations = it + 1;
+      break;
+    }
+    increment_ -= cholmod_->Solution();
+  }
+  return status;
+}
+
+double NewmarkPlant::CubicEnergy() const {
+  double sum = 0.0;
+  for (const Spring& s : springs_) {
+    const double e = Elongation(s, y_);
+    sum += 0.25 * s.k3 * (e * e) * (e * e);
+  }
+  return sum;
+}
+
+double NewmarkPlant::Energy() const {
+  return 0.5 * QuadraticForm(mass_, v_) + 0.5 * QuadraticForm(stiffness_, y_) + CubicEnergy();
+}
+
+Eigen::VectorXd NewmarkPlant::ModalCoordinates(const Eigen::MatrixXd& phi_r) const {
+  if (phi_r.rows() != dof()) {
+    throw std::invalid_argument(fmt::format(
+        "NewmarkPlant::ModalCoordinates: phi_r has {} rows, expected N = {}", phi_r.rows(), dof()));
+  }
+  const Eigen::Index r = phi_r.cols();
+  Eigen::VectorXd x(2 * r);
+  x.head(r) = phi_r.transpose() * (structure_mass_ * y_);
+  x.tail(r) = phi_r.transpose() * (structure_mass_ * v_);
+  return x;
+}
+
+}  // namespace dofc::sim

@@ -1,0 +1,181 @@
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <vector>
+
+#include "model/structure.hpp"
+
+namespace dofc::sim {
+
+/// Physical extras of a NewmarkPlant (thesis Theorems 2.2 and 2.5) and its Newton settings.
+struct NewmarkOptions {
+  /// Lumped sensor/actuator mass added to M at each station [kg] (Thm 2.5). >= 0.
+  double pair_mass_kg = 0.0;
+  /// Cubic hardening springs (Thm 2.2): every linear spring k_s of the structure gets a cubic
+  /// companion k3_s = cubic_ratio * k_s [N/m^3], H(y) = sum_s k3_s / 4 * e_s^4. 0 = linear. >= 0.
+  double cubic_ratio = 0.0;
+  /// |command| limit [N] applied before the hold; 0 = none. >= 0.
+  double saturation_n = 0.0;
+  /// How the cubic force enters the average-acceleration step (linear terms are unaffected):
+  enum class CubicForce {
+    /// Per spring, the discrete gradient (H(e1) - H(e0)) / (e1 - e0) (Gonzalez 1996): the step
+    /// conserves E = T + V + H exactly when undamped and unforced, and dissipates exactly the
+    /// work of D and of the applied force otherwise.
+    kDiscreteGradient,
+    /// Classical Newmark: equilibrium at the step's end, i.e. the average (h(y_k) + h(y_k+1)) / 2;
+    /// second order, but E drifts by O(h^3) per step.
+    kTrapezoidal,
+  };
+  CubicForce cubic_force = CubicForce::kDiscreteGradient;
+  /// Newton stops when |R| <= newton_tolerance * max(|b|, |A w|, |2 G|), R = A w + 2 G - b (see
+  /// NewmarkPlant). > 0.
+  double newton_tolerance = 1e-12;
+  /// Newton gives up (status.converged = false) after this many corrections. >= 1.
+  int newton_max_iterations = 20;
+};
+
+/// Outcome of one NewmarkPlant::Step.
+struct StepStatus {
+  bool converged = true;  ///< The step's equation is solved to the tolerance.
+  int iterations = 0;     ///< Newton corrections (factorisations); 1 for the linear path.
+  double residual = 0.0;  ///< Final relative residual (nonlinear path); 0 on the linear path.
+  int clipped = 0;        ///< Command entries clipped by saturation_n.
+};
+
+/// Time integration of a sparse structure in physical coordinates,
+///   M y'' + D y' + K y + h(y) = S^T u,   u held constant over each period (zero-order hold),
+/// by the Newmark average-acceleration rule (gamma = 1/2, beta = 1/4), written as the
+/// trapezoidal rule with the acceleration at the start of each step taken with the force held
+/// during it. Unconditionally stable, second order, and energy conserving for undamped linear
+/// structures (with kDiscreteGradient also with the cubic springs). The exact ZOH
+/// DiscretePlant is the reference for small linear plants; this class is for large sparse or
+/// nonlinear ones.
+///
+/// M = structure mass + pair_mass_kg S^T S; D = the explicit matrix, alpha M_s + beta K (Rayleigh,
+/// on the structure mass M_s without the pair masses, as BuildPlant does) or 0; S selects the
+/// stations. A step from (y_k, v_k) solves for the correction w to constant velocity,
+///   A w + 2 G(h v_k + w) = b,   A = K + 2/h D + 4/h^2 M,
+///   b = 2 S^T u - K (2 y_k + h v_k) - 2 D v_k,
+/// G the step's cubic force; then y_k+1 = y_k + h v_k + w, v_k+1 = v_k + 2/h w (the trapezoidal
+/// rule, algebraically the textbook effective-stiffness form, but without its 4/h M v_k
+/// cancellation, so the energy drift stays at rounding). Linear: A is factorised once
+/// (CHOLMOD, LL^T) and a step is one forward/back solve. Cubic: Newton from w = 0 on the tangent
+/// A + 2 dG/dw (= K + dh/dy + 2/h D + 4/h^2 M for the trapezoidal form), analysed once and
+/// refactorised numerically each iteration.
+///
+/// Cubic spring topology from the linear K (meant for spring networks such as model::MakeChain):
+/// each K_ab < 0 (a > b) is a spring k = -K_ab of elongation y_a - y_b, and each row with
+/// K_aa + sum_b K_ab > 1e-12 K_aa a ground spring of that row sum and elongation y_a. Positive
+/// off-diagonal entries (finite-element stiffness) get no cubic companion.
+///
+/// Not copyable (owns a CHOLMOD factor); movable. Not thread-safe.
+class NewmarkPlant {
+ public:
+  /// @param structure M, K (N x N, symmetric, both triangles stored, M + K SPD on the
+  ///   constrained DOFs) and the damping model; kNone, kRayleigh and kExplicit are supported.
+  /// @param stations 1-based DOF indices of the n sensor/actuator pairs (1..N; repeats allowed).
+  /// @param options non-negative pair mass, cubic ratio and saturation; Newton settings.
+  /// @param period_s step h > 0 [s].
+  /// @throws std::invalid_argument for modal damping (not representable as a sparse physical D;
+  ///   use Rayleigh), an explicit damping model without a matrix, mismatched matrix sizes, a
+  ///   station outside 1..N, a negative or non-finite option, a non-positive period, or an
+  ///   effective matrix A that CHOLMOD finds not positive definite.
+  NewmarkPlant(const model::Structure& structure, std::vector<int> stations,
+               const NewmarkOptions& options, double period_s);
+  ~NewmarkPlant();
+  NewmarkPlant(NewmarkPlant&&) noexcept;
+  NewmarkPlant& operator=(NewmarkPlant&&) noexcept;
+  NewmarkPlant(const NewmarkPlant&) = delete;
+  NewmarkPlant& operator=(const NewmarkPlant&) = delete;
+
+  Eigen::Index dof() const { return y_.size(); }
+  Eigen::Index pairs() const { return static_cast<Eigen::Index>(stations_.size()); }
+  double period_s() const { return period_s_; }
+  int64_t step() const { return step_; }
+  /// True when the structure has cubic springs (the Newton path).
+  bool nonlinear() const { return !springs_.empty(); }
+  /// Springs (internal and ground) read from the pattern of K, with or without a cubic part.
+  Eigen::Index spring_count() const { return spring_count_; }
+  /// Nonzeros of the Cholesky factor of A (after the fill-reducing ordering).
+  double factor_nonzeros() const;
+  /// True when CHOLMOD chose a supernodal factor (else simplicial).
+  bool factor_supernodal() const;
+
+  /// Sets displacement y0 [m] and velocity v0 [m/s] (N entries each) and the step counter;
+  /// a() becomes 0. @throws std::invalid_argument on a size mismatch.
+  void Reset(const Eigen::VectorXd& y0, const Eigen::VectorXd& v0, int64_t step = 0);
+
+  /// Station rate S v [m/s] and displacement S y [m] (resized to n; no allocation when sized).
+  void Outputs(Eigen::VectorXd& rate, Eigen::VectorXd& displacement) const;
+
+  /// Advances one period holding `command` (n entries [N], saturated first). Never throws;
+  /// a failed Newton solve (or factorisation) is reported in the status and the state is
+  /// advanced with the last iterate. The linear path does not allocate (checked for CHOLMOD
+  /// 3.0's simplicial and supernodal solves); the Newton path allocates inside CHOLMOD's
+  /// numeric factorisation. Precondition: command.size() == pairs().
+  StepStatus Step(const Eigen::VectorXd& command);
+
+  const Eigen::VectorXd& y() const { return y_; }  ///< Displacement [m], N.
+  const Eigen::VectorXd& v() const { return v_; }  ///< Velocity [m/s], N.
+  /// Mean acceleration over the last step, (v_k+1 - v_k) / h [m/s^2], N: the constant
+  /// acceleration the average-acceleration rule assumes over the step; 0 after Reset.
+  const Eigen::VectorXd& a() const { return a_; }
+
+  /// Total energy 1/2 v^T M v + 1/2 y^T K y + H(y) [J], M with the pair masses: the Lyapunov
+  /// function of Thms 2.1/2.2 without the feedback terms. Does not allocate.
+  double Energy() const;
+  /// H(y) = sum_s k3_s / 4 * e_s^4 [J] (0 for a linear plant).
+  double CubicEnergy() const;
+
+  /// Modal state [q; q'] (2 r entries, the layout of PlantStateSpace without lag or actuator),
+  /// q = phi_r^T M_s y, q' = phi_r^T M_s v, for modes phi_r (N x r) normalised to the structure
+  /// mass M_s (modal::ModalBasis::phi; the pair masses are not part of M_s, as in BuildPlant).
+  /// @throws std::invalid_argument when phi_r does not have N rows.
+  Eigen::VectorXd ModalCoordinates(const Eigen::MatrixXd& phi_r) const;
+
+ private:
+  struct Cholmod;  // CHOLMOD state; keeps cholmod.h out of this header.
+  struct Spring {
+    int a = 0;        // 0-based DOF.
+    int b = -1;       // 0-based DOF, or -1 for a ground spring (elongation y_a).
+    double k3 = 0.0;  // [N/m^3].
+    int pos_aa = 0, pos_bb = -1, pos_ab = -1;  // Value indices in the lower-triangular tangent.
+  };
+
+  double Elongation(const Spring& s, const Eigen::VectorXd& y) const {
+    return s.b < 0 ? y(s.a) : y(s.a) - y(s.b);
+  }
+  // cubic_force_ = 2 G over the step y_ -> y_ + dy; returns |2 G|.
+  double CubicForceOf(const Eigen::VectorXd& dy);
+  // Tangent values A + 2 dG/dw at dy into the lower-triangular tangent matrix.
+  void AssembleTangent(const Eigen::VectorXd& dy);
+  // Newton on A w + 2 G(h v + w) = rhs_ into increment_.
+  StepStatus SolveNonlinear();
+  // y += h v + w, a = 2/h^2 w, v += 2/h w.
+  void Advance(const Eigen::Ref<const Eigen::VectorXd>& w);
+
+  std::vector<int> stations_;  // 0-based.
+  NewmarkOptions options_;
+  double period_s_ = 0.0;
+  model::SparseMatrix mass_;            // M_s + pair masses (full).
+  model::SparseMatrix structure_mass_;  // M_s (full), for ModalCoordinates.
+  model::SparseMatrix stiffness_;       // K (full).
+  model::SparseMatrix rhs_stiffness_;   // -K (full).
+  model::SparseMatrix rhs_damping_;     // 2 alpha M_s (Rayleigh) or 2 D (explicit), or empty.
+  double rhs_velocity_factor_ = 0.0;    // b = -K (2 y + factor v) - rhs_damping_ v + 2 S^T u.
+  model::SparseMatrix effective_;       // A (full), for the Newton residual.
+  model::SparseMatrix tangent_lower_;   // Lower triangle of A (+ cubic tangent), CHOLMOD input.
+  std::vector<double> effective_lower_values_;  // Values of the lower triangle of A.
+  std::vector<Spring> springs_;                 // Only those with k3 > 0.
+  Eigen::Index spring_count_ = 0;
+  std::unique_ptr<Cholmod> cholmod_;
+
+  Eigen::VectorXd y_, v_, a_;
+  Eigen::VectorXd rhs_, increment_, delta_, residual_, work_, cubic_force_;
+  Eigen::VectorXd e0_;  // Spring elongations at the start of the step.
+  Eigen::VectorXd held_;
+  int64_t step_ = 0;
+};
+
+}  // namespace dofc::sim

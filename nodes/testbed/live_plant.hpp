@@ -1,0 +1,34 @@
+#pragma once
+
+#include <memory>
+
+#include "sim/discrete_plant.hpp"
+#include "sim/newmark_plant.hpp"
+
+namespace dofc::nodes {
+
+/// The plant the testbed integrates, whichever integrator runs it: the exact ZOH discretisation
+/// in modal coordinates (linear) or Newmark average acceleration on the sparse physical model
+/// (large or nonlinear). Outputs at the stations and the modal state for the record.
+class LivePlant {
+ public:
+  virtual ~LivePlant() = default;
+  /// Measurements at the current step (n each).
+  virtual void Outputs(Eigen::VectorXd& rate, Eigen::VectorXd& displacement) const = 0;
+  /// Advances one period holding `command`; returns the clipped count, or -1 if the step's
+  /// nonlinear solve did not converge (the state is the best iterate).
+  virtual int Step(const Eigen::VectorXd& command) = 0;
+  /// [q; q'] in the r recorded modes.
+  virtual Eigen::VectorXd ModalState() const = 0;
+  virtual Eigen::Index modes() const = 0;
+  virtual const char* integrator() const = 0;
+};
+
+/// The exact ZOH plant.
+std::unique_ptr<LivePlant> MakeExactPlant(sim::DiscretePlant plant);
+
+/// The Newmark plant started from the modal state x0 = [q; q'] in the modes `phi` (N x r).
+std::unique_ptr<LivePlant> MakeNewmarkPlant(std::unique_ptr<sim::NewmarkPlant> plant,
+                                            const Eigen::MatrixXd& phi, const Eigen::VectorXd& x0);
+
+}  // namespace dofc::nodes
