@@ -1,5 +1,5 @@
 add_library(dofc_sim discrete_plant.cc newmark_plant.cc plant_state_space.cc pole_identification.cc)
 add_library(dofc::sim ALIAS dofc_sim)
 target_include_directories(dofc_sim PUBLIC ${PROJECT_SOURCE_DIR}/lib)
-target_link_libraries(dofc_sim PUBLIC dofc::modal)
+target_link_libraries(dofc_sim PUBLIC dofc::modal PRIVATE ${CHOLMOD_LIBRARY} ${SUITESPARSECONFIG_LIBRARY})
 dofc_target_defaults(dofc_sim)

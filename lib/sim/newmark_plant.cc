@@ -1,14 +1,14 @@
 #include "sim/newmark_plant.hpp"
 
 #include <fmt/format.h>
-// Included by path: the sim target does not carry CHOLMOD's include directory (Eigen's
-// CholmodSupport would need it); the library itself comes with dofc::modal.
+// CHOLMOD's C API, included by path: the sim target does not carry CHOLMOD's include directory
+// (Eigen's CholmodSupport would need it, and its solve allocates per call). The library is linked
+// through dofc::modal (static, CHOLMOD as a private link dependency).
 #include <suitesparse/cholmod.h>
 
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
-#include <utility>
 
 namespace dofc::sim {
 namespace {
