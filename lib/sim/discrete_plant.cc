@@ -76,6 +76,20 @@ Eigen::VectorXd InitialModalState(const PlantStateSpace& plant, const Eigen::Vec
   return x;
 }
 
+void DofcCommand(const Eigen::MatrixXd& c1, const Eigen::MatrixXd& c2, const Eigen::VectorXd& rate,
+                 const Eigen::VectorXd& displacement, Eigen::VectorXd& u) {
+  const Eigen::Index n = u.size();
+  for (Eigen::Index i = 0; i < n; ++i) {
+    double rate_sum = 0.0;
+    double disp_sum = 0.0;
+    for (Eigen::Index j = 0; j < n; ++j) {
+      rate_sum += c1(i, j) * rate(j);
+      disp_sum += c2(i, j) * displacement(j);
+    }
+    u(i) = -(rate_sum + disp_sum);
+  }
+}
+
 LoopRun SimulateSampledLoop(DiscretePlant plant, const Eigen::MatrixXd& c1,
                             const Eigen::MatrixXd& c2, Eigen::Index steps, int delay_steps) {
   const Eigen::Index n = plant.pairs();
@@ -88,16 +102,7 @@ LoopRun SimulateSampledLoop(DiscretePlant plant, const Eigen::MatrixXd& c1,
   for (Eigen::Index k = 0; k < steps; ++k) {
     run.states.col(k) = plant.state();
     plant.Outputs(rate, disp);
-    // Same arithmetic as a pair node: u_i = -(sum_j C1_ij z1_j + sum_j C2_ij z2_j), in order.
-    for (Eigen::Index i = 0; i < n; ++i) {
-      double rate_sum = 0.0;
-      double disp_sum = 0.0;
-      for (Eigen::Index j = 0; j < n; ++j) {
-        rate_sum += c1(i, j) * rate(j);
-        disp_sum += c2(i, j) * disp(j);
-      }
-      u(i) = -(rate_sum + disp_sum);
-    }
+    DofcCommand(c1, c2, rate, disp, u);
     pending[static_cast<size_t>(k % (delay_steps + 1))] = u;
     const Eigen::VectorXd& applied =
         k >= delay_steps ? pending[static_cast<size_t>((k - delay_steps) % (delay_steps + 1))]

@@ -54,6 +54,12 @@ Eigen::VectorXd InitialModalState(const PlantStateSpace& plant, const Eigen::Vec
                                   const std::vector<double>& displacement,
                                   const std::vector<double>& velocity, bool thesis_step);
 
+/// The DOFC law u = -C1 z1 - C2 z2 with the pair nodes' arithmetic: for each row i,
+/// u_i = -(sum_j C1_ij z1_j + sum_j C2_ij z2_j), summed in station order, so an offline loop
+/// and a lockstep testbed run agree bit for bit. `u` must have n entries; does not allocate.
+void DofcCommand(const Eigen::MatrixXd& c1, const Eigen::MatrixXd& c2, const Eigen::VectorXd& rate,
+                 const Eigen::VectorXd& displacement, Eigen::VectorXd& u);
+
 /// Offline run of the sampled-data DOFC loop u_k = -C1 z1_{k-d} - C2 z2_{k-d} (u = 0 before the
 /// first delayed sample): the reference a lockstep testbed run must reproduce.
 struct LoopRun {

@@ -242,16 +242,7 @@ int RunSimulate(const std::string& scenario, const std::string& out, double rate
   Eigen::VectorXd rate(n), disp(n), u(n);
   for (int64_t k = 0; k < m.steps(); ++k) {
     plant->Outputs(rate, disp);
-    // The pair nodes' arithmetic: u_i = -(sum_j C1_ij z1_j + sum_j C2_ij z2_j), in order.
-    for (Eigen::Index i = 0; i < n; ++i) {
-      double rate_sum = 0.0;
-      double disp_sum = 0.0;
-      for (Eigen::Index j = 0; j < n; ++j) {
-        rate_sum += c1(i, j) * rate(j);
-        disp_sum += c2(i, j) * disp(j);
-      }
-      u(i) = -(rate_sum + disp_sum);
-    }
+    sim::DofcCommand(c1, c2, rate, disp, u);
     t.Append(k, static_cast<double>(k) / m.rate_hz, omega, plant->ModalState(), u);
     plant->Step(u);
   }

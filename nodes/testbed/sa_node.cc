@@ -108,7 +108,7 @@ int RunSaNode(const SaNodeOptions& o) {
 
   auto try_command = [&](bool deadline_passed) {
     // Summed in station order, rate terms then displacement terms: the same arithmetic as
-    // sim::SimulateSampledLoop, so a lockstep run reproduces it bit for bit.
+    // sim::DofcCommand, so a lockstep run reproduces the offline loop bit for bit.
     double rate_sum = 0.0;
     double disp_sum = 0.0;
     uint32_t used = 0;

@@ -51,6 +51,19 @@ class TestbedTest : public ::testing::Test {
     }
     return rows;
   }
+  // Largest absolute difference between two trajectories of the same shape.
+  static double MaxDifference(const std::vector<std::vector<double>>& a,
+                              const std::vector<std::vector<double>>& b) {
+    EXPECT_EQ(a.size(), b.size());
+    double worst = 0.0;
+    for (size_t k = 0; k < std::min(a.size(), b.size()); ++k) {
+      EXPECT_EQ(a[k].size(), b[k].size()) << "row " << k;
+      for (size_t j = 0; j < std::min(a[k].size(), b[k].size()); ++j) {
+        worst = std::max(worst, std::abs(a[k][j] - b[k][j]));
+      }
+    }
+    return worst;
+  }
   // Waits until `file` contains `text` or the deadline passes.
   static bool WaitForText(const fs::path& file, const std::string& text,
                           std::chrono::seconds deadline) {
@@ -108,17 +121,8 @@ TEST_F(TestbedTest, LockstepExample21MatchesTheOfflineLoop) {
   const auto sim = RunDofc({"simulate", "--out", Dir("offline.csv"), "--rate", "100",
                             "--duration", "20"});
   ASSERT_EQ(sim.exit_code, 0) << sim;
-  const auto live = Csv(dir_ / "run" / "trajectory.csv");
-  const auto offline = Csv(dir_ / "offline.csv");
-  ASSERT_EQ(live.size(), offline.size());
-  double worst = 0.0;
-  for (size_t k = 0; k < live.size(); ++k) {
-    ASSERT_EQ(live[k].size(), offline[k].size());
-    for (size_t j = 0; j < live[k].size(); ++j) {
-      worst = std::max(worst, std::abs(live[k][j] - offline[k][j]));
-    }
-  }
-  EXPECT_LT(worst, 1e-12) << "largest difference between the testbed and the offline loop";
+  EXPECT_LT(MaxDifference(Csv(dir_ / "run" / "trajectory.csv"), Csv(dir_ / "offline.csv")), 1e-12)
+      << "largest difference between the testbed and the offline loop";
   ExpectNoneAlive(NodePids(dir_ / "run"));
 }
 
@@ -201,15 +205,7 @@ TEST_F(TestbedTest, TwoTestbedsAtOnceDoNotInterfere) {
   ASSERT_EQ(sim.exit_code, 0) << sim;
   const auto offline = Csv(dir_ / "offline.csv");
   for (const char* run : {"a", "b"}) {
-    const auto live = Csv(dir_ / run / "trajectory.csv");
-    ASSERT_EQ(live.size(), offline.size()) << run;
-    double worst = 0.0;
-    for (size_t k = 0; k < live.size(); ++k) {
-      for (size_t j = 0; j < live[k].size(); ++j) {
-        worst = std::max(worst, std::abs(live[k][j] - offline[k][j]));
-      }
-    }
-    EXPECT_LT(worst, 1e-12) << run;
+    EXPECT_LT(MaxDifference(Csv(dir_ / run / "trajectory.csv"), offline), 1e-12) << run;
   }
 }
 
@@ -242,16 +238,7 @@ TEST_F(TestbedTest, CubicSpringsOnNewmarkDecayAndMatchTheOfflineLoop) {
   const auto sim = RunDofc({"simulate", scenario.string(), "--out", Dir("nl.csv")});
   ASSERT_EQ(sim.exit_code, 0) << sim;
   EXPECT_THAT(sim.out, HasSubstr("cubic springs"));
-  const auto live = Csv(dir_ / "nl" / "trajectory.csv");
-  const auto offline = Csv(dir_ / "nl.csv");
-  ASSERT_EQ(live.size(), offline.size());
-  double worst = 0.0;
-  for (size_t k = 0; k < live.size(); ++k) {
-    for (size_t j = 0; j < live[k].size(); ++j) {
-      worst = std::max(worst, std::abs(live[k][j] - offline[k][j]));
-    }
-  }
-  EXPECT_LT(worst, 1e-12);
+  EXPECT_LT(MaxDifference(Csv(dir_ / "nl" / "trajectory.csv"), Csv(dir_ / "nl.csv")), 1e-12);
 }
 
 TEST_F(TestbedTest, BadScenarioIsRefusedBeforeAnyProcessStarts) {
