@@ -62,9 +62,12 @@ int RunPlantNode(const PlantNodeOptions& o) {
   transport::Reader<dofc_wire_Command> commands(participant);
   transport::Reader<dofc_wire_NodeStatus> status_reader(participant);
   StatusPublisher status(participant, "plant");
+  // Two waitsets: the start gate waits on status, the loop on commands only (a status sample
+  // left unread in the loop would keep a shared waitset triggered and spin the plant).
   DataWait wait(participant.handle());
-  wait.Attach(commands.handle());
   wait.Attach(status_reader.handle());
+  DataWait command_wait(participant.handle());
+  command_wait.Attach(commands.handle());
 
   // Start gate: every pair and the coordinator ready (they have their gains and matched us).
   std::set<std::string> expected{"coordinator"};
@@ -188,7 +191,8 @@ int RunPlantNode(const PlantNodeOptions& o) {
       if (!first) {
         const int64_t before = MonotonicNs();
         if (before >= collect_until) break;
-        wait.Wait(std::chrono::nanoseconds(std::min<int64_t>(collect_until - before, 10'000'000)));
+        command_wait.Wait(
+            std::chrono::nanoseconds(std::min<int64_t>(collect_until - before, 10'000'000)));
       }
       commands.Take(got, 64);
       const int64_t recv_mono = MonotonicNs();
