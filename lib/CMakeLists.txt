@@ -6,3 +6,4 @@ add_subdirectory(sim)
 add_subdirectory(design)
 add_subdirectory(scenario)
 add_subdirectory(transport)  # DDS: depends only on the idlc-generated wire types, fmt, ddsc
+add_subdirectory(record)     # MCAP files: depends on zstd, lz4, fmt; never on DDS or design

@@ -1,0 +1,227 @@
+#include "record/mcap_writer.hpp"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <stdexcept>
+
+#include "record/compression.hpp"
+#include "record/crc32.hpp"
+#include "record/mcap_codec.hpp"
+#include "record/record_error.hpp"
+
+namespace dofc::record {
+
+using codec::ByteWriter;
+
+McapWriter::McapWriter(Sink& sink, WriterOptions options)
+    : sink_(sink), options_(std::move(options)) {
+  Emit(kMagic, kMagicSize);
+  scratch_.clear();
+  ByteWriter w(scratch_);
+  const size_t r = w.BeginRecord(Opcode::kHeader);
+  w.String(options_.profile);
+  w.String(options_.library);
+  w.EndRecord(r);
+  Emit(scratch_);
+  chunk_.reserve(options_.chunk_size_bytes + (64u << 10));
+}
+
+void McapWriter::Emit(const void* data, size_t size) {
+  if (options_.compute_crcs) data_crc_ = Crc32(data_crc_, data, size);
+  sink_.Write(data, size);
+}
+
+uint16_t McapWriter::AddSchema(const std::string& name, const std::string& encoding,
+                               const std::vector<uint8_t>& data) {
+  Schema s{static_cast<uint16_t>(schemas_.size() + 1), name, encoding, data};
+  scratch_.clear();
+  codec::AppendSchema(scratch_, s);
+  Emit(scratch_);
+  schemas_.push_back(std::move(s));
+  ++stats_.schema_count;
+  return schemas_.back().id;
+}
+
+uint16_t McapWriter::AddChannel(const std::string& topic, const std::string& message_encoding,
+                                uint16_t schema_id,
+                                const std::map<std::string, std::string>& metadata) {
+  if (schema_id > schemas_.size()) {
+    throw std::invalid_argument(
+        fmt::format("AddChannel({}): schema id {} was never added", topic, schema_id));
+  }
+  Channel c{static_cast<uint16_t>(channels_.size()), schema_id, topic, message_encoding, metadata};
+  scratch_.clear();
+  codec::AppendChannel(scratch_, c);
+  Emit(scratch_);
+  channels_.push_back(std::move(c));
+  chunk_index_.emplace_back();
+  ++stats_.channel_count;
+  return channels_.back().id;
+}
+
+void McapWriter::Write(uint16_t channel_id, uint32_t sequence, uint64_t log_time_ns,
+                       uint64_t publish_time_ns, const uint8_t* data, size_t size) {
+  if (channel_id >= channels_.size()) {
+    throw std::invalid_argument(fmt::format("McapWriter::Write: channel {} was never added",
+                                            channel_id));
+  }
+  if (chunk_.empty()) {
+    chunk_start_ns_ = log_time_ns;
+    chunk_end_ns_ = log_time_ns;
+  }
+  chunk_index_[channel_id].emplace_back(log_time_ns, chunk_.size());
+  ByteWriter w(chunk_);
+  w.Int(static_cast<uint8_t>(Opcode::kMessage));
+  w.Int(static_cast<uint64_t>(2 + 4 + 8 + 8 + size));
+  w.Int(channel_id);
+  w.Int(sequence);
+  w.Int(log_time_ns);
+  w.Int(publish_time_ns);
+  w.Bytes(data, size);
+  chunk_start_ns_ = std::min(chunk_start_ns_, log_time_ns);
+  chunk_end_ns_ = std::max(chunk_end_ns_, log_time_ns);
+  if (stats_.message_count == 0) {
+    stats_.message_start_time_ns = log_time_ns;
+    stats_.message_end_time_ns = log_time_ns;
+  }
+  stats_.message_start_time_ns = std::min(stats_.message_start_time_ns, log_time_ns);
+  stats_.message_end_time_ns = std::max(stats_.message_end_time_ns, log_time_ns);
+  ++stats_.message_count;
+  ++stats_.channel_message_counts[channel_id];
+  if (chunk_.size() >= options_.chunk_size_bytes) FlushChunk();
+}
+
+void McapWriter::AddMetadata(const Metadata& metadata) {
+  scratch_.clear();
+  codec::AppendMetadata(scratch_, metadata);
+  metadata_indexes_.push_back({sink_.Position(), scratch_.size(), metadata.name});
+  Emit(scratch_);
+  ++stats_.metadata_count;
+}
+
+void McapWriter::FlushChunk() {
+  if (chunk_.empty()) {
+    sink_.Flush();
+    return;
+  }
+  ChunkIndex ci;
+  ci.message_start_time_ns = chunk_start_ns_;
+  ci.message_end_time_ns = chunk_end_ns_;
+  ci.chunk_start_offset = sink_.Position();
+  ci.compression = options_.compression;
+  ci.uncompressed_size = chunk_.size();
+  const uint32_t crc = options_.compute_crcs ? Crc32(0, chunk_.data(), chunk_.size()) : 0;
+  Compress(options_.compression, chunk_.data(), chunk_.size(), compressed_,
+           options_.compression_level, sink_.name());
+  ci.compressed_size = compressed_.size();
+  scratch_.clear();
+  ByteWriter w(scratch_);
+  const std::string_view comp = CompressionName(options_.compression);
+  w.Int(static_cast<uint8_t>(Opcode::kChunk));
+  w.Int(static_cast<uint64_t>(8 + 8 + 8 + 4 + 4 + comp.size() + 8 + compressed_.size()));
+  w.Int(chunk_start_ns_);
+  w.Int(chunk_end_ns_);
+  w.Int(static_cast<uint64_t>(chunk_.size()));
+  w.Int(crc);
+  w.String(comp);
+  w.Int(static_cast<uint64_t>(compressed_.size()));
+  Emit(scratch_);
+  Emit(compressed_);
+  ci.chunk_length = sink_.Position() - ci.chunk_start_offset;
+  // One Message Index per channel present in the chunk, in channel order.
+  const uint64_t index_start = sink_.Position();
+  for (size_t id = 0; id < chunk_index_.size(); ++id) {
+    auto& entries = chunk_index_[id];
+    if (entries.empty()) continue;
+    ci.message_index_offsets[static_cast<uint16_t>(id)] = sink_.Position();
+    scratch_.clear();
+    ByteWriter mi(scratch_);
+    const size_t r = mi.BeginRecord(Opcode::kMessageIndex);
+    mi.Int(static_cast<uint16_t>(id));
+    mi.Int(static_cast<uint32_t>(entries.size() * 16));
+    for (const auto& [t, off] : entries) {
+      mi.Int(t);
+      mi.Int(off);
+    }
+    mi.EndRecord(r);
+    Emit(scratch_);
+    entries.clear();
+  }
+  ci.message_index_length = sink_.Position() - index_start;
+  chunk_indexes_.push_back(std::move(ci));
+  ++stats_.chunk_count;
+  chunk_.clear();
+  if (options_.flush_each_chunk) sink_.Flush();
+}
+
+void McapWriter::Close() {
+  if (closed_) return;
+  FlushChunk();
+  scratch_.clear();
+  {
+    ByteWriter w(scratch_);
+    const size_t r = w.BeginRecord(Opcode::kDataEnd);
+    w.Int(options_.compute_crcs ? data_crc_ : uint32_t{0});
+    w.EndRecord(r);
+  }
+  sink_.Write(scratch_.data(), scratch_.size());
+  // Summary section: one group per record kind, then the Summary Offsets pointing at them.
+  const uint64_t summary_start = sink_.Position();
+  std::vector<uint8_t> summary;
+  struct Group {
+    Opcode op;
+    uint64_t start, length;
+  };
+  std::vector<Group> groups;
+  auto group = [&](Opcode op, auto&& append_all) {
+    const size_t before = summary.size();
+    append_all();
+    if (summary.size() > before) {
+      groups.push_back({op, summary_start + before, summary.size() - before});
+    }
+  };
+  group(Opcode::kSchema, [&] {
+    for (const auto& s : schemas_) codec::AppendSchema(summary, s);
+  });
+  group(Opcode::kChannel, [&] {
+    for (const auto& c : channels_) codec::AppendChannel(summary, c);
+  });
+  group(Opcode::kStatistics, [&] { codec::AppendStatistics(summary, stats_); });
+  group(Opcode::kChunkIndex, [&] {
+    for (const auto& c : chunk_indexes_) codec::AppendChunkIndex(summary, c);
+  });
+  group(Opcode::kMetadataIndex, [&] {
+    for (const auto& m : metadata_indexes_) {
+      ByteWriter w(summary);
+      const size_t r = w.BeginRecord(Opcode::kMetadataIndex);
+      w.Int(m.offset);
+      w.Int(m.length);
+      w.String(m.name);
+      w.EndRecord(r);
+    }
+  });
+  const uint64_t summary_offset_start = summary_start + summary.size();
+  {
+    ByteWriter w(summary);
+    for (const auto& g : groups) {
+      const size_t r = w.BeginRecord(Opcode::kSummaryOffset);
+      w.Int(static_cast<uint8_t>(g.op));
+      w.Int(g.start);
+      w.Int(g.length);
+      w.EndRecord(r);
+    }
+    // Footer; its CRC covers the summary from summary_start through summary_offset_start.
+    w.Int(static_cast<uint8_t>(Opcode::kFooter));
+    w.Int(static_cast<uint64_t>(kFooterContentSize));
+    w.Int(summary_start);
+    w.Int(summary_offset_start);
+    w.Int(options_.compute_crcs ? Crc32(0, summary.data(), summary.size()) : uint32_t{0});
+    w.Bytes(kMagic, kMagicSize);
+  }
+  sink_.Write(summary.data(), summary.size());
+  sink_.Flush();
+  closed_ = true;
+}
+
+}  // namespace dofc::record
