@@ -1,0 +1,242 @@
+#include "recorder/bag_export.hpp"
+
+#include <fmt/format.h>
+#include <google/protobuf/descriptor.pb.h>
+#include <google/protobuf/dynamic_message.h>
+
+#include <fstream>
+#include <iostream>
+#include <map>
+#include <memory>
+#include <nlohmann/json.hpp>
+
+#include "model/input_error.hpp"
+#include "record/byte_io.hpp"
+#include "record/mcap_reader.hpp"
+#include "record/record_error.hpp"
+#include "recorder/topic_codec.hpp"
+
+namespace dofc::recorder {
+namespace {
+
+namespace gp = google::protobuf;
+using json = nlohmann::ordered_json;
+
+// Decodes the payloads of one channel into protobuf messages.
+class ChannelDecoder {
+ public:
+  ChannelDecoder(const std::string& file, const record::Channel& channel,
+                 const record::Schema* schema)
+      : channel_(channel) {
+    if (channel.message_encoding == "protobuf") {
+      if (schema == nullptr || schema->encoding != "protobuf") {
+        throw record::RecordError(file, fmt::format("channel {} ({}) is protobuf but has no "
+                                                    "protobuf schema",
+                                                    channel.id, channel.topic));
+      }
+      gp::FileDescriptorSet set;
+      if (!set.ParseFromArray(schema->data.data(), static_cast<int>(schema->data.size()))) {
+        throw record::RecordError(file, fmt::format("schema '{}' is not a FileDescriptorSet",
+                                                    schema->name));
+      }
+      for (const auto& f : set.file()) {
+        if (pool_.BuildFile(f) == nullptr) {
+          throw record::RecordError(file, fmt::format("schema '{}': file {} does not build",
+                                                      schema->name, f.name()));
+        }
+      }
+      type_ = pool_.FindMessageTypeByName(schema->name);
+      if (type_ == nullptr) {
+        throw record::RecordError(file, fmt::format("schema '{}' is not in its own "
+                                                    "FileDescriptorSet",
+                                                    schema->name));
+      }
+      prototype_ = factory_.GetPrototype(type_);
+    } else {
+      codec_ = FindTopic(channel.topic);
+      if (codec_ == nullptr) {
+        throw record::RecordError(file, fmt::format("channel {} ({}, {}): not a dofc topic, and "
+                                                    "only protobuf channels decode generically",
+                                                    channel.id, channel.topic,
+                                                    channel.message_encoding));
+      }
+      type_ = codec_->proto_descriptor();
+    }
+  }
+  std::unique_ptr<gp::Message> Decode(const record::MessageView& m) const {
+    if (codec_ != nullptr) return codec_->ToMessage(channel_.message_encoding, m.data, m.size);
+    std::unique_ptr<gp::Message> msg(prototype_->New());
+    if (!msg->ParseFromArray(m.data, static_cast<int>(m.size))) {
+      throw std::invalid_argument(fmt::format("{}: message {} is not a valid {}", channel_.topic,
+                                              m.sequence, type_->full_name()));
+    }
+    return msg;
+  }
+  const gp::Descriptor* type() const { return type_; }
+
+ private:
+  record::Channel channel_;
+  gp::DescriptorPool pool_;
+  gp::DynamicMessageFactory factory_;
+  const gp::Descriptor* type_ = nullptr;
+  const gp::Message* prototype_ = nullptr;
+  const TopicCodec* codec_ = nullptr;
+};
+
+std::string Scalar(const gp::Message& m, const gp::FieldDescriptor* f, int i) {
+  const gp::Reflection* r = m.GetReflection();
+  const bool rep = f->is_repeated();
+  switch (f->cpp_type()) {
+    case gp::FieldDescriptor::CPPTYPE_INT32:
+      return fmt::format("{}", rep ? r->GetRepeatedInt32(m, f, i) : r->GetInt32(m, f));
+    case gp::FieldDescriptor::CPPTYPE_INT64:
+      return fmt::format("{}", rep ? r->GetRepeatedInt64(m, f, i) : r->GetInt64(m, f));
+    case gp::FieldDescriptor::CPPTYPE_UINT32:
+      return fmt::format("{}", rep ? r->GetRepeatedUInt32(m, f, i) : r->GetUInt32(m, f));
+    case gp::FieldDescriptor::CPPTYPE_UINT64:
+      return fmt::format("{}", rep ? r->GetRepeatedUInt64(m, f, i) : r->GetUInt64(m, f));
+    case gp::FieldDescriptor::CPPTYPE_DOUBLE:
+      return fmt::format("{}", rep ? r->GetRepeatedDouble(m, f, i) : r->GetDouble(m, f));
+    case gp::FieldDescriptor::CPPTYPE_FLOAT:
+      return fmt::format("{}", rep ? r->GetRepeatedFloat(m, f, i) : r->GetFloat(m, f));
+    case gp::FieldDescriptor::CPPTYPE_BOOL:
+      return (rep ? r->GetRepeatedBool(m, f, i) : r->GetBool(m, f)) ? "true" : "false";
+    case gp::FieldDescriptor::CPPTYPE_ENUM:
+      return (rep ? r->GetRepeatedEnum(m, f, i) : r->GetEnum(m, f))->name();
+    case gp::FieldDescriptor::CPPTYPE_STRING:
+      return rep ? r->GetRepeatedString(m, f, i) : r->GetString(m, f);
+    case gp::FieldDescriptor::CPPTYPE_MESSAGE:
+      break;
+  }
+  return "";
+}
+
+json JsonScalar(const gp::Message& m, const gp::FieldDescriptor* f, int i) {
+  const gp::Reflection* r = m.GetReflection();
+  const bool rep = f->is_repeated();
+  switch (f->cpp_type()) {
+    case gp::FieldDescriptor::CPPTYPE_INT32:
+      return rep ? r->GetRepeatedInt32(m, f, i) : r->GetInt32(m, f);
+    case gp::FieldDescriptor::CPPTYPE_INT64:
+      return rep ? r->GetRepeatedInt64(m, f, i) : r->GetInt64(m, f);
+    case gp::FieldDescriptor::CPPTYPE_UINT32:
+      return rep ? r->GetRepeatedUInt32(m, f, i) : r->GetUInt32(m, f);
+    case gp::FieldDescriptor::CPPTYPE_UINT64:
+      return rep ? r->GetRepeatedUInt64(m, f, i) : r->GetUInt64(m, f);
+    case gp::FieldDescriptor::CPPTYPE_DOUBLE:
+      return rep ? r->GetRepeatedDouble(m, f, i) : r->GetDouble(m, f);
+    case gp::FieldDescriptor::CPPTYPE_FLOAT:
+      return rep ? r->GetRepeatedFloat(m, f, i) : r->GetFloat(m, f);
+    case gp::FieldDescriptor::CPPTYPE_BOOL:
+      return rep ? r->GetRepeatedBool(m, f, i) : r->GetBool(m, f);
+    default:
+      return Scalar(m, f, i);
+  }
+}
+
+std::string CsvCell(const std::string& s) {
+  if (s.find_first_of(",\"\n") == std::string::npos) return s;
+  std::string q = "\"";
+  for (char c : s) q += c == '"' ? std::string("\"\"") : std::string(1, c);
+  return q + "\"";
+}
+
+}  // namespace
+
+int RunBagExport(const std::string& file, const std::string& topic, bool as_json,
+                 const std::string& out) {
+  const record::FileSource src(file);
+  const record::McapReader reader(src);
+  const record::RecordingInfo& info = reader.info();
+  const record::Channel* channel = nullptr;
+  std::string topics;
+  for (const auto& [id, c] : info.channels) {
+    topics += " " + c.topic;
+    if (c.topic == topic) channel = &c;
+  }
+  if (channel == nullptr) {
+    throw model::InputError(fmt::format("dofc bag export {}: no topic '{}' in the file; it has:{}",
+                                        file, topic, topics));
+  }
+  const auto sc = info.schemas.find(channel->schema_id);
+  const ChannelDecoder decoder(file, *channel,
+                               sc == info.schemas.end() ? nullptr : &sc->second);
+  const gp::Descriptor* type = decoder.type();
+  std::ofstream file_out;
+  if (!out.empty()) {
+    file_out.open(out);
+    if (!file_out) throw model::InputError(fmt::format("dofc bag export: cannot write {}", out));
+  }
+  std::ostream& os = out.empty() ? std::cout : file_out;
+  const uint16_t id = channel->id;
+  uint64_t rows = 0;
+  if (as_json) {
+    os << "[";
+    reader.ReadMessages([&](const record::MessageView& m, const record::Channel&) {
+      if (m.channel_id != id) return;
+      const auto msg = decoder.Decode(m);
+      json row = {{"log_time_ns", m.log_time_ns}, {"publish_time_ns", m.publish_time_ns}};
+      for (int i = 0; i < type->field_count(); ++i) {
+        const gp::FieldDescriptor* f = type->field(i);
+        if (f->is_repeated()) {
+          json a = json::array();
+          const int n = msg->GetReflection()->FieldSize(*msg, f);
+          for (int k = 0; k < n; ++k) a.push_back(JsonScalar(*msg, f, k));
+          row[f->name()] = a;
+        } else {
+          row[f->name()] = JsonScalar(*msg, f, 0);
+        }
+      }
+      os << (rows++ == 0 ? "\n" : ",\n") << row.dump();
+    });
+    os << "\n]\n";
+  } else {
+    // Pass 1: the longest occurrence of each repeated field, for the header.
+    std::vector<int> width(static_cast<size_t>(type->field_count()), 0);
+    reader.ReadMessages([&](const record::MessageView& m, const record::Channel&) {
+      if (m.channel_id != id) return;
+      const auto msg = decoder.Decode(m);
+      for (int i = 0; i < type->field_count(); ++i) {
+        if (!type->field(i)->is_repeated()) continue;
+        auto& w = width[static_cast<size_t>(i)];
+        w = std::max(w, msg->GetReflection()->FieldSize(*msg, type->field(i)));
+      }
+    });
+    os << "log_time_ns,publish_time_ns";
+    for (int i = 0; i < type->field_count(); ++i) {
+      const gp::FieldDescriptor* f = type->field(i);
+      if (!f->is_repeated()) {
+        os << ',' << f->name();
+        continue;
+      }
+      for (int k = 0; k < width[static_cast<size_t>(i)]; ++k) os << ',' << f->name() << '[' << k << ']';
+    }
+    os << '\n';
+    reader.ReadMessages([&](const record::MessageView& m, const record::Channel&) {
+      if (m.channel_id != id) return;
+      const auto msg = decoder.Decode(m);
+      os << m.log_time_ns << ',' << m.publish_time_ns;
+      for (int i = 0; i < type->field_count(); ++i) {
+        const gp::FieldDescriptor* f = type->field(i);
+        if (!f->is_repeated()) {
+          os << ',' << CsvCell(Scalar(*msg, f, 0));
+          continue;
+        }
+        const int n = msg->GetReflection()->FieldSize(*msg, f);
+        for (int k = 0; k < width[static_cast<size_t>(i)]; ++k) {
+          os << ',';
+          if (k < n) os << CsvCell(Scalar(*msg, f, k));
+        }
+      }
+      os << '\n';
+      ++rows;
+    });
+  }
+  os.flush();
+  if (!out.empty()) {
+    std::cerr << fmt::format("dofc bag export: {} rows of {} to {}\n", rows, topic, out);
+  }
+  return 0;
+}
+
+}  // namespace dofc::recorder

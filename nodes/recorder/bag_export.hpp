@@ -1,0 +1,19 @@
+#pragma once
+
+#include <string>
+
+namespace dofc::recorder {
+
+/// `dofc bag export FILE --topic T [--csv|--json] [--out F]`: one row per message of topic T.
+/// Columns: log_time_ns, publish_time_ns, then every field of the message type in declaration
+/// order, named after the field; a repeated field becomes field[0], field[1], … (CSV, as many
+/// columns as its longest occurrence, empty cells where a row has fewer) or a JSON array
+/// (JSON: an array of objects). Enums are written by name. Doubles are written in the shortest
+/// form that reads back to the same bits. protobuf channels are decoded with the file's own
+/// FileDescriptorSet; cdr channels with dofc's wire types.
+/// Returns 0. @throws model::InputError for an unknown topic (naming the file's topics) and
+/// record::RecordError for an unreadable file.
+int RunBagExport(const std::string& file, const std::string& topic, bool json,
+                 const std::string& out);
+
+}  // namespace dofc::recorder

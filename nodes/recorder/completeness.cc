@@ -1,0 +1,70 @@
+#include "recorder/completeness.hpp"
+
+#include <algorithm>
+#include <fstream>
+
+#include "recorder/injected_counts.hpp"
+
+namespace dofc::recorder {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+uint64_t TopicCompleteness::LostInDds() const {
+  const uint64_t status = dds_sample_lost + dds_sample_rejected;
+  const uint64_t unexplained = step_gaps > injected ? step_gaps - injected : 0;
+  return std::max(status, unexplained);
+}
+
+void Completeness::Observe(size_t topic, dds_instance_handle_t writer, const SampleFacts& f) {
+  TopicCompleteness& t = topics_.at(topic);
+  ++t.received;
+  if (writers_.emplace(std::make_pair(topic, writer), true).second) ++t.writers;
+  if (!f.has_step) return;
+  const auto key = std::make_tuple(topic, writer, f.key);
+  const auto it = last_step_.find(key);
+  if (it == last_step_.end()) {
+    last_step_.emplace(key, f.step);
+    return;
+  }
+  if (f.step > it->second + 1) {
+    t.step_gaps += static_cast<uint64_t>(f.step - it->second - 1);
+  } else if (f.step <= it->second) {
+    ++t.out_of_order;
+  }
+  it->second = std::max(it->second, f.step);
+}
+
+std::string Completeness::ReadInjected(const fs::path& dir,
+                                       const std::vector<const TopicCodec*>& topics) {
+  const InjectedCounts counts = ReadInjectedCounts(dir);
+  for (size_t i = 0; i < topics.size(); ++i) {
+    const auto it = counts.by_topic.find(topics[i]->topic());
+    topics_[i].injected = it == counts.by_topic.end() ? 0 : it->second;
+  }
+  return counts.source;
+}
+
+json Completeness::ToJson(const std::vector<const TopicCodec*>& topics,
+                          const std::vector<uint64_t>& written) const {
+  json out = json::object();
+  for (size_t i = 0; i < topics.size(); ++i) {
+    const TopicCompleteness& t = topics_[i];
+    out[topics[i]->topic()] = {
+        {"received", t.received},
+        {"written", i < written.size() ? written[i] : 0},
+        {"writers", t.writers},
+        {"matched_writers", t.matched_writers},
+        {"invalid", t.invalid},
+        {"step_gaps", t.step_gaps},
+        {"out_of_order", t.out_of_order},
+        {"dds_sample_lost", t.dds_sample_lost},
+        {"dds_sample_rejected", t.dds_sample_rejected},
+        {"lost_in_dds", t.LostInDds()},
+        {"dropped_by_recorder", t.recorder_dropped},
+        {"injected", t.injected}};
+  }
+  return out;
+}
+
+}  // namespace dofc::recorder

@@ -1,0 +1,137 @@
+#include "recorder/recorder_commands.hpp"
+
+#include <fmt/format.h>
+
+#include <filesystem>
+#include <iostream>
+#include <memory>
+
+#include "model/input_error.hpp"
+#include "record/mcap_recover.hpp"
+#include "record/record_error.hpp"
+#include "recorder/bag_export.hpp"
+#include "recorder/bag_info.hpp"
+#include "recorder/bag_play.hpp"
+#include "recorder/recorder_node.hpp"
+
+namespace dofc::recorder {
+namespace {
+
+// Runs `f`, turning a damaged or missing recording into bad input (exit 2).
+int AsInput(const std::function<int()>& f) {
+  try {
+    return f();
+  } catch (const record::RecordError& e) {
+    throw model::InputError(e.what());
+  }
+}
+
+int RunRecover(const std::string& in, std::string out) {
+  if (out.empty()) {
+    const std::filesystem::path p(in);
+    out = (p.parent_path() / (p.stem().string() + "-recovered.mcap")).string();
+  }
+  if (std::filesystem::exists(out) && std::filesystem::equivalent(in, out)) {
+    throw model::InputError(fmt::format("dofc bag recover: --out {} is the input; write the "
+                                        "recovered file elsewhere",
+                                        out));
+  }
+  const record::FileSource src(in);
+  record::FileSink sink(out);
+  const record::RecoverResult r = record::RecoverMcap(src, sink);
+  sink.Close(/*sync=*/true);
+  std::cout << fmt::format("dofc bag recover: {} messages from {} intact chunks written to {}",
+                           r.messages, r.chunks_read, out);
+  if (r.input_truncated) {
+    std::cout << fmt::format("; the input was truncated ({}; {} bytes usable)", r.truncation,
+                             r.input_valid_bytes);
+  }
+  std::cout << '\n';
+  for (const auto& b : r.bad_chunks) {
+    std::cout << fmt::format("  left out corrupt chunk at offset {}: {}\n", b.offset, b.reason);
+  }
+  return 0;
+}
+
+}  // namespace
+
+void AddRecorderCommands(CLI::App& app, std::function<int()>& run) {
+  auto ro = std::make_shared<RecorderOptions>();
+  CLI::App* rec = app.add_subcommand(
+      "record", "Record dofc DDS topics to an MCAP file (until the plant is done or Ctrl-C)");
+  rec->add_option("--join", ro->join_dir, "Testbed --out directory to attach to (its run.json)");
+  rec->add_option("--domain", ro->domain_id, "DDS domain id (default: run.json, $DOFC_DOMAIN, 0)");
+  rec->add_option("--partition", ro->partition, "DDS partition (default: run.json, $DOFC_PARTITION)");
+  rec->add_flag("--all-interfaces", ro->all_interfaces, "Not loopback-only");
+  rec->add_option("--topics", ro->topics, "Topics to record (default: every dofc/* topic)")
+      ->delimiter(',');
+  rec->add_option("--out", ro->out, "MCAP file (default: DIR/recording.mcap or ./recording.mcap)");
+  rec->add_option("--encoding", ro->encoding, "protobuf (default) or cdr (the DDS bytes)")
+      ->check(CLI::IsMember({"protobuf", "cdr"}));
+  rec->add_option("--compression", ro->compression, "zstd (default), lz4 or none")
+      ->check(CLI::IsMember({"zstd", "lz4", "none"}));
+  rec->add_option("--chunk-kb", ro->chunk_kb, "Chunk size [KiB] (default 1024)");
+  rec->add_option("--split-size", ro->split_size_mb, "New file every MB (0: one file)");
+  rec->add_option("--split-duration", ro->split_duration_s, "New file every S seconds");
+  rec->add_option("--snapshot", ro->snapshot_s,
+                  "Keep only the last S seconds in memory; write them on SIGUSR1 or a "
+                  "dofc/status FAILED/'snapshot' sample");
+  rec->add_option("--buffer-mb", ro->buffer_mb, "Queue bound before the recorder drops [MiB]");
+  rec->add_option("--expect-pairs", ro->expect_pairs,
+                  "Pairs whose writers to wait for before READY (default: run.json stations)");
+  rec->add_option("--ready-timeout", ro->ready_timeout_s, "Wait for the writers at most [s]");
+  rec->add_option("--max-duration", ro->max_duration_s, "Stop after S seconds (0: never)");
+  rec->callback([&run, ro] { run = [ro] { return AsInput([ro] { return RunRecorder(*ro); }); }; });
+
+  CLI::App* bag = app.add_subcommand("bag", "Inspect, replay, export and repair recordings");
+  bag->require_subcommand(1);
+  auto file = std::make_shared<std::string>();
+  auto as_json = std::make_shared<bool>(false);
+  CLI::App* info = bag->add_subcommand("info", "Channels, counts, time range and losses");
+  info->add_option("file", *file, "MCAP file")->required();
+  info->add_flag("--json", *as_json, "JSON output");
+  info->callback([&run, file, as_json] {
+    run = [file, as_json] { return AsInput([&] { return RunBagInfo(*file, *as_json); }); };
+  });
+
+  auto ex = std::make_shared<std::tuple<std::string, std::string, bool, bool, std::string>>();
+  CLI::App* exp = bag->add_subcommand("export", "One row per sample of a topic (CSV or JSON)");
+  exp->add_option("file", std::get<0>(*ex), "MCAP file")->required();
+  exp->add_option("--topic", std::get<1>(*ex), "Topic, e.g. dofc/plant_state")->required();
+  exp->add_flag("--csv", std::get<2>(*ex), "CSV (default)");
+  exp->add_flag("--json", std::get<3>(*ex), "JSON array of objects");
+  exp->add_option("--out", std::get<4>(*ex), "Output file (default: stdout)");
+  exp->callback([&run, ex] {
+    run = [ex] {
+      return AsInput([&] {
+        return RunBagExport(std::get<0>(*ex), std::get<1>(*ex), std::get<3>(*ex),
+                            std::get<4>(*ex));
+      });
+    };
+  });
+
+  auto po = std::make_shared<PlayOptions>();
+  CLI::App* play = bag->add_subcommand("play", "Republish a recording with its original timing");
+  play->add_option("file", po->file, "MCAP file")->required();
+  play->add_option("--rate", po->rate, "Speed factor (default 1)");
+  play->add_option("--topics", po->topics, "Topics to play (default: all)")->delimiter(',');
+  play->add_option("--start", po->start_s, "From S seconds after the first message");
+  play->add_option("--end", po->end_s, "Up to S seconds after the first message");
+  play->add_option("--domain", po->domain_id, "DDS domain id (default $DOFC_DOMAIN, 0)");
+  play->add_option("--partition", po->partition, "DDS partition");
+  play->add_flag("--all-interfaces", po->all_interfaces, "Not loopback-only");
+  play->add_option("--wait-readers", po->wait_readers_s,
+                   "Wait up to S s for a reader on every played topic first (default 5)");
+  play->callback([&run, po] { run = [po] { return AsInput([po] { return RunBagPlay(*po); }); }; });
+
+  auto rv = std::make_shared<std::pair<std::string, std::string>>();
+  CLI::App* rec2 = bag->add_subcommand(
+      "recover", "Rewrite a truncated or damaged recording with a summary (intact chunks)");
+  rec2->add_option("file", rv->first, "MCAP file")->required();
+  rec2->add_option("--out", rv->second, "Output (default: <stem>-recovered.mcap)");
+  rec2->callback([&run, rv] {
+    run = [rv] { return AsInput([rv] { return RunRecover(rv->first, rv->second); }); };
+  });
+}
+
+}  // namespace dofc::recorder
