@@ -132,11 +132,11 @@ TEST_F(TransportExchangeTest, LockstepSensorCommandMeasurementAcrossProcesses) {
         EXPECT_EQ(s.displacement, Displacement(k, s.station));
         EXPECT_TRUE(Plausible(s.source_time_ns)) << s.source_time_ns;
         ++received;
-        const dofc_wire_Measurement m{s.station,        k,     NowRealtimeNs(), s.source_time_ns,
-                                      s.rate,           s.displacement};
+        const dofc_wire_Measurement m{s.station, k,      NowRealtimeNs(), s.source_time_ns,
+                                      k,         s.rate, s.displacement};
         ASSERT_EQ(measurement.Write(m), DDS_RETCODE_OK);
-        const dofc_wire_Command c{s.station, k, NowRealtimeNs(), s.source_time_ns, 7, kStations,
-                                  Force(k, s.station)};
+        const dofc_wire_Command c{s.station, k,         NowRealtimeNs(),    s.source_time_ns,
+                                  k,         7,         kStations,          Force(k, s.station)};
         ASSERT_EQ(command.Write(c), DDS_RETCODE_OK);
       }
     }

@@ -81,7 +81,7 @@ TEST(TransportWaitSetTest, DataWakesUntilTaken) {
   ws.Attach(reader);
   ASSERT_TRUE(WaitForMatched(writer, 1, After(5s)));
   EXPECT_FALSE(ws.Wait(10ms));
-  ASSERT_EQ(writer.Write({2, 5, NowRealtimeNs(), NowRealtimeNs(), 1, 2, -3.5}), DDS_RETCODE_OK);
+  ASSERT_EQ(writer.Write({2, 5, NowRealtimeNs(), NowRealtimeNs(), 5, 1, 2, -3.5}), DDS_RETCODE_OK);
   ASSERT_TRUE(ws.Wait(5s));
   EXPECT_FALSE(ws.guard_fired());
   EXPECT_TRUE(ws.Wait(0ns)) << "data still there: the read condition stays triggered";
