@@ -5,6 +5,8 @@
 add_library(dofc_transport
   clock.cc
   endpoint.cc
+  fault_injector.cc
+  fault_plan.cc
   participant.cc
   qos.cc
   topics.cc
@@ -16,6 +18,6 @@ target_include_directories(dofc_transport PUBLIC
   ${PROJECT_SOURCE_DIR}/lib
   $<TARGET_PROPERTY:dofc_wire,INTERFACE_INCLUDE_DIRECTORIES>)  # "dofc.h"
 target_link_libraries(dofc_transport
-  PUBLIC CycloneDDS::ddsc
-  PRIVATE dofc_wire fmt::fmt)
+  PUBLIC CycloneDDS::ddsc nlohmann_json::nlohmann_json fmt::fmt
+  PRIVATE dofc_wire)
 dofc_target_defaults(dofc_transport)

@@ -180,31 +180,25 @@ class Reader {
     requires FlatWireType<T>
   {
     out.clear();
-    std::array<void*, detail::kTakeBatch> ptrs{};
-    std::array<dds_sample_info_t, detail::kTakeBatch> infos;
-    while (out.size() < max) {
-      const size_t n = std::min(max - out.size(), detail::kTakeBatch);
-      ptrs[0] = nullptr;  // ask Cyclone for loaned samples
-      const dds_return_t rc =
-          dds_take(reader_, ptrs.data(), infos.data(), n, static_cast<uint32_t>(n));
-      if (rc < 0) {
-        last_error_ = rc;
-        break;
-      }
-      const auto got = static_cast<size_t>(rc);
-      for (size_t i = 0; i < got; ++i) {
-        if (infos[i].valid_data) {
-          out.push_back(*static_cast<const T*>(ptrs[i]));
-        } else {
-          ++invalid_taken_;
-        }
-      }
-      if (got > 0) {
-        const dds_return_t loan = dds_return_loan(reader_, ptrs.data(), rc);
-        if (loan < 0) last_error_ = loan;
-      }
-      if (got < n) break;
-    }
+    TakeLoaned(max, [&](const T& sample, const dds_sample_info_t& info) {
+      if (!info.valid_data) return false;
+      out.push_back(sample);
+      return true;
+    });
+    return out.size();
+  }
+
+  /// As Take for flat types, but keeps the invalid samples too, each with its sample info:
+  /// for those (instance disposed, or no live writer left: e.g. the writer's process died and
+  /// its liveliness lease expired) only the key fields of the sample are valid. Replaces `out`.
+  size_t TakeWithInfo(std::vector<std::pair<T, dds_sample_info_t>>& out, size_t max)
+    requires FlatWireType<T>
+  {
+    out.clear();
+    TakeLoaned(max, [&](const T& sample, const dds_sample_info_t& info) {
+      out.emplace_back(sample, info);
+      return true;
+    });
     return out.size();
   }
 
@@ -270,6 +264,38 @@ class Reader {
   const std::string& topic_name() const { return name_; }
 
  private:
+  // Takes up to `max` loaned samples batch by batch; `keep(sample, info)` copies what it wants
+  // and returns whether it counted against `max`. Invalid samples are counted in
+  // invalid_taken_; Cyclone errors end the take and go to last_error_.
+  template <class Keep>
+  void TakeLoaned(size_t max, Keep&& keep)
+    requires FlatWireType<T>
+  {
+    std::array<void*, detail::kTakeBatch> ptrs{};
+    std::array<dds_sample_info_t, detail::kTakeBatch> infos;
+    size_t kept = 0;
+    while (kept < max) {
+      const size_t n = std::min(max - kept, detail::kTakeBatch);
+      ptrs[0] = nullptr;  // ask Cyclone for loaned samples
+      const dds_return_t rc =
+          dds_take(reader_, ptrs.data(), infos.data(), n, static_cast<uint32_t>(n));
+      if (rc < 0) {
+        last_error_ = rc;
+        break;
+      }
+      const auto got = static_cast<size_t>(rc);
+      for (size_t i = 0; i < got; ++i) {
+        if (!infos[i].valid_data) ++invalid_taken_;
+        if (keep(*static_cast<const T*>(ptrs[i]), infos[i])) ++kept;
+      }
+      if (got > 0) {
+        const dds_return_t loan = dds_return_loan(reader_, ptrs.data(), rc);
+        if (loan < 0) last_error_ = loan;
+      }
+      if (got < n) break;
+    }
+  }
+
   void Reset() noexcept {
     detail::DeleteQuietly(reader_);
     detail::DeleteQuietly(topic_);

@@ -3,9 +3,10 @@
 add_executable(dofc_transport_test
   config_test.cc
   exchange_test.cc
+  fault_injector_test.cc
   liveliness_test.cc
   wait_set_test.cc)
-target_link_libraries(dofc_transport_test PRIVATE dofc::transport fmt::fmt GTest::gtest_main)
+target_link_libraries(dofc_transport_test PRIVATE dofc::transport fmt::fmt GTest::gtest_main GTest::gmock)
 dofc_target_defaults(dofc_transport_test)
 # Prefix so `ctest -R transport` selects them (suite names are CamelCase).
 gtest_discover_tests(dofc_transport_test TEST_PREFIX "transport." PROPERTIES TIMEOUT 120)
