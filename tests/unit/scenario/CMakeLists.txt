@@ -1,4 +1,4 @@
-add_executable(dofc_scenario_loader_test scenario_loader_test.cc)
+add_executable(dofc_scenario_loader_test network_loader_test.cc scenario_loader_test.cc)
 target_link_libraries(dofc_scenario_loader_test
                       PRIVATE dofc::scenario GTest::gtest_main GTest::gmock)
 target_compile_definitions(dofc_scenario_loader_test

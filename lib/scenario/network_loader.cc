@@ -1,0 +1,150 @@
+#include "scenario/network_loader.hpp"
+
+#include <fmt/format.h>
+#include <fmt/ranges.h>
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+#include "model/input_error.hpp"
+
+namespace dofc::scenario {
+namespace {
+
+using model::InputError;
+
+transport::JitterSpec::Kind KindOf(Jitter::Distribution d) {
+  switch (d) {
+    case Jitter::UNIFORM: return transport::JitterSpec::Kind::kUniform;
+    case Jitter::NORMAL: return transport::JitterSpec::Kind::kNormal;
+    case Jitter::SHIFTED_EXPONENTIAL: return transport::JitterSpec::Kind::kShiftedExponential;
+    case Jitter::PARETO: return transport::JitterSpec::Kind::kPareto;
+    default: return transport::JitterSpec::Kind::kNone;
+  }
+}
+
+// A node named in the network section must exist in this run.
+void CheckInRun(const std::string& node, const std::string& where, const std::string& field,
+                const std::vector<int>& stations) {
+  if (node.empty()) return;
+  if (!transport::IsNodeName(node)) {
+    throw InputError(fmt::format(
+        "{}: {} = \"{}\" is not a node name; expected plant, coordinator, recorder or "
+        "sa-<station> (stations {})",
+        where, field, node, fmt::join(stations, ", ")));
+  }
+  const uint32_t st = transport::StationOfNode(node);
+  if (st > 0 && std::find(stations.begin(), stations.end(), static_cast<int>(st)) ==
+                    stations.end()) {
+    throw InputError(fmt::format("{}: {} = \"{}\": no pair at station {} in this run (stations "
+                                 "{})",
+                                 where, field, node, st, fmt::join(stations, ", ")));
+  }
+}
+
+}  // namespace
+
+NetworkScenario LoadNetwork(const LoadedScenario& s, const std::vector<int>& stations,
+                            bool realtime, double rate_hz, double duration_s) {
+  const Network& n = s.proto().network();
+  NetworkScenario out;
+  out.plan.seed = n.seed();
+  out.plan.clock =
+      realtime ? transport::FaultPlan::Clock::kRealtime : transport::FaultPlan::Clock::kLockstep;
+  out.plan.period_s = 1.0 / rate_hz;
+  for (int i = 0; i < n.rule_size(); ++i) {
+    const FaultRule& r = n.rule(i);
+    const std::string where = s.Where("network.rule", i);
+    CheckInRun(r.from(), where, fmt::format("network.rule[{}].from", i), stations);
+    CheckInRun(r.to(), where, fmt::format("network.rule[{}].to", i), stations);
+    transport::LinkRule lr;
+    lr.from = r.from();
+    lr.to = r.to();
+    lr.topic = r.topic();
+    lr.delay_ms = r.delay_ms();
+    lr.jitter.kind = KindOf(r.jitter().distribution());
+    lr.jitter.scale_ms = r.jitter().scale_ms();
+    lr.jitter.shape = r.jitter().shape();
+    lr.loss = r.loss();
+    if (r.has_burst_loss()) {
+      lr.burst.enabled = true;
+      lr.burst.p_good_to_bad = r.burst_loss().p_good_to_bad();
+      lr.burst.p_bad_to_good = r.burst_loss().p_bad_to_good();
+      lr.burst.loss_good = r.burst_loss().loss_good();
+      lr.burst.loss_bad = r.burst_loss().has_loss_bad() ? r.burst_loss().loss_bad() : 1.0;
+    }
+    lr.duplicate = r.duplicate();
+    lr.reorder = r.reorder();
+    lr.start_s = r.start_s();
+    if (r.has_end_s()) lr.end_s = r.end_s();
+    lr.origin = where;
+    out.plan.rules.push_back(std::move(lr));
+  }
+  for (int i = 0; i < n.partition_size(); ++i) {
+    const Partition& p = n.partition(i);
+    const std::string where = s.Where("network.partition", i);
+    for (const auto& node : p.nodes()) {
+      CheckInRun(node, where, fmt::format("network.partition[{}].nodes", i), stations);
+    }
+    out.plan.partitions.push_back(
+        {{p.nodes().begin(), p.nodes().end()}, p.start_s(), p.end_s(), where});
+  }
+  try {
+    transport::ValidateFaultPlan(out.plan);
+  } catch (const std::invalid_argument& e) {
+    throw InputError(e.what());
+  }
+  for (int i = 0; i < n.crash_size(); ++i) {
+    const Crash& c = n.crash(i);
+    const std::string where = s.Where("network.crash", i);
+    const std::string field = fmt::format("network.crash[{}]", i);
+    CheckInRun(c.node(), where, field + ".node", stations);
+    if (c.node().empty() || c.node() == "plant") {
+      throw InputError(fmt::format(
+          "{}: {}.node = \"{}\": expected a pair (sa-<station>), the coordinator or the "
+          "recorder; the plant is the structure itself and cannot crash",
+          where, field, c.node()));
+    }
+    if (!(c.at_s() >= 0.0 && c.at_s() < duration_s)) {
+      throw InputError(fmt::format("{}: {}.at_s = {}, expected a run time in [0, {}) s", where,
+                                   field, c.at_s(), duration_s));
+    }
+    CrashSpec spec{c.node(), c.at_s(), std::nullopt, where};
+    if (c.has_restart_s()) {
+      if (!(c.restart_s() > c.at_s())) {
+        throw InputError(fmt::format("{}: {}.restart_s = {}, expected later than at_s = {}",
+                                     where, field, c.restart_s(), c.at_s()));
+      }
+      spec.restart_s = c.restart_s();
+    }
+    for (const CrashSpec& other : out.crashes) {
+      if (other.node != spec.node) continue;
+      const double a1 = other.restart_s.value_or(INFINITY);
+      const double b1 = spec.restart_s.value_or(INFINITY);
+      if (spec.at_s < a1 && other.at_s < b1) {
+        throw InputError(fmt::format(
+            "{}: {} crashes {} at {} s while it is still down from the crash at {} ({} s, "
+            "restart {}); make the windows disjoint",
+            where, field, spec.node, spec.at_s, other.origin, other.at_s,
+            other.restart_s ? fmt::format("{} s", *other.restart_s) : "never"));
+      }
+    }
+    out.crashes.push_back(std::move(spec));
+  }
+  if (!(n.xmit_loss() >= 0.0 && n.xmit_loss() < 1.0)) {
+    throw InputError(fmt::format("{}: network.xmit_loss = {}, expected a fraction in [0, 1)",
+                                 s.Where("network.xmit_loss"), n.xmit_loss()));
+  }
+  out.xmit_loss = n.xmit_loss();
+  if (n.has_max_data_age_ms()) {
+    if (!(n.max_data_age_ms() > 0.0) || !std::isfinite(n.max_data_age_ms())) {
+      throw InputError(fmt::format("{}: network.max_data_age_ms = {}, expected > 0",
+                                   s.Where("network.max_data_age_ms"), n.max_data_age_ms()));
+    }
+    out.max_data_age_s = n.max_data_age_ms() * 1e-3;
+  }
+  return out;
+}
+
+}  // namespace dofc::scenario
