@@ -17,6 +17,19 @@ SampledPrediction PredictSampledLoop(const sim::DiscretePlant& plant, const Gain
   return out;
 }
 
+SampledPrediction PredictSampledLoop(const sim::DiscretePlant& plant, const Gains& gains,
+                                     const Eigen::MatrixXi& delays, int max_age_steps) {
+  SampledPrediction out;
+  out.rate_hz = 1.0 / plant.period_s();
+  out.delay_steps = delays.size() > 0 ? delays.maxCoeff() : 0;
+  const Eigen::MatrixXd f =
+      sim::DelayedLoopMatrix(plant, gains.rate, gains.displacement, delays, max_age_steps);
+  out.poles = sim::DiscreteToContinuousPoles(f, plant.period_s());
+  out.spectral_radius =
+      Eigen::EigenSolver<Eigen::MatrixXd>(f, false).eigenvalues().cwiseAbs().maxCoeff();
+  return out;
+}
+
 std::vector<sim::Pole> MatchPoles(const std::vector<sim::Pole>& reference,
                                   const std::vector<sim::Pole>& sampled, size_t modes) {
   std::vector<sim::Pole> out;

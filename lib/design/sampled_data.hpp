@@ -3,6 +3,7 @@
 #include <vector>
 
 #include "design/gain_synthesis.hpp"
+#include "sim/delayed_loop.hpp"
 #include "sim/discrete_plant.hpp"
 #include "sim/pole_identification.hpp"
 
@@ -21,6 +22,12 @@ struct SampledPrediction {
 /// Predicts the sampled loop on the plant `plant` (already discretised at the rate).
 SampledPrediction PredictSampledLoop(const sim::DiscretePlant& plant, const Gains& gains,
                                      int delay_steps);
+
+/// As above with a delay per term: `delays(i, j)` periods between station j's measurement and
+/// its effect through pair i's command (sim::DelayedDofcLaw); terms older than max_age_steps
+/// are left out. `delay_steps` of the result is the largest entry.
+SampledPrediction PredictSampledLoop(const sim::DiscretePlant& plant, const Gains& gains,
+                                     const Eigen::MatrixXi& delays, int max_age_steps);
 
 /// For each of the first `modes` continuous closed-loop poles `reference` (ascending), the
 /// sampled-loop pole that continues it (nearest).

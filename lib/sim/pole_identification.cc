@@ -38,6 +38,38 @@ std::vector<Pole> IdentifyPoles(const Eigen::MatrixXd& states, double period_s, 
   return DiscreteToContinuousPoles(ft.transpose(), period_s);
 }
 
+std::vector<Pole> IdentifyPolesWithLags(const Eigen::MatrixXd& states, double period_s,
+                                        const std::vector<int>& lags, double floor) {
+  if (lags.empty() || (lags.size() == 1 && lags[0] == 0)) {
+    return IdentifyPoles(states, period_s, floor);
+  }
+  const Eigen::Index r = states.rows();
+  const int lmax = *std::max_element(lags.begin(), lags.end());
+  const auto m = static_cast<Eigen::Index>(lags.size());
+  const double first = states.col(0).norm();
+  Eigen::Index k = states.cols();
+  while (k > lmax + m * r + 1 && states.col(k - 1).norm() < floor * first) --k;
+  // Rows: samples k' = lmax .. k-2; regressors [x_{k'-l} for l in lags]; target x_{k'+1}.
+  const Eigen::Index rows = k - 1 - lmax;
+  Eigen::MatrixXd a(rows, m * r), b(rows, r);
+  for (Eigen::Index t = 0; t < rows; ++t) {
+    const Eigen::Index kk = t + lmax;
+    for (Eigen::Index l = 0; l < m; ++l) {
+      a.block(t, l * r, 1, r) = states.col(kk - lags[static_cast<size_t>(l)]).transpose();
+    }
+    b.row(t) = states.col(kk + 1).transpose();
+  }
+  const Eigen::MatrixXd coef = a.colPivHouseholderQr().solve(b);  // (m r) x r
+  // Companion form on [x_k, x_{k-1}, ..., x_{k-lmax}].
+  const Eigen::Index big = r * (lmax + 1);
+  Eigen::MatrixXd f = Eigen::MatrixXd::Zero(big, big);
+  for (Eigen::Index l = 0; l < m; ++l) {
+    f.block(0, lags[static_cast<size_t>(l)] * r, r, r) += coef.middleRows(l * r, r).transpose();
+  }
+  for (int l = 1; l <= lmax; ++l) f.block(l * r, (l - 1) * r, r, r).setIdentity();
+  return DiscreteToContinuousPoles(f, period_s);
+}
+
 Pole NearestPole(const std::vector<Pole>& candidates, const Pole& target) {
   Pole best;
   double dist = std::numeric_limits<double>::infinity();

@@ -25,6 +25,13 @@ std::vector<Pole> DiscreteToContinuousPoles(const Eigen::MatrixXd& f, double per
 std::vector<Pole> IdentifyPoles(const Eigen::MatrixXd& states, double period_s,
                                 double floor = 1e-9);
 
+/// As IdentifyPoles for a loop with delays: the least-squares map x_{k+1} = sum over l in
+/// `lags` of F_l x_{k-l} (exact for the sampled loop with per-term delays `lags`, e.g. {0, d}
+/// for a pure loop delay d), its companion matrix on [x_k .. x_{k-max lag}], and that
+/// matrix's poles. Preconditions: lags non-negative, contains 0; enough columns.
+std::vector<Pole> IdentifyPolesWithLags(const Eigen::MatrixXd& states, double period_s,
+                                        const std::vector<int>& lags, double floor = 1e-9);
+
 /// The pole of `candidates` closest to `target` (relative distance |s - t| / |t|).
 Pole NearestPole(const std::vector<Pole>& candidates, const Pole& target);
 

@@ -312,7 +312,15 @@ int RunDesignCommand(const StructureFlags& f, const DesignFlags& d) {
   }
   if (f.json) {
     nlohmann::json j = design::DesignToJson(p, r);
-    if (margin) j["delay_margin"] = design::DelayMarginToJson(*margin);
+    if (margin) {
+      j["delay_margin"] = design::DelayMarginToJson(*margin);
+      // The contract keys: the largest d with every delay 0..d stable (null if even d = 0 is
+      // unstable), in periods and seconds at the rate.
+      const bool any = margin->max_stable_delay_steps >= 0;
+      j["delay_margin_steps"] = any ? nlohmann::json(margin->max_stable_delay_steps) : nullptr;
+      j["delay_margin_s"] = any ? nlohmann::json(margin->max_stable_delay_s()) : nullptr;
+      j["delay_margin_beyond_search"] = margin->beyond_search;
+    }
     std::cout << j.dump(2) << '\n';
   } else {
     std::cout << design::DesignToText(p, r);
