@@ -1,5 +1,6 @@
 add_library(dofc_testbed
   coordinator_node.cc
+  crash_schedule.cc
   launcher.cc
   live_plant.cc
   node_common.cc
@@ -7,6 +8,7 @@ add_library(dofc_testbed
   process_group.cc
   run_model.cc
   sa_node.cc
+  sweep.cc
   testbed_commands.cc)
 add_library(dofc::testbed ALIAS dofc_testbed)
 target_include_directories(dofc_testbed PUBLIC ${PROJECT_SOURCE_DIR}/nodes)

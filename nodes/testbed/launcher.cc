@@ -4,6 +4,7 @@
 #include <signal.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cmath>
@@ -11,13 +12,20 @@
 #include <fstream>
 #include <iostream>
 #include <nlohmann/json.hpp>
+#include <map>
+#include <memory>
 #include <random>
 #include <thread>
 
 #include "design/sampled_data.hpp"
+#include "sim/delayed_loop.hpp"
+#include "model/input_error.hpp"
+#include "testbed/crash_schedule.hpp"
 #include "testbed/node_common.hpp"
 #include "testbed/process_group.hpp"
 #include "testbed/run_model.hpp"
+#include "transport/endpoint.hpp"
+#include "transport/topics.hpp"
 
 namespace dofc::nodes {
 namespace {
@@ -35,15 +43,91 @@ std::pair<uint32_t, std::string> UniqueRunId() {
   return {domain, fmt::format("dofc-{}-{:08x}", getpid(), static_cast<uint32_t>(rng()))};
 }
 
-json Report(const RunModel& m, const fs::path& out, const ProcessGroup& group) {
+// Percentiles of a histogram indexed by value (ages in steps).
+json HistogramSummary(const json& hist) {
+  uint64_t total = 0;
+  for (const auto& c : hist) total += c.get<uint64_t>();
+  json s = {{"count", total}, {"histogram", hist}};
+  if (total == 0) return s;
+  auto quantile = [&](double q) {
+    const auto target = static_cast<uint64_t>(std::ceil(q * static_cast<double>(total)));
+    uint64_t acc = 0;
+    for (size_t i = 0; i < hist.size(); ++i) {
+      acc += hist[i].get<uint64_t>();
+      if (acc >= std::max<uint64_t>(target, 1)) return static_cast<int64_t>(i);
+    }
+    return static_cast<int64_t>(hist.size()) - 1;
+  };
+  s["p50"] = quantile(0.5);
+  s["p99"] = quantile(0.99);
+  s["max"] = static_cast<int64_t>(hist.size()) - 1;
+  return s;
+}
+
+// What every node counted: injected events (by link), what never arrived, what DDS lost, and
+// the age of the data that was used.
+json NetworkReport(const RunModel& m, const fs::path& out, const json& plant) {
+  json links = json::array();
+  json totals = {{"received", 0},   {"injected_dropped", 0}, {"delayed", 0},
+                 {"duplicated", 0}, {"reordered", 0},        {"not_arrived", 0}};
+  uint64_t dds_lost = plant.value("dds_sample_lost", uint64_t{0});
+  auto add = [&](const json& inj) {
+    if (!inj.is_object()) return;
+    for (const auto& l : inj["links"]) links.push_back(l);
+    for (auto& [k, v] : totals.items()) v = v.get<uint64_t>() + inj["totals"][k].get<uint64_t>();
+  };
+  add(plant.value("injection", json()));
+  json pairs = json::array();
+  for (int st : m.design.stations) {
+    const fs::path f = out / fmt::format("sa-{}.json", st);
+    if (!fs::exists(f)) continue;
+    try {
+      const json sa = json::parse(std::ifstream(f));
+      add(sa.value("injection", json()));
+      dds_lost += sa.value("dds_sample_lost", uint64_t{0});
+      pairs.push_back({{"name", sa["name"]},
+                       {"commands", sa["commands"]},
+                       {"terms", sa["terms"]},
+                       {"term_age_steps", HistogramSummary(sa["term_age_steps_histogram"])}});
+    } catch (const json::exception& e) {
+      pairs.push_back({{"name", fmt::format("sa-{}", st)}, {"error", e.what()}});
+    }
+  }
+  return {{"injected", totals},
+          {"links", links},
+          {"dds_sample_lost", dds_lost},
+          {"definitions",
+           "injected_*: done on purpose by the fault injector (receiving side); not_arrived: "
+           "steps that never reached a node (lost inside DDS/the network or superseded); "
+           "dds_sample_lost: Cyclone's sample-lost status of the readers"},
+          {"max_data_age_steps", m.max_age_steps()},
+          {"xmit_loss", m.network.xmit_loss},
+          {"command_age_steps", HistogramSummary(plant.value("command_age_steps_histogram",
+                                                             json::array()))},
+          {"pairs", pairs}};
+}
+
+json Report(const RunModel& m, const fs::path& out, const ProcessGroup& group,
+            const transport::FaultPlan& plan) {
   json report;
   report["scenario"] = m.problem.structure.name;
   report["stations"] = m.design.stations;
   const Trajectory t = Trajectory::ReadCsv((out / "trajectory.csv").string());
   const json plant = json::parse(std::ifstream(out / "plant.json"));
-  // Predicted: the design engine's sampled-data loop at the run's rate (no network delay).
+  // Predicted: the design engine's sampled-data loop at the run's rate with the constant loop
+  // delays of the fault plan, term by term (loss and jitter are not in the prediction).
   const sim::DiscretePlant dp = m.MakePlant();
-  const auto predicted = design::PredictSampledLoop(dp, m.design.gains, 0);
+  const Eigen::MatrixXi delays = LoopDelays(plan, m.design.stations, /*ignore_random=*/true);
+  const auto predicted =
+      design::PredictSampledLoop(dp, m.design.gains, delays, m.max_age_steps());
+  std::vector<int> lags{0};
+  for (Eigen::Index i = 0; i < delays.size(); ++i) {
+    const int d = delays.data()[i];
+    if (d <= m.max_age_steps() && std::find(lags.begin(), lags.end(), d) == lags.end()) {
+      lags.push_back(d);
+    }
+  }
+  std::sort(lags.begin(), lags.end());
   std::vector<sim::Pole> reference;
   for (const auto& p : m.design.closed_loop.poles) {
     if (!p.real) reference.push_back({p.lambda, p.damping_ratio, p.frequency_rad_s});
@@ -53,8 +137,8 @@ json Report(const RunModel& m, const fs::path& out, const ProcessGroup& group) {
   // Measured: least-squares one-step map of the recorded modal state, its eigenvalues.
   const Eigen::MatrixXd x = t.ModalStates();
   json modes = json::array();
-  if (x.cols() > x.rows() + 1) {
-    const auto measured = sim::IdentifyPoles(x, 1.0 / m.rate_hz);
+  if (x.cols() > static_cast<Eigen::Index>(lags.size()) * x.rows() + lags.back() + 1) {
+    const auto measured = sim::IdentifyPolesWithLags(x, 1.0 / m.rate_hz, lags);
     for (size_t i = 0; i < matched.size(); ++i) {
       const sim::Pole got = sim::NearestPole(measured, matched[i]);
       modes.push_back({{"mode", i + 1},
@@ -67,9 +151,12 @@ json Report(const RunModel& m, const fs::path& out, const ProcessGroup& group) {
   }
   report["modes"] = modes;
   report["modes_method"] =
-      "predicted: eigenvalues of the exact ZOH sampled loop at the run's rate; measured: "
-      "eigenvalues of the least-squares one-step map x_{k+1} = F x_k of the recorded modal "
+      "predicted: eigenvalues of the exact ZOH sampled loop at the run's rate with the fault "
+      "plan's constant per-term delays; measured: eigenvalues of the least-squares map "
+      "x_{k+1} = sum_l F_l x_{k-l} (l over the loop's delays, 0 without) of the recorded modal "
       "state (plant_state), matched to the predicted pole nearest in the s-plane";
+  report["loop_delay_steps"] = {{"max", delays.size() > 0 ? delays.maxCoeff() : 0},
+                                {"lags", lags}};
   const size_t w = t.width();
   report["energy"] = {{"initial", t.count() > 0 ? t.rows[2] : 0.0},
                       {"final", t.count() > 0 ? t.rows[(t.count() - 1) * w + 2] : 0.0},
@@ -95,6 +182,27 @@ json Report(const RunModel& m, const fs::path& out, const ProcessGroup& group) {
                            {"theorem_2_1", m.design.certificate.theorem_2_1},
                            {"basis", m.design.certificate.basis}};
   report["sampled_spectral_radius"] = predicted.spectral_radius;
+  report["network"] = NetworkReport(m, out, plant);
+  report["loop"]["too_old"] = plant.value("too_old", 0);
+  // Epochs: what the coordinator published, and when the plant saw them take effect.
+  json epochs = plant.value("epochs", json::array());
+  if (fs::exists(out / "coordinator.json")) {
+    try {
+      const json co = json::parse(std::ifstream(out / "coordinator.json"));
+      for (auto& e : epochs) {
+        for (const auto& c : co["epochs"]) {
+          if (c["epoch"] == e["epoch"]) {
+            e["stations"] = c["stations"];
+            e["reason"] = c["reason"];
+            e["activation_step"] = c["activation_step"];
+          }
+        }
+      }
+      report["coordinator"] = co;
+    } catch (const json::exception&) {
+    }
+  }
+  report["epochs"] = epochs;
   return report;
 }
 
@@ -124,6 +232,15 @@ int RunTestbed(const LauncherOptions& o) {
   // self-contained; otherwise point the nodes at the original.
   const std::string scenario_arg =
       o.scenario.empty() ? scenario.string() : fs::absolute(o.scenario).string();
+  transport::FaultPlan plan = model.network.plan;
+  plan.rules.insert(plan.rules.end(), o.extra_rules.begin(), o.extra_rules.end());
+  try {
+    transport::ValidateFaultPlan(plan);
+  } catch (const std::invalid_argument& e) {
+    throw model::InputError(e.what());
+  }
+  const fs::path faults = out / "faults.json";
+  if (!plan.empty()) std::ofstream(faults) << transport::FaultPlanToJson(plan).dump(2) << '\n';
   const auto [domain, partition] = UniqueRunId();
   const std::string mode = model.mode == ClockMode::kRealtime ? "realtime" : "lockstep";
   json run = {{"domain", domain}, {"partition", partition}, {"mode", mode},
@@ -137,26 +254,44 @@ int RunTestbed(const LauncherOptions& o) {
   sigaction(SIGINT, &sa, nullptr);
   sigaction(SIGTERM, &sa, nullptr);
 
-  const std::vector<std::string> join = {"--domain", std::to_string(domain), "--partition",
-                                         partition};
+  std::vector<std::string> join = {"--domain", std::to_string(domain), "--partition",
+                                   partition};
+  if (model.network.xmit_loss > 0.0) {
+    join.insert(join.end(), {"--xmit-loss", fmt::format("{}", model.network.xmit_loss)});
+  }
+  std::vector<std::string> loop_flags = {"--max-age", std::to_string(model.max_age_steps())};
+  if (!plan.empty()) loop_flags.insert(loop_flags.end(), {"--faults", faults.string()});
   auto args = [&](std::vector<std::string> a) {
     a.insert(a.begin(), o.self);
     a.insert(a.end(), join.begin(), join.end());
     return a;
   };
   ProcessGroup group;
-  group.Spawn("coordinator", args({"coordinator", "--scenario", scenario_arg}),
-              (out / "coordinator.log").string());
+  std::map<std::string, std::vector<std::string>> argv_of;  // for restarts
+  auto spawn = [&](const std::string& name, std::vector<std::string> argv) {
+    argv_of[name] = argv;
+    group.Spawn(name, argv, (out / (name + ".log")).string());
+  };
+  auto with = [](std::vector<std::string> a, const std::vector<std::string>& b) {
+    a.insert(a.end(), b.begin(), b.end());
+    return a;
+  };
+  spawn("coordinator",
+        args({"coordinator", "--scenario", scenario_arg, "--out", out.string()}));
+  // Realtime pairs wait for peers at most 40 % of a period; lockstep ones wait on arrivals.
+  const double peer_deadline_s =
+      model.mode == ClockMode::kRealtime ? std::max(0.4 / model.rate_hz, 0.0005) : 0.2;
   for (int s : model.design.stations) {
-    group.Spawn(fmt::format("sa-{}", s), args({"sa", "--station", std::to_string(s)}),
-                (out / fmt::format("sa-{}.log", s)).string());
+    spawn(fmt::format("sa-{}", s),
+          args(with({"sa", "--station", std::to_string(s), "--mode", mode, "--out",
+                     out.string(), "--peer-deadline", fmt::format("{}", peer_deadline_s)},
+                    loop_flags)));
   }
-  group.Spawn("plant",
-              args({"plant", "--scenario", scenario_arg, "--mode", mode, "--rate",
-                    fmt::format("{}", model.rate_hz), "--duration",
-                    fmt::format("{}", model.duration_s), "--out", out.string(), "--watchdog",
-                    fmt::format("{}", o.watchdog_s)}),
-              (out / "plant.log").string());
+  spawn("plant", args(with({"plant", "--scenario", scenario_arg, "--mode", mode, "--rate",
+                            fmt::format("{}", model.rate_hz), "--duration",
+                            fmt::format("{}", model.duration_s), "--out", out.string(),
+                            "--watchdog", fmt::format("{}", o.watchdog_s)},
+                           loop_flags)));
   json pids = json::array();
   for (const auto& c : group.children()) pids.push_back({{"name", c.name}, {"pid", c.pid}});
   std::ofstream(out / "nodes.json") << pids.dump(2) << '\n';
@@ -172,8 +307,34 @@ int RunTestbed(const LauncherOptions& o) {
       std::chrono::duration_cast<std::chrono::steady_clock::duration>(
           std::chrono::duration<double>(budget_s));
   bool timed_out = false;
+  // The crash schedule follows the plant's step through its status samples.
+  CrashSchedule crashes(model.network.crashes, model.rate_hz);
+  std::unique_ptr<transport::Participant> watcher;
+  std::unique_ptr<transport::Reader<dofc_wire_NodeStatus>> plant_status;
+  if (!crashes.empty()) {
+    JoinOptions jo;
+    jo.domain_id = domain;
+    jo.partition = partition;
+    watcher = std::make_unique<transport::Participant>(jo.transport());
+    plant_status = std::make_unique<transport::Reader<dofc_wire_NodeStatus>>(*watcher);
+  }
+  std::vector<dofc_wire_NodeStatus> statuses;
+  int64_t plant_step = -1;
   while (true) {
     group.Poll();
+    if (plant_status) {
+      plant_status->Take(statuses, 64);
+      for (const auto& st : statuses) {
+        if (std::string(st.name) == "plant" && st.state == dofc_wire_NODE_RUNNING) {
+          plant_step = std::max<int64_t>(plant_step, st.step);
+        }
+      }
+      if (plant_step >= 0) {
+        crashes.Advance(plant_step, group, [&](const std::string& name) {
+          group.Spawn(name, argv_of.at(name), (out / (name + ".log")).string());
+        });
+      }
+    }
     const auto* plant = const_cast<ProcessGroup&>(group).Find("plant");
     if (!plant->running()) break;
     if (g_signal.load() != 0) {
@@ -185,7 +346,7 @@ int RunTestbed(const LauncherOptions& o) {
       timed_out = true;
       break;
     }
-    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    std::this_thread::sleep_for(std::chrono::milliseconds(plant_status ? 2 : 20));
   }
   if (timed_out) {
     std::cerr << fmt::format("dofc testbed: error: the plant did not finish within {:.0f} s; "
@@ -209,8 +370,10 @@ int RunTestbed(const LauncherOptions& o) {
     std::ofstream(out / "report.json") << failed.dump(2) << '\n';
     return 1;
   }
-  const json report = Report(model, out, group);
+  json report = Report(model, out, group, plan);
+  report["faults"] = crashes.events();
   std::ofstream(out / "report.json") << report.dump(2) << '\n';
+  if (o.quiet) return 0;
   std::cout << fmt::format("dofc testbed: {} steps; energy {:.4g} -> {:.4g}; latency p50 {:.0f} us "
                            "p99 {:.0f} us; report {}\n",
                            report["loop"]["steps"].get<int64_t>(),
@@ -233,8 +396,10 @@ int RunSimulate(const std::string& scenario, const std::string& out, double rate
   const RunModel m = LoadRunModel(scenario, "lockstep", rate_hz, duration_s);
   std::unique_ptr<LivePlant> plant = m.MakeLivePlant();
   const auto n = static_cast<Eigen::Index>(m.design.stations.size());
-  const Eigen::MatrixXd& c1 = m.design.gains.rate;
-  const Eigen::MatrixXd& c2 = m.design.gains.displacement;
+  // The scenario's constant network delays, term by term, as the lockstep testbed runs them.
+  const Eigen::MatrixXi delays = LoopDelays(m.network.plan, m.design.stations);
+  sim::DelayedDofcLaw law(m.design.gains.rate, m.design.gains.displacement, delays,
+                          m.max_age_steps());
   Trajectory t;
   t.modes = plant->modes();
   t.pairs = n;
@@ -242,15 +407,17 @@ int RunSimulate(const std::string& scenario, const std::string& out, double rate
   Eigen::VectorXd rate(n), disp(n), u(n);
   for (int64_t k = 0; k < m.steps(); ++k) {
     plant->Outputs(rate, disp);
-    sim::DofcCommand(c1, c2, rate, disp, u);
+    law.Command(rate, disp, u);
     t.Append(k, static_cast<double>(k) / m.rate_hz, omega, plant->ModalState(), u);
     plant->Step(u);
   }
   t.Append(m.steps(), static_cast<double>(m.steps()) / m.rate_hz, omega, plant->ModalState(),
            Eigen::VectorXd::Zero(n));
   t.WriteCsv(out);
-  std::cout << fmt::format("dofc simulate: {} steps at {} Hz ({}) written to {}\n", m.steps(),
-                           m.rate_hz, plant->integrator(), out);
+  std::cout << fmt::format("dofc simulate: {} steps at {} Hz ({}, loop delay up to {} steps) "
+                           "written to {}\n",
+                           m.steps(), m.rate_hz, plant->integrator(),
+                           n > 0 ? delays.maxCoeff() : 0, out);
   return 0;
 }
 

@@ -1,6 +1,11 @@
 #pragma once
 
 #include <string>
+#include <vector>
+
+#include "transport/fault_plan.hpp"
+
+#include <string>
 
 namespace dofc::nodes {
 
@@ -12,6 +17,9 @@ struct LauncherOptions {
   double duration_s = 0.0;
   double watchdog_s = 0.5;
   std::string self;        ///< Path of the dofc binary to start the nodes with.
+  /// Fault rules added to the scenario's network section (`dofc testbed sweep`). Default none.
+  std::vector<transport::LinkRule> extra_rules;
+  bool quiet = false;      ///< No summary on stdout (the sweep prints its own table).
 };
 
 /// `dofc testbed run`: validates the scenario (refusing before any process starts), starts the

@@ -4,6 +4,7 @@
 #include <signal.h>
 #include <unistd.h>
 
+#include <cmath>
 #include <ctime>
 #include <stdexcept>
 
@@ -14,6 +15,11 @@ transport::TransportOptions JoinOptions::transport() const {
   t.domain_id = domain_id;
   t.partition = partition;
   t.loopback = !all_interfaces;
+  if (xmit_loss > 0.0) {
+    // Cyclone's own test knob: drops this fraction of every outgoing packet (per mille).
+    t.config_xml = fmt::format("<Internal><Test><XmitLossiness>{}</XmitLossiness></Test></Internal>",
+                               static_cast<int>(std::lround(xmit_loss * 1000.0)));
+  }
   return t;
 }
 
@@ -22,6 +28,16 @@ void AddJoinOptions(CLI::App* app, JoinOptions& o) {
   app->add_option("--partition", o.partition, "DDS partition of the run");
   app->add_flag("--all-interfaces", o.all_interfaces,
                 "Use Cyclone's default interfaces (or CYCLONEDDS_URI) instead of loopback");
+  app->add_option("--xmit-loss", o.xmit_loss,
+                  "Drop this fraction of every outgoing packet inside Cyclone (XmitLossiness)")
+      ->check(CLI::Range(0.0, 0.999));
+  app->add_option("--faults", o.faults_path,
+                  "Fault-injection plan (faults.json written by the launcher)");
+}
+
+std::unique_ptr<transport::FaultInjector> JoinOptions::MakeInjector(const std::string& self) const {
+  if (faults_path.empty()) return nullptr;
+  return std::make_unique<transport::FaultInjector>(transport::LoadFaultPlan(faults_path), self);
 }
 
 std::atomic<bool>& StopRequested() {

@@ -4,10 +4,12 @@
 #include <atomic>
 #include <chrono>
 #include <cstdint>
+#include <memory>
 #include <string>
 
 #include "dofc.h"
 #include "transport/endpoint.hpp"
+#include "transport/fault_injector.hpp"
 #include "transport/participant.hpp"
 
 namespace dofc::nodes {
@@ -17,7 +19,12 @@ struct JoinOptions {
   uint32_t domain_id = 0;
   std::string partition;
   bool all_interfaces = false;  ///< Not loopback: Cyclone defaults / CYCLONEDDS_URI.
+  double xmit_loss = 0.0;       ///< Cyclone XmitLossiness fraction (0: off).
+  std::string faults_path;      ///< faults.json; empty: no fault injection.
   transport::TransportOptions transport() const;
+  /// The fault injector of node `self` from faults_path, or null when there is none.
+  /// @throws std::invalid_argument naming the file and entry if the plan is bad.
+  std::unique_ptr<transport::FaultInjector> MakeInjector(const std::string& self) const;
 };
 void AddJoinOptions(CLI::App* app, JoinOptions& o);
 

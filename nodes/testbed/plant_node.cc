@@ -13,6 +13,7 @@
 #include <thread>
 
 #include "testbed/run_model.hpp"
+#include "transport/injecting_reader.hpp"
 #include "transport/topics.hpp"
 
 namespace dofc::nodes {
@@ -56,10 +57,11 @@ int RunPlantNode(const PlantNodeOptions& o) {
   const bool realtime = model.mode == ClockMode::kRealtime;
   const double period_s = 1.0 / model.rate_hz;
 
+  std::unique_ptr<transport::FaultInjector> injector = o.join.MakeInjector("plant");
   transport::Participant participant(o.join.transport());
   transport::Writer<dofc_wire_SensorSample> sensor(participant);
   transport::Writer<dofc_wire_PlantState> state_writer(participant);
-  transport::Reader<dofc_wire_Command> commands(participant);
+  transport::InjectingReader<dofc_wire_Command> commands(participant, injector.get());
   transport::Reader<dofc_wire_NodeStatus> status_reader(participant);
   StatusPublisher status(participant, "plant");
   // Two waitsets: the start gate waits on status, the loop on commands only (a status sample
@@ -72,6 +74,7 @@ int RunPlantNode(const PlantNodeOptions& o) {
   // Start gate: every pair and the coordinator ready (they have their gains and matched us).
   std::set<std::string> expected{"coordinator"};
   for (int s : stations) expected.insert(fmt::format("sa-{}", s));
+  if (o.expect_recorder) expected.insert("recorder");
   std::set<std::string> ready;
   std::map<std::string, int> pids;
   status.Publish(dofc_wire_NODE_STARTING, 0, 0, "waiting for pairs");
@@ -101,7 +104,7 @@ int RunPlantNode(const PlantNodeOptions& o) {
     }
     if (!transport::WaitForMatched(sensor, static_cast<uint32_t>(n), Clock::now())) continue;
   }
-  transport::WaitForMatched(commands, static_cast<uint32_t>(n), start_deadline);
+  transport::WaitForMatched(commands.reader(), static_cast<uint32_t>(n), start_deadline);
   status.Publish(dofc_wire_NODE_RUNNING, 0, 0, realtime ? "realtime" : "lockstep");
   std::cerr << fmt::format("dofc plant: running {} steps ({}), {} pairs\n", steps,
                            realtime ? "realtime" : "lockstep", n);
@@ -110,17 +113,23 @@ int RunPlantNode(const PlantNodeOptions& o) {
   std::map<int, Eigen::Index> index_of;
   for (Eigen::Index i = 0; i < n; ++i) index_of[stations[static_cast<size_t>(i)]] = i;
   Eigen::VectorXd rate(n), disp(n), u = Eigen::VectorXd::Zero(n);
-  Eigen::VectorXd last_u = Eigen::VectorXd::Zero(n);
-  std::vector<int64_t> last_cmd_step(static_cast<size_t>(n), -1);
-  std::vector<int64_t> last_cmd_mono(static_cast<size_t>(n), MonotonicNs());
+  // The newest delivered command per station.
+  struct Latest {
+    int64_t step = -1, sample_step = -1, recv_mono = 0;
+    uint32_t epoch = 0;
+    double force = 0.0;
+  };
+  std::vector<Latest> latest(static_cast<size_t>(n));
   std::vector<bool> zeroed(static_cast<size_t>(n), false);
   std::vector<double> latency_us;
   latency_us.reserve(static_cast<size_t>(steps * n));
+  std::vector<int64_t> age_hist;  // age of applied commands [steps] = k - sample_step
+  std::map<uint32_t, std::pair<int64_t, int64_t>> epoch_steps;  // first step any / all applied
   std::vector<dofc_wire_Command> got;
   got.reserve(64);
   nlohmann::json events = nlohmann::json::array();
   int64_t late = 0, missing = 0, stale = 0, held = 0, clipped = 0, overruns = 0,
-          unconverged = 0;
+          unconverged = 0, too_old = 0;
   Trajectory traj;
   traj.modes = plant->modes();
   traj.pairs = n;
@@ -130,6 +139,9 @@ int RunPlantNode(const PlantNodeOptions& o) {
   const int64_t t0 = MonotonicNs();
   const auto watchdog_ns = static_cast<int64_t>(o.watchdog_s * 1e9);
   const auto period_ns = static_cast<int64_t>(period_s * 1e9);
+  // Progress for the launcher (fault schedule) and the coordinator (epoch activation): about
+  // every 10 ms of run time.
+  const int64_t status_every = std::max<int64_t>(1, std::llround(0.01 * model.rate_hz));
 
   Eigen::VectorXd x = plant->ModalState();
   auto publish_state = [&](int64_t k, const Eigen::VectorXd& f) {
@@ -151,6 +163,25 @@ int RunPlantNode(const PlantNodeOptions& o) {
                 force.data(), false};
     state_writer.Write(ps);
   };
+  auto station_of = [&](size_t i) { return static_cast<uint32_t>(stations[i]); };
+  // Delivered commands update `latest`; returns how many stations now hold step k's command.
+  int64_t step_sample_mono = 0;
+  auto deliver = [&](int64_t k, std::vector<bool>& have) {
+    commands.Release(got, {k, MonotonicNs()});
+    const int64_t recv_mono = MonotonicNs();
+    for (const auto& c : got) {
+      const auto it = index_of.find(static_cast<int>(c.station));
+      if (it == index_of.end()) continue;
+      const auto i = static_cast<size_t>(it->second);
+      if (c.step <= latest[i].step) continue;  // duplicate or overtaken
+      if (c.step < k && c.step > latest[i].step && realtime) ++stale;
+      latest[i] = {c.step, c.sample_step, recv_mono, c.epoch, c.force};
+      if (c.step == k && !have[i]) {
+        have[i] = true;
+        latency_us.push_back(static_cast<double>(recv_mono - step_sample_mono) / 1e3);
+      }
+    }
+  };
 
   int64_t k = 0;
   for (; k < steps && !StopRequested(); ++k) {
@@ -161,92 +192,94 @@ int RunPlantNode(const PlantNodeOptions& o) {
     plant->Outputs(rate, disp);
     const int64_t sample_ns = NowRealtimeNs();
     const int64_t sample_mono = MonotonicNs();
+    step_sample_mono = sample_mono;
     for (Eigen::Index i = 0; i < n; ++i) {
       dofc_wire_SensorSample s{};
-      s.station = static_cast<uint32_t>(stations[static_cast<size_t>(i)]);
+      s.station = station_of(static_cast<size_t>(i));
       s.step = k;
       s.source_time_ns = sample_ns;
       s.rate = rate(i);
       s.displacement = disp(i);
       sensor.Write(s);
     }
-    // Collect the commands of step k. Lockstep waits for every pair not given up on by the
-    // watchdog; realtime collects until the step's deadline and then applies what it has.
+    // Collect step k. Lockstep waits until every pair not given up on by the watchdog has
+    // *sent* its command of step k (the injector may delay or drop it), then applies the
+    // newest delivered command of each station. Realtime collects until the step's deadline.
     std::vector<bool> have(static_cast<size_t>(n), false);
-    Eigen::Index count = 0;
-    Eigen::Index need = n;
-    if (!realtime) {
-      need = 0;
-      for (Eigen::Index i = 0; i < n; ++i) {
-        if (!zeroed[static_cast<size_t>(i)]) ++need;
-      }
-    }
     const int64_t collect_until =
         realtime ? t0 + k * period_ns +
                        static_cast<int64_t>(o.deadline_fraction * static_cast<double>(period_ns))
                  : sample_mono + watchdog_ns;
+    auto complete = [&] {
+      for (size_t i = 0; i < static_cast<size_t>(n); ++i) {
+        if (realtime ? !have[i]
+                     : (!zeroed[i] && commands.ArrivedStep(station_of(i)) < k)) {
+          return false;
+        }
+      }
+      return true;
+    };
     // Take what is there first (a plant running late must still read its commands), then
     // wait for the rest until the deadline.
-    for (bool first = true; (count < need || first) && !StopRequested(); first = false) {
+    for (bool first = true; !StopRequested(); first = false) {
       if (!first) {
         const int64_t before = MonotonicNs();
         if (before >= collect_until) break;
-        command_wait.Wait(
-            std::chrono::nanoseconds(std::min<int64_t>(collect_until - before, 10'000'000)));
+        int64_t wait_ns = std::min<int64_t>(collect_until - before, 10'000'000);
+        wait_ns = std::min(wait_ns, std::max<int64_t>(0, commands.NextReleaseNs() - before));
+        if (wait_ns > 0) command_wait.Wait(std::chrono::nanoseconds(wait_ns));
       }
-      commands.Take(got, 64);
-      const int64_t recv_mono = MonotonicNs();
-      for (const auto& c : got) {
-        const auto it = index_of.find(static_cast<int>(c.station));
-        if (it == index_of.end()) continue;
-        const auto i = static_cast<size_t>(it->second);
-        if (c.step != k) {
-          // An answer to an earlier step, arriving late: realtime holds it from now on.
-          ++stale;
-          if (realtime && c.step < k && c.step > last_cmd_step[i]) {
-            last_u(it->second) = c.force;
-            last_cmd_step[i] = c.step;
-            last_cmd_mono[i] = recv_mono;
-          }
-          continue;
-        }
-        if (have[i]) continue;
-        have[i] = true;
-        u(it->second) = c.force;
-        last_u(it->second) = c.force;
-        last_cmd_step[i] = k;
-        last_cmd_mono[i] = recv_mono;
-        latency_us.push_back(static_cast<double>(recv_mono - sample_mono) / 1e3);
-        const bool was_zeroed = zeroed[i];
-        if (was_zeroed) {
-          zeroed[i] = false;
-          events.push_back({{"step", k}, {"station", stations[i]}, {"event", "command_resumed"}});
-          std::cerr << fmt::format("dofc plant: station {} commands again at step {}\n",
-                                   stations[i], k);
-        }
-        if (realtime || !was_zeroed) ++count;
-      }
+      commands.Pull(64);
+      deliver(k, have);
+      if (complete()) break;
     }
-    // Commands that did not arrive in time: hold the last one while it is fresh, else zero.
+    // Apply: the newest delivered command of each station if young enough (data-age
+    // discipline); realtime also requires it within the watchdog; else zero force.
     const int64_t now = MonotonicNs();
+    bool all_epoch = true;
+    uint32_t epoch_k = 0;
     for (Eigen::Index i = 0; i < n; ++i) {
       const auto si = static_cast<size_t>(i);
-      if (have[si]) continue;
-      if (realtime) ++late;
-      if (realtime && last_cmd_step[si] >= 0 && now - last_cmd_mono[si] <= watchdog_ns) {
-        u(i) = last_u(i);
-        ++held;
-        continue;
-      }
-      u(i) = 0.0;
-      ++missing;
-      if (!zeroed[si] && last_cmd_step[si] >= 0) {
+      const Latest& l = latest[si];
+      if (realtime && !have[si]) ++late;
+      // The watchdog judges the pair: lockstep, its command of step k did not even arrive in
+      // time; realtime, nothing was delivered for watchdog_s.
+      const bool silent = realtime ? (l.step < 0 || now - l.recv_mono > watchdog_ns)
+                                   : commands.ArrivedStep(station_of(si)) < k;
+      if (silent && !zeroed[si] && l.step >= 0) {
         zeroed[si] = true;
         events.push_back({{"step", k}, {"station", stations[si]}, {"event", "watchdog_zero"}});
         std::cerr << fmt::format("dofc plant: watchdog: no command from station {} for step {}; "
                                  "its actuator goes to zero\n",
                                  stations[si], k);
+      } else if (!silent && zeroed[si]) {
+        zeroed[si] = false;
+        events.push_back({{"step", k}, {"station", stations[si]}, {"event", "command_resumed"}});
+        std::cerr << fmt::format("dofc plant: station {} commands again at step {}\n",
+                                 stations[si], k);
       }
+      bool usable = !silent && l.step >= 0 && l.sample_step >= 0;
+      if (usable && k - l.sample_step > o.max_age_steps) {
+        usable = false;  // data-age discipline
+        ++too_old;
+      }
+      if (!usable) {
+        u(i) = 0.0;
+        ++missing;
+        continue;
+      }
+      if (realtime && !have[si]) ++held;
+      u(i) = l.force;
+      const auto age = static_cast<size_t>(std::max<int64_t>(0, k - l.sample_step));
+      if (age_hist.size() <= age) age_hist.resize(age + 1, 0);
+      ++age_hist[age];
+      if (epoch_k == 0) epoch_k = l.epoch;
+      if (l.epoch != epoch_k) all_epoch = false;
+      epoch_steps.try_emplace(l.epoch, k, -1);
+    }
+    if (epoch_k != 0 && all_epoch) {
+      auto& e = epoch_steps[epoch_k];
+      if (e.second < 0) e.second = k;
     }
     publish_state(k, u);
     traj.Append(k, static_cast<double>(k) * period_s, omega, x, u);
@@ -257,7 +290,7 @@ int RunPlantNode(const PlantNodeOptions& o) {
       clipped += c;
     }
     x = plant->ModalState();
-    if (k % 100 == 0) status.Publish(dofc_wire_NODE_RUNNING, k, 0, "");
+    if (k % status_every == 0) status.Publish(dofc_wire_NODE_RUNNING, k, epoch_k, "");
   }
   const bool interrupted = k < steps;
   publish_state(k, Eigen::VectorXd::Zero(n));
@@ -286,8 +319,19 @@ int RunPlantNode(const PlantNodeOptions& o) {
   summary["integrator"] = plant->integrator();
   summary["watchdog_s"] = o.watchdog_s;
   summary["events"] = events;
-  summary["dds_sample_lost"] = commands.SampleLost().total_count;
-  summary["dds_sample_rejected"] = commands.SampleRejected().total_count;
+  summary["too_old"] = too_old;
+  summary["max_age_steps"] = o.max_age_steps;
+  summary["command_age_steps_histogram"] = age_hist;
+  nlohmann::json epochs = nlohmann::json::array();
+  for (const auto& [e, ks] : epoch_steps) {
+    epochs.push_back({{"epoch", e}, {"first_step", ks.first},
+                      {"all_pairs_step", ks.second >= 0 ? nlohmann::json(ks.second)
+                                                        : nlohmann::json(nullptr)}});
+  }
+  summary["epochs"] = epochs;
+  summary["injection"] = injector ? injector->CountersJson() : nlohmann::json();
+  summary["dds_sample_lost"] = commands.reader().SampleLost().total_count;
+  summary["dds_sample_rejected"] = commands.reader().SampleRejected().total_count;
   std::ofstream(o.out_dir + "/plant.json") << summary.dump(2) << '\n';
   // Let the DONE status reach everyone before the participant goes away.
   status.Flush(std::chrono::seconds(2));

@@ -19,6 +19,10 @@ struct PlantNodeOptions {
   /// Realtime: commands of step k are collected until this fraction of the period. Default 0.5.
   double deadline_fraction = 0.5;
   double start_timeout_s = 60.0;  ///< Wait for every pair and the coordinator to be ready.
+  /// Data-age discipline: a command computed from data older than this many steps (k minus its
+  /// sample_step) is not applied (zero force). Default 100.
+  int max_age_steps = 100;
+  bool expect_recorder = false;  ///< Also wait for the recorder's READY before step 0.
 };
 
 /// The plant emulator: integrates the structure exactly (ZOH, DiscretePlant), publishes one

@@ -95,10 +95,16 @@ void ProcessGroup::Stop(std::chrono::milliseconds grace) {
 }
 
 ProcessGroup::Child* ProcessGroup::Find(const std::string& name) {
-  for (auto& c : children_) {
-    if (c.name == name) return &c;
+  for (auto it = children_.rbegin(); it != children_.rend(); ++it) {
+    if (it->name == name) return &*it;
   }
   return nullptr;
+}
+
+bool ProcessGroup::Kill(const std::string& name, int signal) {
+  Child* c = Find(name);
+  if (c == nullptr || !c->running()) return false;
+  return ::kill(c->pid, signal) == 0;
 }
 
 }  // namespace dofc::nodes

@@ -40,7 +40,10 @@ class ProcessGroup {
   void Stop(std::chrono::milliseconds grace);
 
   const std::vector<Child>& children() const { return children_; }
+  /// The newest child of that name (a restarted node has several), or null.
   Child* Find(const std::string& name);
+  /// Sends `signal` to the newest child `name` if it runs; returns whether it was sent.
+  bool Kill(const std::string& name, int signal);
   pid_t group() const { return group_; }
 
  private:

@@ -2,6 +2,7 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <sstream>
@@ -12,6 +13,10 @@
 namespace dofc::nodes {
 
 int64_t RunModel::steps() const { return static_cast<int64_t>(std::llround(duration_s * rate_hz)); }
+
+int RunModel::max_age_steps() const {
+  return static_cast<int>(std::min(1e6, std::floor(network.max_data_age_s * rate_hz + 1e-9)));
+}
 
 sim::DiscretePlant RunModel::MakePlant() const {
   sim::DiscretePlant plant(
@@ -30,6 +35,47 @@ std::unique_ptr<LivePlant> RunModel::MakeLivePlant() const {
   auto p = std::make_unique<sim::NewmarkPlant>(problem.structure, design.stations, o,
                                                1.0 / rate_hz);
   return MakeNewmarkPlant(std::move(p), design.basis.phi, initial_state);
+}
+
+Eigen::MatrixXi LoopDelays(const transport::FaultPlan& plan, const std::vector<int>& stations,
+                           bool ignore_random) {
+  if (!ignore_random && !plan.partitions.empty()) {
+    throw model::InputError(fmt::format(
+        "{}: network.partition: the offline loop models constant delays only",
+        plan.partitions.front().origin));
+  }
+  auto link_ms = [&](const std::string& from, const std::string& to, const char* topic) {
+    double ms = 0.0;
+    for (const auto& r : plan.rules) {
+      if (!(r.from.empty() || r.from == from) || !(r.to.empty() || r.to == to) ||
+          !(r.topic.empty() || r.topic == topic)) {
+        continue;
+      }
+      const bool random = r.loss > 0 || r.burst.enabled || r.duplicate > 0 || r.reorder > 0 ||
+                          r.jitter.kind != transport::JitterSpec::Kind::kNone ||
+                          r.start_s > 0 || std::isfinite(r.end_s);
+      if (random && !ignore_random) {
+        throw model::InputError(fmt::format(
+            "{}: network.rule: the offline loop models constant delays for the whole run only "
+            "(no loss, jitter, duplication, reordering or time window)",
+            r.origin));
+      }
+      ms += r.delay_ms;
+    }
+    return static_cast<int>(std::ceil(ms * 1e-3 / plan.period_s - 1e-9));
+  };
+  const auto n = static_cast<Eigen::Index>(stations.size());
+  Eigen::MatrixXi d(n, n);
+  for (Eigen::Index i = 0; i < n; ++i) {
+    const std::string pi = fmt::format("sa-{}", stations[static_cast<size_t>(i)]);
+    const int command = link_ms(pi, "plant", "dofc/command");
+    for (Eigen::Index j = 0; j < n; ++j) {
+      const std::string pj = fmt::format("sa-{}", stations[static_cast<size_t>(j)]);
+      const int sensor = link_ms("plant", pj, "dofc/sensor");
+      d(i, j) = sensor + command + (i == j ? 0 : link_ms(pj, pi, "dofc/measurement"));
+    }
+  }
+  return d;
 }
 
 RunModel LoadRunModel(const std::string& path, const std::string& mode, double rate_hz,
@@ -57,6 +103,8 @@ RunModel LoadRunModel(const std::string& path, const std::string& mode, double r
                                         s.Where("run"), m.steps()));
   }
   m.design = design::RunDesign(m.problem);
+  m.network = scenario::LoadNetwork(s, m.design.stations, m.mode == ClockMode::kRealtime,
+                                    m.rate_hz, m.duration_s);
   m.plant_options.pair_mass_kg = m.problem.closed_loop.pair_mass_kg;
   m.plant_options.sensor_lag_beta_per_s = m.problem.closed_loop.sensor_lag_beta_per_s;
   if (!m.problem.closed_loop.actuator.compensated) {

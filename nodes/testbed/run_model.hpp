@@ -4,8 +4,10 @@
 #include <vector>
 
 #include "design/designer.hpp"
+#include "scenario/network_loader.hpp"
 #include "scenario/scenario_loader.hpp"
 #include "sim/discrete_plant.hpp"
+#include "transport/fault_plan.hpp"
 #include "testbed/live_plant.hpp"
 
 namespace dofc::nodes {
@@ -26,6 +28,9 @@ struct RunModel {
   Eigen::VectorXd initial_state;  ///< Of the exact plant below ([q, q', extra states]).
   bool newmark = false;           ///< Integrate with Newmark on the physical model.
   double cubic_ratio = 0.0;       ///< Cubic hardening springs (Thm 2.2), Newmark only.
+  scenario::NetworkScenario network;  ///< Fault injection, crashes, data-age limit.
+  /// The data-age limit in whole steps at rate_hz.
+  int max_age_steps() const;
   int64_t steps() const;
   /// The linear plant discretised exactly at rate_hz, in the initial state (the prediction's
   /// model, and the testbed's plant unless `newmark`).
@@ -39,6 +44,16 @@ struct RunModel {
 /// @throws model::InputError before anything is started.
 RunModel LoadRunModel(const std::string& path, const std::string& mode, double rate_hz,
                       double duration_s);
+
+/// Per-term loop delays [steps] implied by the constant delays of `plan` in lockstep, for pairs
+/// at `stations`: D(i, j) = sensor(j) + measurement(j -> i) + command(i) and D(i, i) =
+/// sensor(i) + command(i), each link's delay being the sum of its rules', in whole periods
+/// (rounded up, as the injector does).
+/// @throws model::InputError if a rule does more than delay for the whole run (loss, jitter,
+///   duplication, reordering, a time window) or a partition exists, unless `ignore_random`
+///   (then only the constant delays count: the sweep's lossless prediction).
+Eigen::MatrixXi LoopDelays(const transport::FaultPlan& plan, const std::vector<int>& stations,
+                           bool ignore_random = false);
 
 /// One row per step: step, time_s, energy, x_1..x_r, v_1..v_r, u_1..u_n (17 significant digits).
 struct Trajectory {

@@ -2,10 +2,14 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
+#include <fstream>
 #include <iostream>
+#include <nlohmann/json.hpp>
 #include <map>
 #include <vector>
 
+#include "transport/injecting_reader.hpp"
 #include "transport/topics.hpp"
 
 namespace dofc::nodes {
@@ -32,7 +36,8 @@ Row FromWire(const dofc_wire_GainRow& g) {
 }
 
 struct Latest {
-  int64_t step = -1;
+  int64_t cycle = -1;      // the step the data was published in
+  int64_t data_step = -1;  // the plant step of its sensor sample
   double rate = 0.0, disp = 0.0;
 };
 
@@ -41,9 +46,12 @@ struct Latest {
 int RunSaNode(const SaNodeOptions& o) {
   InstallStopHandlers();
   const std::string name = fmt::format("sa-{}", o.station);
+  const auto me = static_cast<uint32_t>(o.station);
+  std::unique_ptr<transport::FaultInjector> injector = o.join.MakeInjector(name);
   transport::Participant participant(o.join.transport());
-  transport::Reader<dofc_wire_SensorSample> sensors(participant);
-  transport::Reader<dofc_wire_Measurement> peers(participant);
+  transport::InjectingReader<dofc_wire_SensorSample> sensors(participant, injector.get());
+  sensors.OnlyStation(me);
+  transport::InjectingReader<dofc_wire_Measurement> peers(participant, injector.get());
   transport::Reader<dofc_wire_GainRow> gains(participant);
   transport::Reader<dofc_wire_NodeStatus> status_reader(participant);
   transport::Writer<dofc_wire_Measurement> measurement(participant);
@@ -55,14 +63,15 @@ int RunSaNode(const SaNodeOptions& o) {
   }
   status.Publish(dofc_wire_NODE_STARTING, 0, 0, "waiting for gain row");
 
-  // The gain row (transient-local: also after a restart).
+  // The gain row (transient-local: also after a restart). An empty row means: this station
+  // is not part of the epoch (degraded mode after its failure); the pair then stays silent.
   Row row, next;
   bool have_next = false;
   std::vector<transport::Sample<dofc_wire_GainRow>> rows;
   auto take_gains = [&] {
     gains.Take(rows, 16);
     for (const auto& g : rows) {
-      if (g.value().station != static_cast<uint32_t>(o.station)) continue;
+      if (g.value().station != me) continue;
       Row r = FromWire(g.value());
       if (r.stations.size() != r.rate.size() || r.stations.size() != r.disp.size()) {
         std::cerr << fmt::format("dofc sa: {}: gain row of epoch {} has {} stations, {} C1 and "
@@ -70,7 +79,7 @@ int RunSaNode(const SaNodeOptions& o) {
                                  name, r.epoch, r.stations.size(), r.rate.size(), r.disp.size());
         continue;
       }
-      if (r.epoch > row.epoch) {
+      if (r.epoch > row.epoch && (!have_next || r.epoch > next.epoch)) {
         next = std::move(r);
         have_next = true;
       }
@@ -90,91 +99,157 @@ int RunSaNode(const SaNodeOptions& o) {
   }
   row = next;
   have_next = false;
-  status.Publish(dofc_wire_NODE_READY, 0, row.epoch, "gain row received");
+  status.Publish(dofc_wire_NODE_READY, 0, row.epoch,
+                 row.stations.empty() ? "inactive in this epoch" : "gain row received");
+  std::cerr << fmt::format("dofc sa: {}: epoch {} ({} terms)\n", name, row.epoch,
+                           row.stations.size());
 
-  std::map<uint32_t, Latest> latest;  // by station, from peers and self
+  // The newest delivered data per station: `cycle` the step it was published in, `data_step`
+  // the plant step of its sensor sample (older than `cycle` under sensor-link delay).
+  std::map<uint32_t, Latest> latest;
   std::vector<dofc_wire_SensorSample> own;
   std::vector<dofc_wire_Measurement> got;
   std::vector<dofc_wire_NodeStatus> st;
   own.reserve(16);
   got.reserve(64);
-  int64_t pending_step = -1;
-  int64_t pending_sample_ns = 0;
-  auto pending_since = Clock::now();
+  int64_t cycle = -1;  // the step being answered; -1: none pending
+  int64_t last_cycle = -1;
+  int64_t cycle_sample_ns = 0;
+  auto cycle_since = Clock::now();
   const auto peer_deadline = std::chrono::duration_cast<Clock::duration>(
       std::chrono::duration<double>(o.peer_deadline_s));
-  int64_t commands = 0, held_terms = 0, dropped_terms = 0;
+  int64_t commands = 0, fresh_terms = 0, held_terms = 0, dropped_terms = 0, silent = 0;
+  std::vector<int64_t> age_hist;  // age of the terms used [steps], index = age
   bool done = false;
 
-  auto try_command = [&](bool deadline_passed) {
+  // Every peer of the row has delivered (realtime) or at least sent (lockstep) step `cycle`.
+  auto peers_complete = [&] {
+    for (uint32_t j : row.stations) {
+      if (j == me) continue;
+      if (o.lockstep) {
+        if (peers.ArrivedStep(j) < cycle) return false;
+      } else {
+        const auto it = latest.find(j);
+        if (it == latest.end() || it->second.cycle < cycle) return false;
+      }
+    }
+    return true;
+  };
+  auto answer = [&] {
     // Summed in station order, rate terms then displacement terms: the same arithmetic as
     // sim::DofcCommand, so a lockstep run reproduces the offline loop bit for bit.
     double rate_sum = 0.0;
     double disp_sum = 0.0;
     uint32_t used = 0;
+    int64_t oldest = -1;
     for (size_t j = 0; j < row.stations.size(); ++j) {
       const auto it = latest.find(row.stations[j]);
-      const bool fresh = it != latest.end() && it->second.step == pending_step;
-      if (!fresh && !deadline_passed) return false;
-      if (!fresh) {
-        if (it != latest.end() && pending_step - it->second.step <= o.max_age_steps &&
-            it->second.step >= 0) {
-          ++held_terms;
-        } else {
-          ++dropped_terms;
-          continue;
-        }
+      if (it == latest.end() || it->second.data_step < 0 ||
+          cycle - it->second.data_step > o.max_age_steps) {
+        ++dropped_terms;
+        continue;
       }
-      rate_sum += row.rate[j] * it->second.rate;
-      disp_sum += row.disp[j] * it->second.disp;
+      const Latest& l = it->second;
+      if (l.cycle == cycle) {
+        ++fresh_terms;
+      } else {
+        ++held_terms;
+      }
+      // Realtime: a peer's data may be a step newer than our own sample (age 0 then).
+      const auto age = static_cast<size_t>(std::max<int64_t>(0, cycle - l.data_step));
+      if (age_hist.size() <= age) age_hist.resize(age + 1, 0);
+      ++age_hist[age];
+      rate_sum += row.rate[j] * l.rate;
+      disp_sum += row.disp[j] * l.disp;
+      oldest = oldest < 0 ? l.data_step : std::min(oldest, l.data_step);
       ++used;
     }
     dofc_wire_Command c{};
-    c.station = static_cast<uint32_t>(o.station);
-    c.step = pending_step;
+    c.station = me;
+    c.step = cycle;
     c.source_time_ns = NowRealtimeNs();
-    c.sample_time_ns = pending_sample_ns;
+    c.sample_time_ns = cycle_sample_ns;
+    c.sample_step = oldest;
     c.epoch = row.epoch;
     c.terms_used = used;
     c.force = -(rate_sum + disp_sum);
     command.Write(c);
     ++commands;
-    pending_step = -1;
-    return true;
+    last_cycle = cycle;
+    cycle = -1;
+  };
+  auto take_peers = [&](int64_t now_cycle) {
+    peers.Pull(64);
+    peers.Release(got, {now_cycle, transport::NowMonotonicNs()});
+    for (const auto& m : got) {
+      if (m.station == me) continue;
+      Latest& l = latest[m.station];
+      if (m.step > l.cycle) l = {m.step, m.sample_step, m.rate, m.displacement};
+    }
   };
 
   while (!StopRequested() && !done) {
-    wait.Wait(std::chrono::milliseconds(20));
+    // Realtime: wake for the next delayed delivery as well as for DDS data.
+    int64_t timeout_ns = 20'000'000;
+    const int64_t next_release =
+        std::min(sensors.NextReleaseNs(), peers.NextReleaseNs()) - transport::NowMonotonicNs();
+    timeout_ns = std::clamp<int64_t>(next_release, 0, timeout_ns);
+    if (timeout_ns > 0) wait.Wait(std::chrono::nanoseconds(timeout_ns));
     take_gains();
-    sensors.Take(own, 16);
+    sensors.Pull(16);
+    // A new cycle: lockstep, the plant's step k arrived (the sample itself may be delayed or
+    // dropped); realtime, a sample was delivered.
+    const int64_t arrived = sensors.ArrivedStep(me);
+    const transport::InjectingReader<dofc_wire_SensorSample>::Now now{
+        arrived, transport::NowMonotonicNs()};
+    sensors.Release(own, now);
+    int64_t new_cycle = -1;
     for (const auto& s : own) {
-      if (s.station != static_cast<uint32_t>(o.station)) continue;
-      dofc_wire_Measurement m{};
-      m.station = s.station;
-      m.step = s.step;
-      m.source_time_ns = NowRealtimeNs();
-      m.sample_time_ns = s.source_time_ns;
-      m.rate = s.rate;
-      m.displacement = s.displacement;
-      measurement.Write(m);
-      latest[s.station] = {s.step, s.rate, s.displacement};
-      if (pending_step >= 0) try_command(/*deadline_passed=*/true);  // superseded
-      pending_step = s.step;
-      pending_sample_ns = s.source_time_ns;
-      pending_since = Clock::now();
+      Latest& l = latest[me];
+      if (s.step > l.data_step) l = {s.step, s.step, s.rate, s.displacement};
+      cycle_sample_ns = s.source_time_ns;
+      if (!o.lockstep) new_cycle = std::max(new_cycle, s.step);
+    }
+    if (o.lockstep && arrived > last_cycle && arrived > cycle) new_cycle = arrived;
+    if (new_cycle > std::max(cycle, last_cycle)) {
+      if (cycle >= 0 && !row.stations.empty()) answer();  // superseded: answer with what we have
+      cycle = new_cycle;
+      cycle_since = Clock::now();
       // A new epoch takes effect at its activation step, for every pair alike.
-      if (have_next && s.step >= next.activation_step) {
+      if (have_next && cycle >= next.activation_step) {
         row = next;
         have_next = false;
+        std::cerr << fmt::format("dofc sa: {}: epoch {} from step {} ({} terms)\n", name,
+                                 row.epoch, cycle, row.stations.size());
+        status.Publish(dofc_wire_NODE_RUNNING, cycle, row.epoch,
+                       row.stations.empty() ? "inactive in this epoch" : "epoch switched");
+      }
+      Latest& mine = latest[me];
+      if (o.lockstep) mine.cycle = cycle;
+      dofc_wire_Measurement m{};
+      m.station = me;
+      m.step = cycle;
+      m.source_time_ns = NowRealtimeNs();
+      m.sample_time_ns = cycle_sample_ns;
+      m.sample_step = mine.data_step;  // -1 while no own sample was delivered yet
+      m.rate = mine.rate;
+      m.displacement = mine.disp;
+      measurement.Write(m);
+      if (row.stations.empty()) {
+        ++silent;
+        last_cycle = cycle;
+        cycle = -1;
       }
     }
-    peers.Take(got, 64);
-    for (const auto& m : got) {
-      if (m.station == static_cast<uint32_t>(o.station)) continue;
-      Latest& l = latest[m.station];
-      if (m.step > l.step) l = {m.step, m.rate, m.displacement};
+    take_peers(cycle >= 0 ? cycle : last_cycle);
+    if (cycle >= 0) {
+      if (peers_complete()) {
+        if (o.lockstep) take_peers(cycle);
+        answer();
+      } else if (Clock::now() - cycle_since > peer_deadline) {
+        answer();
+      }
     }
-    if (pending_step >= 0) try_command(Clock::now() - pending_since > peer_deadline);
     status_reader.Take(st, 16);
     for (const auto& s : st) {
       if (std::string(s.name) == "plant" &&
@@ -187,8 +262,22 @@ int RunSaNode(const SaNodeOptions& o) {
                  fmt::format("commands {} held {} dropped {}", commands, held_terms,
                              dropped_terms));
   status.Flush(std::chrono::seconds(1));
-  std::cerr << fmt::format("dofc sa: {}: {} commands, {} peer terms held, {} left out\n", name,
-                           commands, held_terms, dropped_terms);
+  std::cerr << fmt::format("dofc sa: {}: {} commands, {} fresh terms, {} held, {} left out\n",
+                           name, commands, fresh_terms, held_terms, dropped_terms);
+  if (!o.out_dir.empty()) {
+    nlohmann::json j = {{"name", name},
+                        {"commands", commands},
+                        {"silent_cycles", silent},
+                        {"terms", {{"fresh", fresh_terms},
+                                   {"held", held_terms},
+                                   {"left_out", dropped_terms}}},
+                        {"term_age_steps_histogram", age_hist},
+                        {"max_age_steps", o.max_age_steps},
+                        {"epoch", row.epoch},
+                        {"dds_sample_lost", peers.reader().SampleLost().total_count},
+                        {"injection", injector ? injector->CountersJson() : nlohmann::json()}};
+    std::ofstream(fmt::format("{}/{}.json", o.out_dir, name)) << j.dump(2) << '\n';
+  }
   return 0;
 }
 

@@ -7,10 +7,16 @@ namespace dofc::nodes {
 struct SaNodeOptions {
   JoinOptions join;
   int station = 0;  ///< 1-based DOF index of this pair.
-  /// How long to wait for peers' measurements of step k after the own sample [s]; then
-  /// hold-last (up to max_age_steps old), then leave the term out. Default 0.2.
+  /// How long to wait for peers' measurements of step k after the own sample [s]; then use
+  /// the newest delivered (hold-last) if young enough, else leave the term out. Default 0.2.
   double peer_deadline_s = 0.2;
-  int max_age_steps = 2;  ///< Oldest peer measurement used in place of a missing one.
+  /// Data-age discipline: no measurement (own or peer) older than this many steps enters u,
+  /// counted from the plant step of its sensor sample. Default 100.
+  int max_age_steps = 100;
+  /// Lockstep: a cycle is one plant step; the pair waits for the *arrival* of every peer's
+  /// measurement of the step (the fault injector may then delay or drop it). Default true.
+  bool lockstep = true;
+  std::string out_dir;  ///< sa-<station>.json goes here; empty: none.
   double gain_timeout_s = 60.0;  ///< Wait this long for the gain row.
 };
 

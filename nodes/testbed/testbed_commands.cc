@@ -3,6 +3,7 @@
 #include <unistd.h>
 
 #include <climits>
+#include <map>
 #include <memory>
 #include <string>
 
@@ -10,6 +11,7 @@
 #include "testbed/launcher.hpp"
 #include "testbed/plant_node.hpp"
 #include "testbed/sa_node.hpp"
+#include "testbed/sweep.hpp"
 
 namespace dofc::nodes {
 namespace {
@@ -45,6 +47,29 @@ void AddTestbedCommands(CLI::App& app, std::function<int()>& run) {
     };
   });
 
+  auto sw = std::make_shared<SweepOptions>();
+  CLI::App* sweep = testbed->add_subcommand(
+      "sweep", "Run the scenario over a grid of added delay x loss on one set of links and "
+               "report measured damping per mode against the prediction");
+  sweep->add_option("scenario", sw->base.scenario, "Scenario file (default: Example 2.1)")
+      ->check(CLI::ExistingFile);
+  sweep->add_option("--delay", sw->delay, "FROM:TO:STEP with unit ms or s, e.g. 0:40ms:5ms");
+  sweep->add_option("--loss", sw->loss, "FROM:TO:STEP probabilities, e.g. 0:0.3:0.1");
+  sweep->add_option("--from", sw->from, "Swept links: publishing node (default any)");
+  sweep->add_option("--to", sw->to, "Swept links: subscribing node (default plant; \"\" = any)");
+  sweep->add_option("--topic", sw->topic, "Swept links: topic (default any)");
+  sweep->add_option("--out", sw->base.out_dir, "Root directory of the runs (default ./sweep)");
+  sweep->add_option("--mode", sw->base.mode, "lockstep or realtime")
+      ->check(CLI::IsMember({"lockstep", "realtime"}));
+  sweep->add_option("--rate", sw->base.rate_hz, "Loop rate [Hz]");
+  sweep->add_option("--duration", sw->base.duration_s, "Simulated time per run [s]");
+  sweep->callback([&run, sw] {
+    run = [sw] {
+      sw->base.self = SelfPath();
+      return RunSweep(*sw);
+    };
+  });
+
   auto so = std::make_shared<std::tuple<std::string, std::string, double, double>>();
   CLI::App* simulate = app.add_subcommand(
       "simulate", "Run the sampled-data DOFC loop offline (the reference of a lockstep run)");
@@ -70,6 +95,11 @@ void AddTestbedCommands(CLI::App& app, std::function<int()>& run) {
   plant->add_option("--out", po->out_dir, "Where trajectory.csv and plant.json go");
   plant->add_option("--watchdog", po->watchdog_s, "Actuator watchdog [s]");
   plant->add_option("--start-timeout", po->start_timeout_s, "Wait for the pairs [s]");
+  plant->add_option("--max-age", po->max_age_steps,
+                    "Data-age limit [steps]: older commands are not applied (default 100)")
+      ->check(CLI::Range(0, 1000000));
+  plant->add_flag("--expect-recorder", po->expect_recorder,
+                  "Wait for the recorder's READY before step 0");
   plant->callback([&run, po] { run = [po] { return RunPlantNode(*po); }; });
 
   auto sa = std::make_shared<SaNodeOptions>();
@@ -78,13 +108,20 @@ void AddTestbedCommands(CLI::App& app, std::function<int()>& run) {
   sap->add_option("--station", sa->station, "1-based DOF index of this pair")->required();
   sap->add_option("--peer-deadline", sa->peer_deadline_s,
                   "Wait for peers' measurements this long [s], then hold-last, then leave out");
-  sap->add_option("--max-age", sa->max_age_steps, "Oldest peer measurement used [steps]");
+  sap->add_option("--max-age", sa->max_age_steps,
+                  "Data-age limit [steps]: older measurements are left out of u (default 100)")
+      ->check(CLI::Range(0, 1000000));
+  sap->add_option("--mode", sa->lockstep, "lockstep or realtime (default lockstep)")
+      ->transform(CLI::CheckedTransformer(
+          std::map<std::string, bool>{{"lockstep", true}, {"realtime", false}}));
+  sap->add_option("--out", sa->out_dir, "Directory for sa-<station>.json (counters)");
   sap->callback([&run, sa] { run = [sa] { return RunSaNode(*sa); }; });
 
   auto co = std::make_shared<CoordinatorNodeOptions>();
   CLI::App* coord = app.add_subcommand("coordinator", "Designs and distributes the gain rows");
   AddJoinOptions(coord, co->join);
   coord->add_option("--scenario", co->scenario, "Scenario file (default: Example 2.1)");
+  coord->add_option("--out", co->out_dir, "Directory for coordinator.json (epochs)");
   coord->callback([&run, co] { run = [co] { return RunCoordinatorNode(*co); }; });
 }
 

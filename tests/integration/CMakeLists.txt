@@ -1,13 +1,20 @@
-# Multi-process testbed runs: real `dofc testbed run` processes on DDS, each test in its own
-# temporary directory; the launcher picks a unique domain and partition per run.
-add_executable(dofc_testbed_test testbed_test.cc)
-target_link_libraries(dofc_testbed_test PRIVATE dofc::sim GTest::gtest_main GTest::gmock
-                      nlohmann_json::nlohmann_json)
-target_include_directories(dofc_testbed_test PRIVATE ${PROJECT_SOURCE_DIR}/tests/support
-                           ${PROJECT_SOURCE_DIR}/nodes)
-target_compile_definitions(dofc_testbed_test PRIVATE DOFC_BINARY="$<TARGET_FILE:dofc>"
-                           DOFC_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-add_dependencies(dofc_testbed_test dofc)
-dofc_target_defaults(dofc_testbed_test)
-gtest_discover_tests(dofc_testbed_test TEST_PREFIX "testbed." PROPERTIES TIMEOUT 300
-                     DISCOVERY_TIMEOUT 60)
+# Multi-process testbed runs: real `dofc` processes on DDS, each test in its own temporary
+# directory; the launcher picks a unique domain and partition per run.
+function(dofc_integration_test name prefix timeout)
+  add_executable(${name} ${ARGN})
+  target_link_libraries(${name} PRIVATE GTest::gtest_main GTest::gmock
+                        nlohmann_json::nlohmann_json)
+  target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/tests/support
+                             ${PROJECT_SOURCE_DIR}/nodes)
+  target_compile_definitions(${name} PRIVATE DOFC_BINARY="$<TARGET_FILE:dofc>"
+                             DOFC_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  add_dependencies(${name} dofc)
+  dofc_target_defaults(${name})
+  gtest_discover_tests(${name} TEST_PREFIX "${prefix}." PROPERTIES TIMEOUT ${timeout}
+                       DISCOVERY_TIMEOUT 60)
+endfunction()
+
+dofc_integration_test(dofc_testbed_test testbed 300 testbed_test.cc)
+target_link_libraries(dofc_testbed_test PRIVATE dofc::sim)
+# Fault injection, delay margin, degraded mode.
+dofc_integration_test(dofc_network_test network 600 network_test.cc)

@@ -12,6 +12,7 @@
 #include <sstream>
 
 #include "process_runner.hpp"
+#include "testbed_fixture.hpp"
 
 namespace {
 
@@ -22,78 +23,7 @@ using dofc::testing::RunDofc;
 using nlohmann::json;
 using ::testing::HasSubstr;
 
-class TestbedTest : public ::testing::Test {
- protected:
-  void SetUp() override {
-    char tmpl[] = "/tmp/dofc-testbed-XXXXXX";
-    ASSERT_NE(mkdtemp(tmpl), nullptr);
-    dir_ = tmpl;
-  }
-  void TearDown() override {
-    if (!HasFailure()) fs::remove_all(dir_);
-  }
-  std::string Dir(const std::string& name) const { return (dir_ / name).string(); }
-  static json Read(const fs::path& p) {
-    std::ifstream f(p);
-    return json::parse(f);
-  }
-  static std::vector<std::vector<double>> Csv(const fs::path& p) {
-    std::ifstream f(p);
-    std::string line;
-    std::getline(f, line);
-    std::vector<std::vector<double>> rows;
-    while (std::getline(f, line)) {
-      std::vector<double> row;
-      std::stringstream ss(line);
-      std::string cell;
-      while (std::getline(ss, cell, ',')) row.push_back(std::stod(cell));
-      rows.push_back(row);
-    }
-    return rows;
-  }
-  // Largest absolute difference between two trajectories of the same shape.
-  static double MaxDifference(const std::vector<std::vector<double>>& a,
-                              const std::vector<std::vector<double>>& b) {
-    EXPECT_EQ(a.size(), b.size());
-    double worst = 0.0;
-    for (size_t k = 0; k < std::min(a.size(), b.size()); ++k) {
-      EXPECT_EQ(a[k].size(), b[k].size()) << "row " << k;
-      for (size_t j = 0; j < std::min(a[k].size(), b[k].size()); ++j) {
-        worst = std::max(worst, std::abs(a[k][j] - b[k][j]));
-      }
-    }
-    return worst;
-  }
-  // Waits until `file` contains `text` or the deadline passes.
-  static bool WaitForText(const fs::path& file, const std::string& text,
-                          std::chrono::seconds deadline) {
-    const auto end = std::chrono::steady_clock::now() + deadline;
-    while (std::chrono::steady_clock::now() < end) {
-      std::ifstream f(file);
-      std::stringstream ss;
-      ss << f.rdbuf();
-      if (ss.str().find(text) != std::string::npos) return true;
-      std::this_thread::sleep_for(std::chrono::milliseconds(50));
-    }
-    return false;
-  }
-  static std::vector<pid_t> NodePids(const fs::path& out) {
-    std::vector<pid_t> pids;
-    if (!fs::exists(out / "nodes.json")) return pids;
-    for (const auto& n : Read(out / "nodes.json")) pids.push_back(n["pid"].get<pid_t>());
-    return pids;
-  }
-  static void ExpectNoneAlive(const std::vector<pid_t>& pids) {
-    const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(10);
-    for (pid_t p : pids) {
-      while (Alive(p) && std::chrono::steady_clock::now() < end) {
-        std::this_thread::sleep_for(std::chrono::milliseconds(20));
-      }
-      EXPECT_FALSE(Alive(p)) << "process " << p << " outlived the testbed";
-    }
-  }
-  fs::path dir_;
-};
+class TestbedTest : public dofc::testing::TestbedFixture {};
 
 TEST_F(TestbedTest, LockstepExample21MatchesTheOfflineLoop) {
   const auto r = RunDofc({"testbed", "run", "--out", Dir("run"), "--mode", "lockstep", "--rate",

@@ -1,0 +1,156 @@
+#include "testbed/sweep.hpp"
+
+#include <fmt/format.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <nlohmann/json.hpp>
+
+#include "model/input_error.hpp"
+
+namespace dofc::nodes {
+namespace {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+double ParseValue(std::string v, const std::string& flag, const std::string& text, bool unit_ms) {
+  double scale = 1.0;
+  if (unit_ms) {
+    if (v.size() > 2 && v.compare(v.size() - 2, 2, "ms") == 0) {
+      v.resize(v.size() - 2);
+    } else if (v.size() > 1 && v.back() == 's') {
+      v.pop_back();
+      scale = 1e3;
+    }
+  }
+  size_t used = 0;
+  double x = 0.0;
+  try {
+    x = std::stod(v, &used);
+  } catch (const std::exception&) {
+    used = 0;
+  }
+  if (used == 0 || used != v.size() || !std::isfinite(x)) {
+    throw model::InputError(fmt::format("sweep: {} '{}': '{}' is not a number{}", flag, text, v,
+                                        unit_ms ? " (with optional unit ms or s)" : ""));
+  }
+  return x * scale;
+}
+
+}  // namespace
+
+std::vector<double> ParseSweepRange(const std::string& text, const std::string& flag,
+                                    bool unit_ms) {
+  std::vector<std::string> parts;
+  size_t start = 0;
+  for (size_t i = 0; i <= text.size(); ++i) {
+    if (i == text.size() || text[i] == ':') {
+      parts.push_back(text.substr(start, i - start));
+      start = i + 1;
+    }
+  }
+  if (parts.size() == 1) return {ParseValue(parts[0], flag, text, unit_ms)};
+  if (parts.size() != 3) {
+    throw model::InputError(fmt::format(
+        "sweep: {} '{}': got {} fields, expected FROM:TO:STEP or one value", flag, text,
+        parts.size()));
+  }
+  const double a = ParseValue(parts[0], flag, text, unit_ms);
+  const double b = ParseValue(parts[1], flag, text, unit_ms);
+  const double step = ParseValue(parts[2], flag, text, unit_ms);
+  if (!(step > 0.0) || !(b >= a)) {
+    throw model::InputError(fmt::format(
+        "sweep: {} '{}': got from {} to {} step {}, expected step > 0 and to >= from", flag,
+        text, a, b, step));
+  }
+  const auto count = static_cast<int64_t>(std::floor((b - a) / step + 1e-9)) + 1;
+  if (count > 1000) {
+    throw model::InputError(
+        fmt::format("sweep: {} '{}': {} points; at most 1000", flag, text, count));
+  }
+  std::vector<double> v;
+  for (int64_t i = 0; i < count; ++i) v.push_back(a + static_cast<double>(i) * step);
+  return v;
+}
+
+int RunSweep(const SweepOptions& o) {
+  const std::vector<double> delays_ms = ParseSweepRange(o.delay, "--delay", true);
+  const std::vector<double> losses = ParseSweepRange(o.loss, "--loss", false);
+  for (double d : delays_ms) {
+    if (d < 0) throw model::InputError(fmt::format("sweep: --delay '{}': {} ms < 0", o.delay, d));
+  }
+  for (double p : losses) {
+    if (p < 0 || p > 1) {
+      throw model::InputError(
+          fmt::format("sweep: --loss '{}': {} is not a probability in [0, 1]", o.loss, p));
+    }
+  }
+  const fs::path root = o.base.out_dir.empty() ? fs::path("sweep") : fs::path(o.base.out_dir);
+  fs::create_directories(root);
+  json points = json::array();
+  std::ofstream csv(root / "sweep.csv");
+  csv << "delay_ms,loss,mode,frequency,predicted_damping_ratio,measured_damping_ratio,"
+         "energy_initial,energy_final,status\n";
+  int failures = 0;
+  std::cout << fmt::format("{:>9} {:>6} {:>5} {:>11} {:>10} {:>10} {:>11}\n", "delay_ms",
+                           "loss", "mode", "freq_rad_s", "predicted", "measured",
+                           "E_end/E_0");
+  for (double d : delays_ms) {
+    for (double p : losses) {
+      LauncherOptions lo = o.base;
+      lo.quiet = true;
+      lo.out_dir = (root / fmt::format("delay{:g}ms_loss{:g}", d, p)).string();
+      transport::LinkRule rule;
+      rule.from = o.from;
+      rule.to = o.to;
+      rule.topic = o.topic;
+      rule.delay_ms = d;
+      rule.loss = p;
+      rule.origin = fmt::format("sweep point delay {} ms loss {}", d, p);
+      if (d > 0 || p > 0) lo.extra_rules.push_back(rule);
+      const int rc = RunTestbed(lo);
+      json point = {{"delay_ms", d}, {"loss", p}, {"out", lo.out_dir}, {"exit_code", rc}};
+      if (rc != 0 || !fs::exists(fs::path(lo.out_dir) / "report.json")) {
+        ++failures;
+        points.push_back(point);
+        csv << fmt::format("{},{},,,,,,,failed ({})\n", d, p, rc);
+        continue;
+      }
+      const json r = json::parse(std::ifstream(fs::path(lo.out_dir) / "report.json"));
+      point["modes"] = r["modes"];
+      point["energy"] = r["energy"];
+      point["sampled_spectral_radius"] = r["sampled_spectral_radius"];
+      point["loop_delay_steps"] = r["loop_delay_steps"];
+      point["injected"] = r["network"]["injected"];
+      points.push_back(point);
+      const double e0 = r["energy"]["initial"].get<double>();
+      const double e1 = r["energy"]["final"].get<double>();
+      for (const auto& m : r["modes"]) {
+        csv << fmt::format("{},{},{},{},{},{},{},{},ok\n", d, p, m["mode"].get<int>(),
+                           m["frequency"].get<double>(),
+                           m["predicted_damping_ratio"].get<double>(),
+                           m["measured_damping_ratio"].get<double>(), e0, e1);
+        std::cout << fmt::format("{:>9g} {:>6g} {:>5} {:>11.4f} {:>10.5f} {:>10.5f} {:>11.3e}\n",
+                                 d, p, m["mode"].get<int>(), m["frequency"].get<double>(),
+                                 m["predicted_damping_ratio"].get<double>(),
+                                 m["measured_damping_ratio"].get<double>(),
+                                 e0 > 0 ? e1 / e0 : 0.0);
+      }
+    }
+  }
+  const json sweep = {
+      {"scenario", o.base.scenario},
+      {"link", {{"from", o.from}, {"to", o.to}, {"topic", o.topic}}},
+      {"prediction",
+       "sampled loop with the constant delays (per term); loss is not in the prediction"},
+      {"points", points}};
+  std::ofstream(root / "sweep.json") << sweep.dump(2) << '\n';
+  std::cout << fmt::format("dofc testbed sweep: {} points, {} failed; {}\n", points.size(),
+                           failures, (root / "sweep.json").string());
+  return failures == 0 ? 0 : 1;
+}
+
+}  // namespace dofc::nodes
