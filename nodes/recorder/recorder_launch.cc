@@ -37,6 +37,7 @@ bool SpawnRecorder(nodes::ProcessGroup& group, const std::string& self, const st
     argv.insert(argv.end(), {"--topics", t});
   }
   if (c.split_size_mb > 0) argv.insert(argv.end(), {"--split-size", fmt::format("{}", c.split_size_mb)});
+  if (c.chunk_kb > 0) argv.insert(argv.end(), {"--chunk-kb", fmt::format("{}", c.chunk_kb)});
   if (c.split_duration_s > 0) {
     argv.insert(argv.end(), {"--split-duration", fmt::format("{}", c.split_duration_s)});
   }

@@ -18,6 +18,7 @@ struct RecorderLaunchConfig {
   std::vector<std::string> topics;    ///< empty: all
   double split_size_mb = 0.0;
   double split_duration_s = 0.0;
+  double chunk_kb = 0.0;  ///< 0: the recorder's default (1024 KiB)
 };
 
 /// The config from a scenario's `recording { … }` message (dofc.scenario.Recording; a template
@@ -32,6 +33,7 @@ RecorderLaunchConfig RecorderConfigFrom(const RecordingProto& r) {
   c.topics.assign(r.topics().begin(), r.topics().end());
   c.split_size_mb = r.split_size_mb();
   c.split_duration_s = r.split_duration_s();
+  c.chunk_kb = r.chunk_kb();
   return c;
 }
 

@@ -13,6 +13,8 @@
 #include <nlohmann/json.hpp>
 #include <set>
 
+#include <algorithm>
+
 #include "model/input_error.hpp"
 #include "record/record_error.hpp"
 #include "recorder/completeness.hpp"
@@ -135,6 +137,16 @@ int RunRecorder(const RecorderOptions& o) {
     wait.Attach(readers.back()->handle());
   }
   nodes::StatusPublisher status(participant, "recorder");
+  // The plant's DONE ends the recording even when dofc/status itself is not recorded.
+  const bool status_recorded = FindTopic(transport::kStatusTopic) != nullptr &&
+                               std::find(topics.begin(), topics.end(),
+                                         FindTopic(transport::kStatusTopic)) != topics.end();
+  std::unique_ptr<transport::Reader<dofc_wire_NodeStatus>> status_watch;
+  if (!status_recorded) {
+    status_watch = std::make_unique<transport::Reader<dofc_wire_NodeStatus>>(participant);
+    wait.Attach(status_watch->handle());
+  }
+  std::vector<dofc_wire_NodeStatus> watched;
   status.Publish(dofc_wire_NODE_STARTING, 0, 0, "waiting for writers");
   RecordingWriter writer(fo, topics);
   Completeness completeness(topics.size());
@@ -225,6 +237,18 @@ int RunRecorder(const RecorderOptions& o) {
       }
     }
     if (!batch.empty()) writer.Push(batch);
+    if (status_watch && status_watch->Take(watched, 64) > 0) {
+      for (const auto& st : watched) {
+        const bool finished = st.state == dofc_wire_NODE_DONE || st.state == dofc_wire_NODE_FAILED;
+        if (finished) done_nodes.insert(st.name);
+        if (finished && std::string(st.name) == "plant" && !plant_done) {
+          plant_done = true;
+          stopped_by = st.state == dofc_wire_NODE_DONE ? "plant NODE_DONE" : "plant NODE_FAILED";
+          drain_until = Clock::now() + std::chrono::duration_cast<Clock::duration>(
+                                           std::chrono::duration<double>(o.drain_s));
+        }
+      }
+    }
     return any;
   };
 
@@ -245,8 +269,9 @@ int RunRecorder(const RecorderOptions& o) {
         }
         if (all || now > ready_deadline) {
           ready = true;
-          status.Publish(dofc_wire_NODE_READY, 0, 0,
-                         all ? "matched" : "ready timeout: not every writer matched");
+          const char* why = all ? "matched" : "ready timeout: not every writer matched";
+          status.Publish(dofc_wire_NODE_READY, 0, 0, why);
+          std::cerr << "dofc record: ready (" << why << ")\n";
         }
       }
     }

@@ -37,9 +37,10 @@ inline std::ostream& operator<<(std::ostream& os, const RunResult& r) {
             << r.err;
 }
 
-inline RunResult RunDofc(const std::vector<std::string>& args,
-                  std::chrono::milliseconds deadline = std::chrono::seconds(60)) {
-  std::vector<std::string> strings{DOFC_BINARY};
+/// Runs `binary` (a path) with `args` as RunDofc does.
+inline RunResult RunBinary(const std::string& binary, const std::vector<std::string>& args,
+                           std::chrono::milliseconds deadline = std::chrono::seconds(60)) {
+  std::vector<std::string> strings{binary};
   strings.insert(strings.end(), args.begin(), args.end());
   std::vector<char*> argv;
   for (std::string& s : strings) argv.push_back(s.data());
@@ -108,6 +109,11 @@ inline RunResult RunDofc(const std::vector<std::string>& args,
   }
   result.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
   return result;
+}
+
+inline RunResult RunDofc(const std::vector<std::string>& args,
+                         std::chrono::milliseconds deadline = std::chrono::seconds(60)) {
+  return RunBinary(DOFC_BINARY, args, deadline);
 }
 
 

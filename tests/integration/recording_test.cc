@@ -1,0 +1,156 @@
+// Testbed recordings end to end: `dofc testbed run` records every topic (nodes/recorder); the
+// file is checked by an independent reader (tests/js/check_recording.js: @mcap/core +
+// protobufjs), against the nodes' own outputs (plant.json, sa-*.json, trajectory.csv,
+// report.json), and after a SIGKILL of the recorder.
+#include "recording_fixture.hpp"
+
+namespace dofc::testing {
+namespace {
+
+TEST_F(RecordingTest, LockstepRecordingIsCompleteAndReadableByTheMcapJsLibrary) {
+  const fs::path out = Dir("run");
+  const auto r = RunDofc({"testbed", "run", Scenario("recording { compression: \"lz4\" }", 5),
+                          "--out", out.string()},
+                         std::chrono::seconds(240));
+  ASSERT_EQ(r.exit_code, 0) << r;
+  const json report = Read(out / "report.json");
+  ASSERT_TRUE(report.contains("recording")) << report.dump(2);
+  const json& rec = report["recording"];
+  EXPECT_EQ(rec["file"], (out / "recording.mcap").string());
+  // Loss figures: all zero for a fault-free reliable run ...
+  EXPECT_EQ(rec["totals"]["lost_in_dds"], 0) << rec.dump(2);
+  EXPECT_EQ(rec["totals"]["dropped_by_recorder"], 0);
+  EXPECT_EQ(rec["totals"]["injected"], 0);
+  // ... and the counts equal what the publishers say they sent.
+  const json plant = Read(out / "plant.json");
+  const int64_t steps = plant["steps"];
+  ASSERT_EQ(steps, 500);
+  int64_t commands = 0;
+  for (int s : {2, 9}) commands += Read(out / SaJson(s))["commands"].get<int64_t>();
+  EXPECT_EQ(rec["topics"]["dofc/sensor"]["messages"], 2 * steps);
+  EXPECT_EQ(rec["topics"]["dofc/measurement"]["messages"], 2 * steps);
+  EXPECT_EQ(rec["topics"]["dofc/command"]["messages"], commands);
+  EXPECT_EQ(rec["topics"]["dofc/plant_state"]["messages"], steps + 1);
+  EXPECT_EQ(rec["topics"]["dofc/gain"]["messages"], 2);
+
+  // The independent reader: schemas, counts and every value against trajectory.csv.
+  const RunResult js = Node({out.string()});
+  EXPECT_EQ(js.exit_code, 0) << js;
+  EXPECT_THAT(js.out, HasSubstr("\"dofc/plant_state\":501"));
+
+  // bag info agrees and names the compression.
+  const auto info = RunDofc({"bag", "info", (out / "recording.mcap").string(), "--json"});
+  ASSERT_EQ(info.exit_code, 0) << info;
+  const json ij = json::parse(info.out);
+  EXPECT_TRUE(ij["complete"].get<bool>());
+  EXPECT_EQ(ij["compression"], json::array({"lz4"}));
+  EXPECT_EQ(ij["channels"].size(), 6u);
+  EXPECT_EQ(ij["losses"]["dofc/sensor"]["lost_in_dds"], 0);
+  EXPECT_LE(ij["start_time_ns"].get<uint64_t>(), ij["end_time_ns"].get<uint64_t>());
+
+  // The energy curve recomputed from the exported modal state matches the plant's and the
+  // report's: E = sum(w_i^2 x_i^2 + v_i^2), w_i = 2 sqrt(k/m) sin(i pi / (2 (N + 1))) for the
+  // fixed-fixed chain (closed form, independent of the design engine).
+  const auto ex = RunDofc({"bag", "export", (out / "recording.mcap").string(), "--topic",
+                           "dofc/plant_state", "--csv"});
+  ASSERT_EQ(ex.exit_code, 0) << ex;
+  const auto rows = Csv(ex.out);
+  ASSERT_EQ(rows.size(), static_cast<size_t>(steps + 2));  // header + steps + 1
+  auto col = Columns(rows[0]);
+  ASSERT_TRUE(col.count("modal_displacement[9]") && col.count("modal_velocity[9]") &&
+              col.count("force[1]") && col.count("energy"))
+      << ex.out.substr(0, 400);
+  double worst = 0.0;
+  for (size_t k = 1; k < rows.size(); ++k) {
+    double e = 0.0;
+    for (int i = 0; i < 10; ++i) {
+      const double w = 2.0 * std::sqrt(10.0) * std::sin((i + 1) * M_PI / 22.0);
+      const double x = std::stod(rows[k][col[Indexed("modal_displacement", i)]]);
+      const double v = std::stod(rows[k][col[Indexed("modal_velocity", i)]]);
+      e += w * w * x * x + v * v;
+    }
+    const double recorded = std::stod(rows[k][col["energy"]]);
+    worst = std::max(worst, std::abs(e - recorded) / recorded);
+    EXPECT_EQ(std::stoll(rows[k][col["step"]]), static_cast<long long>(k - 1));
+  }
+  EXPECT_LT(worst, 1e-12);
+  EXPECT_EQ(std::stod(rows[1][col["energy"]]), report["energy"]["initial"].get<double>());
+  EXPECT_EQ(std::stod(rows.back()[col["energy"]]), report["energy"]["final"].get<double>());
+}
+
+TEST_F(RecordingTest, CdrEncodingStoresTheWireBytesWithTheIdlSchema) {
+  const fs::path out = Dir("cdr");
+  const auto r = RunDofc({"testbed", "run",
+                          Scenario("recording { encoding: \"cdr\" compression: \"none\" }", 2),
+                          "--out", out.string()},
+                         std::chrono::seconds(240));
+  ASSERT_EQ(r.exit_code, 0) << r;
+  const auto info = RunDofc({"bag", "info", (out / "recording.mcap").string(), "--json"});
+  ASSERT_EQ(info.exit_code, 0) << info;
+  const json ij = json::parse(info.out);
+  for (const auto& c : ij["channels"]) {
+    EXPECT_EQ(c["message_encoding"], "cdr") << c;
+    EXPECT_EQ(c["schema_encoding"], "omgidl") << c;
+    EXPECT_THAT(c["schema"].get<std::string>(), HasSubstr("dofc::wire::"));
+  }
+  // Decoded from CDR, the plant state equals trajectory.csv bit for bit.
+  const auto ex = RunDofc({"bag", "export", (out / "recording.mcap").string(), "--topic",
+                           "dofc/plant_state"});
+  ASSERT_EQ(ex.exit_code, 0) << ex;
+  const auto rows = Csv(ex.out);
+  const auto traj = Csv(Slurp(out / "trajectory.csv"));
+  ASSERT_EQ(rows.size(), traj.size());
+  auto col = Columns(rows[0]);
+  auto tcol = Columns(traj[0]);
+  for (size_t k = 1; k < rows.size(); ++k) {
+    ASSERT_EQ(std::stod(rows[k][col["energy"]]), std::stod(traj[k][tcol["energy"]])) << k;
+    ASSERT_EQ(std::stod(rows[k][col["modal_velocity[0]"]]), std::stod(traj[k][tcol["v1"]])) << k;
+    ASSERT_EQ(std::stod(rows[k][col["force[1]"]]), std::stod(traj[k][tcol["u2"]])) << k;
+  }
+}
+
+TEST_F(RecordingTest, SigkilledRecorderLeavesAReadableFileThatRecoverCompletes) {
+  const fs::path out = Dir("kill");
+  // Realtime, small chunks: several chunks are complete by the time of the kill.
+  Background launcher({"testbed", "run", Scenario("recording { chunk_kb: 8 }", 8, "REALTIME"),
+                       "--out", out.string()},
+                      Dir("launcher.log").string());
+  const fs::path file = out / "recording.mcap";
+  ASSERT_TRUE(WaitFor([&] {
+    std::error_code ec;
+    return fs::file_size(file, ec) > 64 * 1024 && !ec;
+  }, std::chrono::seconds(120))) << Slurp(Dir("launcher.log"));
+  pid_t recorder = -1;
+  for (const auto& n : Read(out / "nodes.json")) {
+    if (n["name"] == "recorder") recorder = n["pid"].get<pid_t>();
+  }
+  ASSERT_GT(recorder, 0);
+  ASSERT_EQ(kill(recorder, SIGKILL), 0);
+  ASSERT_EQ(launcher.Wait(std::chrono::seconds(120)), 0) << Slurp(Dir("launcher.log"));
+  EXPECT_TRUE(Read(out / "report.json")["recording"].contains("error"));
+
+  // dofc bag info opens it and says it is truncated.
+  const auto info = RunDofc({"bag", "info", file.string(), "--json"});
+  ASSERT_EQ(info.exit_code, 0) << info;
+  const json ij = json::parse(info.out);
+  EXPECT_TRUE(ij["truncated"].get<bool>()) << ij.dump(2);
+  const uint64_t readable = ij["messages"];
+  EXPECT_GT(readable, 100u);
+  // The independent reader reads the same prefix (consecutive plant steps from 0).
+  const RunResult js = Node({"--truncated", file.string()});
+  EXPECT_EQ(js.exit_code, 0) << js;
+  EXPECT_THAT(js.out, HasSubstr("\"messages\":" + std::to_string(readable)));
+  // recover writes a complete file with those messages.
+  const fs::path fixed = Dir("fixed.mcap");
+  const auto rv = RunDofc({"bag", "recover", file.string(), "--out", fixed.string()});
+  ASSERT_EQ(rv.exit_code, 0) << rv;
+  const auto info2 = RunDofc({"bag", "info", fixed.string(), "--json"});
+  ASSERT_EQ(info2.exit_code, 0) << info2;
+  const json fj = json::parse(info2.out);
+  EXPECT_TRUE(fj["complete"].get<bool>());
+  EXPECT_EQ(fj["read_via"], "summary");
+  EXPECT_EQ(fj["messages"].get<uint64_t>(), readable);
+}
+
+}  // namespace
+}  // namespace dofc::testing
