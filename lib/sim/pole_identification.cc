@@ -70,6 +70,31 @@ std::vector<Pole> IdentifyPolesWithLags(const Eigen::MatrixXd& states, double pe
   return DiscreteToContinuousPoles(f, period_s);
 }
 
+double EnvelopeDampingRatio(const Eigen::MatrixXd& states, Eigen::Index mode,
+                            double omega_rad_s, double period_s) {
+  const Eigen::Index r = states.rows() / 2;
+  const Eigen::Index k = states.cols();
+  Eigen::VectorXd e(k);
+  for (Eigen::Index j = 0; j < k; ++j) {
+    const double x = states(mode, j), v = states(r + mode, j);
+    e(j) = 0.5 * (v * v + omega_rad_s * omega_rad_s * x * x);
+  }
+  const double floor = 1e-12 * e.maxCoeff();
+  double n = 0, st = 0, sy = 0, stt = 0, sty = 0;
+  for (Eigen::Index j = 0; j < k; ++j) {
+    if (!(e(j) > floor)) continue;
+    const double t = static_cast<double>(j) * period_s, y = std::log(e(j));
+    n += 1;
+    st += t;
+    sy += y;
+    stt += t * t;
+    sty += t * y;
+  }
+  if (n < 3) return std::numeric_limits<double>::quiet_NaN();
+  const double slope = (n * sty - st * sy) / (n * stt - st * st);
+  return -slope / (2.0 * omega_rad_s);
+}
+
 Pole NearestPole(const std::vector<Pole>& candidates, const Pole& target) {
   Pole best;
   double dist = std::numeric_limits<double>::infinity();

@@ -32,6 +32,14 @@ std::vector<Pole> IdentifyPoles(const Eigen::MatrixXd& states, double period_s,
 std::vector<Pole> IdentifyPolesWithLags(const Eigen::MatrixXd& states, double period_s,
                                         const std::vector<int>& lags, double floor = 1e-9);
 
+/// Damping ratio of mode `mode` from its energy envelope: e(k) = (v^2 + w^2 x^2) / 2 of the
+/// modal states (rows mode and modes + mode of `states`, 2 modes x K), least-squares slope s of
+/// log e over the samples above 1e-12 of its peak, zeta = -s / (2 w). Model-free: it holds for
+/// a time-varying loop (loss, holds, epoch changes) where IdentifyPoles does not; coupling to
+/// other modes shows as ripple, averaged out over many periods. NaN if fewer than 3 samples.
+double EnvelopeDampingRatio(const Eigen::MatrixXd& states, Eigen::Index mode,
+                            double omega_rad_s, double period_s);
+
 /// The pole of `candidates` closest to `target` (relative distance |s - t| / |t|).
 Pole NearestPole(const std::vector<Pole>& candidates, const Pole& target);
 

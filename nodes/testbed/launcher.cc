@@ -137,24 +137,40 @@ json Report(const RunModel& m, const fs::path& out, const ProcessGroup& group,
   // Measured: least-squares one-step map of the recorded modal state, its eigenvalues.
   const Eigen::MatrixXd x = t.ModalStates();
   json modes = json::array();
+  // A loop with random faults, outages or crashes is time-varying: no fixed map to identify,
+  // so the measured damping is then the modal energy envelope's.
+  bool time_varying = !plan.partitions.empty() || !m.network.crashes.empty() ||
+                      m.network.xmit_loss > 0.0;
+  for (const auto& r : plan.rules) {
+    time_varying = time_varying || r.loss > 0 || r.burst.enabled || r.duplicate > 0 ||
+                   r.reorder > 0 || r.jitter.kind != transport::JitterSpec::Kind::kNone ||
+                   r.start_s > 0 || std::isfinite(r.end_s);
+  }
   if (x.cols() > static_cast<Eigen::Index>(lags.size()) * x.rows() + lags.back() + 1) {
     const auto measured = sim::IdentifyPolesWithLags(x, 1.0 / m.rate_hz, lags);
     for (size_t i = 0; i < matched.size(); ++i) {
       const sim::Pole got = sim::NearestPole(measured, matched[i]);
+      const double envelope = sim::EnvelopeDampingRatio(
+          x, static_cast<Eigen::Index>(i), matched[i].frequency_rad_s, 1.0 / m.rate_hz);
       modes.push_back({{"mode", i + 1},
                        {"frequency", matched[i].frequency_rad_s},
                        {"predicted_damping_ratio", matched[i].damping_ratio},
-                       {"measured_damping_ratio", got.damping_ratio},
+                       {"measured_damping_ratio", time_varying ? envelope : got.damping_ratio},
+                       {"identified_damping_ratio", got.damping_ratio},
+                       {"envelope_damping_ratio", envelope},
                        {"measured_frequency", got.frequency_rad_s},
                        {"continuous_damping_ratio", reference[i].damping_ratio}});
     }
   }
   report["modes"] = modes;
+  report["measured_method"] = time_varying ? "envelope" : "identified";
   report["modes_method"] =
       "predicted: eigenvalues of the exact ZOH sampled loop at the run's rate with the fault "
       "plan's constant per-term delays; measured: eigenvalues of the least-squares map "
       "x_{k+1} = sum_l F_l x_{k-l} (l over the loop's delays, 0 without) of the recorded modal "
-      "state (plant_state), matched to the predicted pole nearest in the s-plane";
+      "state (plant_state), matched to the predicted pole nearest in the s-plane "
+      "(identified_damping_ratio); for a time-varying loop (loss, jitter, outages, xmit loss, "
+      "crashes) the slope of each mode's energy envelope (envelope_damping_ratio)";
   report["loop_delay_steps"] = {{"max", delays.size() > 0 ? delays.maxCoeff() : 0},
                                 {"lags", lags}};
   const size_t w = t.width();

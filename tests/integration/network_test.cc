@@ -303,4 +303,44 @@ TEST_F(NetworkTest, KilledPairIsDesignedAroundAndGetsItsRowBackWhenRestarted) {
   EXPECT_LT(e(900), e(restart_step));
 }
 
+TEST_F(NetworkTest, SweepReportsMeasuredAgainstPredictedDampingOverTheGrid) {
+  const std::string s = Scenario("sweep", "run { mode: LOCKSTEP rate_hz: 100 duration_s: 10 }", "");
+  const auto r = RunDofc({"testbed", "sweep", s, "--delay", "0:100ms:50ms", "--loss", "0:0.2:0.2",
+                          "--out", Dir("sweep")},
+                         std::chrono::seconds(500));
+  ASSERT_EQ(r.exit_code, 0) << r;
+  EXPECT_THAT(r.out, HasSubstr("6 points, 0 failed"));
+  const json sweep = Read(dir_ / "sweep" / "sweep.json");
+  ASSERT_EQ(sweep["points"].size(), 6u);
+  double previous = 1.0;
+  for (const auto& p : sweep["points"]) {
+    ASSERT_EQ(p["exit_code"], 0) << p;
+    const double loss = p["loss"];
+    ASSERT_EQ(p["modes"].size(), 2u);
+    for (const auto& m : p["modes"]) {
+      const double predicted = m["predicted_damping_ratio"];
+      // Lossless: the lagged identification is exact; with loss (held commands) the loop is
+      // time-varying and the envelope is measured against the lossless prediction.
+      EXPECT_NEAR(m["measured_damping_ratio"].get<double>(), predicted,
+                  (loss > 0 ? 0.1 : 0.01) * predicted)
+          << p["delay_ms"] << " ms, loss " << loss << ": " << m;
+    }
+    if (loss == 0) {
+      // More delay, less damping of mode 1 (and the prediction knows the delay).
+      const double z1 = p["modes"][0]["predicted_damping_ratio"];
+      EXPECT_LT(z1, previous);
+      previous = z1;
+      EXPECT_EQ(p["loop_delay_steps"]["max"], std::lround(p["delay_ms"].get<double>() / 10));
+    } else {
+      const double dropped = p["injected"]["injected_dropped"];
+      const double n = 2 * 1000;  // two pairs' commands
+      EXPECT_NEAR(dropped / n, 0.2, 4.5 * std::sqrt(0.2 * 0.8 / n)) << p;
+    }
+  }
+  const auto bad = RunDofc({"testbed", "sweep", s, "--delay", "0:40ms:-5ms"});
+  EXPECT_EQ(bad.exit_code, 2) << bad;
+  EXPECT_THAT(bad.err, HasSubstr("sweep: --delay '0:40ms:-5ms': got from 0 to 40 step -5, "
+                                 "expected step > 0"));
+}
+
 }  // namespace
