@@ -415,6 +415,7 @@ design::DesignProblem ToDesignProblem(const LoadedScenario& s, bool require_targ
   p.closed_loop.actuator.beta2_per_s2 = d.actuator().beta2();
   p.closed_loop.actuator.compensated = d.actuator().compensated();
   p.stations_origin = "pairs.stations";
+  ValidateRecording(s);
   if (!require_targets) return p;
   try {
     design::ValidateProblem(p);
@@ -422,6 +423,34 @@ design::DesignProblem ToDesignProblem(const LoadedScenario& s, bool require_targ
     throw InputError(fmt::format("{}: {}", s.path(), e.what()));
   }
   return p;
+}
+
+void ValidateRecording(const LoadedScenario& s) {
+  const Recording& r = s.proto().recording();
+  if (!r.encoding().empty() && r.encoding() != "protobuf" && r.encoding() != "cdr") {
+    throw InputError(fmt::format("{}: recording.encoding: '{}' is not protobuf or cdr",
+                                 s.Where("recording.encoding"), r.encoding()));
+  }
+  if (!r.compression().empty() && r.compression() != "zstd" && r.compression() != "lz4" &&
+      r.compression() != "none") {
+    throw InputError(fmt::format("{}: recording.compression: '{}' is not zstd, lz4 or none",
+                                 s.Where("recording.compression"), r.compression()));
+  }
+  static const std::set<std::string> kTopics = {"dofc/sensor", "dofc/measurement",
+                                                "dofc/command", "dofc/gain",
+                                                "dofc/status", "dofc/plant_state"};
+  for (int i = 0; i < r.topics_size(); ++i) {
+    if (!kTopics.count(r.topics(i))) {
+      throw InputError(fmt::format("{}: recording.topics[{}] = '{}' is not a dofc topic (dofc/"
+                                   "sensor, measurement, command, gain, status, plant_state)",
+                                   s.Where("recording.topics", i), i + 1, r.topics(i)));
+    }
+  }
+  if (r.split_size_mb() < 0 || r.split_duration_s() < 0 || r.chunk_kb() < 0) {
+    throw InputError(fmt::format("{}: recording: split_size_mb, split_duration_s and chunk_kb must "
+                                 "be >= 0 (0: the default)",
+                                 s.Where("recording")));
+  }
 }
 
 const char* DefaultScenarioText() {

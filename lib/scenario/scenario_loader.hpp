@@ -52,6 +52,10 @@ LoadedScenario ParseScenario(const std::string& text, const std::string& name,
 /// @throws model::InputError "file:line: field: what is wrong; what to do".
 design::DesignProblem ToDesignProblem(const LoadedScenario& scenario, bool require_targets = true);
 
+/// Checks the scenario's `recording { … }` section (encoding, compression, topic names, split
+/// limits); ToDesignProblem calls it. @throws model::InputError "file:line: recording.…: …".
+void ValidateRecording(const LoadedScenario& scenario);
+
 /// The embedded thesis Example 2.1 scenario text (stations 2 and 9, eq. 2.65 initial state).
 const char* DefaultScenarioText();
 
