@@ -91,7 +91,7 @@ int RunBagPlay(const PlayOptions& o) {
                          std::chrono::duration<double>(o.wait_readers_s));
   while (std::chrono::steady_clock::now() < until && !nodes::StopRequested()) {
     bool all = true;
-    for (const auto& [id, w] : out) all = all && w->Matched() > 0;
+    for (const auto& [id, w] : out) all = all && w->Matched() >= o.min_readers;
     if (all) break;
     std::this_thread::sleep_for(std::chrono::milliseconds(10));
   }

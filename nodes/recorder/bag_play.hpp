@@ -16,9 +16,11 @@ struct PlayOptions {
   int64_t domain_id = -1;           ///< -1: $DOFC_DOMAIN, else 0
   std::string partition;            ///< empty: $DOFC_PARTITION, else ""
   bool all_interfaces = false;
-  /// Before the first message, wait up to this long [s] until every played topic has a
-  /// matched reader (so nothing is published into the void). Default 5.
+  /// Before the first message, wait up to this long [s] until every played topic has
+  /// `min_readers` matched readers (so nothing is published into the void). Default 5.
   double wait_readers_s = 5.0;
+  /// Readers each played topic must have matched before the first message. Default 1.
+  uint32_t min_readers = 1;
 };
 
 /// Republishes the recorded messages on DDS with the original spacing of their log times

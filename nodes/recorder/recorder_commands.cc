@@ -121,7 +121,8 @@ void AddRecorderCommands(CLI::App& app, std::function<int()>& run) {
   play->add_option("--partition", po->partition, "DDS partition");
   play->add_flag("--all-interfaces", po->all_interfaces, "Not loopback-only");
   play->add_option("--wait-readers", po->wait_readers_s,
-                   "Wait up to S s for a reader on every played topic first (default 5)");
+                   "Wait up to S s for readers on every played topic first (default 5)");
+  play->add_option("--readers", po->min_readers, "Readers to wait for per topic (default 1)");
   play->callback([&run, po] { run = [po] { return AsInput([po] { return RunBagPlay(*po); }); }; });
 
   auto rv = std::make_shared<std::pair<std::string, std::string>>();
