@@ -10,6 +10,8 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <string>
+#include <tuple>
+#include <vector>
 
 #include "process_runner.hpp"
 #include "testbed_fixture.hpp"
@@ -341,6 +343,57 @@ TEST_F(NetworkTest, SweepReportsMeasuredAgainstPredictedDampingOverTheGrid) {
   EXPECT_EQ(bad.exit_code, 2) << bad;
   EXPECT_THAT(bad.err, HasSubstr("sweep: --delay '0:40ms:-5ms': got from 0 to 40 step -5, "
                                  "expected step > 0"));
+}
+
+TEST_F(NetworkTest, PartitionCutsAPairOffForItsWindowOnly) {
+  // sa-9 is cut off from everyone for run times [2, 3) s: its sensor samples, its measurements
+  // to sa-2 and its commands to the plant are dropped for those 100 steps, counted as
+  // partition drops; before and after, nothing is touched. Lockstep and seeded: reproducible.
+  const std::string s = Scenario(
+      "cut", "run { mode: LOCKSTEP rate_hz: 100 duration_s: 6 }",
+      "network { partition { nodes: [\"sa-9\"] start_s: 2 end_s: 3 } max_data_age_ms: 50 }");
+  const json report = Run(s, "cut");
+  ASSERT_FALSE(report.is_null());
+  for (const auto& [from, to, topic] :
+       std::vector<std::tuple<std::string, std::string, std::string>>{
+           {"plant", "sa-9", "dofc/sensor"},
+           {"sa-9", "sa-2", "dofc/measurement"},
+           {"sa-9", "plant", "dofc/command"},
+           {"sa-2", "sa-9", "dofc/measurement"}}) {
+    const json* link = FindLink(report, from, to, topic);
+    ASSERT_NE(link, nullptr) << from << " -> " << to << " " << topic;
+    EXPECT_EQ((*link)["injected_dropped"]["partition"], 100) << from << " -> " << to;
+    EXPECT_EQ((*link)["drop_runs"]["max_length"], 100) << from << " -> " << to;
+  }
+  const json* inside = FindLink(report, "sa-2", "plant", "dofc/command");
+  ASSERT_NE(inside, nullptr);
+  EXPECT_EQ((*inside)["injected_dropped"]["total"], 0);
+  // The data-age limit (50 ms = 5 steps): sa-9's actuator gets no stale command for long.
+  EXPECT_GE(report["loop"]["too_old"].get<int>(), 90);
+  EXPECT_LE(report["network"]["command_age_steps"]["max"].get<int>(), 5);
+}
+
+TEST_F(NetworkTest, RealtimeJitteredCommandDelayShowsInTheAgeDistribution) {
+  // Realtime, 100 Hz: every command delayed 20 ms plus uniform jitter up to 10 ms, in wall
+  // time. The plant applies the newest command delivered, so the applied commands are 2 to 4
+  // steps old (20-30 ms, plus the loop's own latency and the plant's half-period collection).
+  const std::string s = Scenario(
+      "rtjitter", "run { mode: REALTIME rate_hz: 100 duration_s: 8 }",
+      "network { seed: 5 rule { to: \"plant\" delay_ms: 20\n"
+      "  jitter { distribution: UNIFORM scale_ms: 10 } } }");
+  const json report = Run(s, "rtjitter");
+  ASSERT_FALSE(report.is_null());
+  const json& age = report["network"]["command_age_steps"];
+  EXPECT_GE(age["p50"].get<int>(), 2) << age;
+  EXPECT_LE(age["p50"].get<int>(), 3) << age;
+  EXPECT_LE(age["p99"].get<int>(), 5) << age;
+  const json& injected = report["network"]["injected"];
+  EXPECT_GE(injected["delayed"].get<int>(), 2 * 790);  // every command that reached the plant
+  const json* link = FindLink(report, "sa-2", "plant", "dofc/command");
+  ASSERT_NE(link, nullptr);
+  EXPECT_NEAR((*link)["delay_ms"]["mean"].get<double>(), 25.0, 1.0);
+  EXPECT_LE((*link)["delay_ms"]["max"].get<double>(), 30.0);
+  EXPECT_LT(report["energy"]["final"].get<double>(), 0.6 * report["energy"]["initial"].get<double>());
 }
 
 }  // namespace
