@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 
 #include <algorithm>
+#include <cstring>
 #include <stdexcept>
 
 #include "record/compression.hpp"
@@ -56,6 +57,7 @@ uint16_t McapWriter::AddChannel(const std::string& topic, const std::string& mes
   Emit(scratch_);
   channels_.push_back(std::move(c));
   chunk_index_.emplace_back();
+  channel_counts_.push_back(0);
   ++stats_.channel_count;
   return channels_.back().id;
 }
@@ -71,14 +73,20 @@ void McapWriter::Write(uint16_t channel_id, uint32_t sequence, uint64_t log_time
     chunk_end_ns_ = log_time_ns;
   }
   chunk_index_[channel_id].emplace_back(log_time_ns, chunk_.size());
-  ByteWriter w(chunk_);
-  w.Int(static_cast<uint8_t>(Opcode::kMessage));
-  w.Int(static_cast<uint64_t>(2 + 4 + 8 + 8 + size));
-  w.Int(channel_id);
-  w.Int(sequence);
-  w.Int(log_time_ns);
-  w.Int(publish_time_ns);
-  w.Bytes(data, size);
+  // The record in one piece: opcode, length, channel, sequence, log time, publish time, data.
+  constexpr size_t kFixed = 1 + 8 + 2 + 4 + 8 + 8;
+  const size_t at = chunk_.size();
+  chunk_.resize(at + kFixed + size);
+  uint8_t* p = chunk_.data() + at;
+  const auto op = static_cast<uint8_t>(Opcode::kMessage);
+  const uint64_t len = 2 + 4 + 8 + 8 + size;
+  std::memcpy(p, &op, 1);
+  std::memcpy(p + 1, &len, 8);
+  std::memcpy(p + 9, &channel_id, 2);
+  std::memcpy(p + 11, &sequence, 4);
+  std::memcpy(p + 15, &log_time_ns, 8);
+  std::memcpy(p + 23, &publish_time_ns, 8);
+  if (size > 0) std::memcpy(p + kFixed, data, size);
   chunk_start_ns_ = std::min(chunk_start_ns_, log_time_ns);
   chunk_end_ns_ = std::max(chunk_end_ns_, log_time_ns);
   if (stats_.message_count == 0) {
@@ -88,8 +96,16 @@ void McapWriter::Write(uint16_t channel_id, uint32_t sequence, uint64_t log_time
   stats_.message_start_time_ns = std::min(stats_.message_start_time_ns, log_time_ns);
   stats_.message_end_time_ns = std::max(stats_.message_end_time_ns, log_time_ns);
   ++stats_.message_count;
-  ++stats_.channel_message_counts[channel_id];
+  ++channel_counts_[channel_id];
   if (chunk_.size() >= options_.chunk_size_bytes) FlushChunk();
+}
+
+const Statistics& McapWriter::statistics() const {
+  stats_.channel_message_counts.clear();
+  for (size_t id = 0; id < channel_counts_.size(); ++id) {
+    if (channel_counts_[id] > 0) stats_.channel_message_counts[static_cast<uint16_t>(id)] = channel_counts_[id];
+  }
+  return stats_;
 }
 
 void McapWriter::AddMetadata(const Metadata& metadata) {
@@ -127,7 +143,13 @@ void McapWriter::FlushChunk() {
   w.String(comp);
   w.Int(static_cast<uint64_t>(compressed_.size()));
   Emit(scratch_);
-  Emit(compressed_);
+  if (options_.compression == Compression::kNone && options_.compute_crcs) {
+    // The records are the uncompressed bytes whose CRC we have: no second pass over them.
+    data_crc_ = Crc32Combine(data_crc_, crc, compressed_.size());
+    sink_.Write(compressed_.data(), compressed_.size());
+  } else {
+    Emit(compressed_);
+  }
   ci.chunk_length = sink_.Position() - ci.chunk_start_offset;
   // One Message Index per channel present in the chunk, in channel order.
   const uint64_t index_start = sink_.Position();
@@ -187,7 +209,7 @@ void McapWriter::Close() {
   group(Opcode::kChannel, [&] {
     for (const auto& c : channels_) codec::AppendChannel(summary, c);
   });
-  group(Opcode::kStatistics, [&] { codec::AppendStatistics(summary, stats_); });
+  group(Opcode::kStatistics, [&] { codec::AppendStatistics(summary, statistics()); });
   group(Opcode::kChunkIndex, [&] {
     for (const auto& c : chunk_indexes_) codec::AppendChunkIndex(summary, c);
   });

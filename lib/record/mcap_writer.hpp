@@ -70,7 +70,8 @@ class McapWriter {
 
   /// Bytes in the file so far plus the open chunk's uncompressed bytes.
   uint64_t bytes_written() const { return sink_.Position() + chunk_.size(); }
-  const Statistics& statistics() const { return stats_; }
+  /// Counts so far (what the summary's Statistics record will say).
+  const Statistics& statistics() const;
   const std::vector<Schema>& schemas() const { return schemas_; }
   const std::vector<Channel>& channels() const { return channels_; }
   bool closed() const { return closed_; }
@@ -84,7 +85,8 @@ class McapWriter {
   uint32_t data_crc_ = 0;
   std::vector<Schema> schemas_;
   std::vector<Channel> channels_;
-  Statistics stats_;
+  mutable Statistics stats_;             // channel_message_counts filled by statistics()
+  std::vector<uint64_t> channel_counts_;  // per channel id: the hot path avoids the map
   std::vector<ChunkIndex> chunk_indexes_;
   struct MetadataIndex {
     uint64_t offset, length;

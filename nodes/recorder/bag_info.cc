@@ -150,13 +150,13 @@ int RunBagInfo(const std::string& file, bool as_json) {
   }
   std::cout << "losses (" << j["loss_source"].get<std::string>() << "):\n";
   if (j.contains("losses")) {
-    std::cout << fmt::format("  {:20s} {:>10s} {:>12s} {:>12s} {:>10s}\n", "topic", "received",
-                             "lost in DDS", "recorder", "injected");
+    std::cout << fmt::format("  {:20s} {:>10s} {:>12s} {:>12s} {:>10s} {:>10s}\n", "topic",
+                             "received", "lost in DDS", "recorder", "injected", "step gaps");
     for (const auto& [topic, l] : j["losses"].items()) {
-      std::cout << fmt::format("  {:20s} {:10d} {:12d} {:12d} {:10d}\n", topic,
+      std::cout << fmt::format("  {:20s} {:10d} {:12d} {:12d} {:10d} {:10d}\n", topic,
                                l["received"].get<uint64_t>(), l["lost_in_dds"].get<uint64_t>(),
                                l["dropped_by_recorder"].get<uint64_t>(),
-                               l["injected"].get<uint64_t>());
+                               l["injected"].get<uint64_t>(), l["step_gaps"].get<uint64_t>());
     }
     std::cout << "  injected: " << j.value("injected_source", "") << '\n';
   }

@@ -7,6 +7,7 @@
 #include <cstdlib>
 #include <ctime>
 #include <iostream>
+#include <algorithm>
 #include <map>
 #include <memory>
 #include <thread>
@@ -15,6 +16,7 @@
 #include "record/byte_io.hpp"
 #include "record/mcap_reader.hpp"
 #include "recorder/topic_codec.hpp"
+#include "transport/topics.hpp"
 #include "testbed/node_common.hpp"
 
 namespace dofc::recorder {
@@ -45,6 +47,14 @@ int RunBagPlay(const PlayOptions& o) {
     throw model::InputError(
         fmt::format("dofc bag play: --end {} is before --start {}", o.end_s, o.start_s));
   }
+  if (o.lockstep) {
+    for (const auto& t : o.topics) {
+      if (t == transport::kCommandTopic) {
+        throw model::InputError("dofc bag play --lockstep: dofc/command is what the replay waits "
+                                "for; do not play it");
+      }
+    }
+  }
   nodes::InstallStopHandlers();
   const record::FileSource src(o.file);
   const record::McapReader reader(src);
@@ -68,6 +78,7 @@ int RunBagPlay(const PlayOptions& o) {
   for (const auto& [id, c] : info.channels) {
     bool wanted = o.topics.empty();
     for (const auto& t : o.topics) wanted = wanted || t == c.topic;
+    if (o.lockstep && c.topic == transport::kCommandTopic) wanted = false;  // the consumers' output
     if (!wanted) continue;
     const TopicCodec* codec = FindTopic(c.topic);
     if (codec == nullptr) {
@@ -96,27 +107,105 @@ int RunBagPlay(const PlayOptions& o) {
     std::this_thread::sleep_for(std::chrono::milliseconds(10));
   }
 
+  // Lockstep gate: the commands of the consumers (sa nodes) seen so far, by station.
+  std::unique_ptr<transport::Reader<dofc_wire_Command>> commands;
+  std::map<uint32_t, int64_t> command_step;
+  std::vector<dofc_wire_Command> got;
+  int64_t gated_step = -1;
+  uint64_t gate_timeouts = 0;
+  if (o.lockstep) commands = std::make_unique<transport::Reader<dofc_wire_Command>>(participant);
+  auto wait_commands = [&](int64_t step) {
+    const auto gate_until = std::chrono::steady_clock::now() +
+                            std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                                std::chrono::duration<double>(o.gate_timeout_s));
+    while (!nodes::StopRequested()) {
+      commands->Take(got, 256);
+      for (const auto& c : got) {
+        auto& s = command_step[c.station];
+        s = std::max(s, c.step);
+      }
+      uint32_t answered = 0;
+      for (const auto& [station, s] : command_step) answered += s >= step ? 1 : 0;
+      if (answered >= commands->Matched() && commands->Matched() > 0) return;
+      if (std::chrono::steady_clock::now() > gate_until) {
+        ++gate_timeouts;
+        return;
+      }
+      std::this_thread::sleep_for(std::chrono::microseconds(100));
+    }
+  };
   const uint64_t first = info.statistics.message_start_time_ns;
   const auto start_ns = first + static_cast<uint64_t>(o.start_s * 1e9);
   const uint64_t end_ns =
       o.end_s < 0.0 ? UINT64_MAX : first + static_cast<uint64_t>(o.end_s * 1e9);
   const int64_t t0 = MonotonicNs();
   uint64_t played = 0, failed = 0;
-  reader.ReadMessages([&](const record::MessageView& m, const record::Channel& c) {
-    if (nodes::StopRequested()) return;
-    const auto it = out.find(m.channel_id);
-    if (it == out.end() || m.log_time_ns < start_ns || m.log_time_ns > end_ns) return;
-    const double offset_ns = static_cast<double>(m.log_time_ns - start_ns) / o.rate;
-    SleepUntil(t0 + static_cast<int64_t>(offset_ns));
-    if (it->second->Write(c.message_encoding, m.data, m.size) < 0) ++failed;
-    ++played;
-  });
+  // Step of a sensor or measurement payload (the loop step k), else -1.
+  auto step_of = [&](const record::Channel& c, const record::MessageView& m) -> int64_t {
+    const TopicCodec* codec = FindTopic(c.topic);
+    if (c.topic != transport::kSensorTopic && c.topic != transport::kMeasurementTopic) return -1;
+    const auto msg = codec->ToMessage(c.message_encoding, m.data, m.size);
+    return msg->GetReflection()->GetInt64(*msg, msg->GetDescriptor()->FindFieldByName("step"));
+  };
+  if (!o.lockstep) {
+    reader.ReadMessages([&](const record::MessageView& m, const record::Channel& c) {
+      if (nodes::StopRequested()) return;
+      const auto it = out.find(m.channel_id);
+      if (it == out.end() || m.log_time_ns < start_ns || m.log_time_ns > end_ns) return;
+      const double offset_ns = static_cast<double>(m.log_time_ns - start_ns) / o.rate;
+      SleepUntil(t0 + static_cast<int64_t>(offset_ns));
+      if (it->second->Write(c.message_encoding, m.data, m.size) < 0) ++failed;
+      ++played;
+    });
+  } else {
+    // The file is in the recorder's receive order, which need not be causal across topics (a
+    // peer's measurement of step k may be taken after the plant's sensor sample of step k+1).
+    // Lockstep replays by step: sensor samples of k, then measurements of k, then whatever came
+    // in between (gain rows, statuses), then the gate, then step k+1.
+    struct Pending {
+      int64_t step;
+      int rank;
+      uint16_t channel;
+      std::string encoding;
+      std::string payload;
+    };
+    std::vector<Pending> queue;
+    int64_t last_step = -1;
+    reader.ReadMessages([&](const record::MessageView& m, const record::Channel& c) {
+      if (!out.count(m.channel_id) || m.log_time_ns < start_ns || m.log_time_ns > end_ns) return;
+      const int64_t k = step_of(c, m);
+      const int rank = c.topic == transport::kSensorTopic ? 0 : k >= 0 ? 1 : 2;
+      if (rank == 0) last_step = std::max(last_step, k);
+      queue.push_back({rank == 2 ? last_step : k, rank, m.channel_id, c.message_encoding,
+                       std::string(reinterpret_cast<const char*>(m.data), m.size)});
+    });
+    std::stable_sort(queue.begin(), queue.end(), [](const Pending& a, const Pending& b) {
+      return a.step != b.step ? a.step < b.step : a.rank < b.rank;
+    });
+    for (const Pending& p : queue) {
+      if (nodes::StopRequested()) break;
+      if (p.rank == 0 && p.step > gated_step) {
+        if (p.step > 0) wait_commands(p.step - 1);
+        gated_step = p.step;
+      }
+      if (out.at(p.channel)->Write(p.encoding, reinterpret_cast<const uint8_t*>(p.payload.data()),
+                                   p.payload.size()) < 0) {
+        ++failed;
+      }
+      ++played;
+    }
+  }
   for (auto& [id, w] : out) w->WaitForAcks(std::chrono::seconds(2));
+  if (o.lockstep && gate_timeouts > 0) {
+    std::cerr << fmt::format("dofc bag play: warning: {} lockstep gates timed out after {} s "
+                             "(a consumer did not answer)\n",
+                             gate_timeouts, o.gate_timeout_s);
+  }
   std::cerr << fmt::format("dofc bag play: {} messages republished in {:.3f} s ({} write "
                            "errors), domain {} partition '{}'\n",
                            played, static_cast<double>(MonotonicNs() - t0) / 1e9, failed,
                            join.domain_id, join.partition);
-  return failed == 0 ? 0 : 1;
+  return failed == 0 && gate_timeouts == 0 ? 0 : 1;
 }
 
 }  // namespace dofc::recorder

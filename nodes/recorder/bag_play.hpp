@@ -21,6 +21,12 @@ struct PlayOptions {
   double wait_readers_s = 5.0;
   /// Readers each played topic must have matched before the first message. Default 1.
   uint32_t min_readers = 1;
+  /// Lockstep replay: ignore the timing; before the first sensor sample of step k + 1, wait
+  /// (at most `gate_timeout_s`) until every matched dofc/command writer has published its
+  /// command of step k, as the plant does in a lockstep run. Makes replaying into `sa` nodes
+  /// deterministic whatever the machine load. dofc/command itself is then not played.
+  bool lockstep = false;
+  double gate_timeout_s = 5.0;
 };
 
 /// Republishes the recorded messages on DDS with the original spacing of their log times

@@ -10,11 +10,7 @@ namespace dofc::recorder {
 namespace fs = std::filesystem;
 using nlohmann::json;
 
-uint64_t TopicCompleteness::LostInDds() const {
-  const uint64_t status = dds_sample_lost + dds_sample_rejected;
-  const uint64_t unexplained = step_gaps > injected ? step_gaps - injected : 0;
-  return std::max(status, unexplained);
-}
+uint64_t TopicCompleteness::LostInDds() const { return dds_sample_lost + dds_sample_rejected; }
 
 void Completeness::Observe(size_t topic, dds_instance_handle_t writer, const SampleFacts& f) {
   TopicCompleteness& t = topics_.at(topic);

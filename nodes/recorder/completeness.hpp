@@ -18,7 +18,7 @@ namespace dofc::recorder {
 struct TopicCompleteness {
   uint64_t received = 0;        ///< valid samples taken from DDS
   uint64_t invalid = 0;         ///< dispose/unregister notifications (not data)
-  uint64_t step_gaps = 0;       ///< steps skipped between consecutive samples of one writer+key
+  uint64_t step_gaps = 0;       ///< steps missing between consecutive samples of one writer+key
   uint64_t out_of_order = 0;    ///< a step not above the last one of its writer+key
   uint64_t dds_sample_lost = 0;      ///< Cyclone sample-lost status (total)
   uint64_t dds_sample_rejected = 0;  ///< Cyclone sample-rejected status (total)
@@ -26,7 +26,9 @@ struct TopicCompleteness {
   uint64_t injected = 0;        ///< dropped on purpose by fault injection (nodes' summaries)
   uint32_t writers = 0;         ///< distinct writers seen
   uint32_t matched_writers = 0; ///< at the end
-  /// Lost inside DDS: max(sample-lost + sample-rejected, step gaps not explained by injection).
+  /// Lost inside DDS: Cyclone's sample-lost + sample-rejected counts. Step gaps are kept apart:
+  /// a missing step may also never have been published (a realtime pair that skipped one) or
+  /// have been dropped on purpose; compare them with the publishers' own counts.
   uint64_t LostInDds() const;
 };
 

@@ -123,6 +123,10 @@ void AddRecorderCommands(CLI::App& app, std::function<int()>& run) {
   play->add_option("--wait-readers", po->wait_readers_s,
                    "Wait up to S s for readers on every played topic first (default 5)");
   play->add_option("--readers", po->min_readers, "Readers to wait for per topic (default 1)");
+  play->add_flag("--lockstep", po->lockstep,
+                 "Ignore timing: send step k+1's sensor samples only after every matched "
+                 "command writer answered step k (deterministic replay into sa nodes)");
+  play->add_option("--gate-timeout", po->gate_timeout_s, "Lockstep: wait this long at most [s]");
   play->callback([&run, po] { run = [po] { return AsInput([po] { return RunBagPlay(*po); }); }; });
 
   auto rv = std::make_shared<std::pair<std::string, std::string>>();

@@ -68,16 +68,11 @@ json RecordingReport(const std::string& out, const RecorderLaunchConfig& c) {
   const InjectedCounts inj_counts = ReadInjectedCounts(out);
   const std::string& from = inj_counts.source;
   json totals = {{"received", 0}, {"written", 0}, {"lost_in_dds", 0}, {"dropped_by_recorder", 0},
-                 {"injected", 0}};
+                 {"injected", 0}, {"step_gaps", 0}};
   for (auto& [topic, t] : s["topics"].items()) {
     const auto it = inj_counts.by_topic.find(topic);
     const uint64_t inj = it == inj_counts.by_topic.end() ? 0 : it->second;
     t["injected"] = inj;
-    // lost_in_dds = max(DDS statuses, step gaps not explained by injection).
-    const uint64_t status = t.value("dds_sample_lost", uint64_t{0}) +
-                            t.value("dds_sample_rejected", uint64_t{0});
-    const uint64_t gaps = t.value("step_gaps", uint64_t{0});
-    t["lost_in_dds"] = std::max(status, gaps > inj ? gaps - inj : 0);
     for (auto& [k, v] : totals.items()) v = v.get<uint64_t>() + t.value(k, uint64_t{0});
   }
   s["totals"] = totals;
@@ -95,7 +90,8 @@ json RecordingReport(const std::string& out, const RecorderLaunchConfig& c) {
     report["topics"][topic] = {{"messages", t.value("written", uint64_t{0})},
                                {"lost_in_dds", t["lost_in_dds"]},
                                {"dropped_by_recorder", t.value("dropped_by_recorder", uint64_t{0})},
-                               {"injected", t["injected"]}};
+                               {"injected", t["injected"]},
+                               {"step_gaps", t.value("step_gaps", uint64_t{0})}};
   }
   return report;
 }

@@ -326,16 +326,18 @@ int RunRecorder(const RecorderOptions& o) {
   summary["files"] = writer.files();
   summary["file"] = writer.files().empty() ? "" : writer.files().back();
   json totals = {{"received", 0}, {"written", 0}, {"lost_in_dds", 0}, {"dropped_by_recorder", 0},
-                 {"injected", 0}};
+                 {"injected", 0}, {"step_gaps", 0}};
   for (auto& [name, t] : summary["topics"].items()) {
     for (auto& [k, v] : totals.items()) v = v.get<uint64_t>() + t[k].get<uint64_t>();
   }
   summary["totals"] = totals;
   summary["definitions"] =
-      "lost_in_dds: max(Cyclone sample-lost + sample-rejected, step gaps of a writer+key not "
-      "explained by injection); dropped_by_recorder: the recorder's own full buffer; injected: "
-      "dropped on purpose by fault injection at the receiving nodes (from their summaries; the "
-      "recorder itself never injects)";
+      "lost_in_dds: Cyclone's sample-lost + sample-rejected statuses of the recorder's readers; "
+      "dropped_by_recorder: the recorder's own full buffer; injected: dropped on purpose by "
+      "fault injection at the receiving nodes (from their summaries; the recorder itself never "
+      "injects); step_gaps: steps missing between consecutive samples of one writer and key "
+      "(lost in DDS, never published, or superseded in a keep-last writer history) - compare "
+      "with the publishers' counts";
   const fs::path sidecar = fs::path(fo.path).replace_extension(".json");
   std::ofstream(sidecar) << summary.dump(2) << '\n';
   std::cerr << fmt::format("dofc record: {} messages ({}), lost in DDS {}, dropped by the "

@@ -2,6 +2,7 @@
 
 #include <fmt/format.h>
 
+#include <chrono>
 #include <filesystem>
 #include <stdexcept>
 
@@ -121,6 +122,7 @@ void RecordingWriter::Run() {
       cv_.wait(lock, [&] { return !queue_.empty() || stop_ || snapshot_requested_; });
       local.swap(queue_);
       queued_bytes_ = 0;
+      room_.notify_all();
       snapshot = snapshot_requested_;
       snapshot_requested_ = false;
       stop = stop_;
@@ -168,9 +170,18 @@ void RecordingWriter::Run() {
 
 void RecordingWriter::Push(std::vector<QueuedMessage>& batch) {
   {
-    std::lock_guard<std::mutex> lock(mu_);
+    std::unique_lock<std::mutex> lock(mu_);
+    const auto until = std::chrono::steady_clock::now() +
+                       std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                           std::chrono::duration<double>(options_.block_s));
     for (QueuedMessage& m : batch) {
       const size_t bytes = m.payload.size() + sizeof(QueuedMessage);
+      if (queued_bytes_ + bytes > options_.buffer_bytes && !stop_ && error_.empty()) {
+        cv_.notify_one();
+        room_.wait_until(lock, until, [&] {
+          return queued_bytes_ + bytes <= options_.buffer_bytes || stop_ || !error_.empty();
+        });
+      }
       if (queued_bytes_ + bytes > options_.buffer_bytes || stop_) {
         ++dropped_[m.topic];
         continue;

@@ -27,9 +27,13 @@ struct RecordingFileOptions {
   /// > 0: snapshot mode: keep only the last `snapshot_s` seconds in memory and write them to
   /// <stem>-snapshot-<n>.mcap on TriggerSnapshot(). Default 0 (record everything).
   double snapshot_s = 0.0;
-  /// Messages waiting for the writer thread, at most this many bytes; beyond it the recorder
-  /// drops (and counts) new messages instead of growing without bound. Default 512 MiB.
+  /// Messages waiting for the writer thread, at most this many bytes. When it is full, Push
+  /// waits for room up to `block_s` (the DDS side stops taking, so reliable writers are flow-
+  /// controlled by DDS instead of anything being dropped), then drops and counts what does not
+  /// fit. Default 512 MiB.
   size_t buffer_bytes = size_t{512} << 20;
+  /// How long Push may wait for room [s]. Default 2.
+  double block_s = 2.0;
 };
 
 /// One message on its way to the file.
@@ -53,8 +57,9 @@ class RecordingWriter {
   RecordingWriter(const RecordingWriter&) = delete;
   RecordingWriter& operator=(const RecordingWriter&) = delete;
 
-  /// Moves `batch` into the queue (cleared); messages that do not fit the buffer are dropped
-  /// and counted in dropped()[topic]. Thread-safe against the writer thread.
+  /// Moves `batch` into the queue (cleared), waiting up to block_s for room; messages that still
+  /// do not fit are dropped and counted in dropped()[topic]. Thread-safe against the writer
+  /// thread.
   void Push(std::vector<QueuedMessage>& batch);
   /// Snapshot mode: write the ring to a new file soon (async-signal-unsafe; call from the loop).
   void TriggerSnapshot();
@@ -84,6 +89,7 @@ class RecordingWriter {
 
   mutable std::mutex mu_;
   std::condition_variable cv_;
+  std::condition_variable room_;  // the writer thread took messages out
   std::deque<QueuedMessage> queue_;
   size_t queued_bytes_ = 0;
   bool stop_ = false;

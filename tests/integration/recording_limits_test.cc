@@ -67,6 +67,7 @@ TEST_F(RecordingTest, SplitByDurationAndSnapshotOnSignal) {
   }
   EXPECT_EQ(split_summary["totals"]["written"].get<uint64_t>(), total);
   EXPECT_EQ(split_summary["totals"]["lost_in_dds"], 0);
+  EXPECT_EQ(split_summary["totals"]["dropped_by_recorder"], 0);
 
   // Snapshot mode wrote nothing but the snapshot: the last second before the signal.
   EXPECT_FALSE(fs::exists(Dir("snap.mcap")));

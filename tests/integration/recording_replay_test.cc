@@ -50,10 +50,11 @@ TEST_F(RecordingTest, ReplayedMeasurementsReproduceTheRecordedCommandsExactly) {
                       std::chrono::seconds(60)))
       << Slurp(Dir("recorder.log"));
   // Gain row, sensor samples, everyone's measurements and the statuses (the plant's DONE ends
-  // the pair and the recorder), at a quarter of the original speed.
+  // the pair and the recorder), in lockstep: step k+1 only after the pair's command of step k,
+  // as the plant did, so the machine's load cannot reorder anything.
   const auto play = RunDofc({"bag", "play", bag, "--domain", domain, "--partition", partition,
                              "--topics", "dofc/gain,dofc/sensor,dofc/measurement,dofc/status",
-                             "--rate", "0.25", "--wait-readers", "30"},
+                             "--lockstep", "--wait-readers", "30"},
                             std::chrono::seconds(180));
   ASSERT_EQ(play.exit_code, 0) << play;
   EXPECT_EQ(sa.Wait(std::chrono::seconds(30)), 0) << Slurp(Dir("sa.log"));

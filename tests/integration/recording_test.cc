@@ -21,6 +21,7 @@ TEST_F(RecordingTest, LockstepRecordingIsCompleteAndReadableByTheMcapJsLibrary) 
   EXPECT_EQ(rec["totals"]["lost_in_dds"], 0) << rec.dump(2);
   EXPECT_EQ(rec["totals"]["dropped_by_recorder"], 0);
   EXPECT_EQ(rec["totals"]["injected"], 0);
+  EXPECT_EQ(rec["totals"]["step_gaps"], 0);
   // ... and the counts equal what the publishers say they sent.
   const json plant = Read(out / "plant.json");
   const int64_t steps = plant["steps"];
