@@ -6,12 +6,13 @@ add_library(dofc_testbed
   node_common.cc
   plant_node.cc
   process_group.cc
+  progress.cc
   run_model.cc
   sa_node.cc
   sweep.cc
   testbed_commands.cc)
 add_library(dofc::testbed ALIAS dofc_testbed)
 target_include_directories(dofc_testbed PUBLIC ${PROJECT_SOURCE_DIR}/nodes)
-target_link_libraries(dofc_testbed PUBLIC dofc::scenario dofc::transport dofc::design_command
+target_link_libraries(dofc_testbed PUBLIC dofc::scenario dofc::transport dofc::design_command dofc::report
                       CLI11::CLI11)
 dofc_target_defaults(dofc_testbed)

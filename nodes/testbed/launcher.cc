@@ -1,6 +1,7 @@
 #include "testbed/launcher.hpp"
 
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 #include <signal.h>
 #include <unistd.h>
 
@@ -20,6 +21,7 @@
 #include "design/sampled_data.hpp"
 #include "sim/delayed_loop.hpp"
 #include "model/input_error.hpp"
+#include "report/html_report.hpp"
 #include "testbed/crash_schedule.hpp"
 #include "testbed/node_common.hpp"
 #include "testbed/process_group.hpp"
@@ -222,6 +224,25 @@ json Report(const RunModel& m, const fs::path& out, const ProcessGroup& group,
   return report;
 }
 
+// report.html from report.json, plant.json and the trajectory.
+void WriteHtml(const json& report, const fs::path& out) {
+  report::RunData d;
+  d.report = report;
+  d.plant = json::parse(std::ifstream(out / "plant.json"));
+  const Trajectory t = Trajectory::ReadCsv((out / "trajectory.csv").string());
+  const size_t w = t.width(), rows = t.count();
+  d.modal.assign(static_cast<size_t>(t.modes), std::vector<double>(rows));
+  d.force.assign(static_cast<size_t>(t.pairs), std::vector<double>(rows));
+  for (size_t k = 0; k < rows; ++k) {
+    const double* row = &t.rows[k * w];
+    d.time_s.push_back(row[1]);
+    d.energy.push_back(row[2]);
+    for (size_t i = 0; i < d.modal.size(); ++i) d.modal[i][k] = row[3 + i];
+    for (size_t i = 0; i < d.force.size(); ++i) d.force[i][k] = row[3 + 2 * d.modal.size() + i];
+  }
+  report::WriteHtmlReport(d, (out / "report.html").string());
+}
+
 std::atomic<int> g_signal{0};
 void OnLauncherSignal(int sig) { g_signal.store(sig); }
 
@@ -327,7 +348,10 @@ int RunTestbed(const LauncherOptions& o) {
   CrashSchedule crashes(model.network.crashes, model.rate_hz);
   std::unique_ptr<transport::Participant> watcher;
   std::unique_ptr<transport::Reader<dofc_wire_NodeStatus>> plant_status;
-  if (!crashes.empty()) {
+  Progress progress(stderr, o.verbosity,
+                    o.label.empty() ? model.problem.structure.name : o.label, model.steps(),
+                    model.rate_hz);
+  if (!crashes.empty() || o.verbosity != Progress::Verbosity::kQuiet) {
     JoinOptions jo;
     jo.domain_id = domain;
     jo.partition = partition;
@@ -343,9 +367,13 @@ int RunTestbed(const LauncherOptions& o) {
       for (const auto& st : statuses) {
         if (std::string(st.name) == "plant" && st.state == dofc_wire_NODE_RUNNING) {
           plant_step = std::max<int64_t>(plant_step, st.step);
+          // The loop's statuses carry the live figures as JSON (not the start one).
+          const json live =
+              json::parse(std::string(st.detail), nullptr, /*allow_exceptions=*/false);
+          if (live.is_object()) progress.Update(st.step, st.epoch, live);
         }
       }
-      if (plant_step >= 0) {
+      if (plant_step >= 0 && !crashes.empty()) {
         crashes.Advance(plant_step, group, [&](const std::string& name) {
           group.Spawn(name, argv_of.at(name), (out / (name + ".log")).string());
         });
@@ -386,9 +414,29 @@ int RunTestbed(const LauncherOptions& o) {
     std::ofstream(out / "report.json") << failed.dump(2) << '\n';
     return 1;
   }
+  progress.Finish(model.steps());
   json report = Report(model, out, group, plan);
   report["faults"] = crashes.events();
+  report["design"] = {{"added_damping", model.problem.added_damping},
+                      {"rate_diag", model.problem.rate_diag},
+                      {"displacement_diag", model.problem.displacement_diag}};
+  json windows = json::array();
+  for (const auto& r : plan.rules) {
+    if (r.start_s > 0 || std::isfinite(r.end_s)) {
+      windows.push_back({{"what", fmt::format("rule {}", r.origin)},
+                         {"start_s", r.start_s},
+                         {"end_s", std::isfinite(r.end_s) ? json(r.end_s) : json(nullptr)}});
+    }
+  }
+  for (const auto& p : plan.partitions) {
+    windows.push_back({{"what", fmt::format("partition {}", fmt::join(p.nodes, ","))},
+                       {"start_s", p.start_s},
+                       {"end_s", p.end_s}});
+  }
+  report["fault_windows"] = windows;
+  report["html"] = (out / "report.html").string();
   std::ofstream(out / "report.json") << report.dump(2) << '\n';
+  WriteHtml(report, out);
   if (o.quiet) return 0;
   std::cout << fmt::format("dofc testbed: {} steps; energy {:.4g} -> {:.4g}; latency p50 {:.0f} us "
                            "p99 {:.0f} us; report {}\n",

@@ -3,6 +3,7 @@
 #include <string>
 #include <vector>
 
+#include "testbed/progress.hpp"
 #include "transport/fault_plan.hpp"
 
 #include <string>
@@ -20,6 +21,9 @@ struct LauncherOptions {
   /// Fault rules added to the scenario's network section (`dofc testbed sweep`). Default none.
   std::vector<transport::LinkRule> extra_rules;
   bool quiet = false;      ///< No summary on stdout (the sweep prints its own table).
+  /// Live status line on stderr: kQuiet none, kNormal (default), kVerbose more often.
+  Progress::Verbosity verbosity = Progress::Verbosity::kNormal;
+  std::string label;       ///< Shown in the status line. Default: the scenario's name.
 };
 
 /// `dofc testbed run`: validates the scenario (refusing before any process starts), starts the

@@ -4,6 +4,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cmath>
 #include <ctime>
 #include <fstream>
 #include <iostream>
@@ -36,6 +37,48 @@ void SleepUntil(int64_t t_ns) {
   while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
     if (StopRequested()) return;
   }
+}
+
+// Latency histogram of 10 us bins up to 100 ms (plus overflow): percentiles so far for the live
+// status without sorting in the loop.
+struct RunningLatency {
+  std::vector<uint32_t> bins = std::vector<uint32_t>(10001, 0);
+  uint64_t count = 0;
+  void Add(double us) {
+    const auto b = static_cast<size_t>(std::clamp(us / 10.0, 0.0, 10000.0));
+    ++bins[b];
+    ++count;
+  }
+  double Quantile(double q) const {
+    if (count == 0) return 0.0;
+    const auto target = static_cast<uint64_t>(std::ceil(q * static_cast<double>(count)));
+    uint64_t acc = 0;
+    for (size_t b = 0; b < bins.size(); ++b) {
+      acc += bins[b];
+      if (acc >= std::max<uint64_t>(target, 1)) return static_cast<double>(b) * 10.0 + 5.0;
+    }
+    return 1e5;
+  }
+};
+
+// A fixed-bin histogram of `v` for the report: 40 bins over [0, 1.2 x p99.9], the last one
+// also holding everything beyond.
+nlohmann::json HistogramJson(std::vector<double> v) {
+  nlohmann::json h = {{"edges", nlohmann::json::array()}, {"counts", nlohmann::json::array()}};
+  if (v.empty()) return h;
+  std::sort(v.begin(), v.end());
+  const double top =
+      std::max(1.2 * v[std::min(v.size() - 1, static_cast<size_t>(0.999 * static_cast<double>(v.size())))], 1e-9);
+  const int n = 40;
+  std::vector<uint64_t> counts(n, 0);
+  for (double x : v) {
+    ++counts[static_cast<size_t>(std::clamp(x / top * n, 0.0, n - 1.0))];
+  }
+  for (int i = 0; i <= n; ++i) h["edges"].push_back(top * i / n);
+  h["counts"] = counts;
+  h["beyond_last_edge"] = static_cast<uint64_t>(
+      v.end() - std::upper_bound(v.begin(), v.end(), top));
+  return h;
 }
 
 int64_t MonotonicNs() {
@@ -123,6 +166,8 @@ int RunPlantNode(const PlantNodeOptions& o) {
   std::vector<bool> zeroed(static_cast<size_t>(n), false);
   std::vector<double> latency_us;
   latency_us.reserve(static_cast<size_t>(steps * n));
+  RunningLatency running;
+  int64_t last_status_ns = 0;
   std::vector<int64_t> age_hist;  // age of applied commands [steps] = k - sample_step
   std::map<uint32_t, std::pair<int64_t, int64_t>> epoch_steps;  // first step any / all applied
   std::vector<dofc_wire_Command> got;
@@ -179,6 +224,7 @@ int RunPlantNode(const PlantNodeOptions& o) {
       if (c.step == k && !have[i]) {
         have[i] = true;
         latency_us.push_back(static_cast<double>(recv_mono - step_sample_mono) / 1e3);
+        running.Add(latency_us.back());
       }
     }
   };
@@ -290,7 +336,19 @@ int RunPlantNode(const PlantNodeOptions& o) {
       clipped += c;
     }
     x = plant->ModalState();
-    if (k % status_every == 0) status.Publish(dofc_wire_NODE_RUNNING, k, epoch_k, "");
+    // At most every 5 ms of wall time too (a fast lockstep run would otherwise publish one per
+    // step).
+    if (k % status_every == 0 && MonotonicNs() - last_status_ns >= 5'000'000) {
+      last_status_ns = MonotonicNs();
+      // Live progress for the launcher: latency so far, counts, energy.
+      const nlohmann::json live = {{"lat50", running.Quantile(0.5)},
+                                   {"lat99", running.Quantile(0.99)},
+                                   {"late", late},
+                                   {"missing", missing},
+                                   {"e", sim::ModalEnergy(omega.head(traj.modes), x)},
+                                   {"steps", steps}};
+      status.Publish(dofc_wire_NODE_RUNNING, k, epoch_k, live.dump());
+    }
   }
   const bool interrupted = k < steps;
   publish_state(k, Eigen::VectorXd::Zero(n));
@@ -309,6 +367,7 @@ int RunPlantNode(const PlantNodeOptions& o) {
                            {"max", latency_us.empty() ? 0.0 : *std::max_element(
                                                                  latency_us.begin(), latency_us.end())},
                            {"samples", latency_us.size()}};
+  summary["latency_histogram_us"] = HistogramJson(latency_us);
   summary["late"] = late;
   summary["missing"] = missing;
   summary["held"] = held;

@@ -99,6 +99,18 @@ int RunSaNode(const SaNodeOptions& o) {
   }
   row = next;
   have_next = false;
+  // Before saying READY (the plant starts on it): the peers of the row matched both ways, so
+  // their measurements of step 0 are not lost to discovery still in progress.
+  if (!row.stations.empty()) {
+    const auto peers_n = static_cast<uint32_t>(row.stations.size() - 1);
+    const auto match_deadline = Clock::now() + std::chrono::seconds(20);
+    if (!transport::WaitForMatched(measurement, peers_n, match_deadline) ||
+        !transport::WaitForMatched(peers.reader(), peers_n, match_deadline)) {
+      std::cerr << fmt::format("dofc sa: {}: only {} of {} peers matched after 20 s; "
+                               "starting anyway\n",
+                               name, peers.reader().Matched(), peers_n);
+    }
+  }
   status.Publish(dofc_wire_NODE_READY, 0, row.epoch,
                  row.stations.empty() ? "inactive in this epoch" : "gain row received");
   std::cerr << fmt::format("dofc sa: {}: epoch {} ({} terms)\n", name, row.epoch,

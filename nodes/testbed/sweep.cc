@@ -102,6 +102,7 @@ int RunSweep(const SweepOptions& o) {
     for (double p : losses) {
       LauncherOptions lo = o.base;
       lo.quiet = true;
+      lo.label = fmt::format("delay {:g} ms loss {:g}", d, p);
       lo.out_dir = (root / fmt::format("delay{:g}ms_loss{:g}", d, p)).string();
       transport::LinkRule rule;
       rule.from = o.from;

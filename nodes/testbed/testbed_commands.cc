@@ -40,7 +40,13 @@ void AddTestbedCommands(CLI::App& app, std::function<int()>& run) {
   trun->add_option("--duration", lo->duration_s, "Simulated time [s] (default: scenario's)");
   trun->add_option("--watchdog", lo->watchdog_s,
                    "Actuator watchdog [s]: older commands mean zero force (default 0.5)");
-  trun->callback([&run, lo] {
+  auto verbosity = std::make_shared<std::pair<bool, bool>>(false, false);
+  trun->add_flag("--quiet,-q", verbosity->first, "No live status line");
+  trun->add_flag("--verbose,-v", verbosity->second,
+                 "Status line every second also when not on a terminal");
+  trun->callback([&run, lo, verbosity] {
+    if (verbosity->first) lo->verbosity = Progress::Verbosity::kQuiet;
+    if (verbosity->second) lo->verbosity = Progress::Verbosity::kVerbose;
     run = [lo] {
       lo->self = SelfPath();
       return RunTestbed(*lo);

@@ -18,3 +18,5 @@ dofc_integration_test(dofc_testbed_test testbed 300 testbed_test.cc)
 target_link_libraries(dofc_testbed_test PRIVATE dofc::sim)
 # Fault injection, delay margin, degraded mode.
 dofc_integration_test(dofc_network_test network 600 network_test.cc)
+# report.html in headless Chromium, the live status line.
+dofc_integration_test(dofc_report_test report 400 report_test.cc)

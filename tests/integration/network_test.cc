@@ -23,15 +23,7 @@ using dofc::testing::RunDofc;
 using nlohmann::json;
 using ::testing::HasSubstr;
 
-constexpr char kEx21[] =
-    "name: \"ex21-net\"\n"
-    "structure {\n"
-    "  chain { dof: 10 masses: [1] springs: [10] boundary: FIXED_FIXED }\n"
-    "  modal_damping: 0.005\n"
-    "}\n"
-    "pairs { stations: [2, 9] }\n"
-    "design { added_damping: [0.05, 0.025] }\n"
-    "initial { thesis_step: true }\n";
+constexpr const char* kEx21 = dofc::testing::kEx21Scenario;
 
 class NetworkTest : public dofc::testing::TestbedFixture {
  protected:
@@ -221,7 +213,9 @@ TEST_F(NetworkTest, CyclonesOwnWireLossShowsAsLateDataNotAsLoss) {
   // deadline, as held terms; the loop stays close to the offline one.
   const std::string s = Scenario("xmit", "run { mode: LOCKSTEP rate_hz: 100 duration_s: 3 }",
                                  "network { xmit_loss: 0.05 }");
-  const json report = Run(s, "xmit");
+  // A repair can take a few heartbeat rounds (seen: up to 0.5 s); a 2 s watchdog keeps the
+  // actuators on through them.
+  const json report = Run(s, "xmit", {"--watchdog", "2"});
   ASSERT_FALSE(report.is_null());
   EXPECT_EQ(report["network"]["xmit_loss"], 0.05);
   EXPECT_EQ(report["network"]["injected"]["injected_dropped"], 0);

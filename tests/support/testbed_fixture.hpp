@@ -19,6 +19,17 @@
 
 namespace dofc::testing {
 
+/// Thesis Example 2.1 without `run` and `network` sections, for tests that add their own.
+inline constexpr char kEx21Scenario[] =
+    "name: \"ex21-test\"\n"
+    "structure {\n"
+    "  chain { dof: 10 masses: [1] springs: [10] boundary: FIXED_FIXED }\n"
+    "  modal_damping: 0.005\n"
+    "}\n"
+    "pairs { stations: [2, 9] }\n"
+    "design { added_damping: [0.05, 0.025] }\n"
+    "initial { thesis_step: true }\n";
+
 class TestbedFixture : public ::testing::Test {
  protected:
   using json = nlohmann::json;

@@ -1,0 +1,217 @@
+#include "report/html_report.hpp"
+
+#include <fmt/format.h>
+
+#include <cerrno>
+#include <cstring>
+#include <fstream>
+#include <stdexcept>
+
+#include "report/svg_plot.hpp"
+
+namespace dofc::report {
+namespace {
+
+using nlohmann::json;
+
+std::string Text(const json& j) {
+  if (j.is_string()) return j.get<std::string>();
+  if (j.is_null()) return "—";
+  if (j.is_number_float()) return fmt::format("{:.6g}", j.get<double>());
+  return j.dump();
+}
+
+double Num(const json& j, const char* key, double fallback = 0.0) {
+  return j.is_object() && j.contains(key) && j[key].is_number() ? j[key].get<double>() : fallback;
+}
+
+std::string Table(const std::vector<std::string>& head,
+                  const std::vector<std::vector<std::string>>& rows, const std::string& id) {
+  std::string s = fmt::format("<table id=\"{}\"><tr>", id);
+  for (const auto& h : head) s += "<th>" + Escape(h) + "</th>";
+  s += "</tr>\n";
+  for (const auto& r : rows) {
+    s += "<tr>";
+    for (const auto& c : r) s += "<td>" + Escape(c) + "</td>";
+    s += "</tr>\n";
+  }
+  return s + "</table>\n";
+}
+
+std::string Summary(const RunData& d) {
+  const json& r = d.report;
+  const json& loop = r.value("loop", json::object());
+  std::vector<std::vector<std::string>> rows = {
+      {"scenario", Text(r.value("scenario", json()))},
+      {"stations", Text(r.value("stations", json()))},
+      {"design targets", Text(r.value("design", json()))},
+      {"certificate", Text(r.value("certificate", json::object()).value("basis", json()))},
+      {"clock", Text(loop.value("mode", json())) + ", " + Text(loop.value("rate_hz", json())) +
+                    " Hz, " + Text(loop.value("steps", json())) + " steps"},
+      {"energy", fmt::format("{:.6g} → {:.6g}", Num(r.value("energy", json()), "initial"),
+                             Num(r.value("energy", json()), "final"))},
+      {"latency p50 / p99 / max [µs]",
+       fmt::format("{:.0f} / {:.0f} / {:.0f}", Num(loop.value("latency_us", json()), "p50"),
+                   Num(loop.value("latency_us", json()), "p99"),
+                   Num(loop.value("latency_us", json()), "max"))},
+      {"late / missing / held / too old",
+       fmt::format("{} / {} / {} / {}", Text(loop.value("late", json())),
+                   Text(loop.value("missing", json())), Text(loop.value("held", json())),
+                   Text(loop.value("too_old", json())))},
+      {"sampled spectral radius", Text(r.value("sampled_spectral_radius", json()))}};
+  return Table({"", ""}, rows, "summary");
+}
+
+std::string Damping(const RunData& d) {
+  std::vector<std::vector<std::string>> rows;
+  for (const auto& m : d.report.value("modes", json::array())) {
+    rows.push_back({Text(m["mode"]), fmt::format("{:.4f}", Num(m, "frequency")),
+                    fmt::format("{:.5f}", Num(m, "continuous_damping_ratio")),
+                    fmt::format("{:.5f}", Num(m, "predicted_damping_ratio")),
+                    fmt::format("{:.5f}", Num(m, "measured_damping_ratio"))});
+  }
+  return Table({"mode", "ω [rad/s]", "ζ continuous", "ζ predicted (sampled)", "ζ measured"},
+               rows, "damping");
+}
+
+std::string Nodes(const RunData& d) {
+  std::vector<std::vector<std::string>> rows;
+  for (const auto& n : d.report.value("nodes", json::array())) {
+    rows.push_back({Text(n["name"]), Text(n["pid"]), Text(n["exit_code"])});
+  }
+  return Table({"node", "pid", "exit code"}, rows, "nodes");
+}
+
+std::string ModalFigures(const RunData& d) {
+  std::vector<Series> all;
+  std::string own = "<div id=\"fig-modes-own\">\n";
+  const size_t shown = std::min<size_t>(d.modal.size(), 10);
+  for (size_t i = 0; i < shown; ++i) {
+    all.push_back(Line(fmt::format("x{}", i + 1), d.time_s, d.modal[i]));
+    own += LinePlot(Plot(fmt::format("fig-mode-{}", i + 1),
+                         fmt::format("Mode {} on its own scale", i + 1), "time [s]",
+                         fmt::format("x{} [m√kg]", i + 1), 170),
+                    {Line(fmt::format("x{}", i + 1), d.time_s, d.modal[i])});
+  }
+  own += "</div>\n";
+  const PlotOptions same = Plot("fig-modes-same", "Modal responses on one scale (thesis Fig. 2.3)",
+                                "time [s]", "modal displacement [m√kg]");
+  return LinePlot(same, all) + "<h3>Each mode on its own scale (Fig. 2.4)</h3>\n" + own;
+}
+
+std::string LatencyFigure(const RunData& d) {
+  const json h = d.plant.value("latency_histogram_us", json::object());
+  std::vector<double> edges = h.value("edges", std::vector<double>{0, 1});
+  std::vector<double> counts = h.value("counts", std::vector<double>{0});
+  return Histogram(Plot("fig-latency", "Sample → command latency at the plant", "latency [µs]",
+                        "commands"),
+                   edges, counts);
+}
+
+std::string AgeFigure(const RunData& d) {
+  const json age = d.report.value("network", json::object()).value("command_age_steps", json());
+  const std::vector<double> hist = age.is_object() ? age.value("histogram", std::vector<double>{})
+                                                   : std::vector<double>{};
+  std::vector<double> edges;
+  for (size_t i = 0; i <= hist.size(); ++i) edges.push_back(static_cast<double>(i) - 0.5);
+  return Histogram(Plot("fig-age", "Age of the applied commands (data-age discipline)",
+                        "age [steps]", "commands"),
+                   edges.size() > 1 ? edges : std::vector<double>{-0.5, 0.5},
+                   hist.empty() ? std::vector<double>{0} : hist, "#2ca02c");
+}
+
+std::string LossFigure(const RunData& d) {
+  std::vector<std::string> cats;
+  Series injected = Line("injected drops", {}, {}, "#d62728");
+  Series never = Line("never arrived", {}, {}, "#7f7f7f");
+  Series delayed = Line("delayed", {}, {}, "#ff7f0e");
+  for (const auto& l : d.report.value("network", json::object()).value("links", json::array())) {
+    cats.push_back(fmt::format("{}→{} {}", Text(l["from"]), Text(l["to"]),
+                               Text(l["topic"]).substr(5)));
+    injected.y.push_back(Num(l.value("injected_dropped", json()), "total"));
+    never.y.push_back(Num(l, "not_arrived"));
+    delayed.y.push_back(Num(l, "delayed"));
+  }
+  if (cats.empty()) {
+    cats.push_back("no fault injection");
+    injected.y.push_back(0);
+    never.y.push_back(0);
+    delayed.y.push_back(0);
+  }
+  return BarChart(Plot("fig-loss", "Loss and delay per link and topic (injected ≠ lost in DDS)",
+                       "", "samples", 340),
+                  cats, {injected, never, delayed});
+}
+
+std::string TimelineFigure(const RunData& d) {
+  std::vector<TimelineEvent> ev;
+  const json& r = d.report;
+  const double steps = Num(r.value("loop", json()), "steps", 1);
+  for (const auto& e : r.value("epochs", json::array())) {
+    ev.push_back({Num(e, "first_step"), "epochs",
+                  fmt::format("epoch {} {}", Text(e["epoch"]), Text(e.value("stations", json())))});
+  }
+  for (const auto& f : r.value("faults", json::array())) {
+    ev.push_back({Num(f, "step"), "faults", Text(f["event"]) + " " + Text(f["node"])});
+  }
+  for (const auto& e : r.value("loop", json()).value("events", json::array())) {
+    ev.push_back({Num(e, "step"), "watchdog", Text(e["event"]) + " " + Text(e["station"])});
+  }
+  const double period = 1.0 / Num(r.value("loop", json()), "rate_hz", 1);
+  for (const auto& w : d.report.value("fault_windows", json::array())) {
+    ev.push_back({Num(w, "start_s") / period, "network", Text(w["what"]) + " from"});
+    if (w.contains("end_s") && w["end_s"].is_number()) {
+      ev.push_back({Num(w, "end_s") / period, "network", Text(w["what"]) + " until"});
+    }
+  }
+  return Timeline(Plot("fig-timeline", "Faults, gain epochs and watchdog events", "step", "", 220),
+                  0, steps, ev);
+}
+
+}  // namespace
+
+std::string HtmlReport(const RunData& d) {
+  std::vector<double> e = d.energy;
+  const PlotOptions energy =
+      Plot("fig-energy", "Total energy (thesis eq. 2.66, Fig. 2.2)", "time [s]", "E [J]", 300, true);
+  std::vector<Series> forces;
+  const json stations = d.report.value("stations", json::array());
+  for (size_t i = 0; i < d.force.size(); ++i) {
+    forces.push_back(Line(i < stations.size() ? "u at " + Text(stations[i]) : fmt::format("u{}", i),
+                          d.time_s, d.force[i]));
+  }
+  const PlotOptions fo = Plot("fig-forces", "Applied actuator forces", "time [s]", "force [N]");
+  std::string html =
+      "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">\n<title>dofc report: " +
+      Escape(Text(d.report.value("scenario", json()))) +
+      "</title>\n<style>body{font-family:'DejaVu Sans',sans-serif;margin:24px;color:#222;"
+      "max-width:1100px}h1{font-size:22px}h2{font-size:17px;margin-top:28px;border-bottom:1px "
+      "solid #ddd}table{border-collapse:collapse;margin:8px 0}td,th{border:1px solid #ccc;"
+      "padding:3px 8px;font-size:13px;text-align:left}th{background:#f3f3f3}svg.figure{display:"
+      "block;margin:8px 0}</style>\n</head><body>\n";
+  html += "<h1>dofc testbed report — " + Escape(Text(d.report.value("scenario", json()))) +
+          "</h1>\n<h2>Run</h2>\n" + Summary(d);
+  html += "<h2>Damping per mode: predicted vs measured</h2>\n" + Damping(d);
+  html += "<p>" + Escape(Text(d.report.value("modes_method", json()))) + "</p>\n";
+  html += "<h2>Energy</h2>\n" + LinePlot(energy, {Line("E(t)", d.time_s, e)});
+  html += "<h2>Modal responses</h2>\n" + ModalFigures(d);
+  html += "<h2>Actuator forces</h2>\n" + LinePlot(fo, forces);
+  html += "<h2>Latency and data age</h2>\n" + LatencyFigure(d) + AgeFigure(d);
+  html += "<h2>Network: loss per link</h2>\n" + LossFigure(d);
+  html += "<h2>Faults and epochs</h2>\n" + TimelineFigure(d);
+  html += "<h2>Nodes</h2>\n" + Nodes(d);
+  html += "</body></html>\n";
+  return html;
+}
+
+void WriteHtmlReport(const RunData& data, const std::string& path) {
+  std::ofstream f(path);
+  if (!f) {
+    throw std::runtime_error(
+        fmt::format("report: cannot write '{}': {}", path, std::strerror(errno)));
+  }
+  f << HtmlReport(data);
+  if (!f) throw std::runtime_error(fmt::format("report: writing '{}' failed", path));
+}
+
+}  // namespace dofc::report

@@ -1,0 +1,48 @@
+#pragma once
+
+#include <chrono>
+#include <cstdint>
+#include <cstdio>
+#include <nlohmann/json.hpp>
+#include <string>
+
+namespace dofc::nodes {
+
+/// The live status line of one testbed run: simulated time and a progress bar, the loop rate
+/// achieved, latency p50/p99 so far, late/missing counts, the gain epoch in force and the
+/// energy relative to the start. On a terminal one line redrawn in place (at most 10 times a
+/// second); otherwise (CI logs) a plain line at every 10 % of the run — or every second with
+/// `verbose` — so logs stay readable. Nothing at all when quiet.
+class Progress {
+ public:
+  enum class Verbosity { kQuiet, kNormal, kVerbose };
+  /// @param out where to print (stderr); a terminal is detected with isatty.
+  Progress(std::FILE* out, Verbosity verbosity, std::string label, int64_t steps,
+           double rate_hz);
+  /// The plant's status: its step, epoch and the live JSON of its status detail (lat50, lat99,
+  /// late, missing, e). Cheap when nothing is due.
+  void Update(int64_t step, uint32_t epoch, const nlohmann::json& live);
+  /// Ends the line (terminal) or prints the last one, at the run's last step `step`.
+  void Finish(int64_t step);
+  bool tty() const { return tty_; }
+
+ private:
+  std::string Line() const;
+  std::FILE* out_;
+  Verbosity verbosity_;
+  bool tty_;
+  std::string label_;
+  int64_t steps_;
+  double rate_hz_;
+  int64_t step_ = 0;
+  uint32_t epoch_ = 0;
+  nlohmann::json live_ = nlohmann::json::object();
+  double e0_ = 0.0;
+  int last_decile_ = -1;
+  bool printed_ = false;
+  std::chrono::steady_clock::time_point last_print_, rate_since_;
+  int64_t rate_step_ = 0;
+  double achieved_hz_ = 0.0;
+};
+
+}  // namespace dofc::nodes

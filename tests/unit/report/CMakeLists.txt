@@ -1,0 +1,4 @@
+add_executable(dofc_report_unit_test svg_plot_test.cc)
+target_link_libraries(dofc_report_unit_test PRIVATE dofc::report GTest::gtest_main GTest::gmock)
+dofc_target_defaults(dofc_report_unit_test)
+gtest_discover_tests(dofc_report_unit_test)
