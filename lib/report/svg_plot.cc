@@ -91,6 +91,8 @@ std::string Legend(const PlotOptions& o, const std::vector<std::string>& names,
 
 }  // namespace
 
+std::string LinePlotColor(size_t i) { return Color("", i); }
+
 std::string Escape(const std::string& text) {
   std::string out;
   out.reserve(text.size());

@@ -79,6 +79,9 @@ struct TimelineEvent {
 std::string Timeline(const PlotOptions& options, double begin, double end,
                      const std::vector<TimelineEvent>& events);
 
+/// The palette's colour number i (figures that pair series by colour, e.g. predicted/measured).
+std::string LinePlotColor(size_t i);
+
 /// Escapes &, <, >, " for HTML/SVG text and attributes.
 std::string Escape(const std::string& text);
 

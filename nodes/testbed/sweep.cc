@@ -2,6 +2,7 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -9,6 +10,7 @@
 #include <nlohmann/json.hpp>
 
 #include "model/input_error.hpp"
+#include "report/svg_plot.hpp"
 
 namespace dofc::nodes {
 namespace {
@@ -38,6 +40,53 @@ double ParseValue(std::string v, const std::string& flag, const std::string& tex
                                         unit_ms ? " (with optional unit ms or s)" : ""));
   }
   return x * scale;
+}
+
+// sweep.html: damping versus delay (one figure per loss) and versus loss (one per delay, when
+// the grid has several losses): the predicted curve beside the measured points, per mode.
+void WriteSweepHtml(const json& sweep, const std::vector<double>& delays,
+                    const std::vector<double>& losses, const std::string& path) {
+  std::string body;
+  auto figure = [&](const std::string& id, const std::string& title, const std::string& x_label,
+                    bool by_delay, double fixed) {
+    std::vector<report::Series> series;
+    size_t modes = 0;
+    for (const auto& p : sweep["points"]) modes = std::max(modes, p.value("modes", json::array()).size());
+    for (size_t m = 0; m < modes; ++m) {
+      std::vector<double> x, predicted, measured;
+      for (const auto& p : sweep["points"]) {
+        if ((by_delay ? p["loss"].get<double>() : p["delay_ms"].get<double>()) != fixed) continue;
+        if (!p.contains("modes") || p["modes"].size() <= m) continue;
+        x.push_back(by_delay ? p["delay_ms"].get<double>() : p["loss"].get<double>());
+        predicted.push_back(p["modes"][m]["predicted_damping_ratio"].get<double>());
+        measured.push_back(p["modes"][m]["measured_damping_ratio"].get<double>());
+      }
+      const std::string color = report::LinePlotColor(m);
+      series.push_back(report::Line(fmt::format("mode {} predicted", m + 1), x, predicted, color));
+      report::Series pts = report::Line(fmt::format("mode {} measured", m + 1), x, measured, color);
+      pts.markers = true;
+      pts.line = false;
+      series.push_back(pts);
+    }
+    body += report::LinePlot(report::Plot(id, title, x_label, "damping ratio"), series);
+  };
+  for (double p : losses) {
+    figure(fmt::format("fig-sweep-delay-loss{:g}", p),
+           fmt::format("Damping versus delay (loss {:g})", p), "added delay [ms]", true, p);
+  }
+  if (losses.size() > 1) {
+    for (double d : delays) {
+      figure(fmt::format("fig-sweep-loss-delay{:g}", d),
+             fmt::format("Damping versus loss (delay {:g} ms)", d), "loss probability", false, d);
+    }
+  }
+  std::ofstream f(path);
+  f << "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>dofc sweep"
+       "</title><style>body{font-family:'DejaVu Sans',sans-serif;margin:24px}</style></head>"
+       "<body>\n<h1>dofc testbed sweep</h1>\n<p>"
+    << report::Escape(sweep["prediction"].get<std::string>()) << "; links: "
+    << report::Escape(sweep["link"].dump()) << "</p>\n"
+    << body << "</body></html>\n";
 }
 
 }  // namespace
@@ -149,6 +198,7 @@ int RunSweep(const SweepOptions& o) {
        "sampled loop with the constant delays (per term); loss is not in the prediction"},
       {"points", points}};
   std::ofstream(root / "sweep.json") << sweep.dump(2) << '\n';
+  WriteSweepHtml(sweep, delays_ms, losses, (root / "sweep.html").string());
   std::cout << fmt::format("dofc testbed sweep: {} points, {} failed; {}\n", points.size(),
                            failures, (root / "sweep.json").string());
   return failures == 0 ? 0 : 1;

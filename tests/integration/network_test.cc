@@ -9,6 +9,7 @@
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <sstream>
 #include <string>
 #include <tuple>
 #include <vector>
@@ -333,6 +334,16 @@ TEST_F(NetworkTest, SweepReportsMeasuredAgainstPredictedDampingOverTheGrid) {
       EXPECT_NEAR(dropped / n, 0.2, 4.5 * std::sqrt(0.2 * 0.8 / n)) << p;
     }
   }
+  // sweep.html: damping vs delay per loss, vs loss per delay; predicted lines, measured points.
+  std::ifstream html_file(dir_ / "sweep" / "sweep.html");
+  std::stringstream html;
+  html << html_file.rdbuf();
+  for (const char* id : {"fig-sweep-delay-loss0", "fig-sweep-delay-loss0.2",
+                         "fig-sweep-loss-delay0", "fig-sweep-loss-delay50"}) {
+    EXPECT_THAT(html.str(), HasSubstr(std::string("id=\"") + id + "\"")) << id;
+  }
+  EXPECT_THAT(html.str(), HasSubstr("data-name=\"mode 1 measured\" data-points=\"3\""));
+  EXPECT_THAT(html.str(), HasSubstr("class=\"marker\""));
   const auto bad = RunDofc({"testbed", "sweep", s, "--delay", "0:40ms:-5ms"});
   EXPECT_EQ(bad.exit_code, 2) << bad;
   EXPECT_THAT(bad.err, HasSubstr("sweep: --delay '0:40ms:-5ms': got from 0 to 40 step -5, "
