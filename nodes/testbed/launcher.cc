@@ -19,6 +19,7 @@
 #include <thread>
 
 #include "design/sampled_data.hpp"
+#include "recorder/recorder_launch.hpp"
 #include "sim/delayed_loop.hpp"
 #include "model/input_error.hpp"
 #include "report/html_report.hpp"
@@ -313,6 +314,11 @@ int RunTestbed(const LauncherOptions& o) {
     a.insert(a.end(), b.begin(), b.end());
     return a;
   };
+  // The recorder first (nodes/recorder/recorder_launch.hpp); the plant waits for its READY.
+  const recorder::RecorderLaunchConfig recording =
+      recorder::RecorderConfigFrom(scenario::LoadScenario(scenario.string()).proto().recording());
+  const bool recorder_on = recorder::SpawnRecorder(group, o.self, out.string(), join,
+                                                   model.design.stations.size(), recording);
   spawn("coordinator",
         args({"coordinator", "--scenario", scenario_arg, "--out", out.string()}));
   // Realtime pairs wait for peers at most 40 % of a period; lockstep ones wait on arrivals.
@@ -328,7 +334,8 @@ int RunTestbed(const LauncherOptions& o) {
                             fmt::format("{}", model.rate_hz), "--duration",
                             fmt::format("{}", model.duration_s), "--out", out.string(),
                             "--watchdog", fmt::format("{}", o.watchdog_s)},
-                           loop_flags)));
+                           with(loop_flags, recorder_on ? std::vector<std::string>{"--expect-recorder"}
+                                                        : std::vector<std::string>{}))));
   json pids = json::array();
   for (const auto& c : group.children()) pids.push_back({{"name", c.name}, {"pid", c.pid}});
   std::ofstream(out / "nodes.json") << pids.dump(2) << '\n';
@@ -416,6 +423,7 @@ int RunTestbed(const LauncherOptions& o) {
   }
   progress.Finish(model.steps());
   json report = Report(model, out, group, plan);
+  report["recording"] = recorder::RecordingReport(out.string(), recording);
   report["faults"] = crashes.events();
   report["design"] = {{"added_damping", model.problem.added_damping},
                       {"rate_diag", model.problem.rate_diag},

@@ -31,8 +31,8 @@ TEST_F(TestbedTest, LockstepExample21MatchesTheOfflineLoop) {
                          std::chrono::seconds(240));
   ASSERT_EQ(r.exit_code, 0) << r;
   const json report = Read(dir_ / "run" / "report.json");
-  // Four processes, all exited cleanly.
-  ASSERT_EQ(report["nodes"].size(), 4u);
+  // Five processes (the recorder too), all exited cleanly.
+  ASSERT_EQ(report["nodes"].size(), 5u);  // recorder, coordinator, 2 pairs, plant
   for (const auto& n : report["nodes"]) EXPECT_EQ(n["exit_code"], 0) << n;
   EXPECT_EQ(report["loop"]["steps"], 2000);
   EXPECT_EQ(report["loop"]["missing"], 0);
@@ -113,7 +113,7 @@ TEST_F(TestbedTest, CtrlCStopsEveryNode) {
                       Dir("launcher.log"));
   ASSERT_TRUE(WaitForText(out / "plant.log", "running", std::chrono::seconds(90)));
   const std::vector<pid_t> pids = NodePids(out);
-  ASSERT_EQ(pids.size(), 4u);
+  ASSERT_EQ(pids.size(), 5u);  // with the recorder
   launcher.Signal(SIGINT);
   EXPECT_EQ(launcher.Wait(std::chrono::seconds(20)), 130);
   ExpectNoneAlive(pids);
