@@ -1,0 +1,5 @@
+# The recorder's DDS-free parts: completeness accounting and the injected-count reader.
+add_executable(dofc_recorder_test completeness_test.cc)
+target_link_libraries(dofc_recorder_test PRIVATE dofc::recorder GTest::gtest_main)
+dofc_target_defaults(dofc_recorder_test)
+gtest_discover_tests(dofc_recorder_test TEST_PREFIX "recorder." PROPERTIES TIMEOUT 60)
