@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "design/design_command.hpp"
+#include "plot/plot_command.hpp"
 #include "recorder/recorder_commands.hpp"
 #include "testbed/testbed_commands.hpp"
 #include "model/input_error.hpp"
@@ -21,6 +22,7 @@ int main(int argc, char** argv) {
   dofc::nodes::AddDesignCommands(app, run);
   dofc::nodes::AddTestbedCommands(app, run);
   dofc::recorder::AddRecorderCommands(app, run);
+  dofc::nodes::AddPlotCommand(app, run);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

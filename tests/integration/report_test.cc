@@ -178,4 +178,34 @@ TEST_F(ReportTest, StatusLineRedrawsOnATerminalAndPrintsPlainLinesInALog) {
   EXPECT_THAT(quiet.err, Not(HasSubstr("[ex21-test] t ")));
 }
 
+TEST_F(ReportTest, PlotDrawsTheSameFiguresFromTheRunsRecording) {
+  const fs::path scenario = dir_ / "s.pbtxt";
+  std::ofstream(scenario) << kScenario;
+  const auto run = RunDofc({"testbed", "run", scenario.string(), "--out", Dir("run"), "--quiet"},
+                           std::chrono::seconds(240));
+  ASSERT_EQ(run.exit_code, 0) << run;
+  const json report = Read(dir_ / "run" / "report.json");
+  const auto plot = RunDofc({"plot", (dir_ / "run" / "recording.mcap").string(), "--out",
+                             Dir("plots")});
+  ASSERT_EQ(plot.exit_code, 0) << plot;
+  EXPECT_THAT(plot.out, HasSubstr("801 plant states, 1600 commands, 1 epochs"));
+  const std::string html = Slurp(dir_ / "plots" / "plot.html");
+  const std::string energy = Element(html, "fig-energy");
+  EXPECT_DOUBLE_EQ(Attr(energy, "data-y-first"), report["energy"]["initial"].get<double>());
+  EXPECT_DOUBLE_EQ(Attr(energy, "data-y-last"), report["energy"]["final"].get<double>());
+  EXPECT_EQ(Attr(energy, "data-samples"), 801);
+  for (const char* id : {"fig-modes-same", "fig-mode-1", "fig-forces"}) {
+    EXPECT_GT(Attr(Element(html, id), "data-points"), 100) << id;
+  }
+  EXPECT_TRUE(std::regex_search(Element(html, "fig-latency"), std::regex("data-count=\"[1-9]")));
+  EXPECT_TRUE(std::regex_search(Element(html, "fig-age"), std::regex("data-count=\"[1-9]")));
+  EXPECT_THAT(Element(html, "fig-timeline"), HasSubstr("epoch 1"));
+  // Not a recording: a clear error, nothing written.
+  std::ofstream(dir_ / "not.mcap") << "hello";
+  const auto bad = RunDofc({"plot", (dir_ / "not.mcap").string(), "--out", Dir("bad")});
+  EXPECT_NE(bad.exit_code, 0);
+  EXPECT_THAT(bad.err, HasSubstr("not.mcap"));
+  EXPECT_FALSE(fs::exists(dir_ / "bad" / "plot.html"));
+}
+
 }  // namespace
