@@ -1,5 +1,5 @@
 add_library(dofc_design_command design_command.cc)
 add_library(dofc::design_command ALIAS dofc_design_command)
 target_include_directories(dofc_design_command PUBLIC ${PROJECT_SOURCE_DIR}/nodes)
-target_link_libraries(dofc_design_command PUBLIC dofc::scenario CLI11::CLI11)
+target_link_libraries(dofc_design_command PUBLIC dofc::scenario CLI11::CLI11 PRIVATE dofc::report)
 dofc_target_defaults(dofc_design_command)

@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
+#include <fstream>
 #include <iostream>
 #include <memory>
 #include <numeric>
@@ -16,6 +17,7 @@
 
 #include "design/design_report.hpp"
 #include "model/chain.hpp"
+#include "report/svg_plot.hpp"
 #include "model/input_error.hpp"
 #include "model/matrix_market.hpp"
 #include "scenario/scenario_loader.hpp"
@@ -52,7 +54,46 @@ struct DesignFlags {
   bool delay_margin = false;
   double rate_hz = 0.0;
   int max_delay_steps = 50;
+  std::string svg_dir;
 };
+
+// location.svg (the thesis' Step 1-2 ranking: each station's row minimum over the controlled
+// modes, the chosen ones highlighted) and poles.svg (damping ratio against frequency, open and
+// closed loop) into `dir`.
+void WriteDesignSvgs(const design::DesignResult& r, const std::string& dir) {
+  std::filesystem::create_directories(dir);
+  std::vector<std::string> cats;
+  report::Series chosen = report::Line("chosen", {}, {}, "#d62728");
+  report::Series other = report::Line("other stations", {}, {}, "#9ecae1");
+  for (Eigen::Index j = 0; j < r.row_minima.size(); ++j) {
+    const int station = static_cast<int>(j) + 1;
+    const bool in = std::find(r.stations.begin(), r.stations.end(), station) != r.stations.end();
+    cats.push_back(std::to_string(station));
+    chosen.y.push_back(in ? r.row_minima(j) : 0.0);
+    other.y.push_back(in ? 0.0 : r.row_minima(j));
+  }
+  report::PlotOptions lo = report::Plot(
+      "fig-location", fmt::format("Location: row minimum min_j |Phi_ij| per station (J = {:.4g})",
+                                  r.location_index),
+      "station", "row minimum", 320);
+  std::ofstream(dir + "/location.svg") << report::BarChart(lo, cats, {chosen, other});
+  auto poles = [](const design::ClosedLoop& loop, const std::string& name,
+                  const std::string& color) {
+    report::Series s = report::Line(name, {}, {}, color);
+    for (const auto& p : loop.poles) {
+      if (p.real) continue;
+      s.x.push_back(p.frequency_rad_s);
+      s.y.push_back(p.damping_ratio);
+    }
+    s.markers = true;
+    s.line = false;
+    return s;
+  };
+  std::ofstream(dir + "/poles.svg") << report::LinePlot(
+      report::Plot("fig-poles", "Poles: damping ratio against frequency", "frequency [rad/s]",
+                   "damping ratio", 320),
+      {poles(r.open_loop, "open loop", "#7f7f7f"), poles(r.closed_loop, "closed loop", "#d62728")});
+}
 
 void AddStructureOptions(CLI::App* c, StructureFlags& f) {
   c->add_option("scenario", f.scenario, "Scenario file (protobuf text, idl/scenario.proto); flags "
@@ -107,6 +148,8 @@ void AddDesignOptions(CLI::App* c, DesignFlags& f) {
   c->add_flag("--compensated", f.compensated, "Drive the actuator with eq. 2.28's compensation");
   c->add_option("--max-condition", f.max_condition,
                 "Refuse stations whose Theta_I condition number exceeds this (default 1e8)");
+  c->add_option("--svg", f.svg_dir,
+                "Also write location.svg (station ranking) and poles.svg (pole map) here");
   c->add_flag("--delay-margin", f.delay_margin,
               "Also predict the largest constant loop delay (whole periods at --rate) for which the "
               "sampled loop stays stable, and the controlled modes' damping versus delay");
@@ -310,6 +353,7 @@ int RunDesignCommand(const StructureFlags& f, const DesignFlags& d) {
     }
     margin = design::DelayMarginOf(p, r, rate, d.max_delay_steps);
   }
+  if (!d.svg_dir.empty()) WriteDesignSvgs(r, d.svg_dir);
   if (f.json) {
     nlohmann::json j = design::DesignToJson(p, r);
     if (margin) {

@@ -178,6 +178,33 @@ TEST_F(CliTest, DesignExample21Json) {
   EXPECT_NEAR(j["location_index"].get<double>(), 0.24, 5e-3);  // Thesis Ex. 3.1.
 }
 
+TEST_F(CliTest, DesignSvgWritesTheLocationRankingAndThePoleMap) {
+  const RunResult r =
+      RunDofc({"design", Scenario("ex21.pbtxt"), "--json", "--svg", Path("figs")});
+  ASSERT_EQ(r.exit_code, 0) << r;
+  const nlohmann::json j = nlohmann::json::parse(r.out);
+  std::ifstream loc_file(Path("figs/location.svg")), poles_file(Path("figs/poles.svg"));
+  std::stringstream loc, poles;
+  loc << loc_file.rdbuf();
+  poles << poles_file.rdbuf();
+  // One bar per station and series (chosen / other); the chosen ones carry their row minima.
+  EXPECT_THAT(loc.str(), HasSubstr("id=\"fig-location\""));
+  size_t bars = 0;
+  for (size_t at = loc.str().find("class=\"bar\""); at != std::string::npos;
+       at = loc.str().find("class=\"bar\"", at + 1)) {
+    ++bars;
+  }
+  EXPECT_EQ(bars, 20u);
+  EXPECT_THAT(loc.str(), Not(HasSubstr("data-category=\"2\" data-series=\"chosen\" "
+                                       "data-value=\"0\"")));
+  EXPECT_THAT(loc.str(), HasSubstr("data-category=\"3\" data-series=\"chosen\" data-value=\"0\""));
+  // The pole map: as many closed-loop markers as oscillatory closed-loop poles in the JSON.
+  EXPECT_THAT(poles.str(), HasSubstr("id=\"fig-poles\""));
+  EXPECT_THAT(poles.str(), HasSubstr("data-name=\"closed loop\" data-points=\"10\""));
+  EXPECT_THAT(poles.str(), HasSubstr("data-name=\"open loop\" data-points=\"10\""));
+  EXPECT_EQ(j["closed_loop"].size(), 10u);  // ten modes, ten oscillatory pole pairs
+}
+
 TEST_F(CliTest, DesignTextReportGoesToStdout) {
   const RunResult r = RunDofc({"design", Scenario("ex21.pbtxt")});
   ASSERT_EQ(r.exit_code, 0) << r;
