@@ -52,7 +52,18 @@ double Attr(const std::string& element, const std::string& name) {
   return std::stod(m[1].str());
 }
 
-class ReportTest : public dofc::testing::TestbedFixture {};
+class ReportTest : public dofc::testing::TestbedFixture {
+ protected:
+  // A quiet testbed run of kScenario into Dir("run"); its report.json.
+  json RunQuiet() {
+    const fs::path scenario = dir_ / "s.pbtxt";
+    std::ofstream(scenario) << kScenario;
+    const auto run = RunDofc({"testbed", "run", scenario.string(), "--out", Dir("run"), "--quiet"},
+                             std::chrono::seconds(240));
+    EXPECT_EQ(run.exit_code, 0) << run;
+    return run.exit_code == 0 ? Read(dir_ / "run" / "report.json") : json();
+  }
+};
 
 TEST_F(ReportTest, ChromiumRendersEveryFigureWithoutErrorsOrRequests) {
   const fs::path scenario = dir_ / "s.pbtxt";
@@ -111,12 +122,8 @@ TEST_F(ReportTest, ChromiumRendersEveryFigureWithoutErrorsOrRequests) {
 }
 
 TEST_F(ReportTest, PlottedEnergyCurveIsTheReportsEnergy) {
-  const fs::path scenario = dir_ / "s.pbtxt";
-  std::ofstream(scenario) << kScenario;
-  const auto run = RunDofc({"testbed", "run", scenario.string(), "--out", Dir("run"), "--quiet"},
-                           std::chrono::seconds(240));
-  ASSERT_EQ(run.exit_code, 0) << run;
-  const json report = Read(dir_ / "run" / "report.json");
+  const json report = RunQuiet();
+  ASSERT_FALSE(report.is_null());
   const std::string fig = Element(Slurp(dir_ / "run" / "report.html"), "fig-energy");
   ASSERT_FALSE(fig.empty());
   const double e0 = report["energy"]["initial"], e1 = report["energy"]["final"];
@@ -179,12 +186,8 @@ TEST_F(ReportTest, StatusLineRedrawsOnATerminalAndPrintsPlainLinesInALog) {
 }
 
 TEST_F(ReportTest, PlotDrawsTheSameFiguresFromTheRunsRecording) {
-  const fs::path scenario = dir_ / "s.pbtxt";
-  std::ofstream(scenario) << kScenario;
-  const auto run = RunDofc({"testbed", "run", scenario.string(), "--out", Dir("run"), "--quiet"},
-                           std::chrono::seconds(240));
-  ASSERT_EQ(run.exit_code, 0) << run;
-  const json report = Read(dir_ / "run" / "report.json");
+  const json report = RunQuiet();
+  ASSERT_FALSE(report.is_null());
   const auto plot = RunDofc({"plot", (dir_ / "run" / "recording.mcap").string(), "--out",
                              Dir("plots")});
   ASSERT_EQ(plot.exit_code, 0) << plot;
