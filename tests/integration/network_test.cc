@@ -392,10 +392,12 @@ TEST_F(NetworkTest, RealtimeJitteredCommandDelayShowsInTheAgeDistribution) {
   EXPECT_GE(age["p50"].get<int>(), 2) << age;
   EXPECT_LE(age["p50"].get<int>(), 3) << age;
   EXPECT_LE(age["p99"].get<int>(), 5) << age;
-  const json& injected = report["network"]["injected"];
-  EXPECT_GE(injected["delayed"].get<int>(), 2 * 790);  // every command that reached the plant
+  // Every command that reached the plant was delayed (a realtime pair under load may skip a
+  // step, so the count itself is not exactly 800 per pair).
   const json* link = FindLink(report, "sa-2", "plant", "dofc/command");
   ASSERT_NE(link, nullptr);
+  EXPECT_EQ((*link)["delayed"], (*link)["received"]);
+  EXPECT_GE((*link)["received"].get<int>(), 600);
   EXPECT_NEAR((*link)["delay_ms"]["mean"].get<double>(), 25.0, 1.0);
   EXPECT_LE((*link)["delay_ms"]["max"].get<double>(), 30.0);
   EXPECT_LT(report["energy"]["final"].get<double>(), 0.6 * report["energy"]["initial"].get<double>());
