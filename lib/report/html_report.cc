@@ -2,6 +2,7 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cstring>
 #include <fstream>
@@ -202,6 +203,24 @@ std::string HtmlReport(const RunData& d) {
   html += "<h2>Nodes</h2>\n" + Nodes(d);
   html += "</body></html>\n";
   return html;
+}
+
+nlohmann::json HistogramJson(std::vector<double> v) {
+  nlohmann::json h = {{"edges", nlohmann::json::array()}, {"counts", nlohmann::json::array()}};
+  if (v.empty()) return h;
+  std::sort(v.begin(), v.end());
+  const double top =
+      std::max(1.2 * v[std::min(v.size() - 1, static_cast<size_t>(0.999 * static_cast<double>(v.size())))], 1e-9);
+  const int n = 40;
+  std::vector<uint64_t> counts(n, 0);
+  for (double x : v) {
+    ++counts[static_cast<size_t>(std::clamp(x / top * n, 0.0, n - 1.0))];
+  }
+  for (int i = 0; i <= n; ++i) h["edges"].push_back(top * i / n);
+  h["counts"] = counts;
+  h["beyond_last_edge"] = static_cast<uint64_t>(
+      v.end() - std::upper_bound(v.begin(), v.end(), top));
+  return h;
 }
 
 void WriteHtmlReport(const RunData& data, const std::string& path) {

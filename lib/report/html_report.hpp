@@ -27,6 +27,11 @@ struct RunData {
 /// long runs (a 1e6-step run: ~1 MB).
 std::string HtmlReport(const RunData& data);
 
+/// A fixed-bin histogram of `values` as the report reads it: {"edges": 41 values, "counts": 40,
+/// "beyond_last_edge": n} over [0, 1.2 x the 99.9th percentile], the last bin also holding
+/// everything beyond. Empty arrays for no values.
+nlohmann::json HistogramJson(std::vector<double> values);
+
 /// Writes HtmlReport(data) to `path`. @throws std::runtime_error naming the path if it cannot.
 void WriteHtmlReport(const RunData& data, const std::string& path);
 

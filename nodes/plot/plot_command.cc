@@ -75,18 +75,7 @@ int RunPlot(const std::string& file, const std::string& out_dir) {
     if (std::find(stations.begin(), stations.end(), st) == stations.end()) stations.push_back(st);
   }
   std::sort(stations.begin(), stations.end());
-  json latency = {{"edges", json::array()}, {"counts", json::array()}};
-  if (!latency_us.empty()) {
-    std::vector<double> v = latency_us;
-    std::sort(v.begin(), v.end());
-    const double top = std::max(
-        1.2 * v[std::min(v.size() - 1, static_cast<size_t>(0.999 * static_cast<double>(v.size())))],
-        1.0);
-    std::vector<uint64_t> counts(40, 0);
-    for (double x : v) ++counts[static_cast<size_t>(std::clamp(x / top * 40.0, 0.0, 39.0))];
-    for (int i = 0; i <= 40; ++i) latency["edges"].push_back(top * i / 40.0);
-    latency["counts"] = counts;
-  }
+  const json latency = report::HistogramJson(latency_us);
   json epochs = json::array();
   for (const auto& g : gains) {
     const auto e = g["epoch"].get<int64_t>();

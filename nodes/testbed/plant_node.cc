@@ -13,6 +13,7 @@
 #include <set>
 #include <thread>
 
+#include "report/html_report.hpp"
 #include "testbed/run_model.hpp"
 #include "transport/injecting_reader.hpp"
 #include "transport/topics.hpp"
@@ -60,26 +61,6 @@ struct RunningLatency {
     return 1e5;
   }
 };
-
-// A fixed-bin histogram of `v` for the report: 40 bins over [0, 1.2 x p99.9], the last one
-// also holding everything beyond.
-nlohmann::json HistogramJson(std::vector<double> v) {
-  nlohmann::json h = {{"edges", nlohmann::json::array()}, {"counts", nlohmann::json::array()}};
-  if (v.empty()) return h;
-  std::sort(v.begin(), v.end());
-  const double top =
-      std::max(1.2 * v[std::min(v.size() - 1, static_cast<size_t>(0.999 * static_cast<double>(v.size())))], 1e-9);
-  const int n = 40;
-  std::vector<uint64_t> counts(n, 0);
-  for (double x : v) {
-    ++counts[static_cast<size_t>(std::clamp(x / top * n, 0.0, n - 1.0))];
-  }
-  for (int i = 0; i <= n; ++i) h["edges"].push_back(top * i / n);
-  h["counts"] = counts;
-  h["beyond_last_edge"] = static_cast<uint64_t>(
-      v.end() - std::upper_bound(v.begin(), v.end(), top));
-  return h;
-}
 
 int64_t MonotonicNs() {
   timespec ts{};
@@ -367,7 +348,7 @@ int RunPlantNode(const PlantNodeOptions& o) {
                            {"max", latency_us.empty() ? 0.0 : *std::max_element(
                                                                  latency_us.begin(), latency_us.end())},
                            {"samples", latency_us.size()}};
-  summary["latency_histogram_us"] = HistogramJson(latency_us);
+  summary["latency_histogram_us"] = report::HistogramJson(latency_us);
   summary["late"] = late;
   summary["missing"] = missing;
   summary["held"] = held;
