@@ -8,9 +8,12 @@ add_library(dofc_transport
   fault_injector.cc
   fault_plan.cc
   participant.cc
+  participant_census.cc
   qos.cc
   topics.cc
   transport_error.cc
+  security_files.cc
+  station_authority.cc
   transport_options.cc
   wait_set.cc)
 add_library(dofc::transport ALIAS dofc_transport)

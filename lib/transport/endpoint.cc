@@ -1,5 +1,7 @@
 #include "transport/endpoint.hpp"
 
+#include <fmt/format.h>
+
 #include "transport/transport_error.hpp"
 
 namespace dofc::transport::detail {
@@ -15,16 +17,36 @@ dds_entity_t CreateTopic(const Participant& participant, const std::string& name
                   "is the participant alive, and is this name used with another type?");
 }
 
-dds_entity_t CreateWriter(const Participant& participant, dds_entity_t topic,
-                          const std::string& name, const Qos& qos) {
-  return CheckDds(dds_create_writer(participant.publisher(), topic, qos.get(), nullptr),
-                  "dds_create_writer", name);
+dds_entity_t CreateWriter(Participant& participant, dds_entity_t topic, const std::string& name,
+                          const Qos& qos, const std::string& partition) {
+  std::string where = partition;
+  if (where.empty() && name == kCommandTopic) where = AnyStationPartition(participant.partition());
+  const dds_entity_t publisher =
+      where.empty() ? participant.publisher() : participant.PublisherIn(where);
+  const dds_entity_t writer = dds_create_writer(publisher, topic, qos.get(), nullptr);
+  if (writer == DDS_RETCODE_NOT_ALLOWED_BY_SECURITY) {
+    throw TransportError(
+        fmt::format("dds_create_writer({}, partition '{}'): not allowed by DDS Security: this "
+                    "participant's permissions do not grant publishing there",
+                    name, where.empty() ? participant.partition() : where));
+  }
+  return CheckDds(writer, "dds_create_writer", name);
 }
 
-dds_entity_t CreateReader(const Participant& participant, dds_entity_t topic,
-                          const std::string& name, const Qos& qos) {
-  return CheckDds(dds_create_reader(participant.subscriber(), topic, qos.get(), nullptr),
-                  "dds_create_reader", name);
+dds_entity_t CreateReader(Participant& participant, dds_entity_t topic, const std::string& name,
+                          const Qos& qos) {
+  const dds_entity_t subscriber =
+      name == kCommandTopic
+          ? participant.SubscriberIn(StationPartitionPattern(participant.partition()))
+          : participant.subscriber();
+  const dds_entity_t reader = dds_create_reader(subscriber, topic, qos.get(), nullptr);
+  if (reader == DDS_RETCODE_NOT_ALLOWED_BY_SECURITY) {
+    throw TransportError(fmt::format(
+        "dds_create_reader({}): not allowed by DDS Security: this participant's permissions do "
+        "not grant subscribing to it",
+        name));
+  }
+  return CheckDds(reader, "dds_create_reader", name);
 }
 
 void DeleteQuietly(dds_entity_t entity) noexcept {

@@ -24,10 +24,12 @@ namespace detail {
 // Non-template halves of Writer/Reader (endpoint.cc). All throw TransportError naming the call.
 dds_entity_t CreateTopic(const Participant& participant, const std::string& name,
                          const dds_topic_descriptor_t* descriptor, const Qos& qos);
-dds_entity_t CreateWriter(const Participant& participant, dds_entity_t topic,
-                          const std::string& name, const Qos& qos);
-dds_entity_t CreateReader(const Participant& participant, dds_entity_t topic,
-                          const std::string& name, const Qos& qos);
+// In `partition` if not empty, else the run's partition, except for the command topic: its
+// writers go to AnyStationPartition and its readers to StationPartitionPattern (topics.hpp).
+dds_entity_t CreateWriter(Participant& participant, dds_entity_t topic, const std::string& name,
+                          const Qos& qos, const std::string& partition = "");
+dds_entity_t CreateReader(Participant& participant, dds_entity_t topic, const std::string& name,
+                          const Qos& qos);
 // Deletes the entity if it is a live handle; ignores errors (the participant may be gone).
 void DeleteQuietly(dds_entity_t entity) noexcept;
 uint32_t PublicationMatched(dds_entity_t writer, const std::string& name);
@@ -55,12 +57,14 @@ class Writer {
   /// @param descriptor the idlc descriptor of T (e.g. &dofc_wire_SensorSample_desc).
   /// @param qos used for the topic and the writer (see topics.hpp).
   /// @throws TransportError if dds_create_topic / dds_create_writer fails.
-  Writer(Participant& participant, std::string topic_name,
-         const dds_topic_descriptor_t* descriptor, const Qos& qos)
+  /// @param partition publish there instead of the run's partition ("": the run's; for the
+  ///   command topic AnyStationPartition).
+  Writer(Participant& participant, std::string topic_name, const dds_topic_descriptor_t* descriptor,
+         const Qos& qos, const std::string& partition = "")
       : name_(std::move(topic_name)) {
     topic_ = detail::CreateTopic(participant, name_, descriptor, qos);
     try {
-      writer_ = detail::CreateWriter(participant, topic_, name_, qos);
+      writer_ = detail::CreateWriter(participant, topic_, name_, qos, partition);
     } catch (...) {
       detail::DeleteQuietly(topic_);
       throw;
@@ -71,6 +75,12 @@ class Writer {
     requires requires { WireTopic<T>::kName; }
       : Writer(participant, WireTopic<T>::kName, WireTopic<T>::descriptor(),
                WireTopic<T>::DefaultQos()) {}
+  /// A writer on WireTopic<T>::kName in `partition` (e.g. StationPartition for commands).
+  Writer(Participant& participant, const std::string& partition) requires requires {
+    WireTopic<T>::kName;
+  } : Writer(participant, WireTopic<T>::kName, WireTopic<T>::descriptor(),
+             WireTopic<T>::DefaultQos(), partition) {
+  }
 
   ~Writer() { Reset(); }
   Writer(const Writer&) = delete;

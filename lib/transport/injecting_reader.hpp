@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cstdint>
 #include <limits>
+#include <memory>
 #include <string>
 #include <utility>
 #include <vector>
@@ -12,6 +13,7 @@
 #include "transport/clock.hpp"
 #include "transport/endpoint.hpp"
 #include "transport/fault_injector.hpp"
+#include "transport/station_authority.hpp"
 
 namespace dofc::transport {
 
@@ -58,7 +60,18 @@ class InjectingReader {
   /// drops it or schedules its delivery); arrivals are recorded either way. Returns the number
   /// of samples taken from DDS.
   size_t Pull(size_t max) {
-    reader_.Take(raw_, max);
+    if (authority_ != nullptr) {
+      // Only commands whose writer may command the station they name (StationAuthority).
+      reader_.TakeWithInfo(raw_info_, max);
+      raw_.clear();
+      for (const auto& [sample, info] : raw_info_) {
+        if (info.valid_data && authority_->Allows(info.publication_handle, sample.station)) {
+          raw_.push_back(sample);
+        }
+      }
+    } else {
+      reader_.Take(raw_, max);
+    }
     const int64_t arrival_ns = injector_ != nullptr ? NowMonotonicNs() : 0;
     for (const T& s : raw_) {
       if (only_station_ != 0 && s.station != only_station_) continue;
@@ -106,6 +119,16 @@ class InjectingReader {
     Pull(max);
     return Release(out, now);
   }
+
+  /// Accept a sample only if its writer's partition entitles it to the station the sample
+  /// names (StationAuthority; for dofc/command). Refusals are counted in authority().
+  void RequireStationAuthority(const std::string& run_partition, bool allow_any_station) {
+    authority_ =
+        std::make_unique<StationAuthority>(reader_.handle(), run_partition, allow_any_station);
+    raw_info_.reserve(detail::kTakeBatch);
+  }
+  /// The authority check, or null if not required.
+  const StationAuthority* authority() const { return authority_.get(); }
 
   /// Keep only samples of `station` (0: all): the others are discarded before injection and
   /// arrival bookkeeping (a pair reads the sensor topic for its own station alone).
@@ -167,6 +190,8 @@ class InjectingReader {
   bool lockstep_;
   uint32_t only_station_ = 0;
   std::vector<T> raw_;
+  std::vector<std::pair<T, dds_sample_info_t>> raw_info_;
+  std::unique_ptr<StationAuthority> authority_;
   std::vector<Held> held_;
   uint64_t next_seq_ = 0;
   std::vector<std::pair<uint32_t, int64_t>> arrived_;

@@ -78,8 +78,20 @@ Participant::Participant(const TransportOptions& options)
   holds_domain_ = true;
   try {
     const std::string where = fmt::format("domain {}", domain_id_);
-    participant_ = CheckDds(dds_create_participant(domain_id_, nullptr, nullptr),
-                            "dds_create_participant", where);
+    Qos participant_qos;
+    if (options.security.enabled()) {
+      AddSecurityProperties(participant_qos.get(), options.security);
+      secure_ = true;
+    }
+    participant_ = CheckDds(
+        dds_create_participant(domain_id_, participant_qos.get(), nullptr),
+        "dds_create_participant", where,
+        secure_ ? fmt::format("DDS Security with certificate {}: check that the files exist, "
+                              "that the certificate is signed by the identity CA and valid now, "
+                              "and that the permissions grant this domain (Cyclone logs the "
+                              "reason on stderr)",
+                              options.security.identity_certificate)
+                : std::string());
     Qos qos;
     if (!partition_.empty()) dds_qset_partition1(qos.get(), partition_.c_str());
     const std::string scoped = fmt::format("{}, partition '{}'", where, partition_);
@@ -95,23 +107,57 @@ Participant::Participant(const TransportOptions& options)
 
 Participant::~Participant() { Reset(); }
 
+namespace {
+
+// The publisher or subscriber of `participant` in `partition` from `cache`, created on first use.
+dds_entity_t InPartition(std::map<std::string, dds_entity_t>& cache, const std::string& partition,
+                         dds_entity_t (*create)(dds_entity_t, const dds_qos_t*,
+                                                const dds_listener_t*),
+                         dds_entity_t participant, const char* call, uint32_t domain_id) {
+  if (auto it = cache.find(partition); it != cache.end()) return it->second;
+  Qos qos;
+  dds_qset_partition1(qos.get(), partition.c_str());
+  const dds_entity_t e = CheckDds(create(participant, qos.get(), nullptr), call,
+                                  fmt::format("domain {}, partition '{}'", domain_id, partition));
+  cache.emplace(partition, e);
+  return e;
+}
+
+}  // namespace
+
+dds_entity_t Participant::PublisherIn(const std::string& partition) {
+  return InPartition(extra_publishers_, partition, &dds_create_publisher, participant_,
+                     "dds_create_publisher", domain_id_);
+}
+
+dds_entity_t Participant::SubscriberIn(const std::string& partition) {
+  return InPartition(extra_subscribers_, partition, &dds_create_subscriber, participant_,
+                     "dds_create_subscriber", domain_id_);
+}
+
 Participant::Participant(Participant&& other) noexcept
     : domain_id_(other.domain_id_),
       holds_domain_(std::exchange(other.holds_domain_, false)),
+      secure_(other.secure_),
       partition_(std::move(other.partition_)),
       participant_(std::exchange(other.participant_, 0)),
       publisher_(std::exchange(other.publisher_, 0)),
-      subscriber_(std::exchange(other.subscriber_, 0)) {}
+      subscriber_(std::exchange(other.subscriber_, 0)),
+      extra_publishers_(std::move(other.extra_publishers_)),
+      extra_subscribers_(std::move(other.extra_subscribers_)) {}
 
 Participant& Participant::operator=(Participant&& other) noexcept {
   if (this != &other) {
     Reset();
     domain_id_ = other.domain_id_;
     holds_domain_ = std::exchange(other.holds_domain_, false);
+    secure_ = other.secure_;
     partition_ = std::move(other.partition_);
     participant_ = std::exchange(other.participant_, 0);
     publisher_ = std::exchange(other.publisher_, 0);
     subscriber_ = std::exchange(other.subscriber_, 0);
+    extra_publishers_ = std::move(other.extra_publishers_);
+    extra_subscribers_ = std::move(other.extra_subscribers_);
   }
   return *this;
 }
@@ -122,6 +168,8 @@ void Participant::Reset() noexcept {
     (void)dds_delete(participant_);
   }
   participant_ = publisher_ = subscriber_ = 0;
+  extra_publishers_.clear();
+  extra_subscribers_.clear();
   if (holds_domain_) {
     ReleaseDomain(domain_id_);
     holds_domain_ = false;

@@ -1,9 +1,10 @@
 #pragma once
 
-#include <cstdint>
-#include <string>
-
 #include <dds/dds.h>
+
+#include <cstdint>
+#include <map>
+#include <string>
 
 #include "transport/transport_options.hpp"
 
@@ -42,16 +43,28 @@ class Participant {
   uint32_t domain_id() const { return domain_id_; }
   /// The partition of publisher and subscriber ("" = default partition).
   const std::string& partition() const { return partition_; }
+  /// A publisher in `partition` instead of the run's (created on first use, then reused; owned
+  /// by the participant). Used for the per-station command partitions (topics.hpp).
+  /// @throws TransportError if dds_create_publisher fails.
+  dds_entity_t PublisherIn(const std::string& partition);
+  /// A subscriber in `partition` (may hold DDS wildcards '*' and '?'), as PublisherIn.
+  /// @throws TransportError if dds_create_subscriber fails.
+  dds_entity_t SubscriberIn(const std::string& partition);
+  /// Whether this participant was created with DDS Security (TransportOptions::security).
+  bool secure() const { return secure_; }
 
  private:
   void Reset() noexcept;
 
   uint32_t domain_id_ = 0;
   bool holds_domain_ = false;
+  bool secure_ = false;
   std::string partition_;
   dds_entity_t participant_ = 0;
   dds_entity_t publisher_ = 0;
   dds_entity_t subscriber_ = 0;
+  std::map<std::string, dds_entity_t> extra_publishers_;
+  std::map<std::string, dds_entity_t> extra_subscribers_;
 };
 
 }  // namespace dofc::transport

@@ -27,6 +27,16 @@ Qos CycleQos(int32_t depth, const char* what) {
 
 }  // namespace
 
+std::string StationPartition(const std::string& run_partition, int station) {
+  return run_partition + "/station-" + std::to_string(station);
+}
+std::string StationPartitionPattern(const std::string& run_partition) {
+  return run_partition + "/station-*";
+}
+std::string AnyStationPartition(const std::string& run_partition) {
+  return run_partition + "/station-any";
+}
+
 Qos SensorQos(int32_t depth) { return CycleQos(depth, "SensorQos"); }
 Qos MeasurementQos(int32_t depth) { return CycleQos(depth, "MeasurementQos"); }
 Qos CommandQos(int32_t depth) { return CycleQos(depth, "CommandQos"); }

@@ -1,9 +1,10 @@
 #pragma once
 
+#include <dds/dds.h>
+
 #include <chrono>
 #include <cstdint>
-
-#include <dds/dds.h>
+#include <string>
 
 #include "dofc.h"  // idlc-generated wire types (idl/dofc.idl)
 #include "transport/qos.hpp"
@@ -17,6 +18,17 @@ inline constexpr char kCommandTopic[] = "dofc/command";
 inline constexpr char kGainTopic[] = "dofc/gain";
 inline constexpr char kStatusTopic[] = "dofc/status";
 inline constexpr char kPlantStateTopic[] = "dofc/plant_state";
+
+/// Commands are published per station, in the partition "<run partition>/station-<i>", so DDS
+/// Security's access control (which grants topics and partitions, not keys) can allow only
+/// pair i to command station i. Every command reader subscribes to all of them through the
+/// pattern "<run partition>/station-*". Precondition: station >= 1.
+std::string StationPartition(const std::string& run_partition, int station);
+/// "<run partition>/station-*": where command readers subscribe.
+std::string StationPartitionPattern(const std::string& run_partition);
+/// "<run partition>/station-any": where a command writer not bound to one station publishes
+/// (bag play, tools); no secure run grants it.
+std::string AnyStationPartition(const std::string& run_partition);
 
 /// Per-key history of the cycle topics (sensor, measurement, command): the newest sample of a
 /// station is the only one worth acting on.

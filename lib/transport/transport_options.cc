@@ -1,8 +1,10 @@
 #include "transport/transport_options.hpp"
 
-#include <cstdlib>
-
+#include <arpa/inet.h>
 #include <fmt/format.h>
+
+#include <cstdlib>
+#include <stdexcept>
 
 namespace dofc::transport {
 namespace {
@@ -13,28 +15,49 @@ void Append(std::string& list, const std::string& item) {
   list += item;
 }
 
+void RequireIpv4(const std::string& address) {
+  in_addr a{};
+  if (inet_pton(AF_INET, address.c_str(), &a) != 1) {
+    throw std::invalid_argument(fmt::format(
+        "DDS host configuration: '{}' is not an IPv4 address (expected dotted quad, e.g. "
+        "10.0.0.2)",
+        address));
+  }
+}
+
 }  // namespace
+
+std::string HostConfigXml(const std::string& address, const std::vector<std::string>& peers,
+                          int max_participant_index) {
+  RequireIpv4(address);
+  std::string peer_xml;
+  for (const auto& p : peers) {
+    RequireIpv4(p);
+    peer_xml += fmt::format("<Peer address=\"{}\"/>", p);
+  }
+  // Cyclone 0.10 syntax: General/Interfaces/NetworkInterface replaces the deprecated
+  // General/NetworkInterfaceAddress. Without multicast, SPDP goes by unicast to the well-known
+  // discovery ports of participant indices 0..MaxAutoParticipantIndex at each peer, so every
+  // participant needs a fixed index (ParticipantIndex auto), not an ephemeral port.
+  return fmt::format(
+      "<CycloneDDS><Domain id=\"any\">"
+      "<General>"
+      "<Interfaces><NetworkInterface address=\"{}\"/></Interfaces>"
+      "<AllowMulticast>false</AllowMulticast>"
+      "</General>"
+      "<Discovery>"
+      "<ParticipantIndex>auto</ParticipantIndex>"
+      "<MaxAutoParticipantIndex>{}</MaxAutoParticipantIndex>"
+      "<Peers>{}</Peers>"
+      "</Discovery>"
+      "</Domain></CycloneDDS>",
+      address, max_participant_index, peer_xml);
+}
 
 std::string BuildDomainConfig(const TransportOptions& options) {
   std::string config;
   if (options.loopback) {
-    // Cyclone 0.10 syntax: General/Interfaces/NetworkInterface replaces the deprecated
-    // General/NetworkInterfaceAddress. Without multicast, SPDP goes by unicast to the well-known
-    // discovery ports of participant indices 0..MaxAutoParticipantIndex at each peer, so every
-    // participant needs a fixed index (ParticipantIndex auto), not an ephemeral port.
-    config = fmt::format(
-        "<CycloneDDS><Domain id=\"any\">"
-        "<General>"
-        "<Interfaces><NetworkInterface address=\"127.0.0.1\"/></Interfaces>"
-        "<AllowMulticast>false</AllowMulticast>"
-        "</General>"
-        "<Discovery>"
-        "<ParticipantIndex>auto</ParticipantIndex>"
-        "<MaxAutoParticipantIndex>{}</MaxAutoParticipantIndex>"
-        "<Peers><Peer address=\"127.0.0.1\"/></Peers>"
-        "</Discovery>"
-        "</Domain></CycloneDDS>",
-        kMaxAutoParticipantIndex);
+    config = HostConfigXml("127.0.0.1", {"127.0.0.1"}, kMaxAutoParticipantIndex);
   } else if (const char* uri = std::getenv("CYCLONEDDS_URI"); uri != nullptr) {
     // dds_create_domain() with an explicit config ignores the environment, so honour it here.
     config = uri;

@@ -2,6 +2,9 @@
 
 #include <cstdint>
 #include <string>
+#include <vector>
+
+#include "transport/security_files.hpp"
 
 namespace dofc::transport {
 
@@ -20,6 +23,9 @@ struct TransportOptions {
   /// Extra Cyclone configuration (XML fragment(s), or file://… URIs, comma separated) applied
   /// after everything else, so it overrides. Empty: none.
   std::string config_xml;
+  /// DDS Security material of this participant (authentication, access control, encryption
+  /// with Cyclone's builtin plugins). Default: none (security off).
+  SecurityFiles security;
 };
 
 /// Highest participant index handed out with ParticipantIndex=auto in loopback mode: indices
@@ -41,5 +47,18 @@ inline constexpr uint32_t kMaxDomainId = 232;
 /// Pure apart from reading CYCLONEDDS_URI; never throws except std::bad_alloc. Whether the
 /// string parses is only known when the domain is created (Participant throws then).
 std::string BuildDomainConfig(const TransportOptions& options);
+
+/// Participant indices per host in a multi-host run (HostConfigXml): one node per host, plus a
+/// launcher or tool beside it.
+inline constexpr int kMaxHostParticipantIndex = 7;
+
+/// The Cyclone configuration of one host of a multi-host run: bound to the IPv4 `address` only,
+/// AllowMulticast false, SPDP by unicast to every address of `peers` (the other hosts; may
+/// include this one) at participant indices 0..max_participant_index, ParticipantIndex auto.
+/// The loopback configuration is HostConfigXml("127.0.0.1", {"127.0.0.1"},
+/// kMaxAutoParticipantIndex). deploy/cyclone/host.xml is the same document as a template.
+/// @throws std::invalid_argument if an address is not dotted-quad IPv4 (names the address).
+std::string HostConfigXml(const std::string& address, const std::vector<std::string>& peers,
+                          int max_participant_index = kMaxHostParticipantIndex);
 
 }  // namespace dofc::transport

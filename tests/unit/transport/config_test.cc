@@ -42,6 +42,40 @@ TEST(TransportConfigTest, LoopbackXmlNamesLoopbackAndParses) {
   EXPECT_EQ(participant.partition(), options.partition);
 }
 
+TEST(TransportConfigTest, HostConfigBindsOneAddressWithUnicastPeers) {
+  const std::string xml = HostConfigXml("10.1.2.3", {"10.1.2.4", "10.1.2.5"});
+  EXPECT_NE(xml.find("<NetworkInterface address=\"10.1.2.3\"/>"), std::string::npos) << xml;
+  EXPECT_NE(xml.find("<AllowMulticast>false</AllowMulticast>"), std::string::npos) << xml;
+  EXPECT_NE(xml.find("<Peers><Peer address=\"10.1.2.4\"/><Peer address=\"10.1.2.5\"/></Peers>"),
+            std::string::npos)
+      << xml;
+  EXPECT_NE(xml.find(fmt::format("<MaxAutoParticipantIndex>{}</MaxAutoParticipantIndex>",
+                                 kMaxHostParticipantIndex)),
+            std::string::npos);
+  // The loopback configuration is the same document for 127.0.0.1.
+  EXPECT_EQ(BuildDomainConfig(UniqueOptions("host")),
+            HostConfigXml("127.0.0.1", {"127.0.0.1"}, kMaxAutoParticipantIndex));
+  try {
+    HostConfigXml("10.1.2", {});
+    ADD_FAILURE() << "accepted a bad address";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("'10.1.2' is not an IPv4 address"), std::string::npos)
+        << e.what();
+  }
+  EXPECT_THROW(HostConfigXml("10.1.2.3", {"peer.example"}), std::invalid_argument);
+}
+
+TEST(TransportConfigTest, MissingSecurityMaterialNamesTheFileAndTheFix) {
+  try {
+    SecurityFilesFor("/nonexistent/sec", "sa-2");
+    ADD_FAILURE() << "no error";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("create it with 'dofc security init /nonexistent/sec'"),
+              std::string::npos)
+        << e.what();
+  }
+}
+
 TEST(TransportConfigTest, ExtraXmlIsAppendedAndApplied) {
   TransportOptions options = UniqueOptions("extra");
   options.config_xml = "<Tracing><Verbosity>warning</Verbosity></Tracing>";
