@@ -132,6 +132,32 @@ NetworkScenario LoadNetwork(const LoadedScenario& s, const std::vector<int>& sta
     }
     out.crashes.push_back(std::move(spec));
   }
+  for (int i = 0; i < n.link_cut_size(); ++i) {
+    const LinkCut& c = n.link_cut(i);
+    const std::string where = s.Where("network.link_cut", i);
+    const std::string field = fmt::format("network.link_cut[{}]", i);
+    CheckInRun(c.node(), where, field + ".node", stations);
+    if (c.node().empty()) {
+      throw InputError(
+          fmt::format("{}: {}.node is empty; expected a node of this run (plant, "
+                      "coordinator, recorder or sa-<station>)",
+                      where, field));
+    }
+    if (!(c.start_s() >= 0.0 && c.start_s() < c.end_s() && c.end_s() <= duration_s)) {
+      throw InputError(fmt::format(
+          "{}: {} = [{}, {}) s, expected 0 <= start_s < end_s <= {} (the run's duration)", where,
+          field, c.start_s(), c.end_s(), duration_s));
+    }
+    for (const LinkCutSpec& other : out.link_cuts) {
+      if (other.node == c.node() && c.start_s() < other.end_s && other.start_s < c.end_s()) {
+        throw InputError(
+            fmt::format("{}: {} cuts {}'s link during its cut at {}; merge the "
+                        "windows",
+                        where, field, c.node(), other.origin));
+      }
+    }
+    out.link_cuts.push_back({c.node(), c.start_s(), c.end_s(), where});
+  }
   if (!(n.xmit_loss() >= 0.0 && n.xmit_loss() < 1.0)) {
     throw InputError(fmt::format("{}: network.xmit_loss = {}, expected a fraction in [0, 1)",
                                  s.Where("network.xmit_loss"), n.xmit_loss()));

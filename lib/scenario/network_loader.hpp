@@ -17,10 +17,19 @@ struct CrashSpec {
   std::string origin;               ///< "file:line".
 };
 
+/// A scheduled physical link cut of one node (launcher's business, --hosts netns only).
+struct LinkCutSpec {
+  std::string node;
+  double start_s = 0.0;  ///< Run time [s] the link goes down.
+  double end_s = 0.0;    ///< Run time [s] it comes back, > start_s.
+  std::string origin;    ///< "file:line".
+};
+
 /// The scenario's `network` section, checked against the run it belongs to.
 struct NetworkScenario {
   transport::FaultPlan plan;
   std::vector<CrashSpec> crashes;
+  std::vector<LinkCutSpec> link_cuts;
   double xmit_loss = 0.0;       ///< Cyclone XmitLossiness fraction, domain-wide. Default 0.
   double max_data_age_s = 1.0;  ///< Nodes never use data older than this. Default 1 s.
 };

@@ -8,10 +8,11 @@
 #include <vector>
 
 #include "design/design_command.hpp"
+#include "model/input_error.hpp"
 #include "plot/plot_command.hpp"
 #include "recorder/recorder_commands.hpp"
+#include "security/security_command.hpp"
 #include "testbed/testbed_commands.hpp"
-#include "model/input_error.hpp"
 
 int main(int argc, char** argv) {
   CLI::App app{
@@ -23,6 +24,7 @@ int main(int argc, char** argv) {
   dofc::nodes::AddTestbedCommands(app, run);
   dofc::recorder::AddRecorderCommands(app, run);
   dofc::nodes::AddPlotCommand(app, run);
+  dofc::nodes::AddSecurityCommands(app, run);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -63,6 +63,11 @@ void AddRecorderCommands(CLI::App& app, std::function<int()>& run) {
   rec->add_option("--domain", ro->domain_id, "DDS domain id (default: run.json, $DOFC_DOMAIN, 0)");
   rec->add_option("--partition", ro->partition, "DDS partition (default: run.json, $DOFC_PARTITION)");
   rec->add_flag("--all-interfaces", ro->all_interfaces, "Not loopback-only");
+  rec->add_option("--interface", ro->interface_address,
+                  "Bind DDS to this IPv4 address only, multicast off (multi-host runs)");
+  rec->add_option("--peers", ro->peers, "Unicast discovery peers, with --interface")
+      ->delimiter(',');
+  rec->add_option("--secure", ro->secure_dir, "DDS Security material (identity 'recorder')");
   rec->add_option("--topics", ro->topics, "Topics to record (default: every dofc/* topic)")
       ->delimiter(',');
   rec->add_option("--out", ro->out, "MCAP file (default: DIR/recording.mcap or ./recording.mcap)");

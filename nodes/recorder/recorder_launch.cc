@@ -42,7 +42,9 @@ bool SpawnRecorder(nodes::ProcessGroup& group, const std::string& self, const st
     argv.insert(argv.end(), {"--split-duration", fmt::format("{}", c.split_duration_s)});
   }
   for (size_t i = 0; i < join.size(); ++i) {
-    if ((join[i] == "--domain" || join[i] == "--partition") && i + 1 < join.size()) {
+    if ((join[i] == "--domain" || join[i] == "--partition" || join[i] == "--interface" ||
+         join[i] == "--peers" || join[i] == "--secure") &&
+        i + 1 < join.size()) {
       argv.insert(argv.end(), {join[i], join[i + 1]});
       ++i;
     } else if (join[i] == "--all-interfaces") {

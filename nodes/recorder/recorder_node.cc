@@ -128,12 +128,17 @@ int RunRecorder(const RecorderOptions& o) {
   join.domain_id = run.domain;
   join.partition = run.partition;
   join.all_interfaces = o.all_interfaces;
-  transport::TransportOptions to = join.transport();
+  join.interface_address = o.interface_address;
+  join.peers = o.peers;
+  join.secure_dir = o.secure_dir;
+  transport::TransportOptions to = join.transport("recorder");
   // A larger socket receive buffer than Linux's default 208 KB (Cyclone asks for up to 4 MB,
   // the usual net.core.rmem_max): a recorder starved of CPU for tens of milliseconds must not
   // lose packets in its socket; with keep-last writers they could not be repaired.
-  to.config_xml = "<CycloneDDS><Domain id=\"any\"><Internal><SocketReceiveBufferSize "
-                  "max=\"4MB\"/></Internal></Domain></CycloneDDS>";
+  if (!to.config_xml.empty()) to.config_xml += ',';
+  to.config_xml +=
+      "<CycloneDDS><Domain id=\"any\"><Internal><SocketReceiveBufferSize "
+      "max=\"4MB\"/></Internal></Domain></CycloneDDS>";
   transport::Participant participant(to);
   std::vector<std::unique_ptr<RawReader>> readers;
   nodes::DataWait wait(participant.handle());

@@ -14,6 +14,9 @@ struct RecorderOptions {
   int64_t domain_id = -1;     ///< -1: from --join, else $DOFC_DOMAIN, else 0
   std::string partition;      ///< empty: from --join, else $DOFC_PARTITION, else ""
   bool all_interfaces = false;
+  std::string interface_address;    ///< --interface: bind to this IPv4 address (multi-host).
+  std::vector<std::string> peers;   ///< --peers: unicast discovery peers.
+  std::string secure_dir;           ///< --secure: DDS Security material (identity "recorder").
   std::vector<std::string> topics;  ///< empty: every dofc topic
   std::string out;                  ///< default DIR/recording.mcap or ./recording.mcap
   std::string encoding = "protobuf";   ///< protobuf | cdr

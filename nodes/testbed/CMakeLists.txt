@@ -2,11 +2,14 @@ add_library(dofc_testbed
   coordinator_node.cc
   crash_schedule.cc
   launcher.cc
+  link_cut_schedule.cc
   live_plant.cc
+  netns_hosts.cc
   node_common.cc
   plant_node.cc
   process_group.cc
   progress.cc
+  run_hosts.cc
   run_model.cc
   sa_node.cc
   sweep.cc

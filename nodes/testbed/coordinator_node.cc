@@ -98,7 +98,7 @@ GainSet DesignFor(const RunModel& m, const std::vector<int>& live) {
 int RunCoordinatorNode(const CoordinatorNodeOptions& o) {
   InstallStopHandlers();
   const RunModel model = LoadRunModel(o.scenario, "", 0.0, 0.0);
-  transport::Participant participant(o.join.transport());
+  transport::Participant participant(o.join.transport("coordinator"));
   StatusPublisher status(participant, "coordinator");
   const auto& cert = model.design.certificate;
   if (!cert.stable) {

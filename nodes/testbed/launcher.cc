@@ -12,20 +12,22 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
-#include <nlohmann/json.hpp>
 #include <map>
 #include <memory>
+#include <nlohmann/json.hpp>
 #include <random>
 #include <thread>
 
 #include "design/sampled_data.hpp"
-#include "recorder/recorder_launch.hpp"
-#include "sim/delayed_loop.hpp"
 #include "model/input_error.hpp"
+#include "recorder/recorder_launch.hpp"
 #include "report/html_report.hpp"
+#include "sim/delayed_loop.hpp"
 #include "testbed/crash_schedule.hpp"
+#include "testbed/link_cut_schedule.hpp"
 #include "testbed/node_common.hpp"
 #include "testbed/process_group.hpp"
+#include "testbed/run_hosts.hpp"
 #include "testbed/run_model.hpp"
 #include "transport/endpoint.hpp"
 #include "transport/topics.hpp"
@@ -279,11 +281,37 @@ int RunTestbed(const LauncherOptions& o) {
   }
   const fs::path faults = out / "faults.json";
   if (!plan.empty()) std::ofstream(faults) << transport::FaultPlanToJson(plan).dump(2) << '\n';
-  const auto [domain, partition] = UniqueRunId();
+  auto [domain, partition] = UniqueRunId();
+  if (o.domain_id >= 0) {
+    if (o.domain_id > static_cast<int>(transport::kMaxDomainId)) {
+      throw model::InputError(fmt::format("dofc testbed run --domain {}: expected 0..{}",
+                                          o.domain_id, transport::kMaxDomainId));
+    }
+    domain = static_cast<uint32_t>(o.domain_id);
+  }
   const std::string mode = model.mode == ClockMode::kRealtime ? "realtime" : "lockstep";
-  json run = {{"domain", domain}, {"partition", partition}, {"mode", mode},
-              {"rate_hz", model.rate_hz}, {"duration_s", model.duration_s},
-              {"scenario", scenario_arg}};
+  // The recorder first (nodes/recorder/recorder_launch.hpp); the plant waits for its READY.
+  const recorder::RecorderLaunchConfig recording =
+      recorder::RecorderConfigFrom(scenario::LoadScenario(scenario.string()).proto().recording());
+  std::vector<std::string> node_names;
+  if (!recording.disabled) node_names.push_back("recorder");
+  node_names.push_back("coordinator");
+  for (int s : model.design.stations) node_names.push_back(fmt::format("sa-{}", s));
+  node_names.push_back("plant");
+  if (o.hosts != "netns" && !model.network.link_cuts.empty()) {
+    throw model::InputError(fmt::format(
+        "{}: network.link_cut cuts a physical link, which needs 'dofc testbed run --hosts "
+        "netns'; on loopback use a network.partition (the same cut by the fault injector)",
+        model.network.link_cuts.front().origin));
+  }
+  // Hosts before processes: the process group is destroyed (children killed) first.
+  const RunHosts hosts(o.hosts, o.secure_dir, node_names);
+  json run = {
+      {"domain", domain},         {"partition", partition},         {"mode", mode},
+      {"rate_hz", model.rate_hz}, {"duration_s", model.duration_s}, {"scenario", scenario_arg},
+      {"hosts", o.hosts},         {"secure", hosts.secure()}};
+  const json described = hosts.Describe(out.string());
+  if (hosts.netns()) run["netns"] = described;
   std::ofstream(out / "run.json") << run.dump(2) << '\n';
 
   struct sigaction sa {};
@@ -297,14 +325,18 @@ int RunTestbed(const LauncherOptions& o) {
   if (model.network.xmit_loss > 0.0) {
     join.insert(join.end(), {"--xmit-loss", fmt::format("{}", model.network.xmit_loss)});
   }
+  // Per node: security material, and its own address and the unicast peers in netns mode.
+  auto join_of = [&](const std::string& name) { return hosts.JoinFlags(join, name); };
   std::vector<std::string> loop_flags = {"--max-age", std::to_string(model.max_age_steps())};
   if (!plan.empty()) loop_flags.insert(loop_flags.end(), {"--faults", faults.string()});
-  auto args = [&](std::vector<std::string> a) {
+  auto args = [&](const std::string& node, std::vector<std::string> a) {
     a.insert(a.begin(), o.self);
-    a.insert(a.end(), join.begin(), join.end());
+    const auto j = join_of(node);
+    a.insert(a.end(), j.begin(), j.end());
     return a;
   };
   ProcessGroup group;
+  hosts.Configure(group);
   std::map<std::string, std::vector<std::string>> argv_of;  // for restarts
   auto spawn = [&](const std::string& name, std::vector<std::string> argv) {
     argv_of[name] = argv;
@@ -314,35 +346,39 @@ int RunTestbed(const LauncherOptions& o) {
     a.insert(a.end(), b.begin(), b.end());
     return a;
   };
-  // The recorder first (nodes/recorder/recorder_launch.hpp); the plant waits for its READY.
-  const recorder::RecorderLaunchConfig recording =
-      recorder::RecorderConfigFrom(scenario::LoadScenario(scenario.string()).proto().recording());
-  const bool recorder_on = recorder::SpawnRecorder(group, o.self, out.string(), join,
+  const bool recorder_on = recorder::SpawnRecorder(group, o.self, out.string(),
+                                                   recording.disabled ? join : join_of("recorder"),
                                                    model.design.stations.size(), recording);
   spawn("coordinator",
-        args({"coordinator", "--scenario", scenario_arg, "--out", out.string()}));
+        args("coordinator", {"coordinator", "--scenario", scenario_arg, "--out", out.string()}));
   // Realtime pairs wait for peers at most 40 % of a period; lockstep ones wait on arrivals.
   const double peer_deadline_s =
       model.mode == ClockMode::kRealtime ? std::max(0.4 / model.rate_hz, 0.0005) : 0.2;
   for (int s : model.design.stations) {
-    spawn(fmt::format("sa-{}", s),
-          args(with({"sa", "--station", std::to_string(s), "--mode", mode, "--out",
-                     out.string(), "--peer-deadline", fmt::format("{}", peer_deadline_s)},
-                    loop_flags)));
+    const std::string name = fmt::format("sa-{}", s);
+    spawn(name,
+          args(name, with({"sa", "--station", std::to_string(s), "--mode", mode, "--out",
+                           out.string(), "--peer-deadline", fmt::format("{}", peer_deadline_s)},
+                          loop_flags)));
   }
-  spawn("plant", args(with({"plant", "--scenario", scenario_arg, "--mode", mode, "--rate",
-                            fmt::format("{}", model.rate_hz), "--duration",
-                            fmt::format("{}", model.duration_s), "--out", out.string(),
-                            "--watchdog", fmt::format("{}", o.watchdog_s)},
-                           with(loop_flags, recorder_on ? std::vector<std::string>{"--expect-recorder"}
-                                                        : std::vector<std::string>{}))));
+  spawn("plant", args("plant", with({"plant", "--scenario", scenario_arg, "--mode", mode, "--rate",
+                                     fmt::format("{}", model.rate_hz), "--duration",
+                                     fmt::format("{}", model.duration_s), "--out", out.string(),
+                                     "--watchdog", fmt::format("{}", o.watchdog_s)},
+                                    with(loop_flags,
+                                         recorder_on ? std::vector<std::string>{"--expect-recorder"}
+                                                     : std::vector<std::string>{}))));
   json pids = json::array();
   for (const auto& c : group.children()) pids.push_back({{"name", c.name}, {"pid", c.pid}});
   std::ofstream(out / "nodes.json") << pids.dump(2) << '\n';
-  std::cerr << fmt::format("dofc testbed: {} {} Hz for {} s, {} processes, domain {} partition "
-                           "{}, logs in {}\n",
-                           mode, model.rate_hz, model.duration_s, group.children().size(), domain,
-                           partition, out.string());
+  std::cerr << fmt::format(
+      "dofc testbed: {} {} Hz for {} s, {} processes{}{}, domain {} "
+      "partition {}, logs in {}\n",
+      mode, model.rate_hz, model.duration_s, group.children().size(),
+      hosts.netns() ? fmt::format(" in network namespaces on {} ({}/26)", hosts.hosts()->Bridge(),
+                                  hosts.hosts()->BridgeAddress())
+                    : "",
+      hosts.secure() ? ", DDS Security on" : "", domain, partition, out.string());
   // Wait for the plant; the others stop when it reports DONE.
   const double budget_s =
       90.0 + model.duration_s * (model.mode == ClockMode::kRealtime ? 2.0 : 50.0);
@@ -358,11 +394,13 @@ int RunTestbed(const LauncherOptions& o) {
   Progress progress(stderr, o.verbosity,
                     o.label.empty() ? model.problem.structure.name : o.label, model.steps(),
                     model.rate_hz);
-  if (!crashes.empty() || o.verbosity != Progress::Verbosity::kQuiet) {
+  LinkCutSchedule cuts(model.network.link_cuts, model.rate_hz);
+  if (!crashes.empty() || !cuts.empty() || o.verbosity != Progress::Verbosity::kQuiet) {
     JoinOptions jo;
     jo.domain_id = domain;
     jo.partition = partition;
-    watcher = std::make_unique<transport::Participant>(jo.transport());
+    hosts.ConfigureLauncher(jo);
+    watcher = std::make_unique<transport::Participant>(jo.transport("launcher"));
     plant_status = std::make_unique<transport::Reader<dofc_wire_NodeStatus>>(*watcher);
   }
   std::vector<dofc_wire_NodeStatus> statuses;
@@ -385,6 +423,7 @@ int RunTestbed(const LauncherOptions& o) {
           group.Spawn(name, argv_of.at(name), (out / (name + ".log")).string());
         });
       }
+      if (plant_step >= 0 && hosts.netns()) cuts.Advance(plant_step, *hosts.hosts());
     }
     const auto* plant = const_cast<ProcessGroup&>(group).Find("plant");
     if (!plant->running()) break;
@@ -425,6 +464,9 @@ int RunTestbed(const LauncherOptions& o) {
   json report = Report(model, out, group, plan);
   report["recording"] = recorder::RecordingReport(out.string(), recording);
   report["faults"] = crashes.events();
+  for (const auto& e : cuts.events()) report["faults"].push_back(e);
+  report["hosts"] = hosts.Report(described);
+  report["secure"] = hosts.secure();
   report["design"] = {{"added_damping", model.problem.added_damping},
                       {"rate_diag", model.problem.rate_diag},
                       {"displacement_diag", model.problem.displacement_diag}};

@@ -24,6 +24,16 @@ struct LauncherOptions {
   /// Live status line on stderr: kQuiet none, kNormal (default), kVerbose more often.
   Progress::Verbosity verbosity = Progress::Verbosity::kNormal;
   std::string label;       ///< Shown in the status line. Default: the scenario's name.
+  /// Where the nodes run: "loopback" (default: all on 127.0.0.1) or "netns" (each node in its
+  /// own network namespace with its own address on a bridge, multicast off, unicast peers;
+  /// needs root; see NetnsHosts).
+  std::string hosts = "loopback";
+  /// DDS Security material from `dofc security init` (every node authenticated, access
+  /// controlled, commands and gains encrypted). Empty: security off.
+  std::string secure_dir;
+  /// DDS domain id of the run (0..232), e.g. the one a firewall or capture filter expects;
+  /// -1 (default): a random one (the partition is unique per run either way).
+  int domain_id = -1;
 };
 
 /// `dofc testbed run`: validates the scenario (refusing before any process starts), starts the

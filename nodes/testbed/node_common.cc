@@ -10,15 +10,27 @@
 
 namespace dofc::nodes {
 
-transport::TransportOptions JoinOptions::transport() const {
+transport::TransportOptions JoinOptions::transport(const std::string& self) const {
   transport::TransportOptions t;
   t.domain_id = domain_id;
   t.partition = partition;
-  t.loopback = !all_interfaces;
+  t.loopback = !all_interfaces && interface_address.empty();
+  if (!interface_address.empty()) {
+    t.config_xml = transport::HostConfigXml(interface_address, peers);
+  }
   if (xmit_loss > 0.0) {
     // Cyclone's own test knob: drops this fraction of every outgoing packet (per mille).
-    t.config_xml = fmt::format("<Internal><Test><XmitLossiness>{}</XmitLossiness></Test></Internal>",
-                               static_cast<int>(std::lround(xmit_loss * 1000.0)));
+    if (!t.config_xml.empty()) t.config_xml += ',';
+    t.config_xml +=
+        fmt::format("<Internal><Test><XmitLossiness>{}</XmitLossiness></Test></Internal>",
+                    static_cast<int>(std::lround(xmit_loss * 1000.0)));
+  }
+  if (!secure_dir.empty()) {
+    const std::string who = identity.empty() ? self : identity;
+    if (who.empty()) {
+      throw std::invalid_argument("--secure " + secure_dir + ": no identity; pass --identity NAME");
+    }
+    t.security = transport::SecurityFilesFor(secure_dir, who);
   }
   return t;
 }
@@ -33,6 +45,16 @@ void AddJoinOptions(CLI::App* app, JoinOptions& o) {
       ->check(CLI::Range(0.0, 0.999));
   app->add_option("--faults", o.faults_path,
                   "Fault-injection plan (faults.json written by the launcher)");
+  app->add_option("--interface", o.interface_address,
+                  "Bind DDS to this IPv4 address only, multicast off (multi-host runs)");
+  app->add_option("--peers", o.peers,
+                  "Unicast discovery peers (IPv4 addresses of the other hosts), with --interface")
+      ->delimiter(',');
+  app->add_option("--secure", o.secure_dir,
+                  "DDS Security material from 'dofc security init DIR' (authentication, access "
+                  "control, encryption)");
+  app->add_option("--identity", o.identity,
+                  "Identity under --secure DIR (default: the node's name, e.g. plant, sa-2)");
 }
 
 std::unique_ptr<transport::FaultInjector> JoinOptions::MakeInjector(const std::string& self) const {

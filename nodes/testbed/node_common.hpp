@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "dofc.h"
 #include "transport/endpoint.hpp"
@@ -21,7 +22,18 @@ struct JoinOptions {
   bool all_interfaces = false;  ///< Not loopback: Cyclone defaults / CYCLONEDDS_URI.
   double xmit_loss = 0.0;       ///< Cyclone XmitLossiness fraction (0: off).
   std::string faults_path;      ///< faults.json; empty: no fault injection.
-  transport::TransportOptions transport() const;
+  /// Bind to this IPv4 address only, multicast off (a host of a multi-host run, or a network
+  /// namespace). Empty: loopback (or all interfaces).
+  std::string interface_address;
+  /// Unicast discovery peers (IPv4 addresses of the other hosts) with --interface.
+  std::vector<std::string> peers;
+  /// DDS Security material made by `dofc security init`; empty: security off.
+  std::string secure_dir;
+  /// The identity under secure_dir ("plant", "sa-2", …); empty: the node's own name.
+  std::string identity;
+  /// @param self the node's name, the default identity.
+  /// @throws std::invalid_argument if the security material of the identity is missing.
+  transport::TransportOptions transport(const std::string& self = "") const;
   /// The fault injector of node `self` from faults_path, or null when there is none.
   /// @throws std::invalid_argument naming the file and entry if the plan is bad.
   std::unique_ptr<transport::FaultInjector> MakeInjector(const std::string& self) const;
@@ -56,6 +68,7 @@ class StatusPublisher {
   void Publish(dofc_wire_NodeState state, int64_t step, uint32_t epoch, const std::string& detail);
   /// Waits until every matched reader acknowledged what was published, or `timeout`.
   void Flush(std::chrono::nanoseconds timeout) { writer_.WaitForAcks(timeout); }
+  dds_entity_t handle() const { return writer_.handle(); }
 
  private:
   transport::Writer<dofc_wire_NodeStatus> writer_;

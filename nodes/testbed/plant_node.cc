@@ -16,6 +16,7 @@
 #include "report/html_report.hpp"
 #include "testbed/run_model.hpp"
 #include "transport/injecting_reader.hpp"
+#include "transport/participant_census.hpp"
 #include "transport/topics.hpp"
 
 namespace dofc::nodes {
@@ -82,12 +83,22 @@ int RunPlantNode(const PlantNodeOptions& o) {
   const double period_s = 1.0 / model.rate_hz;
 
   std::unique_ptr<transport::FaultInjector> injector = o.join.MakeInjector("plant");
-  transport::Participant participant(o.join.transport());
+  transport::Participant participant(o.join.transport("plant"));
   transport::Writer<dofc_wire_SensorSample> sensor(participant);
   transport::Writer<dofc_wire_PlantState> state_writer(participant);
   transport::InjectingReader<dofc_wire_Command> commands(participant, injector.get());
+  // A command counts only from its station's partition (with DDS Security: its pair's
+  // certificate); tools' station-less commands only in a run without security.
+  commands.RequireStationAuthority(participant.partition(), !participant.secure());
   transport::Reader<dofc_wire_NodeStatus> status_reader(participant);
   StatusPublisher status(participant, "plant");
+  // With DDS Security: who was on the domain but never matched (refused participants).
+  std::unique_ptr<transport::ParticipantCensus> census;
+  if (participant.secure()) census = std::make_unique<transport::ParticipantCensus>(participant);
+  const std::vector<dds_entity_t> census_readers{commands.handle(), status_reader.handle()};
+  const std::vector<dds_entity_t> census_writers{sensor.handle(), state_writer.handle(),
+                                                 status.handle()};
+  int64_t last_census_ns = 0;
   // Two waitsets: the start gate waits on status, the loop on commands only (a status sample
   // left unread in the loop would keep a shared waitset triggered and spin the plant).
   DataWait wait(participant.handle());
@@ -129,6 +140,7 @@ int RunPlantNode(const PlantNodeOptions& o) {
     if (!transport::WaitForMatched(sensor, static_cast<uint32_t>(n), Clock::now())) continue;
   }
   transport::WaitForMatched(commands.reader(), static_cast<uint32_t>(n), start_deadline);
+  if (census) census->Poll(census_readers, census_writers);
   status.Publish(dofc_wire_NODE_RUNNING, 0, 0, realtime ? "realtime" : "lockstep");
   std::cerr << fmt::format("dofc plant: running {} steps ({}), {} pairs\n", steps,
                            realtime ? "realtime" : "lockstep", n);
@@ -329,8 +341,13 @@ int RunPlantNode(const PlantNodeOptions& o) {
                                    {"e", sim::ModalEnergy(omega.head(traj.modes), x)},
                                    {"steps", steps}};
       status.Publish(dofc_wire_NODE_RUNNING, k, epoch_k, live.dump());
+      if (census && last_status_ns - last_census_ns >= 250'000'000) {
+        last_census_ns = last_status_ns;
+        census->Poll(census_readers, census_writers);
+      }
     }
   }
+  if (census) census->Poll(census_readers, census_writers);
   const bool interrupted = k < steps;
   publish_state(k, Eigen::VectorXd::Zero(n));
   traj.Append(k, static_cast<double>(k) * period_s, omega, x, Eigen::VectorXd::Zero(n));
@@ -371,6 +388,10 @@ int RunPlantNode(const PlantNodeOptions& o) {
   summary["epochs"] = epochs;
   summary["injection"] = injector ? injector->CountersJson() : nlohmann::json();
   summary["dds_sample_lost"] = commands.reader().SampleLost().total_count;
+  summary["command_authority"] = commands.authority()->Report();
+  summary["secure"] = participant.secure();
+  summary["security"] = census ? census->Report() : nlohmann::json{{"enabled", false}};
+  if (census) summary["security"]["enabled"] = true;
   summary["dds_sample_rejected"] = commands.reader().SampleRejected().total_count;
   std::ofstream(o.out_dir + "/plant.json") << summary.dump(2) << '\n';
   // Let the DONE status reach everyone before the participant goes away.

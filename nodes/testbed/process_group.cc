@@ -2,6 +2,7 @@
 
 #include <fcntl.h>
 #include <fmt/format.h>
+#include <sched.h>
 #include <signal.h>
 #include <sys/prctl.h>
 #include <sys/wait.h>
@@ -26,11 +27,21 @@ pid_t ProcessGroup::Spawn(const std::string& name, const std::vector<std::string
   std::vector<char*> args;
   for (const auto& a : argv) args.push_back(const_cast<char*>(a.c_str()));
   args.push_back(nullptr);
+  int netns = -1;
+  if (auto it = netns_.find(name); it != netns_.end()) {
+    netns = ::open(it->second.c_str(), O_RDONLY | O_CLOEXEC);
+    if (netns < 0) {
+      ::close(log);
+      throw std::runtime_error(fmt::format("Testbed: cannot open network namespace '{}' for {}: {}",
+                                           it->second, name, std::strerror(errno)));
+    }
+  }
   const pid_t parent = ::getpid();
   const pid_t leader = group_;
   const pid_t pid = ::fork();
   if (pid < 0) {
     ::close(log);
+    if (netns >= 0) ::close(netns);
     throw std::runtime_error(fmt::format("Testbed: fork for {} failed: {}", name,
                                          std::strerror(errno)));
   }
@@ -41,6 +52,11 @@ pid_t ProcessGroup::Spawn(const std::string& name, const std::vector<std::string
     if (::getppid() != parent) ::_exit(127);
     ::dup2(log, STDOUT_FILENO);
     ::dup2(log, STDERR_FILENO);
+    if (netns >= 0 && ::setns(netns, CLONE_NEWNET) != 0) {
+      const std::string msg = fmt::format("setns for {} failed: {}\n", name, std::strerror(errno));
+      [[maybe_unused]] const ssize_t w = ::write(STDERR_FILENO, msg.data(), msg.size());
+      ::_exit(127);
+    }
     ::execv(args[0], args.data());
     const std::string msg = fmt::format("exec {} failed: {}\n", args[0], std::strerror(errno));
     [[maybe_unused]] const ssize_t w = ::write(STDERR_FILENO, msg.data(), msg.size());
@@ -50,8 +66,17 @@ pid_t ProcessGroup::Spawn(const std::string& name, const std::vector<std::string
   ::setpgid(pid, leader > 0 ? leader : pid);
   if (group_ < 0) group_ = pid;
   ::close(log);
+  if (netns >= 0) ::close(netns);
   children_.push_back(Child{name, pid, -1});
   return pid;
+}
+
+void ProcessGroup::SetNetns(const std::string& name, const std::string& netns_path) {
+  if (netns_path.empty()) {
+    netns_.erase(name);
+  } else {
+    netns_[name] = netns_path;
+  }
 }
 
 bool ProcessGroup::Poll() {

@@ -3,6 +3,7 @@
 #include <sys/types.h>
 
 #include <chrono>
+#include <map>
 #include <string>
 #include <vector>
 
@@ -25,8 +26,10 @@ class ProcessGroup {
   ProcessGroup(const ProcessGroup&) = delete;
   ProcessGroup& operator=(const ProcessGroup&) = delete;
 
-  /// Starts `argv` (argv[0] a path) with stdout and stderr appended to `log_path`.
-  /// @throws std::runtime_error naming the child if fork/exec or the log file fails.
+  /// Starts `argv` (argv[0] a path) with stdout and stderr appended to `log_path`; in the
+  /// network namespace set for `name` with SetNetns, if any.
+  /// @throws std::runtime_error naming the child if fork/exec, the namespace or the log file
+  ///   fails.
   pid_t Spawn(const std::string& name, const std::vector<std::string>& argv,
               const std::string& log_path);
 
@@ -45,8 +48,12 @@ class ProcessGroup {
   /// Sends `signal` to the newest child `name` if it runs; returns whether it was sent.
   bool Kill(const std::string& name, int signal);
   pid_t group() const { return group_; }
+  /// Children named `name` (also restarts) start in the network namespace `netns_path` (e.g.
+  /// /run/netns/NAME); "" clears it.
+  void SetNetns(const std::string& name, const std::string& netns_path);
 
  private:
+  std::map<std::string, std::string> netns_;
   std::vector<Child> children_;
   pid_t group_ = -1;
 };

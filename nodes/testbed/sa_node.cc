@@ -48,14 +48,15 @@ int RunSaNode(const SaNodeOptions& o) {
   const std::string name = fmt::format("sa-{}", o.station);
   const auto me = static_cast<uint32_t>(o.station);
   std::unique_ptr<transport::FaultInjector> injector = o.join.MakeInjector(name);
-  transport::Participant participant(o.join.transport());
+  transport::Participant participant(o.join.transport(name));
   transport::InjectingReader<dofc_wire_SensorSample> sensors(participant, injector.get());
   sensors.OnlyStation(me);
   transport::InjectingReader<dofc_wire_Measurement> peers(participant, injector.get());
   transport::Reader<dofc_wire_GainRow> gains(participant);
   transport::Reader<dofc_wire_NodeStatus> status_reader(participant);
   transport::Writer<dofc_wire_Measurement> measurement(participant);
-  transport::Writer<dofc_wire_Command> command(participant);
+  transport::Writer<dofc_wire_Command> command(
+      participant, transport::StationPartition(participant.partition(), o.station));
   StatusPublisher status(participant, name);
   DataWait wait(participant.handle());
   for (dds_entity_t r : {sensors.handle(), peers.handle(), gains.handle(), status_reader.handle()}) {

@@ -41,6 +41,13 @@ void AddTestbedCommands(CLI::App& app, std::function<int()>& run) {
   trun->add_option("--watchdog", lo->watchdog_s,
                    "Actuator watchdog [s]: older commands mean zero force (default 0.5)");
   auto verbosity = std::make_shared<std::pair<bool, bool>>(false, false);
+  trun->add_option("--hosts", lo->hosts,
+                   "loopback (default) or netns: every node in its own network namespace and "
+                   "address, multicast off (needs root)")
+      ->check(CLI::IsMember({"loopback", "netns"}));
+  trun->add_option("--domain", lo->domain_id, "DDS domain id (default: a random one)");
+  trun->add_option("--secure", lo->secure_dir,
+                   "Run with DDS Security: the material of 'dofc security init DIR'");
   trun->add_flag("--quiet,-q", verbosity->first, "No live status line");
   trun->add_flag("--verbose,-v", verbosity->second,
                  "Status line every second also when not on a terminal");

@@ -20,3 +20,13 @@ target_link_libraries(dofc_testbed_test PRIVATE dofc::sim)
 dofc_integration_test(dofc_network_test network 600 network_test.cc)
 # report.html in headless Chromium, the live status line.
 dofc_integration_test(dofc_report_test report 400 report_test.cc)
+# DDS Security: security init, intruders without certificates, access control, capture.
+add_executable(dofc_intruder intruder_main.cc)
+target_link_libraries(dofc_intruder PRIVATE dofc::transport)
+dofc_target_defaults(dofc_intruder)
+dofc_integration_test(dofc_secure_test secure 600 secure_test.cc)
+target_compile_definitions(dofc_secure_test PRIVATE DOFC_INTRUDER="$<TARGET_FILE:dofc_intruder>")
+add_dependencies(dofc_secure_test dofc_intruder)
+target_link_libraries(dofc_secure_test PRIVATE dofc::transport)  # StationPartition
+# Multi-host over Linux network namespaces (root), link cuts.
+dofc_integration_test(dofc_netns_test netns 600 netns_test.cc)

@@ -236,18 +236,9 @@ TEST_F(NetworkTest, KilledPairIsDesignedAroundAndGetsItsRowBackWhenRestarted) {
   // its liveliness go, distributes the design for stations 2 and 9 (epoch 2), and when sa-5 is
   // back (it reads its empty epoch-2 row from the transient-local history and says READY), the
   // original design returns (epoch 3). The structure keeps decaying throughout.
-  const std::string three =
-      "name: \"three\"\n"
-      "structure {\n"
-      "  chain { dof: 10 masses: [1] springs: [10] boundary: FIXED_FIXED }\n"
-      "  modal_damping: 0.005\n"
-      "}\n"
-      "pairs { stations: [2, 5, 9] }\n"
-      "design { added_damping: [0.05, 0.03, 0.02] }\n"
-      "initial { thesis_step: true }\n";
-  const std::string s =
-      Scenario("crash", "run { mode: REALTIME rate_hz: 100 duration_s: 9 }",
-               "network { crash { node: \"sa-5\" at_s: 2 restart_s: 5 } }", three);
+  const std::string s = Scenario("crash", "run { mode: REALTIME rate_hz: 100 duration_s: 9 }",
+                                 "network { crash { node: \"sa-5\" at_s: 2 restart_s: 5 } }",
+                                 dofc::testing::kThreePairScenario);
   const json report = Run(s, "crash");
   ASSERT_FALSE(report.is_null());
   ASSERT_EQ(report["faults"].size(), 2u) << report["faults"].dump(2);
@@ -283,21 +274,9 @@ TEST_F(NetworkTest, KilledPairIsDesignedAroundAndGetsItsRowBackWhenRestarted) {
   ASSERT_FALSE(epochs[2]["all_pairs_step"].is_null()) << epochs.dump(2);
   EXPECT_GT(epochs[2]["first_step"].get<int64_t>(), restart_step);
   // The restarted process is a second sa-5; the first one died of SIGKILL.
-  int sa5 = 0;
-  for (const auto& n : report["nodes"]) {
-    if (n["name"] == "sa-5") {
-      EXPECT_EQ(n["exit_code"], sa5 == 0 ? 128 + 9 : 0) << n;
-      ++sa5;
-    }
-  }
-  EXPECT_EQ(sa5, 2);
+  EXPECT_EQ(ExitCodes(report, "sa-5"), (std::vector<int>{128 + 9, 0}));
   // The energy decays through the failure and after the return.
-  const auto t = Csv(dir_ / "crash" / "trajectory.csv");
-  ASSERT_EQ(t.size(), 901u);
-  const auto e = [&](int64_t k) { return t[static_cast<size_t>(k)][2]; };
-  EXPECT_LT(e(switched + 100), e(kill_step));
-  EXPECT_LT(e(restart_step), e(switched));
-  EXPECT_LT(e(900), e(restart_step));
+  ExpectDecaysThrough(dir_ / "crash", kill_step, switched, restart_step);
 }
 
 TEST_F(NetworkTest, SweepReportsMeasuredAgainstPredictedDampingOverTheGrid) {

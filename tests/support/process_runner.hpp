@@ -116,12 +116,15 @@ inline RunResult RunDofc(const std::vector<std::string>& args,
   return RunBinary(DOFC_BINARY, args, deadline);
 }
 
-
-/// A `dofc` process running in the background in its own process group, output to a file.
+/// A `dofc` process (or `binary`, looked up in PATH) running in the background in its own
+/// process group, output to a file.
 class Background {
  public:
-  Background(const std::vector<std::string>& args, const std::string& log_path) {
-    std::vector<std::string> strings{DOFC_BINARY};
+  Background(const std::vector<std::string>& args, const std::string& log_path)
+      : Background(DOFC_BINARY, args, log_path) {}
+  Background(const std::string& binary, const std::vector<std::string>& args,
+             const std::string& log_path) {
+    std::vector<std::string> strings{binary};
     strings.insert(strings.end(), args.begin(), args.end());
     std::vector<char*> argv;
     for (std::string& s : strings) argv.push_back(s.data());
@@ -134,7 +137,7 @@ class Background {
         dup2(log, STDOUT_FILENO);
         dup2(log, STDERR_FILENO);
       }
-      execv(argv[0], argv.data());
+      execvp(argv[0], argv.data());
       _exit(127);
     }
     if (pid_ > 0) setpgid(pid_, pid_);

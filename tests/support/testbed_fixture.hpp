@@ -30,6 +30,18 @@ inline constexpr char kEx21Scenario[] =
     "design { added_damping: [0.05, 0.025] }\n"
     "initial { thesis_step: true }\n";
 
+/// Three pairs (stations 2, 5, 9) on the Ex. 2.1 beam, for the degraded-mode tests (sa-5 lost
+/// and back), without `run` and `network` sections.
+inline constexpr char kThreePairScenario[] =
+    "name: \"three\"\n"
+    "structure {\n"
+    "  chain { dof: 10 masses: [1] springs: [10] boundary: FIXED_FIXED }\n"
+    "  modal_damping: 0.005\n"
+    "}\n"
+    "pairs { stations: [2, 5, 9] }\n"
+    "design { added_damping: [0.05, 0.03, 0.02] }\n"
+    "initial { thesis_step: true }\n";
+
 class TestbedFixture : public ::testing::Test {
  protected:
   using json = nlohmann::json;
@@ -100,6 +112,25 @@ class TestbedFixture : public ::testing::Test {
       }
       EXPECT_FALSE(Alive(p)) << "process " << p << " outlived the testbed";
     }
+  }
+  // The exit codes of every process of node `name` in report.json, in start order.
+  static std::vector<int> ExitCodes(const json& report, const std::string& name) {
+    std::vector<int> codes;
+    for (const auto& n : report["nodes"]) {
+      if (n["name"] == name) codes.push_back(n["exit_code"].get<int>());
+    }
+    return codes;
+  }
+  // The energy (trajectory.csv of `out`, 901 rows: 9 s at 100 Hz) decays through a pair's
+  // failure at step `lost`, the survivors' epoch from `switched`, and after its return at `back`.
+  static void ExpectDecaysThrough(const std::filesystem::path& out, int64_t lost, int64_t switched,
+                                  int64_t back) {
+    const auto t = Csv(out / "trajectory.csv");
+    ASSERT_EQ(t.size(), 901u);
+    const auto e = [&](int64_t k) { return t[static_cast<size_t>(k)][2]; };
+    EXPECT_LT(e(switched + 100), e(lost));
+    EXPECT_LT(e(back), e(switched));
+    EXPECT_LT(e(900), e(back));
   }
   std::filesystem::path dir_;
 };

@@ -67,6 +67,21 @@ TEST(NetworkLoader, BuildsRulesPartitionsAndCrashes) {
   EXPECT_DOUBLE_EQ(n.plan.period_s, 0.01);
 }
 
+TEST(NetworkLoader, BuildsLinkCuts) {
+  const NetworkScenario n = Load(Lines({
+      "network {",
+      "  link_cut { node: \"sa-9\" start_s: 2 end_s: 5 }",
+      "  link_cut { node: \"plant\" start_s: 6 end_s: 7 }",
+      "}",
+  }));
+  ASSERT_EQ(n.link_cuts.size(), 2u);
+  EXPECT_EQ(n.link_cuts[0].node, "sa-9");
+  EXPECT_EQ(n.link_cuts[0].start_s, 2.0);
+  EXPECT_EQ(n.link_cuts[0].end_s, 5.0);
+  EXPECT_EQ(n.link_cuts[0].origin, "net.pbtxt:2");
+  EXPECT_EQ(n.link_cuts[1].node, "plant");
+}
+
 TEST(NetworkLoader, RefusesBadEntriesWithFileLineAndReason) {
   EXPECT_THAT(Error(Lines({"network {", "  rule { to: \"sa-5\" delay_ms: 1 }", "}"})),
               HasSubstr("net.pbtxt:2: network.rule[0].to = \"sa-5\": no pair at station 5 in "
@@ -94,6 +109,14 @@ TEST(NetworkLoader, RefusesBadEntriesWithFileLineAndReason) {
                            "  partition { nodes: [\"sa-2\", \"sa-9\"] start_s: 2 end_s: 4 }",
                            "}"})),
               HasSubstr("node \"sa-2\" is in two different partitions over overlapping windows"));
+  EXPECT_THAT(Error(Lines({"network {", "  link_cut { node: \"sa-4\" start_s: 1 end_s: 2 }", "}"})),
+              HasSubstr("net.pbtxt:2: network.link_cut[0].node = \"sa-4\": no pair at station 4"));
+  EXPECT_THAT(Error(Lines({"network {", "  link_cut { node: \"sa-2\" start_s: 3 end_s: 2 }", "}"})),
+              HasSubstr("network.link_cut[0] = [3, 2) s, expected 0 <= start_s < end_s <= 10"));
+  EXPECT_THAT(Error(Lines({"network {", "  link_cut { node: \"sa-2\" start_s: 1 end_s: 3 }",
+                           "  link_cut { node: \"sa-2\" start_s: 2 end_s: 4 }", "}"})),
+              HasSubstr("net.pbtxt:3: network.link_cut[1] cuts sa-2's link during its cut at "
+                        "net.pbtxt:2"));
   EXPECT_THAT(Error(Lines({"network {", "  xmit_loss: 1", "}"})),
               HasSubstr("net.pbtxt:2: network.xmit_loss = 1, expected a fraction in [0, 1)"));
 }
