@@ -77,10 +77,36 @@ std::string Damping(const RunData& d) {
 
 std::string Nodes(const RunData& d) {
   std::vector<std::vector<std::string>> rows;
+  const json hosts = d.report.value("hosts", json::object());
+  const json addresses = hosts.value("netns", json::object()).value("nodes", json::object());
+  const json links = hosts.value("links", json::object());
   for (const auto& n : d.report.value("nodes", json::array())) {
-    rows.push_back({Text(n["name"]), Text(n["pid"]), Text(n["exit_code"])});
+    const std::string name = n["name"].get<std::string>();
+    const json a = addresses.value(name, json::object());
+    const json l = links.value(name, json::object());
+    rows.push_back({Text(n["name"]), Text(n["pid"]), Text(n["exit_code"]),
+                    a.contains("address") ? Text(a["address"]) : "127.0.0.1",
+                    l.contains("tx_packets")
+                        ? fmt::format("{} / {}", Text(l["tx_packets"]), Text(l["rx_packets"]))
+                        : "–"});
   }
-  return Table({"node", "pid", "exit code"}, rows, "nodes");
+  std::string html =
+      Table({"node", "pid", "exit code", "address", "packets sent / received"}, rows, "nodes");
+  const json sec = d.report.value("security", json::object());
+  if (sec.value("enabled", false)) {
+    const json p = sec.value("participants", json::object());
+    const json c = sec.value("command_authority", json::object());
+    html += Table(
+        {"DDS Security", ""},
+        {{"participants discovered / matched",
+          fmt::format("{} / {}", Text(p.value("discovered", json())),
+                      Text(p.value("matched", json())))},
+         {"participants refused (never matched)", Text(p.value("rejected_participants", json()))},
+         {"commands refused (wrong station for the writer's partition)",
+          Text(c.value("rejected", json()))}},
+        "security");
+  }
+  return html;
 }
 
 std::string ModalFigures(const RunData& d) {

@@ -53,7 +53,7 @@ void ParticipantCensus::Poll(const std::vector<dds_entity_t>& readers,
     for (dds_return_t i = 0; i < n && i < static_cast<dds_return_t>(handles.size()); ++i) {
       dds_builtintopic_endpoint_t* ep = data(e, handles[static_cast<size_t>(i)]);
       if (ep == nullptr) continue;
-      matched_.insert(Key(ep->participant_key));
+      if (const std::string k = Key(ep->participant_key); k != self_) matched_.insert(k);
       dds_builtintopic_free_endpoint(ep);
     }
   };

@@ -467,6 +467,12 @@ int RunTestbed(const LauncherOptions& o) {
   for (const auto& e : cuts.events()) report["faults"].push_back(e);
   report["hosts"] = hosts.Report(described);
   report["secure"] = hosts.secure();
+  {
+    const json plant = json::parse(std::ifstream(out / "plant.json"));
+    report["security"] = {{"enabled", hosts.secure()},
+                          {"participants", plant.value("security", json())},
+                          {"command_authority", plant.value("command_authority", json())}};
+  }
   report["design"] = {{"added_damping", model.problem.added_damping},
                       {"rate_diag", model.problem.rate_diag},
                       {"displacement_diag", model.problem.displacement_diag}};

@@ -165,6 +165,8 @@ TEST_F(SecureTest, SecureLockstepRunIsTheOfflineLoopAndRefusesMissingIdentities)
   ASSERT_EQ(sim.exit_code, 0) << sim;
   EXPECT_LT(MaxDifference(Csv(dir_ / "run" / "trajectory.csv"), Csv(Dir("sim.csv"))), 1e-12);
   EXPECT_EQ(Read(dir_ / "run" / "plant.json")["command_authority"]["rejected"], 0);
+  // The plant matched the recorder, the coordinator and both pairs.
+  EXPECT_GE(report["security"]["participants"]["matched"].get<int>(), 4) << report["security"];
 
   // A pair the material has no identity for: refused before anything starts.
   const fs::path other = dir_ / "other.pbtxt";
@@ -207,6 +209,11 @@ TEST_F(SecureTest, ParticipantsWithoutAValidCertificateNeverReachTheActuators) {
   EXPECT_EQ(plant["command_authority"]["rejected"], 0) << "the intruders' writers matched";
   // Both intruders were on the domain and never matched by the plant.
   EXPECT_GE(plant["security"]["rejected_participants"].get<int>(), 2) << plant["security"];
+  EXPECT_EQ(report["security"]["participants"], plant["security"]);
+  std::ifstream html(dir_ / "run" / "report.html");
+  std::stringstream page;
+  page << html.rdbuf();
+  EXPECT_THAT(page.str(), HasSubstr("participants refused (never matched)"));
 
   // Control experiment: the same plain intruder against a plain run does reach the actuator.
   {
