@@ -86,6 +86,26 @@ TEST_F(NetnsTest, LockstepAcrossNamespacesIsTheLoopbackLoop) {
   ExpectCleanedUp(run);
 }
 
+TEST_F(NetnsTest, SecureRunAcrossNamespacesIsTheLoopbackLoopToo) {
+  const auto init = RunDofc({"security", "init", Dir("sec"), "--stations", "2,9"});
+  ASSERT_EQ(init.exit_code, 0) << init;
+  const std::string sc =
+      Scenario("ex21", std::string(dofc::testing::kEx21Scenario) +
+                           "run { mode: LOCKSTEP rate_hz: 100 duration_s: 2 }\n");
+  const auto r = RunDofc(
+      {"testbed", "run", sc, "--out", Dir("run"), "--hosts", "netns", "--secure", Dir("sec"), "-q"},
+      std::chrono::seconds(240));
+  ASSERT_EQ(r.exit_code, 0) << r;
+  const json report = Read(dir_ / "run" / "report.json");
+  EXPECT_TRUE(report["secure"].get<bool>());
+  EXPECT_EQ(report["hosts"]["mode"], "netns");
+  EXPECT_GE(report["security"]["participants"]["matched"].get<int>(), 4) << report["security"];
+  const auto sim = RunDofc({"simulate", sc, "--out", Dir("sim.csv")});
+  ASSERT_EQ(sim.exit_code, 0) << sim;
+  EXPECT_LT(MaxDifference(Csv(dir_ / "run" / "trajectory.csv"), Csv(Dir("sim.csv"))), 1e-12);
+  ExpectCleanedUp(Read(dir_ / "run" / "run.json"));
+}
+
 TEST_F(NetnsTest, CutLinkEngagesDegradedModeAndThePairRejoins) {
   // Three pairs, realtime; sa-5's link to the bridge is down from 2 s to 5 s. The coordinator
   // sees sa-5's liveliness go, switches to the survivors' design (epoch 2); when the link is
