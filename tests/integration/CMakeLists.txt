@@ -30,3 +30,5 @@ add_dependencies(dofc_secure_test dofc_intruder)
 target_link_libraries(dofc_secure_test PRIVATE dofc::transport)  # StationPartition
 # Multi-host over Linux network namespaces (root), link cuts.
 dofc_integration_test(dofc_netns_test netns 600 netns_test.cc)
+# deploy/systemd's units bring up a real (loopback, secure) deployment.
+dofc_integration_test(dofc_deploy_test deploy 300 deploy_test.cc)
