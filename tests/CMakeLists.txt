@@ -2,3 +2,4 @@ add_subdirectory(unit)
 add_subdirectory(cli)
 add_subdirectory(integration)
 include(integration/recording.cmake)  # the recorder: testbed recordings, Node.js reader, replay
+add_subdirectory(bench)

@@ -240,10 +240,11 @@ def run_ddsperf(rate: str, mode: str, seconds: int, work: Path) -> dict:
     skip = {os.getpid(), pong.pid}  # the ping process is gone (not in c1)
     others = sum(max(t - c0.get(k, 0.0), 0.0) for k, t in c1.items() if k[0] not in skip)
     ping_log.write_text(ping.stdout + ping.stderr)
+    pong.send_signal(signal.SIGTERM)  # ours, by pid: its ping is done
     try:
         pong.wait(timeout=5)
     except subprocess.TimeoutExpired:
-        pong.send_signal(signal.SIGTERM)  # ours, by pid
+        pong.kill()
         pong.wait(timeout=5)
     pong_out.close()
     rows = [tuple(float(x) for x in m.groups()) for m in DDSPERF_LINE.finditer(ping.stdout)]
@@ -414,7 +415,7 @@ class Monitor:
 
 
 def run_testbed(dofc: str, n: int, rate: float, steps: int, work: Path, probe: str | None,
-                wait_idle_s: float) -> dict:
+                wait_idle_s: float, extra_args: list[str] | None = None) -> dict:
     duration = steps / rate
     tag = f"n{n}-{int(rate)}hz" + ("-probe" if probe else "")
     case_dir = work / tag
@@ -427,7 +428,8 @@ def run_testbed(dofc: str, n: int, rate: float, steps: int, work: Path, probe: s
     load_before = list(os.getloadavg())
     log = open(case_dir / "launcher.log", "w")
     t_start = time.monotonic()
-    launcher = subprocess.Popen([dofc, "testbed", "run", str(scen), "--out", str(out)],
+    launcher = subprocess.Popen([dofc, "testbed", "run", str(scen), "--out", str(out),
+                                 *(extra_args or [])],
                                 stdout=log, stderr=subprocess.STDOUT)
     mon = Monitor(out, launcher.pid, 0.2)
     probe_proc = None
@@ -707,6 +709,16 @@ def markdown(result: dict) -> str:
 # ----------------------------------------------------------------------------- main
 
 
+def work_dir(keep: str, prefix: str) -> tuple[Path, tempfile.TemporaryDirectory | None]:
+    """`keep` (created) if given, else a new temporary directory (and its handle, to clean up)."""
+    if keep:
+        work = Path(keep).resolve()
+        work.mkdir(parents=True, exist_ok=True)
+        return work, None
+    tmp = tempfile.TemporaryDirectory(prefix=prefix)
+    return Path(tmp.name), tmp
+
+
 def default_dofc() -> str:
     build = os.environ.get("DOFC_BUILD_DIR", str(ROOT / "build"))
     return str(Path(build) / "nodes" / "dofc" / "dofc")
@@ -743,13 +755,7 @@ def main() -> int:
         return 2
     pairs = [int(x) for x in a.pairs.split(",") if x]
     rates = [float(x) for x in a.rates.split(",") if x]
-    tmp = None
-    if a.work:
-        work = Path(a.work).resolve()
-        work.mkdir(parents=True, exist_ok=True)
-    else:
-        tmp = tempfile.TemporaryDirectory(prefix="dofc-loop-bench-")
-        work = Path(tmp.name)
+    work, tmp = work_dir(a.work, "dofc-loop-bench-")
 
     result = {"machine": machine_info(), "dofc": a.dofc, "label": a.label, "steps": a.steps,
               "ddsperf_uri": DDSPERF_URI, "ddsperf_domain": DDSPERF_DOMAIN, "ddsperf": [],

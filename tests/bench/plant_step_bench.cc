@@ -1,0 +1,252 @@
+// Plant step cost vs N (issue 8, line 3). Not a test. Times one step of the two plant
+// integrators the testbed flies, on uniform FIXED_FIXED chains (unit masses, 10 N/m springs)
+// with n pairs spread along the chain, and measures the machine's memory bandwidth in the same
+// process with a STREAM-like triad, so each step can be compared with the memory traffic it needs:
+//   dofc_plant_step_bench [--sizes 1000,10000,100000,1000000] [--modal-sizes 1000]
+//                         [--reduced-sizes 10000,100000,1000000] [--reduced-modes 18]
+//                         [--pairs 4] [--rate 1000] [--steps 500] [--triad-mb 64]
+// Prints one JSON object on stdout:
+// - triad: a = b + s c over three arrays of --triad-mb MiB each, best of 5 passes; GB/s counted
+//   as STREAM does (24 bytes per element: two reads, one write); measured before and after the
+//   cases, and the better of the two is the bandwidth the bounds use.
+// - newmark: NewmarkPlant (average acceleration, CHOLMOD factor of M + h/2 D + h^2/4 K, Rayleigh
+//   damping alpha = 0.01/s) per N: step time p50/p99/min [us] over --steps steps (1e6: a fifth
+//   of them), real-time factor = period / p50, nnz(L), and the bytes a step must move at least
+//   (estimate below) with the time that takes at the triad's bandwidth.
+// - modal: DiscretePlant (exact ZOH, dense Ad of dim 2r) on the chain's analytic modes
+//   (phi_ij = sqrt(2/(N+1)) sin(i j pi/(N+1)), omega_j = 2 sqrt(10) sin(j pi/(2(N+1))), modal
+//   damping 0.005): all N modes for --modal-sizes (the testbed's default for N <= 2000), the
+//   lowest --reduced-modes for --reduced-sizes (its default above, n + max(n, 10) modes). The
+//   step is a dense (dim x dim) gemv, so its traffic is 8 dim^2 bytes.
+#include <fmt/core.h>
+#include <time.h>
+
+#include <CLI/CLI.hpp>
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <numbers>
+#include <string>
+#include <vector>
+
+#include "model/chain.hpp"
+#include "sim/discrete_plant.hpp"
+#include "sim/newmark_plant.hpp"
+#include "sim/plant_state_space.hpp"
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double Seconds(Clock::time_point a, Clock::time_point b) {
+  return std::chrono::duration<double>(b - a).count();
+}
+
+struct Args {
+  std::vector<long> sizes{1000, 10000, 100000, 1000000};
+  std::vector<long> modal_sizes{1000};
+  std::vector<long> reduced_sizes{10000, 100000, 1000000};
+  long reduced_modes = 18;
+  int pairs = 4;
+  double rate_hz = 1000.0;
+  int steps = 500;
+  double triad_mb = 64.0;
+};
+
+void AddOptions(CLI::App& app, Args& a) {
+  app.add_option("--sizes", a.sizes, "Newmark chain sizes N")->delimiter(',');
+  app.add_option("--modal-sizes", a.modal_sizes, "modal propagator with all N modes")
+      ->delimiter(',');
+  app.add_option("--reduced-sizes", a.reduced_sizes, "modal propagator, lowest modes only")
+      ->delimiter(',');
+  app.add_option("--reduced-modes", a.reduced_modes, "modes of the reduced cases");
+  app.add_option("--pairs", a.pairs, "S/A pairs spread along the chain");
+  app.add_option("--rate", a.rate_hz, "step rate [Hz] for the real-time factor");
+  app.add_option("--steps", a.steps, "timed steps per case");
+  app.add_option("--triad-mb", a.triad_mb, "size of each triad array [MiB]");
+}
+
+/// Best-of-5 triad bandwidth [GB/s] over three arrays of `mb` MiB each.
+double TriadGbPerS(double mb) {
+  const size_t n = static_cast<size_t>(mb * 1024 * 1024 / 8);
+  std::vector<double> a(n, 0.0), b(n, 1.0), c(n, 2.0);
+  const double s = 3.0;
+  double best = 1e30;
+  for (int pass = 0; pass < 6; ++pass) {
+    const auto t0 = Clock::now();
+    double* __restrict pa = a.data();
+    const double* __restrict pb = b.data();
+    const double* __restrict pc = c.data();
+    for (size_t i = 0; i < n; ++i) pa[i] = pb[i] + s * pc[i];
+    const double t = Seconds(t0, Clock::now());
+    if (pass > 0) best = std::min(best, t);  // the first pass faults the pages in
+  }
+  volatile double sink = a[n / 2];
+  (void)sink;
+  return 24.0 * static_cast<double>(n) / best / 1e9;
+}
+
+std::vector<int> Stations(long n_dof, int pairs) {
+  std::vector<int> s;
+  for (int i = 1; i <= pairs; ++i) {
+    s.push_back(static_cast<int>(
+        std::lround(static_cast<double>(i) * static_cast<double>(n_dof + 1) / (pairs + 1))));
+  }
+  return s;
+}
+
+struct Timing {
+  double p50_us, p99_us, min_us;
+};
+
+template <class StepFn>
+Timing TimeSteps(int steps, StepFn&& step) {
+  std::vector<double> t;
+  t.reserve(static_cast<size_t>(steps));
+  for (int k = 0; k < steps + 10; ++k) {
+    const auto a = Clock::now();
+    step();
+    const auto b = Clock::now();
+    if (k >= 10) t.push_back(Seconds(a, b) * 1e6);
+  }
+  std::sort(t.begin(), t.end());
+  return {t[t.size() / 2], t[std::min(t.size() - 1, t.size() * 99 / 100)], t.front()};
+}
+
+/// One measured case: its own fields (JSON members, without braces) and what the bandwidth
+/// comparison needs, which is formatted once the triad has been measured again at the end.
+struct Case {
+  std::string fields;
+  Timing timing;
+  double period_s;
+  double bytes;
+};
+
+std::string CaseJson(const Case& c, double triad_gbs) {
+  const double bound_us = c.bytes / (triad_gbs * 1e9) * 1e6;
+  return fmt::format(
+      "{{{}, \"step_us\": {{\"p50\": {:.2f}, \"p99\": {:.2f}, \"min\": {:.2f}}}, "
+      "\"realtime_factor\": {:.3f}, \"bytes_per_step\": {:.0f}, \"bandwidth_bound_us\": {:.2f}, "
+      "\"step_over_bound\": {:.2f}}}",
+      c.fields, c.timing.p50_us, c.timing.p99_us, c.timing.min_us,
+      c.period_s * 1e6 / c.timing.p50_us, c.bytes, bound_us, c.timing.p50_us / bound_us);
+}
+
+dofc::model::Structure Chain(long n) {
+  return dofc::model::MakeChain({n, {1.0}, {10.0}, dofc::model::ChainSpec::Boundary::kFixedFixed});
+}
+
+Case NewmarkCase(long n, const Args& a) {
+  dofc::model::Structure s = Chain(n);
+  s.damping_model.kind = dofc::model::DampingModel::Kind::kRayleigh;
+  s.damping_model.alpha_per_s = 0.01;
+  const double period = 1.0 / a.rate_hz;
+  const auto t0 = Clock::now();
+  dofc::sim::NewmarkPlant p(s, Stations(n, a.pairs), dofc::sim::NewmarkOptions{}, period);
+  const double build_s = Seconds(t0, Clock::now());
+  Eigen::VectorXd y0(n), v0 = Eigen::VectorXd::Zero(n);
+  for (long i = 0; i < n; ++i) y0(i) = 0.5 * std::sin(3.0e-3 * static_cast<double>(i));
+  p.Reset(y0, v0);
+  Eigen::VectorXd rate(a.pairs), disp(a.pairs), u(a.pairs);
+  const int steps = n >= 1000000 ? std::max(20, a.steps / 5) : a.steps;
+  const Timing t = TimeSteps(steps, [&] {
+    p.Outputs(rate, disp);
+    u = -0.5 * rate;
+    p.Step(u);
+  });
+  // Least traffic of one linear step [bytes]: the factor L read forward and backward (value +
+  // row index, 12 B per entry, each pass), -K and 2 alpha M in CSC (12 B per entry), and the
+  // N-vectors it streams: 2y + h v (r, r, w), K x (r x, r+w rhs), D v (r v, r+w rhs), the solve's
+  // permuted copies in and out (4 passes) and its two triangular passes over x (r+w each), and
+  // Advance (y += h v + w: r, r, r, w; a = c w: r, w; v += c w: r, r, w) = 25 passes of 8 N.
+  const double lnz = p.factor_nonzeros();
+  const double nnz_k = 3.0 * static_cast<double>(n) - 2.0;
+  const double bytes = 2.0 * 12.0 * lnz + 12.0 * (nnz_k + static_cast<double>(n)) +
+                       25.0 * 8.0 * static_cast<double>(n);
+  return {fmt::format("\"integrator\": \"newmark\", \"dof\": {}, \"pairs\": {}, "
+                      "\"build_s\": {:.4f}, \"steps\": {}, \"factor_nonzeros\": {:.0f}, "
+                      "\"supernodal\": {}",
+                      n, a.pairs, build_s, steps, lnz, p.factor_supernodal() ? "true" : "false"),
+          t, period, bytes};
+}
+
+Case ModalCase(long n, long modes, const Args& a) {
+  dofc::model::Structure s = Chain(n);
+  s.damping_model.kind = dofc::model::DampingModel::Kind::kModal;
+  s.damping_model.ratios = {0.005};
+  const long r = std::min(modes, n);
+  dofc::modal::ModalBasis basis;
+  basis.omega_rad_s.resize(r);
+  basis.phi.resize(n, r);
+  const double pi = std::numbers::pi;
+  const double scale = std::sqrt(2.0 / static_cast<double>(n + 1));
+  for (long j = 0; j < r; ++j) {
+    basis.omega_rad_s(j) =
+        2.0 * std::sqrt(10.0) *
+        std::sin(static_cast<double>(j + 1) * pi / (2.0 * static_cast<double>(n + 1)));
+    for (long i = 0; i < n; ++i) {
+      basis.phi(i, j) = scale * std::sin(static_cast<double>((i + 1) * (j + 1)) * pi /
+                                         static_cast<double>(n + 1));
+    }
+  }
+  basis.complete = r == n;
+  basis.method = "analytic chain modes";
+  const double period = 1.0 / a.rate_hz;
+  const auto t0 = Clock::now();
+  dofc::sim::DiscretePlant p(dofc::sim::BuildPlant(s, basis, Stations(n, a.pairs), {}), period);
+  const double build_s = Seconds(t0, Clock::now());
+  Eigen::VectorXd x = Eigen::VectorXd::Zero(p.continuous().dim());
+  x(0) = 1.0;
+  p.Reset(x);
+  Eigen::VectorXd rate(a.pairs), disp(a.pairs), u(a.pairs);
+  const long dim = p.continuous().dim();
+  const int steps = dim >= 1000 ? std::max(50, a.steps / 5) : a.steps;
+  const Timing t = TimeSteps(steps, [&] {
+    p.Outputs(rate, disp);
+    u = -0.5 * rate;
+    p.Step(u);
+  });
+  // Ad (dim x dim) is read once per step; Bd, C, F are dim x n each.
+  const double d = static_cast<double>(dim);
+  const double bytes = 8.0 * d * d + 4.0 * 8.0 * d * a.pairs + 3.0 * 8.0 * d;
+  return {fmt::format("\"integrator\": \"modal\", \"dof\": {}, \"modes\": {}, "
+                      "\"state_dim\": {}, \"pairs\": {}, \"build_s\": {:.4f}, \"steps\": {}",
+                      n, r, dim, a.pairs, build_s, steps),
+          t, period, bytes};
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  try {
+    CLI::App app{"Plant step cost vs N: Newmark and the modal propagator vs a STREAM triad"};
+    Args a;
+    AddOptions(app, a);
+    CLI11_PARSE(app, argc, argv);
+    const double triad = TriadGbPerS(a.triad_mb);
+    std::fprintf(stderr, "plant_step_bench: triad %.2f GB/s\n", triad);
+    std::vector<Case> cases;
+    auto add = [&](Case c) {
+      std::fprintf(stderr, "%s\n", CaseJson(c, triad).c_str());
+      cases.push_back(std::move(c));
+    };
+    for (long n : a.sizes) add(NewmarkCase(n, a));
+    for (long n : a.modal_sizes) add(ModalCase(n, n, a));
+    for (long n : a.reduced_sizes) add(ModalCase(n, a.reduced_modes, a));
+    const double triad_after = TriadGbPerS(a.triad_mb);
+    // The machine's bandwidth: the better of the two triads (both are disturbed by others).
+    const double bandwidth = std::max(triad, triad_after);
+    std::string out;
+    for (const Case& c : cases) out += (out.empty() ? "" : ",\n  ") + CaseJson(c, bandwidth);
+    std::printf(
+        "{\"triad\": {\"array_mb\": %.1f, \"gb_per_s_before\": %.3f, \"gb_per_s_after\": %.3f, "
+        "\"gb_per_s\": %.3f}, \"rate_hz\": %g, \"pairs\": %d,\n \"cases\": [\n  %s]}\n",
+        a.triad_mb, triad, triad_after, bandwidth, a.rate_hz, a.pairs, out.c_str());
+    return 0;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "plant_step_bench: %s\n", e.what());
+    return 2;
+  }
+}
