@@ -41,6 +41,21 @@ void SleepUntil(int64_t t_ns) {
   }
 }
 
+// A sensor writer whose samples go out only on dds_write_flush (or when a packet is full): the
+// n samples of a step, written back to back and flushed once, reach each pair in one datagram
+// instead of n (n + 1 datagrams per step with the recorder instead of n (n + 1)). Cyclone 0.10
+// copies the domain's batching flag into a writer when it is created, and dds_write_set_batch
+// sets it for every domain of the process, so it is on around this one creation only (no other
+// thread creates writers meanwhile).
+transport::Writer<dofc_wire_SensorSample> MakeBatchingSensorWriter(
+    transport::Participant& participant) {
+  struct Batching {
+    Batching() { dds_write_set_batch(true); }
+    ~Batching() { dds_write_set_batch(false); }
+  } batching;
+  return transport::Writer<dofc_wire_SensorSample>(participant);
+}
+
 // Latency histogram of 10 us bins up to 100 ms (plus overflow): percentiles so far for the live
 // status without sorting in the loop.
 struct RunningLatency {
@@ -84,7 +99,7 @@ int RunPlantNode(const PlantNodeOptions& o) {
 
   std::unique_ptr<transport::FaultInjector> injector = o.join.MakeInjector("plant");
   transport::Participant participant(o.join.transport("plant"));
-  transport::Writer<dofc_wire_SensorSample> sensor(participant);
+  transport::Writer<dofc_wire_SensorSample> sensor = MakeBatchingSensorWriter(participant);
   transport::Writer<dofc_wire_PlantState> state_writer(participant);
   transport::InjectingReader<dofc_wire_Command> commands(participant, injector.get());
   // A command counts only from its station's partition (with DDS Security: its pair's
@@ -241,6 +256,7 @@ int RunPlantNode(const PlantNodeOptions& o) {
       s.displacement = disp(i);
       sensor.Write(s);
     }
+    dds_write_flush(sensor.handle());
     // Collect step k. Lockstep waits until every pair not given up on by the watchdog has
     // *sent* its command of step k (the injector may delay or drop it), then applies the
     // newest delivered command of each station. Realtime collects until the step's deadline.
