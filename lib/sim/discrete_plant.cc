@@ -18,6 +18,12 @@ DiscretePlant::DiscretePlant(PlantStateSpace plant, double period_s, double satu
   const Eigen::MatrixXd e = aug.exp();
   ad_ = e.topLeftCorner(dim, dim);
   bd_ = e.topRightCorner(dim, n);
+  const Eigen::Index nonzeros = (ad_.array() != 0.0).count();
+  if (static_cast<double>(nonzeros) <= kSparseAdDensity * static_cast<double>(ad_.size())) {
+    ad_sparse_ = ad_.sparseView(0.0, 0.0);  // keeps every entry that is not exactly zero
+    ad_sparse_.makeCompressed();
+    sparse_ad_ = true;
+  }
   x_ = Eigen::VectorXd::Zero(dim);
   next_ = Eigen::VectorXd::Zero(dim);
   held_ = Eigen::VectorXd::Zero(n);
@@ -46,7 +52,11 @@ int DiscretePlant::Step(const Eigen::VectorXd& command) {
   }
   force_.noalias() = plant_.f * x_;
   force_.noalias() += plant_.f_in * held_;
-  next_.noalias() = ad_ * x_;
+  if (sparse_ad_) {
+    next_.noalias() = ad_sparse_ * x_;
+  } else {
+    next_.noalias() = ad_ * x_;
+  }
   next_.noalias() += bd_ * held_;
   x_.swap(next_);
   ++step_;

@@ -1,5 +1,6 @@
 #pragma once
 
+#include <Eigen/SparseCore>
 #include <cstdint>
 #include <vector>
 
@@ -32,8 +33,18 @@ class DiscretePlant {
   void Outputs(Eigen::VectorXd& rate, Eigen::VectorXd& displacement) const;
 
   /// Advances one period holding `command` (n entries, saturated first). Returns how many
-  /// entries were clipped. Does not allocate.
+  /// entries were clipped. Does not allocate. Costs one product with Ad: dense, 8 dim^2 bytes
+  /// of memory traffic, unless Ad is mostly exact zeros (see sparse_ad()).
   int Step(const Eigen::VectorXd& command);
+
+  /// True when Step multiplies by a compressed copy of Ad: chosen at construction when at
+  /// most kSparseAdDensity of Ad's entries are nonzero. Modes without coupling (classical modal
+  /// damping, no pair masses, lag or actuator) make e^{AT} 2 x 2 per mode, exactly: the zero
+  /// pattern of A survives the exponential, so nnz = 4 r of (2 r)^2 and the step is O(r) instead
+  /// of O(r^2) (all 1000 modes of N = 1000: 32 MB of Ad per step otherwise). The product sums
+  /// the same nonzero terms in the same column order as the dense one.
+  bool sparse_ad() const { return sparse_ad_; }
+  static constexpr double kSparseAdDensity = 0.1;
 
   /// The force applied at the stations at the start of the last step (after saturation and
   /// actuator dynamics), n entries.
@@ -44,6 +55,8 @@ class DiscretePlant {
   double period_s_;
   double saturation_n_;
   Eigen::MatrixXd ad_, bd_;
+  Eigen::SparseMatrix<double> ad_sparse_;  // Ad's nonzeros when sparse_ad_.
+  bool sparse_ad_ = false;
   Eigen::VectorXd x_, next_, held_, force_;
   int64_t step_ = 0;
 };

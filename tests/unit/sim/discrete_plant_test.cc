@@ -43,6 +43,29 @@ TEST(DiscretePlant, SingleOscillatorMatchesClosedForm) {
   EXPECT_NEAR(p.bd()(1, 0), phi * std::sin(w * t) / w, 1e-14);
 }
 
+TEST(DiscretePlant, UncoupledModesStepWithTheSparseAdLikeTheDenseProduct) {
+  // Modal damping, no pair masses: every mode is its own 2 x 2 block of Ad, exactly.
+  Ex21 ex;
+  DiscretePlant sparse(BuildPlant(ex.s, ex.basis, ex.stations, {}), 0.01);
+  ASSERT_TRUE(sparse.sparse_ad());
+  const Eigen::Index dim = sparse.continuous().dim();
+  EXPECT_EQ((sparse.ad().array() != 0.0).count(), 2 * dim);
+  // Pair masses couple the modes: Ad is dense and the dense product is used.
+  PlantOptions masses;
+  masses.pair_mass_kg = 0.1;
+  EXPECT_FALSE(DiscretePlant(BuildPlant(ex.s, ex.basis, ex.stations, masses), 0.01).sparse_ad());
+  // The same steps as Ad x + Bd u with the dense matrices.
+  Eigen::VectorXd x = Eigen::VectorXd::LinSpaced(dim, -1.0, 1.0);
+  sparse.Reset(x);
+  Eigen::VectorXd u(2);
+  for (int k = 0; k < 50; ++k) {
+    u << std::sin(0.1 * k), -0.5;
+    sparse.Step(u);
+    x = (sparse.ad() * x + sparse.bd() * u).eval();
+    ASSERT_LE((sparse.state() - x).cwiseAbs().maxCoeff(), 1e-15 * (1.0 + x.norm())) << k;
+  }
+}
+
 TEST(DiscretePlant, SaturationClipsAndCounts) {
   Ex21 e;
   DiscretePlant p(BuildPlant(e.s, e.basis, e.stations, {}), 0.01, 0.5);
