@@ -8,7 +8,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <optional>
 #include <stdexcept>
+#include <vector>
 
 namespace dofc::sim {
 namespace {
@@ -143,6 +145,109 @@ struct NewmarkPlant::Cholmod {
   }
   Eigen::Map<const Eigen::VectorXd> Solution() const {
     return {static_cast<const double*>(x->x), static_cast<Eigen::Index>(x->nrow)};
+  }
+
+  // The linear path's solve without CHOLMOD: its simplicial LL^T factor of the constant A,
+  // copied once into plain arrays with the reciprocal of the diagonal. A banded factor (a chain)
+  // is one serial recurrence per triangular pass (x_j needs x_{j-1}), and CHOLMOD divides by
+  // L_jj on that chain in both passes; multiplying by the reciprocal shortens it (and rounds
+  // differently from CHOLMOD in the last bit). Supernodal factors keep cholmod_solve2.
+  struct Frozen {
+    std::vector<int> start;  // n + 1 offsets into row/value: column j's entries below the diagonal
+    std::vector<int> row;
+    std::vector<double> value;
+    std::vector<double> inv_diag;
+    std::vector<int> perm;  // L L^T = A(perm, perm)
+    // L bidiagonal (a chain: at most L_{j+1,j} below each diagonal): sub[j] = L_{j+1,j}, and
+    // each pass carries the previous unknown in a register instead of through memory.
+    bool bidiagonal = false;
+    std::vector<double> sub;
+    Eigen::VectorXd z, solution;
+  };
+  std::optional<Frozen> frozen;
+
+  void Freeze() {
+    if (factor == nullptr || factor->is_super || !factor->is_ll || factor->xtype != CHOLMOD_REAL ||
+        factor->itype != CHOLMOD_INT) {
+      return;
+    }
+    const auto n = static_cast<int>(factor->n);
+    const int* lp = static_cast<const int*>(factor->p);
+    const int* li = static_cast<const int*>(factor->i);
+    const int* lnz = static_cast<const int*>(factor->nz);
+    const double* lx = static_cast<const double*>(factor->x);
+    const int* perm = static_cast<const int*>(factor->Perm);
+    Frozen f;
+    f.start.reserve(static_cast<size_t>(n) + 1);
+    f.inv_diag.resize(static_cast<size_t>(n));
+    f.perm.resize(static_cast<size_t>(n));
+    f.start.push_back(0);
+    for (int j = 0; j < n; ++j) {
+      const int p0 = lp[j];
+      if (lnz[j] < 1 || li[p0] != j || !(lx[p0] > 0.0)) return;  // not diagonal-first: keep CHOLMOD
+      f.inv_diag[static_cast<size_t>(j)] = 1.0 / lx[p0];
+      for (int q = p0 + 1; q < p0 + lnz[j]; ++q) {
+        f.row.push_back(li[q]);
+        f.value.push_back(lx[q]);
+      }
+      f.start.push_back(static_cast<int>(f.row.size()));
+      f.perm[static_cast<size_t>(j)] = perm != nullptr ? perm[j] : j;
+    }
+    f.bidiagonal = true;
+    f.sub.assign(static_cast<size_t>(n), 0.0);
+    for (int j = 0; j < n && f.bidiagonal; ++j) {
+      const int count = f.start[static_cast<size_t>(j) + 1] - f.start[static_cast<size_t>(j)];
+      if (count == 1 && f.row[static_cast<size_t>(f.start[static_cast<size_t>(j)])] == j + 1) {
+        f.sub[static_cast<size_t>(j)] =
+            f.value[static_cast<size_t>(f.start[static_cast<size_t>(j)])];
+      } else if (count != 0) {
+        f.bidiagonal = false;
+      }
+    }
+    f.z = Eigen::VectorXd::Zero(n);
+    f.solution = Eigen::VectorXd::Zero(n);
+    frozen = std::move(f);
+  }
+
+  // frozen->solution = A^{-1} b: gather P b, L z = P b, L^T w = z, scatter P^T w.
+  const Eigen::VectorXd& SolveFrozen(const Eigen::VectorXd& b) {
+    Frozen& f = *frozen;
+    const auto n = static_cast<int>(f.inv_diag.size());
+    double* z = f.z.data();
+    const int* start = f.start.data();
+    const int* row = f.row.data();
+    const double* value = f.value.data();
+    const double* inv_diag = f.inv_diag.data();
+    const int* perm = f.perm.data();
+    double* out = f.solution.data();
+    if (f.bidiagonal) {
+      const double* sub = f.sub.data();
+      double carry = 0.0;  // L_{j,j-1} z_{j-1}
+      for (int j = 0; j < n; ++j) {
+        const double zj = (b(perm[j]) - carry) * inv_diag[j];
+        z[j] = zj;
+        carry = sub[j] * zj;
+      }
+      double next = 0.0;  // w_{j+1}
+      for (int j = n - 1; j >= 0; --j) {
+        next = (z[j] - sub[j] * next) * inv_diag[j];
+        out[perm[j]] = next;
+      }
+      return f.solution;
+    }
+    for (int i = 0; i < n; ++i) z[i] = b(perm[i]);
+    for (int j = 0; j < n; ++j) {
+      const double zj = z[j] * inv_diag[j];
+      z[j] = zj;
+      for (int q = start[j]; q < start[j + 1]; ++q) z[row[q]] -= value[q] * zj;
+    }
+    for (int j = n - 1; j >= 0; --j) {
+      double s = z[j];
+      for (int q = start[j]; q < start[j + 1]; ++q) s -= value[q] * z[row[q]];
+      z[j] = s * inv_diag[j];
+    }
+    for (int i = 0; i < n; ++i) out[perm[i]] = z[i];
+    return f.solution;
   }
 };
 
@@ -291,6 +396,8 @@ NewmarkPlant::NewmarkPlant(const model::Structure& structure, std::vector<int> s
   cubic_force_ = Eigen::VectorXd::Zero(n);
   e0_ = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(springs_.size()));
   held_ = Eigen::VectorXd::Zero(pairs());
+  // The linear path solves with a copy of the (constant) factor; the Newton path refactorises.
+  if (!nonlinear()) cholmod_->Freeze();
   // A first solve allocates CHOLMOD's solution and workspace buffers; Step reuses them.
   if (!cholmod_->Solve(rhs_)) {
     throw std::runtime_error(fmt::format("NewmarkPlant '{}': CHOLMOD solve failed (status {})",
@@ -339,10 +446,12 @@ StepStatus NewmarkPlant::Step(const Eigen::VectorXd& command) {
     }
     held_(i) = u;
   }
-  // b = 2 S^T u - K (2 y + h v) - 2 D v.
+  // b = 2 S^T u - K (2 y + h v) - 2 D v. K and D are symmetric with both triangles stored, so
+  // K^T x (a dot product per column: rhs_j stays in a register) equals K x (a scatter into
+  // rhs, each update waiting for the store before it), with the same terms in the same order.
   work_ = 2.0 * y_ + rhs_velocity_factor_ * v_;
-  rhs_.noalias() = rhs_stiffness_ * work_;
-  if (rhs_damping_.nonZeros() > 0) rhs_.noalias() -= rhs_damping_ * v_;
+  rhs_.noalias() = rhs_stiffness_.transpose() * work_;
+  if (rhs_damping_.nonZeros() > 0) rhs_.noalias() -= rhs_damping_.transpose() * v_;
   for (Eigen::Index i = 0; i < held_.size(); ++i) {
     rhs_(stations_[static_cast<size_t>(i)]) += 2.0 * held_(i);
   }
@@ -354,7 +463,9 @@ StepStatus NewmarkPlant::Step(const Eigen::VectorXd& command) {
     Advance(increment_);
   } else {
     status.iterations = 1;
-    if (cholmod_->Solve(rhs_)) {
+    if (cholmod_->frozen) {
+      Advance(cholmod_->SolveFrozen(rhs_));
+    } else if (cholmod_->Solve(rhs_)) {
       Advance(cholmod_->Solution());
     } else {
       status.converged = false;
