@@ -16,10 +16,13 @@
 
 #include <CLI/CLI.hpp>
 #include <algorithm>
+#include <atomic>
 #include <chrono>
+#include <condition_variable>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <mutex>
 #include <string>
 #include <vector>
 
@@ -51,6 +54,7 @@ struct Args {
   long warmup = 200;
   double seconds = 60.0;
   bool ignore_local = false;
+  bool listener = false;
 };
 
 void AddOptions(CLI::App& app, Args& a) {
@@ -63,6 +67,8 @@ void AddOptions(CLI::App& app, Args& a) {
   app.add_option("--count", a.count, "timed round trips");
   app.add_option("--warmup", a.warmup, "untimed round trips first");
   app.add_option("--seconds", a.seconds, "give up after this long");
+  app.add_flag("--listener", a.listener,
+               "react in Cyclone's receive thread (on_data_available) instead of a waitset");
   app.add_flag("--ignore-local", a.ignore_local,
                "the reader does not get its own participant's samples (DDS_IGNORELOCAL)");
 }
@@ -71,7 +77,7 @@ void AddOptions(CLI::App& app, Args& a) {
 /// Each endpoint also matches its own participant's unless `ignore_local`.
 bool WaitMatched(const Writer<Measurement>& w, const Reader<Measurement>& r, bool ignore_local,
                  int64_t until_ns) {
-  const uint32_t want = ignore_local ? 1 : 2;
+  const uint32_t want = ignore_local ? 1 : 2;  // (callers pass ignore_local || listener)
   while (MonotonicNs() < until_ns) {
     if (w.Matched() >= want && r.Matched() >= want) return true;
     timespec ts{0, 5'000'000};
@@ -97,7 +103,9 @@ struct Side {
   }
   static dofc::transport::Qos ReaderQos(const Args& a) {
     dofc::transport::Qos q = dofc::transport::MeasurementQos();
-    if (a.ignore_local) dds_qset_ignorelocal(q.get(), DDS_IGNORELOCAL_PARTICIPANT);
+    // A write from a reader's own listener that is delivered locally to that same reader waits
+    // for the listener to return: a self-deadlock. So --listener implies --ignore-local.
+    if (a.ignore_local || a.listener) dds_qset_ignorelocal(q.get(), DDS_IGNORELOCAL_PARTICIPANT);
     return q;
   }
   Participant p;
@@ -106,30 +114,79 @@ struct Side {
   WaitSet ws;
 };
 
+/// What both sides do with the samples they take: the pong answers station 1 step k with
+/// station 2 step k (and notes the sentinel); the ping notes the answer's step and arrival.
+struct Reaction {
+  Side* side = nullptr;
+  bool pong = false;
+  std::vector<Measurement> got = std::vector<Measurement>(16);
+  Measurement out{2, 0, 0, 0, 0, 0.0, 0.0};
+  long answered = 0;
+  std::atomic<bool> done{false};
+  std::mutex mu;
+  std::condition_variable cv;
+  int64_t back_step = -2, back_ns = 0;  // guarded by mu
+
+  void TakeAndReact() {
+    side->r.Take(got, 16);
+    const int64_t now = MonotonicNs();
+    for (const Measurement& m : got) {
+      if (pong && m.station == 1) {
+        if (m.step < 0) {
+          done = true;
+          continue;
+        }
+        out.step = m.step;
+        out.sample_step = m.step;
+        out.source_time_ns = m.source_time_ns;
+        side->w.Write(out);
+        ++answered;
+      } else if (!pong && m.station == 2) {
+        {
+          const std::lock_guard<std::mutex> lock(mu);
+          back_step = m.step;
+          back_ns = now;
+        }
+        cv.notify_one();
+      }
+    }
+  }
+};
+
+/// --listener: the reaction runs in Cyclone's receive thread (on_data_available), as in
+/// ddsperf's default mode, instead of in the main thread woken through the waitset.
+void OnDataAvailable(dds_entity_t /*reader*/, void* arg) {
+  static_cast<Reaction*>(arg)->TakeAndReact();
+}
+
+void SetListener(Side& side, Reaction* reaction) {
+  dds_listener_t* l = reaction ? dds_create_listener(reaction) : nullptr;
+  if (l) dds_lset_data_available(l, OnDataAvailable);
+  dds_set_listener(side.r.handle(), l);
+  if (l) dds_delete_listener(l);
+}
+
 int Pong(const Args& a) {
   Side side(a);
-  auto& [p, w, r, ws] = side;
-  std::vector<Measurement> got;
-  got.reserve(16);
+  Reaction x;
+  x.side = &side;
+  x.pong = true;
   const int64_t end = MonotonicNs() + static_cast<int64_t>(a.seconds * 1e9);
-  Measurement out{};
-  out.station = 2;
-  long answered = 0;
-  while (MonotonicNs() < end) {
-    ws.Wait(std::chrono::milliseconds(100));
-    r.Take(got, 16);
-    for (const Measurement& m : got) {
-      if (m.station != 1) continue;
-      if (m.step < 0) {
-        std::fprintf(stderr, "hop_bench pong: %ld answered\n", answered);
-        return 0;
-      }
-      out.step = m.step;
-      out.sample_step = m.step;
-      out.source_time_ns = m.source_time_ns;
-      w.Write(out);
-      ++answered;
+  if (a.listener) SetListener(side, &x);
+  while (MonotonicNs() < end && !x.done) {
+    if (a.listener) {
+      timespec ts{0, 10'000'000};
+      nanosleep(&ts, nullptr);
+    } else {
+      side.ws.Wait(std::chrono::milliseconds(100));
+      x.TakeAndReact();
     }
+  }
+  if (a.listener) SetListener(side, nullptr);
+  const long answered = x.answered;
+  if (x.done) {
+    std::fprintf(stderr, "hop_bench pong: %ld answered\n", answered);
+    return 0;
   }
   std::fprintf(stderr, "hop_bench pong: no sentinel within %.0f s (%ld answered)\n", a.seconds,
                answered);
@@ -139,13 +196,14 @@ int Pong(const Args& a) {
 int Ping(const Args& a) {
   Side side(a);
   auto& [p, w, r, ws] = side;
+  Reaction x;
+  x.side = &side;
   const int64_t t_begin = MonotonicNs();
-  if (!WaitMatched(w, r, a.ignore_local, t_begin + 20'000'000'000)) {
+  if (!WaitMatched(w, r, a.ignore_local || a.listener, t_begin + 20'000'000'000)) {
     std::fprintf(stderr, "hop_bench ping: the pong did not match within 20 s\n");
     return 1;
   }
-  std::vector<Measurement> got;
-  got.reserve(16);
+  if (a.listener) SetListener(side, &x);
   std::vector<double> rtt_us;
   rtt_us.reserve(static_cast<size_t>(a.count));
   const int64_t period_ns = a.rate_hz > 0 ? static_cast<int64_t>(1e9 / a.rate_hz) : 0;
@@ -169,26 +227,34 @@ int Ping(const Args& a) {
     m.source_time_ns = t0;
     w.Write(m);
     bool back = false;
+    int64_t t1 = 0;
     const int64_t give_up = t0 + 1'000'000'000;
-    while (!back && MonotonicNs() < give_up) {
-      ws.Wait(std::chrono::nanoseconds(give_up - MonotonicNs()));
-      r.Take(got, 16);
-      for (const Measurement& s : got) back = back || (s.station == 2 && s.step == k);
+    if (a.listener) {
+      std::unique_lock<std::mutex> lock(x.mu);
+      back = x.cv.wait_for(lock, std::chrono::seconds(1), [&] { return x.back_step == k; });
+      t1 = x.back_ns;
+    } else {
+      while (x.back_step != k && MonotonicNs() < give_up) {
+        ws.Wait(std::chrono::nanoseconds(give_up - MonotonicNs()));
+        x.TakeAndReact();
+      }
+      back = x.back_step == k;
+      t1 = x.back_ns;
     }
-    const int64_t t1 = MonotonicNs();
     if (!back) {
       ++lost;
       continue;
     }
     if (k >= a.warmup) rtt_us.push_back(static_cast<double>(t1 - t0) / 1e3);
   }
+  if (a.listener) SetListener(side, nullptr);
   m.step = -1;
   w.Write(m);
   w.WaitForAcks(std::chrono::seconds(2));
   const double p50 = Percentile(rtt_us, 0.5), p90 = Percentile(rtt_us, 0.9),
                p99 = Percentile(rtt_us, 0.99), mx = Percentile(rtt_us, 1.0);
   double mean = 0.0;
-  for (double x : rtt_us) mean += x;
+  for (double t : rtt_us) mean += t;
   mean = rtt_us.empty() ? 0.0 : mean / static_cast<double>(rtt_us.size());
   std::printf(
       "{\"rate_hz\": %g, \"roundtrips\": %zu, \"lost\": %ld, \"c_struct_bytes\": %zu, "

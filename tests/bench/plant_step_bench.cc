@@ -17,7 +17,8 @@
 //   (phi_ij = sqrt(2/(N+1)) sin(i j pi/(N+1)), omega_j = 2 sqrt(10) sin(j pi/(2(N+1))), modal
 //   damping 0.005): all N modes for --modal-sizes (the testbed's default for N <= 2000), the
 //   lowest --reduced-modes for --reduced-sizes (its default above, n + max(n, 10) modes). The
-//   step is a dense (dim x dim) gemv, so its traffic is 8 dim^2 bytes.
+//   step is one product with Ad: 8 dim^2 bytes of traffic when dense, 12 B per nonzero when
+//   DiscretePlant keeps it compressed (uncoupled modes: 2 x 2 per mode; "sparse_ad").
 #include <fmt/core.h>
 #include <time.h>
 
@@ -208,12 +209,17 @@ Case ModalCase(long n, long modes, const Args& a) {
     u = -0.5 * rate;
     p.Step(u);
   });
-  // Ad (dim x dim) is read once per step; Bd, C, F are dim x n each.
+  // Ad is read once per step (dense: dim^2 doubles; compressed: 12 B per nonzero + column
+  // pointers); Bd, C_rate, C_disp, F are dim x n each; x is read and next written.
   const double d = static_cast<double>(dim);
-  const double bytes = 8.0 * d * d + 4.0 * 8.0 * d * a.pairs + 3.0 * 8.0 * d;
+  const double ad_bytes =
+      p.sparse_ad() ? 12.0 * static_cast<double>((p.ad().array() != 0.0).count()) + 4.0 * d
+                    : 8.0 * d * d;
+  const double bytes = ad_bytes + 4.0 * 8.0 * d * a.pairs + 3.0 * 8.0 * d;
   return {fmt::format("\"integrator\": \"modal\", \"dof\": {}, \"modes\": {}, "
-                      "\"state_dim\": {}, \"pairs\": {}, \"build_s\": {:.4f}, \"steps\": {}",
-                      n, r, dim, a.pairs, build_s, steps),
+                      "\"state_dim\": {}, \"pairs\": {}, \"build_s\": {:.4f}, \"steps\": {}, "
+                      "\"sparse_ad\": {}",
+                      n, r, dim, a.pairs, build_s, steps, p.sparse_ad() ? "true" : "false"),
           t, period, bytes};
 }
 
@@ -232,9 +238,16 @@ int main(int argc, char** argv) {
       std::fprintf(stderr, "%s\n", CaseJson(c, triad).c_str());
       cases.push_back(std::move(c));
     };
-    for (long n : a.sizes) add(NewmarkCase(n, a));
-    for (long n : a.modal_sizes) add(ModalCase(n, n, a));
-    for (long n : a.reduced_sizes) add(ModalCase(n, a.reduced_modes, a));
+    // (An empty list on the command line arrives as {0}.)
+    for (long n : a.sizes) {
+      if (n > 0) add(NewmarkCase(n, a));
+    }
+    for (long n : a.modal_sizes) {
+      if (n > 0) add(ModalCase(n, n, a));
+    }
+    for (long n : a.reduced_sizes) {
+      if (n > 0) add(ModalCase(n, a.reduced_modes, a));
+    }
     const double triad_after = TriadGbPerS(a.triad_mb);
     // The machine's bandwidth: the better of the two triads (both are disturbed by others).
     const double bandwidth = std::max(triad, triad_after);

@@ -83,12 +83,14 @@ def us(x: float) -> str:
 # ----------------------------------------------------------------------------- line 1
 
 
-def run_hop(exe: str, rate_hz: float, seconds: float, work: Path) -> dict:
-    """Our hop: hop_bench pong + ping on a domain/partition of their own."""
+def run_hop(exe: str, rate_hz: float, seconds: float, work: Path,
+            extra: list[str] | None = None) -> dict:
+    """Our hop: hop_bench pong + ping on a domain/partition of their own (`extra`: options of
+    both, e.g. --listener)."""
     domain = random.randint(1, 200)
     partition = f"dofc-hop-{os.getpid()}-{random.getrandbits(32):08x}"
     count = int(seconds * rate_hz) if rate_hz > 0 else int(seconds * 20000)
-    common = ["--domain", str(domain), "--partition", partition]
+    common = ["--domain", str(domain), "--partition", partition, *(extra or [])]
     pong_log = open(work / f"hop-pong-{rate_hz:g}.log", "w")
     pong = subprocess.Popen([exe, "pong", *common, "--seconds", str(seconds + 40)],
                             stdout=pong_log, stderr=subprocess.STDOUT)
@@ -121,7 +123,9 @@ def line1(b: dict, a, work: Path) -> tuple[list[dict], dict]:
         d_l = loop_bench.run_ddsperf("1000Hz", "listener", a.ddsperf_seconds, work)
         d_w = loop_bench.run_ddsperf("1000Hz", "waitset", a.ddsperf_seconds, work)
         ours = run_hop(b["hop"], 1000.0, a.ddsperf_seconds, work)
-        raw["rounds"].append({"ddsperf_listener": d_l, "ddsperf_waitset": d_w, "ours": ours})
+        ours_l = run_hop(b["hop"], 1000.0, a.ddsperf_seconds, work, ["--listener"])
+        raw["rounds"].append({"ddsperf_listener": d_l, "ddsperf_waitset": d_w, "ours": ours,
+                              "ours_listener": ours_l})
         log(f"line 1 round {i + 1}: ours one-way p50 {ours['one_way_us']['p50']:.1f} us, ddsperf "
             f"listener {d_l['rtt_us']['p50'] / 2:.1f} us, waitset {d_w['rtt_us']['p50'] / 2:.1f}")
     rows = []
@@ -136,6 +140,13 @@ def line1(b: dict, a, work: Path) -> tuple[list[dict], dict]:
                             "<= 1.2" if listener else "(info: both wake a thread)",
                             verdict_max(ratio, 1.2) if listener else "", ours_us=o,
                             baseline_us=base))
+    # What reacting in the receive thread would give our stack (the nodes use waitsets).
+    for q in ("p50", "p99"):
+        o = median([r["ours_listener"]["one_way_us"][q] for r in raw["rounds"]])
+        base = median([r["ddsperf_listener"]["rtt_us"][q] / 2 for r in raw["rounds"]])
+        rows.append(row(1, f"one hop 1 kHz one-way {q}, hop_bench --listener (not what the nodes "
+                           f"do) vs ddsperf listener", f"{us(o)} us", f"{us(base)} us",
+                        o / base if base else None, "(info)", "", ours_us=o, baseline_us=base))
     return rows, raw
 
 
@@ -178,7 +189,39 @@ def line2(b: dict, a, work: Path) -> tuple[list[dict], dict]:
                                 "0.1 % (goal)", miss / 0.001, "< 0.1 %",
                                 "met" if miss < 0.001 else f"missed by {miss / 0.001:.0f}x",
                                 miss=miss))
+    if not a.smoke:
+        rows += loop_variants(b, a, work, raw)
     return rows, raw
+
+
+def loop_variants(b: dict, a, work: Path, raw: dict) -> list[dict]:
+    """n = 4 at 1 kHz once more without the recorder, and with every node SCHED_FIFO (chrt:
+    the launcher's policy is inherited by every node and its Cyclone threads): what they cost
+    or buy, next to the same case of the grid."""
+    rows = []
+    variants = [("no recorder", {"record": False, "tag": "norec"})]
+    if shutil.which("chrt") and os.geteuid() == 0:
+        variants.append(("SCHED_FIFO 20 (chrt -f 20)", {"prefix": ["chrt", "-f", "20"],
+                                                        "tag": "fifo"}))
+    for label, kw in variants:
+        d = loop_bench.run_ddsperf("1000Hz", "listener", a.ddsperf_seconds, work)
+        c = loop_bench.run_testbed(b["dofc"], 4, 1000.0, a.loop_steps, work, None, a.wait_idle,
+                                   **kw)
+        c["variant"] = label
+        raw["cases"].append(c)
+        if "error" in c:
+            rows.append(row(2, f"loop n=4 1000 Hz, {label}", "error", "", None, "(info)",
+                            f"not measured: {c['error']}"))
+            continue
+        o = c["latency_us"]["p50"]
+        base = 3 * d["rtt_us"]["p50"] / 2
+        miss = c["deadline_miss_fraction"]
+        log(f"line 2 n=4 1000 Hz {label}: p50 {o:.0f} us, miss {100 * miss:.1f} %")
+        rows.append(row(2, f"loop n=4 1000 Hz p50, {label} (miss {100 * miss:.1f} %, coverage "
+                           f"{100 * c['coverage']:.0f} %)", f"{us(o)} us",
+                        f"{us(base)} us (3 x ddsperf)", o / base, "(info)", "", ours_us=o,
+                        baseline_us=base, miss=miss))
+    return rows
 
 
 # ----------------------------------------------------------------------------- line 3
