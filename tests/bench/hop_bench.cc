@@ -95,11 +95,17 @@ double Percentile(std::vector<double> v, double q) {
 /// One side of the ping/pong: what an S/A pair node has for dofc/measurement.
 struct Side {
   explicit Side(const Args& a)
-      : p({a.domain, a.partition, true, ""}),
+      : p(Options(a)),
         w(p),
         r(p, dofc::transport::kMeasurementTopic, &dofc_wire_Measurement_desc, ReaderQos(a)),
         ws(p) {
     ws.Attach(r);
+  }
+  static dofc::transport::TransportOptions Options(const Args& a) {
+    dofc::transport::TransportOptions o;  // loopback, as the testbed's nodes
+    o.domain_id = a.domain;
+    o.partition = a.partition;
+    return o;
   }
   static dofc::transport::Qos ReaderQos(const Args& a) {
     dofc::transport::Qos q = dofc::transport::MeasurementQos();
