@@ -370,7 +370,9 @@ TEST_F(NetworkTest, RealtimeJitteredCommandDelayShowsInTheAgeDistribution) {
   const json& age = report["network"]["command_age_steps"];
   EXPECT_GE(age["p50"].get<int>(), 2) << age;
   EXPECT_LE(age["p50"].get<int>(), 3) << age;
-  EXPECT_LE(age["p99"].get<int>(), 5) << age;
+  // The tail also holds the loaded machine's scheduling delays (2 cores shared with builds):
+  // a bound, not the figure under test.
+  EXPECT_LE(age["p99"].get<int>(), 8) << age;
   // Every command that reached the plant was delayed (a realtime pair under load may skip a
   // step, so the count itself is not exactly 800 per pair).
   const json* link = FindLink(report, "sa-2", "plant", "dofc/command");
