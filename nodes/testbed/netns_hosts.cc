@@ -31,21 +31,9 @@ std::string Dotted(uint32_t a) {
 
 // IPv4 addresses configured on this namespace's interfaces (to avoid another run's subnet).
 std::string AddressList() {
-  const fs::path tmp = fs::temp_directory_path() / fmt::format("dofc-ip-{}.txt", getpid());
-  const pid_t pid = ::fork();
-  if (pid == 0) {
-    const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0600);
-    if (fd >= 0) ::dup2(fd, STDOUT_FILENO);
-    ::execlp("ip", "ip", "-o", "-4", "addr", "show", static_cast<char*>(nullptr));
-    ::_exit(127);
-  }
-  int status = 0;
-  if (pid > 0) ::waitpid(pid, &status, 0);
-  std::ifstream in(tmp);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  fs::remove(tmp);
-  return ss.str();
+  std::string out;
+  RunIp({"-o", "-4", "addr", "show"}, nullptr, &out);
+  return out;
 }
 
 bool PidRuns(pid_t pid) { return ::kill(pid, 0) == 0 || errno == EPERM; }
@@ -77,36 +65,44 @@ void Must(const std::vector<std::string>& args) {
 
 }  // namespace
 
-int RunIp(const std::vector<std::string>& args, std::string* error) {
+int RunIp(const std::vector<std::string>& args, std::string* error, std::string* output) {
   std::vector<std::string> argv = {"ip"};
   argv.insert(argv.end(), args.begin(), args.end());
   std::vector<char*> c;
   for (auto& a : argv) c.push_back(a.data());
   c.push_back(nullptr);
-  int pipefd[2];
-  if (::pipe2(pipefd, O_CLOEXEC) != 0) {
+  // stderr always, stdout when asked for (both small: `ip` messages and address lists).
+  int pipefd[2], outfd[2] = {-1, -1};
+  if (::pipe2(pipefd, O_CLOEXEC) != 0 || (output != nullptr && ::pipe2(outfd, O_CLOEXEC) != 0)) {
     if (error != nullptr) *error = "pipe failed";
     return -1;
   }
   const pid_t pid = ::fork();
   if (pid < 0) {
-    ::close(pipefd[0]);
-    ::close(pipefd[1]);
+    for (int fd : {pipefd[0], pipefd[1], outfd[0], outfd[1]}) {
+      if (fd >= 0) ::close(fd);
+    }
     if (error != nullptr) *error = "fork failed";
     return -1;
   }
   if (pid == 0) {
     ::dup2(pipefd[1], STDERR_FILENO);
-    const int null = ::open("/dev/null", O_WRONLY);
-    if (null >= 0) ::dup2(null, STDOUT_FILENO);
+    const int out = output != nullptr ? outfd[1] : ::open("/dev/null", O_WRONLY);
+    if (out >= 0) ::dup2(out, STDOUT_FILENO);
     ::execvp("ip", c.data());
     const char msg[] = "ip (iproute2) not found; install Debian's iproute2 package";
     [[maybe_unused]] const ssize_t w = ::write(STDERR_FILENO, msg, sizeof msg - 1);
     ::_exit(127);
   }
   ::close(pipefd[1]);
-  std::string err;
   char buf[512];
+  if (output != nullptr) {
+    ::close(outfd[1]);
+    output->clear();
+    for (ssize_t r; (r = ::read(outfd[0], buf, sizeof buf)) > 0;) output->append(buf, r);
+    ::close(outfd[0]);
+  }
+  std::string err;
   for (ssize_t r; (r = ::read(pipefd[0], buf, sizeof buf)) > 0;) err.append(buf, r);
   ::close(pipefd[0]);
   int status = 0;

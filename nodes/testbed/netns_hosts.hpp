@@ -55,7 +55,8 @@ class NetnsHosts {
   std::vector<Host> hosts_;
 };
 
-/// Runs `ip ARGS…` and returns its exit status; its stderr in *error when it fails.
-int RunIp(const std::vector<std::string>& args, std::string* error);
+/// Runs `ip ARGS…` and returns its exit status; its stderr in *error, its stdout in *output
+/// (each if not null).
+int RunIp(const std::vector<std::string>& args, std::string* error, std::string* output = nullptr);
 
 }  // namespace dofc::nodes
