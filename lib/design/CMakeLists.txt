@@ -5,6 +5,7 @@ add_library(dofc_design
   designer.cc
   gain_synthesis.cc
   location.cc
+  sampled_certificate.cc
   sampled_data.cc)
 add_library(dofc::design ALIAS dofc_design)
 target_include_directories(dofc_design PUBLIC ${PROJECT_SOURCE_DIR}/lib)

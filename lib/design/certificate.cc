@@ -66,11 +66,13 @@ Condition ModalDefinite(const char* name, const Eigen::VectorXd& d, bool tail_po
   if (!tail_positive) {
     cond.holds = false;
     cond.value = 0.0;
+    cond.threshold = tol;
     cond.decided_by = fmt::format(
         "modes beyond the {} computed have zero {}; with rank-{} feedback the matrix is singular",
         d.size(), what_zero, c.rows());
     return cond;
   }
+  cond.threshold = tol;
   if (zero.empty()) {
     cond.holds = true;
     cond.value = d.minCoeff();
@@ -89,6 +91,16 @@ Condition ModalDefinite(const char* name, const Eigen::VectorXd& d, bool tail_po
 
 }  // namespace
 
+std::string Condition::Comparison() const {
+  if (!std::isfinite(value)) return holds ? "holds" : "fails";
+  const char* rel = holds ? (inclusive ? ">=" : ">") : (inclusive ? "<" : "<=");
+  if (holds || (inclusive ? value < threshold : value <= threshold)) {
+    return fmt::format("{:.6g} {} {:.3g}", value, rel, threshold);
+  }
+  // The value passes the comparison but another part of the condition (symmetry) failed.
+  return fmt::format("{:.6g} (but see the reason)", value);
+}
+
 Certificate CheckCertificate(const model::Structure& s, const modal::ModalBasis& basis,
                              const std::vector<int>& stations, const Gains& gains,
                              double full_max_real_part) {
@@ -99,9 +111,16 @@ Certificate CheckCertificate(const model::Structure& s, const modal::ModalBasis&
     cond.name = name;
     const double asym = (c - c.transpose()).cwiseAbs().maxCoeff();
     cond.value = MinEigenvalue(0.5 * (c + c.transpose()));
-    const double cs = std::max(c.cwiseAbs().maxCoeff(), 1e-300);
-    cond.holds = asym <= 1e-12 * cs && cond.value >= -1e-12 * cs;
+    const double cmax = c.size() > 0 ? c.cwiseAbs().maxCoeff() : 0.0;
+    const double cs = std::max(cmax, 1e-300);
+    cond.threshold = -1e-12 * cmax;
+    cond.inclusive = true;
+    cond.holds = asym <= 1e-12 * cs && cond.value >= cond.threshold;
     cond.decided_by = "smallest eigenvalue of C (B = S^T C S has the eigenvalues of C and zeros)";
+    if (cmax == 0.0) cond.decided_by = "C = 0 (no such feedback)";
+    if (asym > 1e-12 * cs) {
+      cond.decided_by = fmt::format("C is not symmetric: max |C - C^T| = {:.3g}", asym);
+    }
     return cond;
   };
   cert.conditions.push_back(psd("B1 = S^T C1 S symmetric positive semidefinite", gains.rate));
@@ -115,10 +134,19 @@ Certificate CheckCertificate(const model::Structure& s, const modal::ModalBasis&
     AddSelected(kb, stations, gains.displacement);
     const double dscale = std::max(db.cwiseAbs().maxCoeff(), 1e-300);
     const double kscale = std::max(kb.cwiseAbs().maxCoeff(), 1e-300);
-    Condition d{"D + B1 > 0", false, MinEigenvalue(db), "smallest eigenvalue of D + B1"};
-    d.holds = d.value > 1e-10 * dscale;
-    Condition k{"K + B2 > 0", false, MinEigenvalue(kb), "smallest eigenvalue of K + B2"};
-    k.holds = k.value > 1e-10 * kscale;
+    auto definite = [](const char* name, const Eigen::MatrixXd& a, double scale, const char* what) {
+      Condition c;
+      c.name = name;
+      c.value = MinEigenvalue(a);
+      c.threshold = 1e-10 * scale;
+      c.holds = c.value > c.threshold;
+      c.decided_by = fmt::format("smallest eigenvalue of {}; tolerance 1e-10 x its largest entry "
+                                 "{:.3g}",
+                                 what, scale);
+      return c;
+    };
+    const Condition d = definite("D + B1 > 0", db, dscale, "D + B1");
+    const Condition k = definite("K + B2 > 0", kb, kscale, "K + B2");
     cert.conditions.push_back(d);
     cert.conditions.push_back(k);
     cert.basis = fmt::format("Theorem 2.1 on the physical {}x{} matrices", n_dof, n_dof);
@@ -135,7 +163,8 @@ Certificate CheckCertificate(const model::Structure& s, const modal::ModalBasis&
         }
       }
       Eigen::SimplicialLDLT<model::SparseMatrix> ldlt(db);
-      Condition d{"D + B1 > 0", false, kNaN, "sparse LDL^T factorisation of D + B1"};
+      Condition d;
+      d.name = "D + B1 > 0";
       d.holds = ldlt.info() == Eigen::Success && ldlt.vectorD().minCoeff() > 0.0;
       d.value = ldlt.info() == Eigen::Success ? ldlt.vectorD().minCoeff() : kNaN;
       d.decided_by = "smallest pivot of the sparse LDL^T factorisation of D + B1";
@@ -170,11 +199,23 @@ Certificate CheckCertificate(const model::Structure& s, const modal::ModalBasis&
     if (only_damping_fails && basis.complete && std::isfinite(full_max_real_part)) {
       // D + B1 is only semidefinite (e.g. an undamped structure): Theorem 2.1 does not apply,
       // but with every mode in the model the eigenvalues decide (LaSalle).
+      // Say what D + B1 is, from its number: positive but under the tolerance, semidefinite to
+      // rounding, or indefinite.
+      const Condition& d = cert.conditions[2];
+      const std::string what =
+          !std::isfinite(d.value) ? "D + B1 could not be shown positive definite"
+          : d.value > 0.0
+              ? fmt::format("D + B1's smallest eigenvalue {:.3g} is positive but not above the "
+                            "tolerance {:.3g}, so positive definiteness is not certified in "
+                            "double precision",
+                            d.value, d.threshold)
+          : d.value >= -std::abs(d.threshold) ? "D + B1 is only semidefinite"
+                                              : "D + B1 is indefinite";
       cert.stable = full_max_real_part < 0.0;
       cert.basis += fmt::format(
-          "; Theorem 2.1 does not apply (D + B1 is only semidefinite), so the verdict is the "
-          "eigenvalue test of the full closed loop: max Re(lambda) = {:.6g}",
-          full_max_real_part);
+          "; Theorem 2.1 does not apply ({}), so the verdict is the eigenvalue test of the full "
+          "closed loop: max Re(lambda) = {:.6g}",
+          what, full_max_real_part);
     }
   }
   return cert;

@@ -13,7 +13,14 @@ struct Condition {
   std::string name;        ///< e.g. "D + B1 > 0".
   bool holds = false;
   double value = 0.0;      ///< The deciding eigenvalue (NaN when decided by a factorisation).
+  /// `holds` means value > threshold (or >= when `inclusive`): the numerical tolerance the value
+  /// is compared with (relative to the matrix's entries), so a small positive value can fail.
+  double threshold = 0.0;
+  bool inclusive = false;
   std::string decided_by;  ///< What `value` is, e.g. "smallest eigenvalue of D + B1".
+  /// "PASS value > threshold" / "FAIL value <= threshold": the comparison that decided, in words
+  /// that agree with the numbers shown.
+  std::string Comparison() const;
 };
 
 /// Stability certificate of the closed loop M y'' + (D + B1) y' + (K + B2) y = 0.

@@ -54,9 +54,27 @@ std::string DampingName(const model::DampingModel& d) {
   return "?";
 }
 
-}  // namespace
+json SampledToJson(const SampledCertificate* c) {
+  if (c == nullptr) return nullptr;
+  json worst = nullptr;
+  if (!c->stable) {
+    worst = {{"mode", c->worst.mode > 0 ? json(c->worst.mode) : json(nullptr)},
+             {"frequency", c->worst.frequency_rad_s},
+             {"share", c->worst.share},
+             {"pole_frequency", c->worst_pole_frequency_rad_s},
+             {"pole_damping_ratio", c->worst_pole_damping_ratio}};
+  }
+  return {{"rate_hz", c->rate_hz},
+          {"spectral_radius",
+           std::isfinite(c->spectral_radius) ? json(c->spectral_radius) : json(nullptr)},
+          {"stable", c->stable},
+          {"delay_steps", c->delay_steps},
+          {"states", c->dim},
+          {"worst_mode", worst},
+          {"fixes", c->fixes}};
+}
 
-json DesignToJson(const DesignProblem& p, const DesignResult& r) {
+json DesignJson(const DesignProblem& p, const DesignResult& r) {
   json j;
   j["structure"] = {{"name", p.structure.name},
                     {"source", p.structure.source},
@@ -81,6 +99,7 @@ json DesignToJson(const DesignProblem& p, const DesignResult& r) {
     conds.push_back({{"name", c.name},
                      {"holds", c.holds},
                      {"value", std::isfinite(c.value) ? json(c.value) : json(nullptr)},
+                     {"threshold", c.threshold},
                      {"decided_by", c.decided_by}});
   }
   j["certificate"] = {{"theorem_2_1", r.certificate.theorem_2_1},
@@ -108,7 +127,21 @@ json DesignToJson(const DesignProblem& p, const DesignResult& r) {
   return j;
 }
 
-std::string DesignToText(const DesignProblem& p, const DesignResult& r) {
+}  // namespace
+
+json DesignToJson(const DesignProblem& p, const DesignResult& r,
+                  const SampledCertificate* sampled) {
+  json j = DesignJson(p, r);
+  const bool stable = r.certificate.stable && (sampled == nullptr || sampled->stable);
+  j["stable"] = stable;
+  j["certificate"]["stable"] = stable;
+  j["certificate"]["continuous_stable"] = r.certificate.stable;
+  j["certificate"]["sampled"] = SampledToJson(sampled);
+  return j;
+}
+
+std::string DesignToText(const DesignProblem& p, const DesignResult& r,
+                         const SampledCertificate* sampled) {
   std::string out;
   auto line = [&out](const std::string& s) {
     out += s;
@@ -138,11 +171,35 @@ std::string DesignToText(const DesignProblem& p, const DesignResult& r) {
   matrix("Rate gain C1", r.gains.rate);
   matrix("Displacement gain C2", r.gains.displacement);
 
-  line(fmt::format("\nStability certificate: {}", r.certificate.stable ? "STABLE" : "NOT CERTIFIED"));
-  line(fmt::format("  {}", r.certificate.basis));
+  const bool stable = r.certificate.stable && (sampled == nullptr || sampled->stable);
+  line(fmt::format("\nStability certificate: {}", stable ? "STABLE" : "NOT CERTIFIED"));
+  line(fmt::format("  continuous loop: {}", r.certificate.basis));
   for (const auto& c : r.certificate.conditions) {
-    line(fmt::format("  [{}] {:<48} {:>12.6g}  ({})", c.holds ? "ok" : "FAIL", c.name, c.value,
+    line(fmt::format("  [{}] {:<48} {}  ({})", c.holds ? "PASS" : "FAIL", c.name, c.Comparison(),
                      c.decided_by));
+  }
+  if (sampled == nullptr) {
+    line("  sampled loop: not checked (no loop rate: give --rate HZ)");
+  } else {
+    const auto& cl = p.closed_loop;
+    std::string model = "exact ZOH";
+    if (cl.pair_mass_kg > 0.0) model += fmt::format(", pair masses {:g} kg", cl.pair_mass_kg);
+    if (cl.sensor_lag_beta_per_s > 0.0) {
+      model += fmt::format(", sensor lag beta {:g} 1/s", cl.sensor_lag_beta_per_s);
+    }
+    if (cl.actuator.beta2_per_s2 > 0.0 && !cl.actuator.compensated) {
+      model += fmt::format(", actuators beta1 {:g} beta2 {:g}", cl.actuator.beta1_per_s,
+                           cl.actuator.beta2_per_s2);
+    }
+    model += sampled->delay_steps > 0
+                 ? fmt::format(", delays up to {} periods", sampled->delay_steps)
+                 : ", no delay";
+    line(fmt::format("  sampled loop at {:g} Hz: {}, {} states", sampled->rate_hz, model,
+                     sampled->dim));
+    line(fmt::format("  [{}] {:<48} {:.6g} {} 1", sampled->stable ? "PASS" : "FAIL",
+                     "spectral radius of the sampled loop < 1", sampled->spectral_radius,
+                     sampled->stable ? "<" : ">="));
+    if (!sampled->stable) line(fmt::format("         {}", SampledFailureText(*sampled)));
   }
 
   line(fmt::format("\nModes ({}):", r.closed_loop.model));
@@ -181,16 +238,7 @@ std::string DesignToText(const DesignProblem& p, const DesignResult& r) {
 
 DelayMargin DelayMarginOf(const DesignProblem& p, const DesignResult& r, double rate_hz,
                           int max_delay_steps) {
-  sim::PlantOptions po;
-  po.pair_mass_kg = p.closed_loop.pair_mass_kg;
-  po.sensor_lag_beta_per_s = p.closed_loop.sensor_lag_beta_per_s;
-  if (!p.closed_loop.actuator.compensated) {
-    po.actuator_beta1_per_s = p.closed_loop.actuator.beta1_per_s;
-    po.actuator_beta2_per_s2 = p.closed_loop.actuator.beta2_per_s2;
-  }
-  const Eigen::Index modes = std::min<Eigen::Index>(r.basis.count(), p.closed_loop.full_limit);
-  const sim::DiscretePlant plant(sim::BuildPlant(p.structure, r.basis, r.stations, po, modes),
-                                 1.0 / rate_hz);
+  const sim::DiscretePlant plant = SampledPlantOf(p, r, rate_hz);
   std::vector<sim::Pole> reference;
   for (const auto& pole : r.closed_loop.poles) {
     if (!pole.real && reference.size() < r.stations.size()) {

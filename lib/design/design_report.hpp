@@ -4,6 +4,7 @@
 #include <string>
 
 #include "design/designer.hpp"
+#include "design/sampled_certificate.hpp"
 #include "design/sampled_data.hpp"
 
 namespace dofc::design {
@@ -13,10 +14,15 @@ namespace dofc::design {
 /// (n x n), `closed_loop` ([{damping_ratio, frequency, real_part, imag_part, real}] ascending by
 /// frequency), `controllability` (per mode), `location_index` (J), `stable`, and more:
 /// `certificate`, `open_loop`, `modal`, `placements`, `theta`, `timing_s`.
-nlohmann::json DesignToJson(const DesignProblem& problem, const DesignResult& result);
+/// With `sampled` (the loop rate is known): `certificate.sampled` {rate_hz, spectral_radius,
+/// stable, delay_steps, worst_mode, fixes}, and `stable` / `certificate.stable` are true only
+/// when the sampled loop is stable too; without it `certificate.sampled` is null.
+nlohmann::json DesignToJson(const DesignProblem& problem, const DesignResult& result,
+                            const SampledCertificate* sampled = nullptr);
 
 /// A readable multi-line report of the same content.
-std::string DesignToText(const DesignProblem& problem, const DesignResult& result);
+std::string DesignToText(const DesignProblem& problem, const DesignResult& result,
+                         const SampledCertificate* sampled = nullptr);
 
 /// The delay margin of the designed loop sampled at `rate_hz` (plant with the problem's pair
 /// masses, sensor lag and uncompensated actuator), searching up to `max_delay_steps` periods.

@@ -14,13 +14,18 @@
 
 namespace dofc::design {
 
+/// Default bound on the condition number of Theta_I (DesignProblem::max_condition).
+inline constexpr double kDefaultMaxCondition = 1e6;
+
 /// Everything a DOFC design needs. Exactly one of `stations` / `place` is given, and exactly one
 /// of `added_damping` / `rate_diag`.
 struct DesignProblem {
   model::Structure structure;
   std::vector<int> stations;  ///< 1-based DOF indices of the n S/A pairs.
   Eigen::Index place = 0;     ///< Or: let `criterion` place this many pairs.
-  Criterion criterion = Criterion::kThesis;
+  /// Placement criterion; default conditioning (small gains). The thesis' row-minima criterion
+  /// can pick stations whose Theta_I is nearly singular (huge gains that no sampled loop flies).
+  Criterion criterion = Criterion::kConditioning;
   std::vector<double> added_damping;      ///< xi-bar_i: Lambda*_i = 2 xi-bar_i omega_i.
   std::vector<double> rate_diag;          ///< Lambda*_i given directly [1/s].
   std::vector<double> displacement_diag;  ///< Omega-bar_i [1/s^2]; empty: C2 = 0.
@@ -30,8 +35,10 @@ struct DesignProblem {
   ClosedLoopOptions closed_loop;
   modal::ModalOptions modal;
   model::ValidationOptions validation;
-  /// Refuse Theta_I with a larger condition number. Default 1e8.
-  double max_condition = 1e8;
+  /// Refuse Theta_I with a larger condition number: ||C1|| grows as cond^2 / ||Theta_I||^2, and
+  /// beyond 1e6 Theta_I is numerically degenerate. Designs below it can still be too stiff for
+  /// the loop rate: the sampled certificate (sampled_certificate.hpp) decides that. Default 1e6.
+  double max_condition = kDefaultMaxCondition;
   /// Where the numbers came from, for messages ("scenario ex21.pbtxt", "--stations").
   std::string stations_origin = "stations";
   std::string targets_origin = "added damping";

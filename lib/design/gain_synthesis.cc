@@ -71,9 +71,13 @@ Gains SynthesizeGains(const modal::ModalBasis& basis, const std::vector<int>& st
     throw model::InputError(fmt::format(
         "Design: Theta_I = S Phi_I is {} (condition number {:.3g}, limit {:.3g}): {}; choose other "
         "stations, or let the location criterion place the pairs (pairs {{ place: {} }} or "
-        "--place {} --criterion conditioning)",
+        "--place {} --criterion conditioning){}",
         g.theta.sigma_min <= 1e-12 * g.theta.sigma_max ? "singular" : "ill-conditioned",
-        g.theta.condition(), max_condition, WhatIsNotSeen(theta_i, stations), n, n));
+        g.theta.condition(), max_condition, WhatIsNotSeen(theta_i, stations), n, n,
+        g.theta.sigma_min <= 1e-12 * g.theta.sigma_max
+            ? ""
+            : "; to accept it anyway raise the limit (--max-condition C, or design { "
+              "max_condition: C })"));
   }
   const Eigen::PartialPivLU<Eigen::MatrixXd> lu(theta_i);
   g.rate_diag = rate_diag;

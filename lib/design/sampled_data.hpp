@@ -1,5 +1,6 @@
 #pragma once
 
+#include <complex>
 #include <vector>
 
 #include "design/gain_synthesis.hpp"
@@ -16,8 +17,25 @@ struct SampledPrediction {
   int delay_steps = 0;
   std::vector<sim::Pole> poles;  ///< Continuous equivalents s = ln(z) f, ascending frequency.
   double spectral_radius = 0.0;  ///< max |z|; < 1 means the sampled loop is stable.
+  std::complex<double> worst_z;  ///< The eigenvalue of largest modulus.
+  Eigen::Index dim = 0;          ///< Order of the loop matrix (plant + delay states).
   bool stable() const { return spectral_radius < 1.0; }
 };
+
+/// The structural mode that dominates an eigenvector of the sampled loop.
+struct DominantMode {
+  int mode = 0;                 ///< 1-based mode index; 0 if no modal state dominates.
+  double share = 0.0;           ///< Its share of the eigenvector's modal energy, 0..1.
+  double frequency_rad_s = 0.0; ///< Its open-loop natural frequency [rad/s].
+};
+
+/// Which mode dominates the eigenvector of the loop's eigenvalue `z` (one inverse iteration on
+/// the loop matrix of `plant`, `gains`, `delays`): the modal energy omega_i^2 |q_i|^2 + |q_i'|^2
+/// of each of the plant's modes in the eigenvector, largest share wins.
+/// `omega_rad_s`: the plant's modal frequencies (at least plant.continuous().modes entries).
+DominantMode DominantModeOf(const sim::DiscretePlant& plant, const Gains& gains,
+                            const Eigen::MatrixXi& delays, int max_age_steps,
+                            std::complex<double> z, const Eigen::VectorXd& omega_rad_s);
 
 /// Predicts the sampled loop on the plant `plant` (already discretised at the rate).
 SampledPrediction PredictSampledLoop(const sim::DiscretePlant& plant, const Gains& gains,

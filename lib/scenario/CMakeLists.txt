@@ -1,4 +1,4 @@
-add_library(dofc_scenario network_loader.cc scenario_loader.cc)
+add_library(dofc_scenario loop_delays.cc network_loader.cc scenario_loader.cc)
 add_library(dofc::scenario ALIAS dofc_scenario)
 target_include_directories(dofc_scenario PUBLIC ${PROJECT_SOURCE_DIR}/lib)
 target_link_libraries(dofc_scenario PUBLIC dofc::design dofc::proto dofc::transport)

@@ -385,8 +385,8 @@ design::DesignProblem ToDesignProblem(const LoadedScenario& s, bool require_targ
         "{}: pairs.place = {} but the structure has {} DOF; place at most {} pairs",
         s.Where("pairs.place"), p.place, big_n, big_n));
   }
-  p.criterion = pairs.criterion() == CONDITIONING ? design::Criterion::kConditioning
-                                                   : design::Criterion::kThesis;
+  p.criterion = pairs.criterion() == THESIS ? design::Criterion::kThesis
+                                             : design::Criterion::kConditioning;
   p.closed_loop.pair_mass_kg = pairs.mass();
 
   const Design& d = sc.design();

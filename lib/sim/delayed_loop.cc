@@ -1,5 +1,7 @@
 #include "sim/delayed_loop.hpp"
 
+#include <algorithm>
+
 #include <fmt/format.h>
 
 #include <stdexcept>
@@ -47,37 +49,102 @@ void DelayedDofcLaw::Command(const Eigen::VectorXd& rate, const Eigen::VectorXd&
   ++k_;
 }
 
+DelayLayout LayoutOfDelays(const Eigen::MatrixXi& delays, int max_age_steps) {
+  // Split each pair's delays into a command part b_i (the smallest of its row, applied to its
+  // command) and an output part e_ij = D_ij - b_i (a history of the outputs): the same loop,
+  // and for a pure command delay d the order is dim + n d instead of dim + 2 n d. Whichever
+  // representation is smaller is built.
+  const Eigen::Index n = delays.rows();
+  DelayLayout l;
+  l.command_delay.assign(static_cast<size_t>(n), 0);
+  int dmax = 0, emax = 0, bsum = 0;
+  for (Eigen::Index i = 0; i < n; ++i) {
+    int lo = -1;
+    for (Eigen::Index j = 0; j < n; ++j) {
+      const int d = delays(i, j);
+      if (d > max_age_steps) continue;
+      dmax = std::max(dmax, d);
+      lo = lo < 0 ? d : std::min(lo, d);
+    }
+    l.command_delay[static_cast<size_t>(i)] = std::max(lo, 0);
+    bsum += l.command_delay[static_cast<size_t>(i)];
+  }
+  for (Eigen::Index i = 0; i < n; ++i) {
+    for (Eigen::Index j = 0; j < n; ++j) {
+      if (delays(i, j) <= max_age_steps) {
+        emax = std::max(emax, delays(i, j) - l.command_delay[static_cast<size_t>(i)]);
+      }
+    }
+  }
+  if (2 * n * emax + bsum < 2 * n * dmax) {
+    l.output_depth = emax;
+    l.extra_states = 2 * n * emax + bsum;
+  } else {
+    std::fill(l.command_delay.begin(), l.command_delay.end(), 0);
+    l.output_depth = dmax;
+    l.extra_states = 2 * n * dmax;
+  }
+  return l;
+}
+
 Eigen::MatrixXd DelayedLoopMatrix(const DiscretePlant& plant, const Eigen::MatrixXd& c1,
                                   const Eigen::MatrixXd& c2, const Eigen::MatrixXi& delays,
                                   int max_age_steps) {
-  const Eigen::Index dim = plant.state().size();
-  const Eigen::Index n = plant.pairs();
-  const auto& p = plant.continuous();
-  const int dmax = n > 0 ? delays.maxCoeff() : 0;
-  const Eigen::Index big = dim + static_cast<Eigen::Index>(dmax) * 2 * n;
+  return DelayedLoopMatrix(plant.ad(), plant.bd(), plant.continuous().c_rate,
+                           plant.continuous().c_disp, c1, c2, delays, max_age_steps);
+}
+
+Eigen::MatrixXd DelayedLoopMatrix(const Eigen::MatrixXd& ad, const Eigen::MatrixXd& bd,
+                                  const Eigen::MatrixXd& c_rate, const Eigen::MatrixXd& c_disp,
+                                  const Eigen::MatrixXd& c1, const Eigen::MatrixXd& c2,
+                                  const Eigen::MatrixXi& delays, int max_age_steps) {
+  const Eigen::Index dim = ad.rows();
+  const Eigen::Index n = bd.cols();
+  const DelayLayout layout = LayoutOfDelays(delays, max_age_steps);
+  const std::vector<int>& b = layout.command_delay;
+  const int depth = layout.output_depth;
+  const Eigen::Index zdim = static_cast<Eigen::Index>(depth) * 2 * n;
+  std::vector<Eigen::Index> u_slot(static_cast<size_t>(n));  // first slot of pair i's commands
+  Eigen::Index big = dim + zdim;
+  for (Eigen::Index i = 0; i < n; ++i) {
+    u_slot[static_cast<size_t>(i)] = big;
+    big += b[static_cast<size_t>(i)];
+  }
   Eigen::MatrixXd f = Eigen::MatrixXd::Zero(big, big);
-  f.topLeftCorner(dim, dim) = plant.ad();
-  // u_k = -sum_j [C1(i,j) z1_j(k-d) + C2(i,j) z2_j(k-d)]: from x_k (d = 0) or a history slot.
+  f.topLeftCorner(dim, dim) = ad;
+  // v_i(k) = -sum_j [C1(i,j) z1_j(k-e) + C2(i,j) z2_j(k-e)]: from x_k (e = 0) or a history slot.
   Eigen::MatrixXd law = Eigen::MatrixXd::Zero(n, big);
   for (Eigen::Index i = 0; i < n; ++i) {
     for (Eigen::Index j = 0; j < n; ++j) {
       const int d = delays(i, j);
       if (d > max_age_steps) continue;
-      if (d == 0) {
-        law.block(i, 0, 1, dim) -= c1(i, j) * p.c_rate.row(j) + c2(i, j) * p.c_disp.row(j);
+      const int e = d - b[static_cast<size_t>(i)];
+      if (e == 0) {
+        law.block(i, 0, 1, dim) -= c1(i, j) * c_rate.row(j) + c2(i, j) * c_disp.row(j);
       } else {
-        const Eigen::Index slot = dim + (d - 1) * 2 * n;  // z_{k-d}
+        const Eigen::Index slot = dim + (e - 1) * 2 * n;  // z_{k-e}
         law(i, slot + j) -= c1(i, j);
         law(i, slot + n + j) -= c2(i, j);
       }
     }
   }
-  f.topRows(dim) += plant.bd() * law;
-  if (dmax > 0) {
+  // The applied command: v_i(k) now, or v_i(k - b_i) from the last slot of pair i's line.
+  for (Eigen::Index i = 0; i < n; ++i) {
+    const int bi = b[static_cast<size_t>(i)];
+    if (bi == 0) {
+      f.topRows(dim) += bd.col(i) * law.row(i);
+    } else {
+      const Eigen::Index slot = u_slot[static_cast<size_t>(i)];
+      f.block(0, slot + bi - 1, dim, 1) += bd.col(i);
+      f.row(slot) = law.row(i);  // v_i(k) enters the line ...
+      for (int l = 1; l < bi; ++l) f(slot + l, slot + l - 1) = 1.0;  // ... and moves along
+    }
+  }
+  if (depth > 0) {
     // z_k enters the first slot; older ones shift down.
-    f.block(dim, 0, n, dim) = p.c_rate;
-    f.block(dim + n, 0, n, dim) = p.c_disp;
-    for (int l = 1; l < dmax; ++l) {
+    f.block(dim, 0, n, dim) = c_rate;
+    f.block(dim + n, 0, n, dim) = c_disp;
+    for (int l = 1; l < depth; ++l) {
       f.block(dim + l * 2 * n, dim + (l - 1) * 2 * n, 2 * n, 2 * n).setIdentity();
     }
   }

@@ -10,9 +10,13 @@ namespace dofc::sim {
 
 std::vector<Pole> DiscreteToContinuousPoles(const Eigen::MatrixXd& f, double period_s) {
   Eigen::EigenSolver<Eigen::MatrixXd> eig(f, /*computeEigenvectors=*/false);
+  return DiscreteToContinuousPoles(Eigen::VectorXcd(eig.eigenvalues()), period_s);
+}
+
+std::vector<Pole> DiscreteToContinuousPoles(const Eigen::VectorXcd& eigenvalues, double period_s) {
   std::vector<Pole> out;
-  for (Eigen::Index i = 0; i < f.rows(); ++i) {
-    const std::complex<double> z = eig.eigenvalues()(i);
+  for (Eigen::Index i = 0; i < eigenvalues.size(); ++i) {
+    const std::complex<double> z = eigenvalues(i);
     if (z.imag() < 0.0) continue;
     if (std::abs(z) == 0.0) continue;  // a pure delay state: no continuous counterpart
     const std::complex<double> s = std::log(z) / period_s;
@@ -35,7 +39,7 @@ std::vector<Pole> IdentifyPoles(const Eigen::MatrixXd& states, double period_s, 
   const Eigen::MatrixXd x1 = states.middleCols(1, k - 1);
   // F = X1 X0^+ solved as X0^T F^T = X1^T.
   const Eigen::MatrixXd ft = x0.transpose().colPivHouseholderQr().solve(x1.transpose());
-  return DiscreteToContinuousPoles(ft.transpose(), period_s);
+  return DiscreteToContinuousPoles(Eigen::MatrixXd(ft.transpose()), period_s);
 }
 
 std::vector<Pole> IdentifyPolesWithLags(const Eigen::MatrixXd& states, double period_s,

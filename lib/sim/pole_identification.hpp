@@ -18,6 +18,10 @@ struct Pole {
 /// and real ones, ascending by frequency.
 std::vector<Pole> DiscreteToContinuousPoles(const Eigen::MatrixXd& f, double period_s);
 
+/// As above from discrete eigenvalues `z` already computed (one eigen-decomposition for both the
+/// poles and the spectral radius).
+std::vector<Pole> DiscreteToContinuousPoles(const Eigen::VectorXcd& z, double period_s);
+
 /// Identifies the poles of a free (unforced) sampled response: the least-squares one-step map
 /// X_{1..K} = F X_{0..K-1} of the recorded states (columns), then DiscreteToContinuousPoles(F).
 /// Columns after the response has decayed below `floor` times its initial norm are ignored.

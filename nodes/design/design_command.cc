@@ -20,6 +20,8 @@
 #include "report/svg_plot.hpp"
 #include "model/input_error.hpp"
 #include "model/matrix_market.hpp"
+#include "scenario/loop_delays.hpp"
+#include "scenario/network_loader.hpp"
 #include "scenario/scenario_loader.hpp"
 
 namespace dofc::nodes {
@@ -38,7 +40,7 @@ struct StructureFlags {
   std::string boundary;
   std::vector<int> stations;
   Eigen::Index place = 0;
-  std::string criterion = "thesis";
+  std::string criterion = "conditioning";
   bool sparse = false;
   Eigen::Index residual_modes = -1;
   bool json = false;
@@ -121,8 +123,8 @@ void AddStructureOptions(CLI::App* c, StructureFlags& f) {
       ->delimiter(',');
   c->add_option("--place", f.place, "Let the location criterion place this many pairs");
   c->add_option("--criterion", f.criterion,
-                "Location criterion: thesis (Ch. 3 row minima) or conditioning (max "
-                "sigma_min(S Phi_I), small gains)")
+                "Location criterion: conditioning (default: max sigma_min(S Phi_I), small gains) "
+                "or thesis (Ch. 3 row minima)")
       ->check(CLI::IsMember({"thesis", "conditioning"}));
   c->add_option("--residual-modes", f.residual_modes,
                 "Modes computed beyond the n controlled ones (sparse; default max(n, 10))");
@@ -147,13 +149,16 @@ void AddDesignOptions(CLI::App* c, DesignFlags& f) {
       ->expected(2);
   c->add_flag("--compensated", f.compensated, "Drive the actuator with eq. 2.28's compensation");
   c->add_option("--max-condition", f.max_condition,
-                "Refuse stations whose Theta_I condition number exceeds this (default 1e8)");
+                "Refuse stations whose Theta_I condition number exceeds this (default 1e6)");
   c->add_option("--svg", f.svg_dir,
                 "Also write location.svg (station ranking) and poles.svg (pole map) here");
   c->add_flag("--delay-margin", f.delay_margin,
               "Also predict the largest constant loop delay (whole periods at --rate) for which the "
               "sampled loop stays stable, and the controlled modes' damping versus delay");
-  c->add_option("--rate", f.rate_hz, "Loop rate [Hz] for --delay-margin (default: scenario's run)");
+  c->add_option("--rate", f.rate_hz,
+                "Loop rate [Hz]: the certificate adds the sampled loop at this rate (default: a "
+                "scenario's run.rate_hz, 100 Hz if unset; none for a structure on the command "
+                "line); also the rate of --delay-margin");
   c->add_option("--max-delay-steps", f.max_delay_steps,
                 "Longest delay searched by --delay-margin [periods] (default 50)");
 }
@@ -313,6 +318,7 @@ design::DesignProblem BuildProblem(const StructureFlags& f, const DesignFlags* d
         f.place, p.structure.dof(), p.structure.source, p.structure.dof()));
   }
   if (f.criterion == "conditioning") p.criterion = design::Criterion::kConditioning;
+  if (f.criterion == "thesis") p.criterion = design::Criterion::kThesis;
   if (f.residual_modes >= 0) p.residual_modes = f.residual_modes;
   p.modal.force_sparse = f.sparse;
   if (d != nullptr) {
@@ -334,15 +340,48 @@ design::DesignProblem BuildProblem(const StructureFlags& f, const DesignFlags* d
   return p;
 }
 
+// The loop that flies: the rate (--rate, else a scenario's run.rate_hz or the testbed's default
+// 100 Hz), the scenario's constant per-term delays and its data-age limit. No rate: nullopt.
+std::optional<design::SampledLoopSpec> SampledSpecOf(const StructureFlags& f, const DesignFlags& d,
+                                                     const design::DesignResult& r) {
+  if (d.rate_hz != 0.0 && !(std::isfinite(d.rate_hz) && d.rate_hz > 0.0 && d.rate_hz <= 1e5)) {
+    throw InputError(fmt::format("Command line: --rate {}: expected a loop rate 0 < HZ <= 100000",
+                                 d.rate_hz));
+  }
+  if (f.scenario.empty()) {
+    if (d.rate_hz <= 0.0) return std::nullopt;
+    design::SampledLoopSpec spec;
+    spec.rate_hz = d.rate_hz;
+    return spec;
+  }
+  const scenario::LoadedScenario s = scenario::LoadScenario(f.scenario);
+  const auto& run = s.proto().run();
+  design::SampledLoopSpec spec;
+  spec.rate_hz = d.rate_hz > 0.0 ? d.rate_hz : run.rate_hz() > 0.0 ? run.rate_hz() : 100.0;
+  const double duration_s = run.duration_s() > 0.0 ? run.duration_s() : 10.0;
+  const scenario::NetworkScenario net = scenario::LoadNetwork(
+      s, r.stations, run.mode() == scenario::Run::REALTIME, spec.rate_hz, duration_s);
+  spec.max_data_age_s = net.max_data_age_s;
+  const std::vector<int> stations = r.stations;
+  spec.delays = [plan = net.plan, stations](double rate_hz) {
+    transport::FaultPlan at = plan;
+    at.period_s = 1.0 / rate_hz;
+    return scenario::LoopDelays(at, stations, /*ignore_random=*/true);
+  };
+  return spec;
+}
+
 int RunDesignCommand(const StructureFlags& f, const DesignFlags& d) {
   const design::DesignProblem p = BuildProblem(f, &d);
   const design::DesignResult r = design::RunDesign(p);
+  std::optional<design::SampledCertificate> sampled;
+  if (const auto spec = SampledSpecOf(f, d, r)) {
+    sampled = design::CertifySampledLoop(p, r, *spec);
+  }
+  const design::SampledCertificate* sp = sampled ? &*sampled : nullptr;
   std::optional<design::DelayMargin> margin;
   if (d.delay_margin) {
-    double rate = d.rate_hz;
-    if (rate <= 0.0 && !f.scenario.empty()) {
-      rate = scenario::LoadScenario(f.scenario).proto().run().rate_hz();
-    }
+    const double rate = sampled ? sampled->rate_hz : 0.0;
     if (!(rate > 0.0)) {
       throw InputError("design: --delay-margin needs the loop rate: give --rate HZ (or run { "
                        "rate_hz } in the scenario)");
@@ -355,7 +394,7 @@ int RunDesignCommand(const StructureFlags& f, const DesignFlags& d) {
   }
   if (!d.svg_dir.empty()) WriteDesignSvgs(r, d.svg_dir);
   if (f.json) {
-    nlohmann::json j = design::DesignToJson(p, r);
+    nlohmann::json j = design::DesignToJson(p, r, sp);
     if (margin) {
       j["delay_margin"] = design::DelayMarginToJson(*margin);
       // The contract keys: the largest d with every delay 0..d stable (null if even d = 0 is
@@ -367,11 +406,15 @@ int RunDesignCommand(const StructureFlags& f, const DesignFlags& d) {
     }
     std::cout << j.dump(2) << '\n';
   } else {
-    std::cout << design::DesignToText(p, r);
+    std::cout << design::DesignToText(p, r, sp);
     if (margin) std::cout << design::DelayMarginToText(*margin);
   }
   if (!r.certificate.stable) {
     std::cerr << NotCertifiedReason(r) << '\n';
+    return kExitNotCertified;
+  }
+  if (sampled && !sampled->stable) {
+    std::cerr << "dofc: not certified: " << design::SampledFailureText(*sampled) << '\n';
     return kExitNotCertified;
   }
   return kExitOk;
@@ -483,7 +526,8 @@ void AddDesignCommands(CLI::App& app, std::function<int()>& run) {
   AddStructureOptions(design, *sf);
   AddDesignOptions(design, *df);
   design->footer(
-      "Exit status: 0 certified stable, 2 bad input, 3 certificate failed, 1 other error.\n"
+      "Exit status: 0 certified stable (continuous, and sampled when a rate is known), 1 other "
+      "error, 2 bad input, 3 not certified (continuous or sampled loop).\n"
       "Example: dofc design deploy/scenarios/ex21.pbtxt\n"
       "         dofc design --mass M.mtx --stiffness K.mtx --modal-damping 0.005 --place 8 "
       "--added-damping 0.05,... --json");

@@ -19,6 +19,15 @@ int main(int argc, char** argv) {
       "dofc: direct output feedback control (DOFC) of large flexible structures, after C. L. "
       "Chen (Caltech, 1982)"};
   app.require_subcommand(1);
+  app.footer(
+      "Exit status (every subcommand):\n"
+      "  0    ok: done, certified stable, the run's energy decayed\n"
+      "  1    other error (a computation or a node failed; the message says which)\n"
+      "  2    bad input (one line on stderr: which file or flag, what is wrong, what to do)\n"
+      "  3    not certified: the continuous (Theorem 2.1) or the sampled loop at the rate is\n"
+      "       unstable; the testbed starts nothing (--allow-unstable flies it anyway)\n"
+      "  4    the plant interlock tripped or the plant diverged (report.json verdict)\n"
+      "  130  interrupted by SIGINT, 143 by SIGTERM (report.json written with what is known)");
   std::function<int()> run;
   dofc::nodes::AddDesignCommands(app, run);
   dofc::nodes::AddTestbedCommands(app, run);

@@ -20,6 +20,7 @@
 #include <initializer_list>
 #include <nlohmann/json.hpp>
 #include <numbers>
+#include <regex>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -669,6 +670,96 @@ TEST(ProcessRunner, KillsTheChildOnTimeout) {
                               std::chrono::milliseconds(1));
   EXPECT_TRUE(r.timed_out);
   EXPECT_EQ(r.exit_code, 128 + SIGKILL);
+}
+
+// ----------------------------------------------------------------------------------------------
+// Issue 13: the certificate covers the loop that flies.
+
+// The 30-mass cantilever of the issue with 3 pairs; `extra` picks the criterion and the rate.
+std::vector<std::string> Cantilever(std::vector<std::string> extra) {
+  std::vector<std::string> a = {"design",          "--chain",         "30",
+                                "--chain-springs", "100",             "--boundary",
+                                "FIXED_FREE",      "--modal-damping", "0.005",
+                                "--place",         "3",               "--added-damping",
+                                "0.05,0.04,0.03"};
+  a.insert(a.end(), extra.begin(), extra.end());
+  return a;
+}
+
+TEST_F(CliTest, ThesisCriterionOnTheCantileverIsNotCertifiedAt200Hz) {
+  const RunResult r = RunDofc(Cantilever({"--criterion", "thesis", "--rate", "200"}));
+  EXPECT_EQ(r.exit_code, 3) << r;
+  EXPECT_THAT(r.err, HasSubstr("the sampled loop at 200 Hz is unstable"));
+  EXPECT_THAT(r.err, ContainsRegex("mode [0-9]+ \\([0-9.]+ rad/s open loop"));
+  EXPECT_THAT(r.err, HasSubstr("leaves the unit circle"));
+  EXPECT_THAT(r.err, HasSubstr("use --criterion conditioning"));
+  EXPECT_THAT(r.out, HasSubstr("Stability certificate: NOT CERTIFIED"));
+  EXPECT_THAT(r.out, ContainsRegex("\\[FAIL\\] spectral radius of the sampled loop < 1 +[0-9.e+]+ >= 1"));
+  const RunResult j = RunDofc(Cantilever({"--criterion", "thesis", "--rate", "200", "--json"}));
+  EXPECT_EQ(j.exit_code, 3) << j;
+  const json d = json::parse(j.out);
+  EXPECT_EQ(d["stable"], false);
+  EXPECT_EQ(d["certificate"]["continuous_stable"], true);
+  const json& s = d["certificate"]["sampled"];
+  EXPECT_EQ(s["rate_hz"], 200.0);
+  EXPECT_EQ(s["stable"], false);
+  EXPECT_EQ(s["delay_steps"], 0);
+  EXPECT_GT(s["spectral_radius"].get<double>(), 1e3);
+  EXPECT_TRUE(s["worst_mode"]["mode"].is_number()) << s;
+}
+
+TEST_F(CliTest, DefaultPlacementOnTheCantileverFliesAt200Hz) {
+  const RunResult r = RunDofc(Cantilever({"--rate", "200", "--json"}));
+  ASSERT_EQ(r.exit_code, 0) << r;
+  const json d = json::parse(r.out);
+  EXPECT_EQ(d["stations_placed_by"], "conditioning");
+  EXPECT_EQ(d["stable"], true);
+  EXPECT_LT(d["certificate"]["sampled"]["spectral_radius"].get<double>(), 1.0);
+  EXPECT_EQ(d["certificate"]["sampled"]["stable"], true);
+  // Without a rate the sampled loop is not checked, and the JSON says so.
+  const RunResult none = RunDofc(Cantilever({"--json"}));
+  ASSERT_EQ(none.exit_code, 0) << none;
+  EXPECT_TRUE(json::parse(none.out)["certificate"]["sampled"].is_null());
+  const RunResult text = RunDofc(Cantilever({}));
+  EXPECT_THAT(text.out, HasSubstr("sampled loop: not checked (no loop rate: give --rate HZ)"));
+}
+
+TEST_F(CliTest, ScenarioRateIsTheSampledCertificatesRate) {
+  const RunResult r = RunDofc({"design", Scenario("ex21.pbtxt"), "--json"});
+  ASSERT_EQ(r.exit_code, 0) << r;
+  const json d = json::parse(r.out);
+  EXPECT_EQ(d["certificate"]["sampled"]["rate_hz"], 100.0);  // ex21.pbtxt's run, or 100 Hz
+  EXPECT_EQ(d["certificate"]["sampled"]["stable"], true);
+}
+
+TEST_F(CliTest, EveryCertificateLineAgreesWithItsNumbers) {
+  // The issue's case: gains of 6e9 make D + B1's smallest eigenvalue (positive) fall under the
+  // tolerance; [FAIL] must then show value <= tolerance, never a bare positive number.
+  for (const auto& extra : {std::vector<std::string>{"--criterion", "thesis", "--max-condition",
+                                                     "1e12"},
+                            std::vector<std::string>{}}) {
+    const RunResult r = RunDofc(Cantilever(extra));
+    const std::regex line("\\[(PASS|FAIL)\\] .*? ([-+0-9.e]+) (>=|>|<=|<) ([-+0-9.e]+)  \\(");
+    int checked = 0;
+    std::stringstream ss(r.out);
+    for (std::string l; std::getline(ss, l);) {
+      std::smatch m;
+      if (!std::regex_search(l, m, line)) continue;
+      const double v = std::stod(m[2].str()), t = std::stod(m[4].str());
+      const std::string rel = m[3].str();
+      const bool holds = rel == ">" ? v > t : rel == ">=" ? v >= t : rel == "<" ? v < t : v <= t;
+      EXPECT_TRUE(holds) << l;
+      EXPECT_EQ(m[1].str() == "PASS", rel[0] == '>') << l;
+      ++checked;
+    }
+    EXPECT_EQ(checked, 4) << r.out;
+  }
+}
+
+TEST_F(CliTest, IllConditionedStationsAreRefusedUnlessTheLimitIsRaised) {
+  const RunResult r = RunDofc(Cantilever({"--criterion", "thesis", "--max-condition", "100"}));
+  EXPECT_BAD_INPUT(r, {"ill-conditioned", "limit 100", "--criterion conditioning",
+                       "--max-condition"});
 }
 
 }  // namespace

@@ -39,10 +39,34 @@ TEST(Certificate, DenseValuesAreThePhysicalEigenvalues) {
   EXPECT_TRUE(c.stable);
   // K + B2 = K (C2 = 0): its smallest eigenvalue is 20 - 20 cos(pi / 11).
   EXPECT_NEAR(Find(c, "K + B2").value, 20.0 - 20.0 * std::cos(M_PI / 11.0), 1e-12);
-  EXPECT_EQ(Find(c, "K + B2").decided_by, "smallest eigenvalue of K + B2");
+  EXPECT_EQ(Find(c, "K + B2").decided_by,
+            "smallest eigenvalue of K + B2; tolerance 1e-10 x its largest entry 20");
+  EXPECT_DOUBLE_EQ(Find(c, "K + B2").threshold, 20.0 * 1e-10);
+  EXPECT_EQ(Find(c, "B2").decided_by, "C = 0 (no such feedback)");
   EXPECT_NEAR(Find(c, "B1").value, Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(g.rate)
                                        .eigenvalues()(0), 1e-14);
   EXPECT_EQ(Find(c, "B2").value, 0.0);
+}
+
+TEST(Certificate, ComparisonAgreesWithTheNumbers) {
+  // The case: a positive eigenvalue under the tolerance fails, and says so with "<=".
+  Condition d;
+  d.name = "D + B1 > 0";
+  d.value = 0.00527284;
+  d.threshold = 0.633;
+  d.holds = false;
+  EXPECT_EQ(d.Comparison(), "0.00527284 <= 0.633");
+  d.value = 0.9;
+  d.holds = true;
+  EXPECT_EQ(d.Comparison(), "0.9 > 0.633");
+  Condition psd;
+  psd.value = 0.0;
+  psd.threshold = 0.0;
+  psd.inclusive = true;
+  psd.holds = true;
+  EXPECT_EQ(psd.Comparison(), "0 >= 0");
+  psd.holds = false;  // e.g. not symmetric: the number passes, the reason says why not
+  EXPECT_EQ(psd.Comparison(), "0 (but see the reason)");
 }
 
 TEST(Certificate, IndefiniteGainFails) {
