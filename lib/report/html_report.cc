@@ -63,13 +63,49 @@ std::string Summary(const RunData& d) {
   return Table({"", ""}, rows, "summary");
 }
 
+// The run's verdict in words a reader cannot miss: what was predicted, what was observed, and
+// whether they agree; red when the plant diverged or tripped, amber when they disagree.
+std::string VerdictBanner(const RunData& d) {
+  const json v = d.report.value("verdict", json::object());
+  if (!v.is_object() || !v.contains("observed")) return "";
+  const std::string observed = Text(v["observed"]);
+  const bool failed = observed == "diverged" || observed == "interlocked";
+  const bool disagree = v.value("agrees", json()).is_boolean() && !v["agrees"].get<bool>();
+  const char* color = failed ? "#b71c1c" : disagree || observed == "interrupted" ? "#e65100"
+                                                                                   : "#1b5e20";
+  std::string headline;
+  if (observed == "decaying") headline = "STABLE: the structure's energy decayed";
+  else if (observed == "diverged") headline = "DIVERGED: the plant went unstable";
+  else if (observed == "interlocked") headline = "INTERLOCKED: the plant's safety limit tripped";
+  else if (observed == "interrupted") headline = "INTERRUPTED: the run did not finish";
+  else if (observed == "at_rest") headline = "NOTHING TO OBSERVE: the structure stayed at rest";
+  else headline = "NOT DECAYING: the energy neither decayed nor grew";
+  const std::string prediction = v.value("predicted_stable", false)
+                                     ? "predicted stable"
+                                     : "predicted unstable";
+  const std::string agreement = !v.value("agrees", json()).is_boolean() ? "nothing to compare"
+                                : v["agrees"].get<bool>() ? "the observation agrees"
+                                                          : "the observation DISAGREES";
+  return fmt::format(
+      "<div id=\"verdict\" data-observed=\"{}\" style=\"border:3px solid {};background:{}1a;"
+      "padding:10px 14px;margin:12px 0\"><div style=\"font-size:20px;font-weight:bold;color:{}\">"
+      "{}</div><div>{}; {}.{}</div><div>{}</div></div>\n",
+      Escape(observed), color, color, color, Escape(headline), Escape(prediction),
+      Escape(agreement),
+      v.value("step", json()).is_number() ? Escape(fmt::format(" At step {}.", Text(v["step"])))
+                                          : "",
+      Escape(Text(v.value("reason", json()))));
+}
+
 std::string Damping(const RunData& d) {
   std::vector<std::vector<std::string>> rows;
   for (const auto& m : d.report.value("modes", json::array())) {
+    const bool measured = m.value("measured_damping_ratio", json()).is_number();
     rows.push_back({Text(m["mode"]), fmt::format("{:.4f}", Num(m, "frequency")),
                     fmt::format("{:.5f}", Num(m, "continuous_damping_ratio")),
                     fmt::format("{:.5f}", Num(m, "predicted_damping_ratio")),
-                    fmt::format("{:.5f}", Num(m, "measured_damping_ratio"))});
+                    measured ? fmt::format("{:.5f}", Num(m, "measured_damping_ratio"))
+                             : "n/a: " + Text(m.value("measured_note", json()))});
   }
   return Table({"mode", "ω [rad/s]", "ζ continuous", "ζ predicted (sampled)", "ζ measured"},
                rows, "damping");
@@ -217,7 +253,7 @@ std::string HtmlReport(const RunData& d) {
       "padding:3px 8px;font-size:13px;text-align:left}th{background:#f3f3f3}svg.figure{display:"
       "block;margin:8px 0}</style>\n</head><body>\n";
   html += "<h1>dofc testbed report — " + Escape(Text(d.report.value("scenario", json()))) +
-          "</h1>\n<h2>Run</h2>\n" + Summary(d);
+          "</h1>\n" + VerdictBanner(d) + "<h2>Run</h2>\n" + Summary(d);
   html += "<h2>Damping per mode: predicted vs measured</h2>\n" + Damping(d);
   html += "<p>" + Escape(Text(d.report.value("modes_method", json()))) + "</p>\n";
   html += "<h2>Energy</h2>\n" + LinePlot(energy, {Line("E(t)", d.time_s, e)});

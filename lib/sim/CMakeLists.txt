@@ -1,4 +1,5 @@
-add_library(dofc_sim delayed_loop.cc discrete_plant.cc newmark_plant.cc plant_state_space.cc pole_identification.cc)
+add_library(dofc_sim delayed_loop.cc discrete_plant.cc interlock.cc loop_identification.cc newmark_plant.cc
+            plant_state_space.cc pole_identification.cc)
 add_library(dofc::sim ALIAS dofc_sim)
 target_include_directories(dofc_sim PUBLIC ${PROJECT_SOURCE_DIR}/lib)
 target_link_libraries(dofc_sim PUBLIC dofc::modal PRIVATE ${CHOLMOD_LIBRARY} ${SUITESPARSECONFIG_LIBRARY})

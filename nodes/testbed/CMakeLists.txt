@@ -10,6 +10,7 @@ add_library(dofc_testbed
   process_group.cc
   progress.cc
   run_hosts.cc
+  run_analysis.cc
   run_model.cc
   sa_node.cc
   sweep.cc

@@ -101,7 +101,7 @@ int RunCoordinatorNode(const CoordinatorNodeOptions& o) {
   transport::Participant participant(o.join.transport("coordinator"));
   StatusPublisher status(participant, "coordinator");
   const auto& cert = model.design.certificate;
-  if (!cert.stable) {
+  if (!cert.stable && !o.allow_unstable) {
     const std::string why = fmt::format("certificate does not hold: {}", cert.basis);
     std::cerr << "dofc coordinator: refusing to distribute gains: " << why << '\n';
     status.Publish(dofc_wire_NODE_FAILED, 0, 0, why);

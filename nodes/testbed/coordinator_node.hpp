@@ -15,6 +15,8 @@ struct CoordinatorNodeOptions {
   double failover_margin_s = 0.05;
   /// ... and after a pair came back (its readers must also be matched). Default 0.2.
   double restore_margin_s = 0.2;
+  /// Distribute the gains even when the certificate fails (`testbed run --allow-unstable`).
+  bool allow_unstable = false;
 };
 
 /// Designs the gains from the scenario, refuses to distribute them unless the certificate holds

@@ -18,6 +18,8 @@
 #include <random>
 #include <thread>
 
+#include "design/design_command.hpp"
+#include "design/sampled_certificate.hpp"
 #include "design/sampled_data.hpp"
 #include "model/input_error.hpp"
 #include "recorder/recorder_launch.hpp"
@@ -27,6 +29,7 @@
 #include "testbed/link_cut_schedule.hpp"
 #include "testbed/node_common.hpp"
 #include "testbed/process_group.hpp"
+#include "testbed/run_analysis.hpp"
 #include "testbed/run_hosts.hpp"
 #include "testbed/run_model.hpp"
 #include "transport/endpoint.hpp"
@@ -112,19 +115,47 @@ json NetworkReport(const RunModel& m, const fs::path& out, const json& plant) {
           {"pairs", pairs}};
 }
 
+// Checks the signal flag between the report's phases.
+std::atomic<int> g_signal{0};
+void OnLauncherSignal(int sig) { g_signal.store(sig); }
+int InterruptExit() { return g_signal.load() == SIGTERM ? kExitSigterm : kExitSigint; }
+
+// A loop with random faults, outages or crashes is time-varying: no fixed map to identify.
+bool TimeVarying(const RunModel& m, const transport::FaultPlan& plan) {
+  bool tv = !plan.partitions.empty() || !m.network.crashes.empty() ||
+            !m.network.link_cuts.empty() || m.network.xmit_loss > 0.0;
+  for (const auto& r : plan.rules) {
+    tv = tv || r.loss > 0 || r.burst.enabled || r.duplicate > 0 || r.reorder > 0 ||
+         r.jitter.kind != transport::JitterSpec::Kind::kNone || r.start_s > 0 ||
+         std::isfinite(r.end_s);
+  }
+  return tv;
+}
+
+// The modal states (2r x K+1) and applied forces (n x K) of a trajectory.
+void RecordOf(const Trajectory& t, Eigen::MatrixXd& states, Eigen::MatrixXd& forces) {
+  states = t.ModalStates();
+  const auto rows = static_cast<Eigen::Index>(t.count());
+  forces.resize(t.pairs, std::max<Eigen::Index>(0, rows - 1));
+  const size_t w = t.width();
+  for (Eigen::Index k = 0; k + 1 < rows; ++k) {
+    for (Eigen::Index i = 0; i < t.pairs; ++i) {
+      forces(i, k) = t.rows[static_cast<size_t>(k) * w + 3 + 2 * static_cast<size_t>(t.modes) +
+                            static_cast<size_t>(i)];
+    }
+  }
+}
+
 json Report(const RunModel& m, const fs::path& out, const ProcessGroup& group,
-            const transport::FaultPlan& plan) {
+            const transport::FaultPlan& plan, const design::SampledPrediction& predicted,
+            const Eigen::MatrixXi& delays, bool interrupted, const Progress& progress) {
   json report;
   report["scenario"] = m.problem.structure.name;
   report["stations"] = m.design.stations;
-  const Trajectory t = Trajectory::ReadCsv((out / "trajectory.csv").string());
   const json plant = json::parse(std::ifstream(out / "plant.json"));
-  // Predicted: the design engine's sampled-data loop at the run's rate with the constant loop
-  // delays of the fault plan, term by term (loss and jitter are not in the prediction).
+  progress.Note("report: reading the trajectory");
+  const Trajectory t = Trajectory::ReadCsv((out / "trajectory.csv").string());
   const sim::DiscretePlant dp = m.MakePlant();
-  const Eigen::MatrixXi delays = LoopDelays(plan, m.design.stations, /*ignore_random=*/true);
-  const auto predicted =
-      design::PredictSampledLoop(dp, m.design.gains, delays, m.max_age_steps());
   std::vector<int> lags{0};
   for (Eigen::Index i = 0; i < delays.size(); ++i) {
     const int d = delays.data()[i];
@@ -133,49 +164,34 @@ json Report(const RunModel& m, const fs::path& out, const ProcessGroup& group,
     }
   }
   std::sort(lags.begin(), lags.end());
-  std::vector<sim::Pole> reference;
-  for (const auto& p : m.design.closed_loop.poles) {
-    if (!p.real) reference.push_back({p.lambda, p.damping_ratio, p.frequency_rad_s});
-  }
-  const auto n = m.design.stations.size();
-  const auto matched = design::MatchPoles(reference, predicted.poles, n);
-  // Measured: least-squares one-step map of the recorded modal state, its eigenvalues.
-  const Eigen::MatrixXd x = t.ModalStates();
+  // Measured: the identified loop (plant map and applied law) or the energy envelopes.
+  Eigen::MatrixXd states, forces;
+  RecordOf(t, states, forces);
+  if (g_signal.load() != 0) interrupted = true;
+  progress.Note("report: identifying the loop from the record");
+  const ModesReport measured = g_signal.load() == 0
+                                   ? MeasureModes(m, dp, predicted, delays, states, forces,
+                                                  TimeVarying(m, plan))
+                                   : ModesReport{};
   json modes = json::array();
-  // A loop with random faults, outages or crashes is time-varying: no fixed map to identify,
-  // so the measured damping is then the modal energy envelope's.
-  bool time_varying = !plan.partitions.empty() || !m.network.crashes.empty() ||
-                      m.network.xmit_loss > 0.0;
-  for (const auto& r : plan.rules) {
-    time_varying = time_varying || r.loss > 0 || r.burst.enabled || r.duplicate > 0 ||
-                   r.reorder > 0 || r.jitter.kind != transport::JitterSpec::Kind::kNone ||
-                   r.start_s > 0 || std::isfinite(r.end_s);
-  }
-  if (x.cols() > static_cast<Eigen::Index>(lags.size()) * x.rows() + lags.back() + 1) {
-    const auto measured = sim::IdentifyPolesWithLags(x, 1.0 / m.rate_hz, lags);
-    for (size_t i = 0; i < matched.size(); ++i) {
-      const sim::Pole got = sim::NearestPole(measured, matched[i]);
-      const double envelope = sim::EnvelopeDampingRatio(
-          x, static_cast<Eigen::Index>(i), matched[i].frequency_rad_s, 1.0 / m.rate_hz);
-      modes.push_back({{"mode", i + 1},
-                       {"frequency", matched[i].frequency_rad_s},
-                       {"predicted_damping_ratio", matched[i].damping_ratio},
-                       {"measured_damping_ratio", time_varying ? envelope : got.damping_ratio},
-                       {"identified_damping_ratio", got.damping_ratio},
-                       {"envelope_damping_ratio", envelope},
-                       {"measured_frequency", got.frequency_rad_s},
-                       {"continuous_damping_ratio", reference[i].damping_ratio}});
-    }
-  }
+  for (const auto& mm : measured.modes) modes.push_back(ModeToJson(mm));
   report["modes"] = modes;
-  report["measured_method"] = time_varying ? "envelope" : "identified";
+  report["measured_method"] = measured.method;
+  report["measured_method_why"] = measured.why;
+  report["identification"] = measured.identification;
   report["modes_method"] =
       "predicted: eigenvalues of the exact ZOH sampled loop at the run's rate with the fault "
-      "plan's constant per-term delays; measured: eigenvalues of the least-squares map "
-      "x_{k+1} = sum_l F_l x_{k-l} (l over the loop's delays, 0 without) of the recorded modal "
-      "state (plant_state), matched to the predicted pole nearest in the s-plane "
-      "(identified_damping_ratio); for a time-varying loop (loss, jitter, outages, xmit loss, "
-      "crashes) the slope of each mode's energy envelope (envelope_damping_ratio)";
+      "plan's constant per-term delays; measured (identified): the plant's one-step map "
+      "x_{k+1} = A x_k + B u_k and the applied law u_i(k) = -sum_j C_ij z_j(k - D_ij), both fit "
+      "by least squares to the recorded modal state and applied forces (plant_state), closed "
+      "with the same delays, its pole nearest to the predicted one; measured (envelope), for a "
+      "time-varying loop or a plant whose lag/actuator states are not recorded: the slope of "
+      "each mode's energy envelope; null with measured_note when the record cannot determine it";
+  std::vector<double> energy(t.count());
+  for (size_t k = 0; k < t.count(); ++k) energy[k] = t.rows[k * t.width() + 2];
+  const bool predicted_stable = m.design.certificate.stable && predicted.stable();
+  report["verdict"] =
+      JudgeRun(predicted_stable, energy, plant.value("interlock", json()), interrupted).ToJson();
   report["loop_delay_steps"] = {{"max", delays.size() > 0 ? delays.maxCoeff() : 0},
                                 {"lags", lags}};
   const size_t w = t.width();
@@ -199,10 +215,21 @@ json Report(const RunModel& m, const fs::path& out, const ProcessGroup& group,
     nodes.push_back({{"name", c.name}, {"pid", c.pid}, {"exit_code", c.exit_code}});
   }
   report["nodes"] = nodes;
-  report["certificate"] = {{"stable", m.design.certificate.stable},
-                           {"theorem_2_1", m.design.certificate.theorem_2_1},
-                           {"basis", m.design.certificate.basis}};
-  report["sampled_spectral_radius"] = predicted.spectral_radius;
+  report["certificate"] = {
+      {"stable", m.design.certificate.stable},
+      {"theorem_2_1", m.design.certificate.theorem_2_1},
+      {"basis", m.design.certificate.basis},
+      {"sampled",
+       {{"rate_hz", m.rate_hz},
+        {"spectral_radius", std::isfinite(predicted.spectral_radius)
+                                ? json(predicted.spectral_radius)
+                                : json(nullptr)},
+        {"stable", predicted.stable()},
+        {"delay_steps", predicted.delay_steps},
+        {"definition", "the exact ZOH loop at the run's rate with pair masses, sensor lag, "
+                       "actuators and the fault plan's constant per-term delays"}}}};
+  report["sampled_spectral_radius"] =
+      std::isfinite(predicted.spectral_radius) ? json(predicted.spectral_radius) : json(nullptr);
   report["network"] = NetworkReport(m, out, plant);
   report["loop"]["too_old"] = plant.value("too_old", 0);
   // Epochs: what the coordinator published, and when the plant saw them take effect.
@@ -246,9 +273,6 @@ void WriteHtml(const json& report, const fs::path& out) {
   report::WriteHtmlReport(d, (out / "report.html").string());
 }
 
-std::atomic<int> g_signal{0};
-void OnLauncherSignal(int sig) { g_signal.store(sig); }
-
 }  // namespace
 
 int RunTestbed(const LauncherOptions& o) {
@@ -256,8 +280,26 @@ int RunTestbed(const LauncherOptions& o) {
   const RunModel model = LoadRunModel(o.scenario, o.mode, o.rate_hz, o.duration_s);
   if (!model.design.certificate.stable) {
     std::cerr << "dofc testbed: error: the design's stability certificate does not hold ("
-              << model.design.certificate.basis << "); not starting\n";
-    return 3;
+              << model.design.certificate.basis << "); "
+              << (o.allow_unstable ? "flying it anyway (--allow-unstable)\n"
+                                   : "not starting (--allow-unstable flies it anyway)\n");
+    if (!o.allow_unstable) return kExitNotCertified;
+  }
+  // The loop that flies, without the injected delays: users run past the delay margin on
+  // purpose, so delays only make the prediction say "unstable"; a loop that is unstable at the
+  // rate by itself is refused.
+  {
+    design::SampledLoopSpec spec;
+    spec.rate_hz = model.rate_hz;
+    spec.max_data_age_s = model.network.max_data_age_s;
+    const design::SampledCertificate c =
+        design::CertifySampledLoop(model.problem, model.design, spec, /*search_fixes=*/true);
+    if (!c.stable) {
+      std::cerr << "dofc testbed: error: not certified: " << design::SampledFailureText(c) << "; "
+                << (o.allow_unstable ? "flying it anyway (--allow-unstable)\n"
+                                     : "not starting (--allow-unstable flies it anyway)\n");
+      if (!o.allow_unstable) return kExitNotCertified;
+    }
   }
   const fs::path out = o.out_dir.empty() ? fs::path(fmt::format("testbed-{}", NowRealtimeNs()))
                                          : fs::path(o.out_dir);
@@ -281,6 +323,17 @@ int RunTestbed(const LauncherOptions& o) {
   }
   const fs::path faults = out / "faults.json";
   if (!plan.empty()) std::ofstream(faults) << transport::FaultPlanToJson(plan).dump(2) << '\n';
+  // The prediction with the plan's constant delays (loss and jitter are not in it), once.
+  const Eigen::MatrixXi delays = LoopDelays(plan, model.design.stations, /*ignore_random=*/true);
+  const design::SampledPrediction predicted = design::PredictSampledLoop(
+      model.MakePlant(), model.design.gains, delays, model.max_age_steps());
+  if (!predicted.stable()) {
+    std::cerr << fmt::format(
+        "dofc testbed: note: with the injected delays (up to {} periods) the sampled loop is "
+        "predicted unstable (spectral radius {:.4g}); the plant interlock will stop a "
+        "divergence\n",
+        predicted.delay_steps, predicted.spectral_radius);
+  }
   auto [domain, partition] = UniqueRunId();
   if (o.domain_id >= 0) {
     if (o.domain_id > static_cast<int>(transport::kMaxDomainId)) {
@@ -349,8 +402,10 @@ int RunTestbed(const LauncherOptions& o) {
   const bool recorder_on = recorder::SpawnRecorder(group, o.self, out.string(),
                                                    recording.disabled ? join : join_of("recorder"),
                                                    model.design.stations.size(), recording);
-  spawn("coordinator",
-        args("coordinator", {"coordinator", "--scenario", scenario_arg, "--out", out.string()}));
+  std::vector<std::string> coordinator_argv = {"coordinator", "--scenario", scenario_arg, "--out",
+                                               out.string()};
+  if (o.allow_unstable) coordinator_argv.push_back("--allow-unstable");
+  spawn("coordinator", args("coordinator", coordinator_argv));
   // Realtime pairs wait for peers at most 40 % of a period; lockstep ones wait on arrivals.
   const double peer_deadline_s =
       model.mode == ClockMode::kRealtime ? std::max(0.4 / model.rate_hz, 0.0005) : 0.2;
@@ -405,6 +460,7 @@ int RunTestbed(const LauncherOptions& o) {
   }
   std::vector<dofc_wire_NodeStatus> statuses;
   int64_t plant_step = -1;
+  bool interrupted = false;
   while (true) {
     group.Poll();
     if (plant_status) {
@@ -428,9 +484,11 @@ int RunTestbed(const LauncherOptions& o) {
     const auto* plant = const_cast<ProcessGroup&>(group).Find("plant");
     if (!plant->running()) break;
     if (g_signal.load() != 0) {
+      // The plant ends its loop on SIGTERM and writes what it has; the report follows.
       std::cerr << "dofc testbed: interrupted; stopping all nodes\n";
       group.Stop(std::chrono::milliseconds(3000));
-      return 130;
+      interrupted = true;
+      break;
     }
     if (std::chrono::steady_clock::now() > deadline) {
       timed_out = true;
@@ -450,18 +508,26 @@ int RunTestbed(const LauncherOptions& o) {
     group.Stop(std::chrono::milliseconds(2000));
   }
   const int plant_exit = group.Find("plant")->exit_code;
-  if (plant_exit != 0 || !fs::exists(out / "trajectory.csv")) {
+  const bool outputs = fs::exists(out / "trajectory.csv") && fs::exists(out / "plant.json");
+  if (!outputs || (!interrupted && plant_exit != kExitOk && plant_exit != kExitInterlocked)) {
     std::cerr << fmt::format("dofc testbed: error: the plant exited with {} (see {}/plant.log)\n",
                              plant_exit, out.string());
     json failed = {{"nodes", json::array()}};
     for (const auto& c : group.children()) {
       failed["nodes"].push_back({{"name", c.name}, {"pid", c.pid}, {"exit_code", c.exit_code}});
     }
+    Verdict v;
+    v.predicted_stable = model.design.certificate.stable && predicted.stable();
+    v.observed = interrupted ? "interrupted" : "not_started";
+    v.reason = interrupted ? "interrupted before the plant wrote its outputs"
+                           : fmt::format("the plant exited with {} without its outputs",
+                                         plant_exit);
+    failed["verdict"] = v.ToJson();
     std::ofstream(out / "report.json") << failed.dump(2) << '\n';
-    return 1;
+    return interrupted ? InterruptExit() : kExitFailure;
   }
   progress.Finish(model.steps());
-  json report = Report(model, out, group, plan);
+  json report = Report(model, out, group, plan, predicted, delays, interrupted, progress);
   report["recording"] = recorder::RecordingReport(out.string(), recording);
   report["faults"] = crashes.events();
   for (const auto& e : cuts.events()) report["faults"].push_back(e);
@@ -492,10 +558,22 @@ int RunTestbed(const LauncherOptions& o) {
   report["fault_windows"] = windows;
   report["html"] = (out / "report.html").string();
   std::ofstream(out / "report.json") << report.dump(2) << '\n';
+  if (!interrupted) progress.Note("report: writing report.html");
   WriteHtml(report, out);
-  if (o.quiet) return 0;
-  std::cout << fmt::format("dofc testbed: {} steps; energy {:.4g} -> {:.4g}; latency p50 {:.0f} us "
-                           "p99 {:.0f} us; report {}\n",
+  const json& verdict = report["verdict"];
+  const int exit_code = interrupted || verdict["observed"] == "interrupted" ? InterruptExit()
+                        : verdict["observed"] == "diverged" || verdict["observed"] == "interlocked"
+                            ? kExitInterlocked
+                            : kExitOk;
+  if (exit_code != kExitOk) {
+    std::cerr << fmt::format("dofc testbed: {}: {} (exit {})\n",
+                             verdict["observed"].get<std::string>(),
+                             verdict["reason"].get<std::string>(), exit_code);
+  }
+  if (o.quiet) return exit_code;
+  std::cout << fmt::format("dofc testbed: {}: {} steps; energy {:.4g} -> {:.4g}; latency p50 "
+                           "{:.0f} us p99 {:.0f} us; report {}\n",
+                           verdict["observed"].get<std::string>(),
                            report["loop"]["steps"].get<int64_t>(),
                            report["energy"]["initial"].get<double>(),
                            report["energy"]["final"].get<double>(),
@@ -503,12 +581,15 @@ int RunTestbed(const LauncherOptions& o) {
                            report["loop"]["latency_us"]["p99"].get<double>(),
                            (out / "report.json").string());
   for (const auto& m : report["modes"]) {
-    std::cout << fmt::format("  mode {}: {:.4f} rad/s, damping predicted {:.5f} measured {:.5f}\n",
+    const auto& measured = m["measured_damping_ratio"];
+    std::cout << fmt::format("  mode {}: {:.4f} rad/s, damping predicted {:.5f} measured {}\n",
                              m["mode"].get<int>(), m["frequency"].get<double>(),
                              m["predicted_damping_ratio"].get<double>(),
-                             m["measured_damping_ratio"].get<double>());
+                             measured.is_number()
+                                 ? fmt::format("{:.5f}", measured.get<double>())
+                                 : "n/a (" + m["measured_note"].get<std::string>() + ")");
   }
-  return 0;
+  return exit_code;
 }
 
 int RunSimulate(const std::string& scenario, const std::string& out, double rate_hz,
@@ -525,20 +606,47 @@ int RunSimulate(const std::string& scenario, const std::string& out, double rate
   t.pairs = n;
   const Eigen::VectorXd& omega = m.design.basis.omega_rad_s;
   Eigen::VectorXd rate(n), disp(n), u(n);
-  for (int64_t k = 0; k < m.steps(); ++k) {
+  // The plant's interlock, as in the testbed (a lockstep run that trips equals this too).
+  sim::Interlock interlock(m.safety, sim::ModalEnergy(omega.head(t.modes), plant->ModalState()));
+  int64_t k = 0;
+  bool last_row = false;
+  for (; k < m.steps(); ++k) {
     plant->Outputs(rate, disp);
     law.Command(rate, disp, u);
-    t.Append(k, static_cast<double>(k) / m.rate_hz, omega, plant->ModalState(), u);
+    if (!interlock.CheckCommand(k, u)) {
+      t.Append(k, static_cast<double>(k) / m.rate_hz, omega, plant->ModalState(),
+               Eigen::VectorXd::Zero(n));
+      last_row = true;
+      break;
+    }
+    const Eigen::VectorXd x = plant->ModalState();
+    t.Append(k, static_cast<double>(k) / m.rate_hz, omega, x, u);
     plant->Step(u);
+    const Eigen::VectorXd next = plant->ModalState();
+    if (!interlock.CheckState(k + 1, next, sim::ModalEnergy(omega.head(t.modes), next))) {
+      if (interlock.trip().kind == sim::TripKind::kEnergy) {
+        ++k;
+      } else {
+        last_row = true;
+      }
+      break;
+    }
   }
-  t.Append(m.steps(), static_cast<double>(m.steps()) / m.rate_hz, omega, plant->ModalState(),
-           Eigen::VectorXd::Zero(n));
+  if (!last_row) {
+    t.Append(k, static_cast<double>(k) / m.rate_hz, omega, plant->ModalState(),
+             Eigen::VectorXd::Zero(n));
+  }
   t.WriteCsv(out);
   std::cout << fmt::format("dofc simulate: {} steps at {} Hz ({}, loop delay up to {} steps) "
                            "written to {}\n",
-                           m.steps(), m.rate_hz, plant->integrator(),
-                           n > 0 ? delays.maxCoeff() : 0, out);
-  return 0;
+                           k, m.rate_hz, plant->integrator(), n > 0 ? delays.maxCoeff() : 0,
+                           out);
+  if (interlock.tripped()) {
+    std::cerr << "dofc simulate: interlock tripped: " << interlock.trip().Reason()
+              << "; the trajectory ends there\n";
+    return kExitInterlocked;
+  }
+  return kExitOk;
 }
 
 }  // namespace dofc::nodes

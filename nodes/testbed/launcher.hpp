@@ -34,6 +34,9 @@ struct LauncherOptions {
   /// DDS domain id of the run (0..232), e.g. the one a firewall or capture filter expects;
   /// -1 (default): a random one (the partition is unique per run either way).
   int domain_id = -1;
+  /// Fly a design whose certificate (continuous, or the sampled loop at the run's rate without
+  /// the injected delays) fails; the plant interlock still stops a divergence. Default false.
+  bool allow_unstable = false;
 };
 
 /// `dofc testbed run`: validates the scenario (refusing before any process starts), starts the

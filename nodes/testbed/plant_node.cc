@@ -13,7 +13,9 @@
 #include <set>
 #include <thread>
 
+#include "design/design_command.hpp"
 #include "report/html_report.hpp"
+#include "sim/interlock.hpp"
 #include "testbed/run_model.hpp"
 #include "transport/injecting_reader.hpp"
 #include "transport/participant_census.hpp"
@@ -197,6 +199,9 @@ int RunPlantNode(const PlantNodeOptions& o) {
   const int64_t status_every = std::max<int64_t>(1, std::llround(0.01 * model.rate_hz));
 
   Eigen::VectorXd x = plant->ModalState();
+  // The interlock: commands checked before they act, the state after each step.
+  sim::Interlock interlock(model.safety, sim::ModalEnergy(omega.head(traj.modes), x));
+  bool final_row_written = false;
   auto publish_state = [&](int64_t k, const Eigen::VectorXd& f) {
     for (Eigen::Index i = 0; i < traj.modes; ++i) {
       modal_x[static_cast<size_t>(i)] = x(i);
@@ -336,6 +341,14 @@ int RunPlantNode(const PlantNodeOptions& o) {
       auto& e = epoch_steps[epoch_k];
       if (e.second < 0) e.second = k;
     }
+    if (!interlock.CheckCommand(k, u)) {
+      // The commands of step k never act: the actuators go to zero and the run stops here.
+      u.setZero();
+      publish_state(k, u);
+      traj.Append(k, static_cast<double>(k) * period_s, omega, x, u);
+      final_row_written = true;
+      break;
+    }
     publish_state(k, u);
     traj.Append(k, static_cast<double>(k) * period_s, omega, x, u);
     const int c = plant->Step(u);
@@ -344,7 +357,21 @@ int RunPlantNode(const PlantNodeOptions& o) {
     } else {
       clipped += c;
     }
-    x = plant->ModalState();
+    {
+      Eigen::VectorXd next = plant->ModalState();
+      const double energy = sim::ModalEnergy(omega.head(traj.modes), next);
+      if (!interlock.CheckState(k + 1, next, energy)) {
+        if (interlock.trip().kind == sim::TripKind::kEnergy) {
+          // A finite state over the limit: it is the last row (with zero force).
+          x = std::move(next);
+          ++k;
+        } else {
+          final_row_written = true;  // the last finite state is row k
+        }
+        break;
+      }
+      x = std::move(next);
+    }
     // At most every 5 ms of wall time too (a fast lockstep run would otherwise publish one per
     // step).
     if (k % status_every == 0 && MonotonicNs() - last_status_ns >= 5'000'000) {
@@ -364,11 +391,21 @@ int RunPlantNode(const PlantNodeOptions& o) {
     }
   }
   if (census) census->Poll(census_readers, census_writers);
-  const bool interrupted = k < steps;
-  publish_state(k, Eigen::VectorXd::Zero(n));
-  traj.Append(k, static_cast<double>(k) * period_s, omega, x, Eigen::VectorXd::Zero(n));
+  const bool tripped = interlock.tripped();
+  const bool interrupted = !tripped && k < steps;
+  if (!final_row_written) {
+    publish_state(k, Eigen::VectorXd::Zero(n));
+    traj.Append(k, static_cast<double>(k) * period_s, omega, x, Eigen::VectorXd::Zero(n));
+  }
   state_writer.WaitForAcks(std::chrono::seconds(2));
-  status.Publish(dofc_wire_NODE_DONE, k, 0, interrupted ? "interrupted" : "finished");
+  if (tripped) {
+    std::cerr << "dofc plant: interlock tripped: " << interlock.trip().Reason()
+              << "; actuators zeroed, run stopped\n";
+    status.Publish(dofc_wire_NODE_FAILED, k, 0,
+                   "interlock: " + interlock.trip().Reason().substr(0, 240));
+  } else {
+    status.Publish(dofc_wire_NODE_DONE, k, 0, interrupted ? "interrupted" : "finished");
+  }
 
   traj.WriteCsv(o.out_dir + "/trajectory.csv");
   nlohmann::json summary;
@@ -376,6 +413,19 @@ int RunPlantNode(const PlantNodeOptions& o) {
   summary["rate_hz"] = model.rate_hz;
   summary["steps"] = k;
   summary["interrupted"] = interrupted;
+  summary["interlock"] = {
+      {"tripped", tripped},
+      {"kind", sim::TripKindName(interlock.trip().kind)},
+      {"reason", tripped ? nlohmann::json(interlock.trip().Reason()) : nlohmann::json(nullptr)},
+      {"step", tripped ? nlohmann::json(interlock.trip().step) : nlohmann::json(nullptr)},
+      {"pair", tripped && interlock.trip().pair >= 0
+                   ? nlohmann::json(stations[static_cast<size_t>(interlock.trip().pair)])
+                   : nlohmann::json(nullptr)},
+      {"initial_energy", interlock.initial_energy()},
+      {"max_energy_ratio", model.safety.max_energy_ratio},
+      {"max_force", model.safety.max_force_n > 0.0 ? nlohmann::json(model.safety.max_force_n)
+                                                   : nlohmann::json(nullptr)},
+      {"action", "actuators zeroed and the run stopped at the trip"}};
   summary["latency_us"] = {{"p50", Percentile(latency_us, 0.5)},
                            {"p99", Percentile(latency_us, 0.99)},
                            {"max", latency_us.empty() ? 0.0 : *std::max_element(
@@ -412,7 +462,7 @@ int RunPlantNode(const PlantNodeOptions& o) {
   std::ofstream(o.out_dir + "/plant.json") << summary.dump(2) << '\n';
   // Let the DONE status reach everyone before the participant goes away.
   status.Flush(std::chrono::seconds(2));
-  return interrupted ? 130 : 0;
+  return tripped ? kExitInterlocked : interrupted ? kExitSigint : kExitOk;
 }
 
 }  // namespace dofc::nodes

@@ -78,4 +78,10 @@ void Progress::Finish(int64_t step) {
   std::fflush(out_);
 }
 
+void Progress::Note(const std::string& what) const {
+  if (verbosity_ == Verbosity::kQuiet) return;
+  std::fprintf(out_, "%s: %s\n", label_.c_str(), what.c_str());
+  std::fflush(out_);
+}
+
 }  // namespace dofc::nodes

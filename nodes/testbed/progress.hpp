@@ -24,6 +24,9 @@ class Progress {
   void Update(int64_t step, uint32_t epoch, const nlohmann::json& live);
   /// Ends the line (terminal) or prints the last one, at the run's last step `step`.
   void Finish(int64_t step);
+  /// A phase after the loop (the report's steps), on its own line with the label; nothing when
+  /// quiet.
+  void Note(const std::string& what) const;
   bool tty() const { return tty_; }
 
  private:

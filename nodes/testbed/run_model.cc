@@ -37,47 +37,6 @@ std::unique_ptr<LivePlant> RunModel::MakeLivePlant() const {
   return MakeNewmarkPlant(std::move(p), design.basis.phi, initial_state);
 }
 
-Eigen::MatrixXi LoopDelays(const transport::FaultPlan& plan, const std::vector<int>& stations,
-                           bool ignore_random) {
-  if (!ignore_random && !plan.partitions.empty()) {
-    throw model::InputError(fmt::format(
-        "{}: network.partition: the offline loop models constant delays only",
-        plan.partitions.front().origin));
-  }
-  auto link_ms = [&](const std::string& from, const std::string& to, const char* topic) {
-    double ms = 0.0;
-    for (const auto& r : plan.rules) {
-      if (!(r.from.empty() || r.from == from) || !(r.to.empty() || r.to == to) ||
-          !(r.topic.empty() || r.topic == topic)) {
-        continue;
-      }
-      const bool random = r.loss > 0 || r.burst.enabled || r.duplicate > 0 || r.reorder > 0 ||
-                          r.jitter.kind != transport::JitterSpec::Kind::kNone ||
-                          r.start_s > 0 || std::isfinite(r.end_s);
-      if (random && !ignore_random) {
-        throw model::InputError(fmt::format(
-            "{}: network.rule: the offline loop models constant delays for the whole run only "
-            "(no loss, jitter, duplication, reordering or time window)",
-            r.origin));
-      }
-      ms += r.delay_ms;
-    }
-    return static_cast<int>(std::ceil(ms * 1e-3 / plan.period_s - 1e-9));
-  };
-  const auto n = static_cast<Eigen::Index>(stations.size());
-  Eigen::MatrixXi d(n, n);
-  for (Eigen::Index i = 0; i < n; ++i) {
-    const std::string pi = fmt::format("sa-{}", stations[static_cast<size_t>(i)]);
-    const int command = link_ms(pi, "plant", "dofc/command");
-    for (Eigen::Index j = 0; j < n; ++j) {
-      const std::string pj = fmt::format("sa-{}", stations[static_cast<size_t>(j)]);
-      const int sensor = link_ms("plant", pj, "dofc/sensor");
-      d(i, j) = sensor + command + (i == j ? 0 : link_ms(pj, pi, "dofc/measurement"));
-    }
-  }
-  return d;
-}
-
 RunModel LoadRunModel(const std::string& path, const std::string& mode, double rate_hz,
                       double duration_s) {
   const scenario::LoadedScenario s =
@@ -112,6 +71,22 @@ RunModel LoadRunModel(const std::string& path, const std::string& mode, double r
     m.plant_options.actuator_beta2_per_s2 = m.problem.closed_loop.actuator.beta2_per_s2;
   }
   m.saturation_n = s.proto().design().actuator().saturation();
+  const auto& safety = s.proto().safety();
+  if (safety.has_max_energy_ratio()) {
+    m.safety.max_energy_ratio = safety.max_energy_ratio();
+    if (!(std::isfinite(m.safety.max_energy_ratio) && m.safety.max_energy_ratio > 1.0)) {
+      throw model::InputError(fmt::format(
+          "{}: safety.max_energy_ratio = {}: expected a finite ratio > 1 (the energy may not "
+          "exceed this multiple of E(0); default 100)",
+          s.Where("safety.max_energy_ratio"), m.safety.max_energy_ratio));
+    }
+  }
+  m.safety.max_force_n = safety.max_force();
+  if (!(std::isfinite(m.safety.max_force_n) && m.safety.max_force_n >= 0.0)) {
+    throw model::InputError(fmt::format(
+        "{}: safety.max_force = {}: expected a finite force >= 0 [N] (0: no limit)",
+        s.Where("safety.max_force"), m.safety.max_force_n));
+  }
   m.cubic_ratio = s.proto().structure().cubic_ratio();
   const auto integrator = run.integrator();
   m.newmark = integrator == scenario::Run::NEWMARK ||

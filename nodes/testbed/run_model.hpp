@@ -4,9 +4,11 @@
 #include <vector>
 
 #include "design/designer.hpp"
+#include "scenario/loop_delays.hpp"
 #include "scenario/network_loader.hpp"
 #include "scenario/scenario_loader.hpp"
 #include "sim/discrete_plant.hpp"
+#include "sim/interlock.hpp"
 #include "transport/fault_plan.hpp"
 #include "testbed/live_plant.hpp"
 
@@ -29,6 +31,7 @@ struct RunModel {
   bool newmark = false;           ///< Integrate with Newmark on the physical model.
   double cubic_ratio = 0.0;       ///< Cubic hardening springs (Thm 2.2), Newmark only.
   scenario::NetworkScenario network;  ///< Fault injection, crashes, data-age limit.
+  sim::InterlockLimits safety;        ///< The plant interlock (scenario `safety`).
   /// The data-age limit in whole steps at rate_hz.
   int max_age_steps() const;
   int64_t steps() const;
@@ -45,15 +48,7 @@ struct RunModel {
 RunModel LoadRunModel(const std::string& path, const std::string& mode, double rate_hz,
                       double duration_s);
 
-/// Per-term loop delays [steps] implied by the constant delays of `plan` in lockstep, for pairs
-/// at `stations`: D(i, j) = sensor(j) + measurement(j -> i) + command(i) and D(i, i) =
-/// sensor(i) + command(i), each link's delay being the sum of its rules', in whole periods
-/// (rounded up, as the injector does).
-/// @throws model::InputError if a rule does more than delay for the whole run (loss, jitter,
-///   duplication, reordering, a time window) or a partition exists, unless `ignore_random`
-///   (then only the constant delays count: the sweep's lossless prediction).
-Eigen::MatrixXi LoopDelays(const transport::FaultPlan& plan, const std::vector<int>& stations,
-                           bool ignore_random = false);
+using scenario::LoopDelays;  // lib/scenario/loop_delays.hpp
 
 /// One row per step: step, time_s, energy, x_1..x_r, v_1..v_r, u_1..u_n (17 significant digits).
 struct Trajectory {

@@ -1,5 +1,7 @@
 #include "testbed/sweep.hpp"
 
+#include "design/design_command.hpp"
+
 #include <fmt/format.h>
 
 #include <algorithm>
@@ -53,17 +55,23 @@ void WriteSweepHtml(const json& sweep, const std::vector<double>& delays,
     size_t modes = 0;
     for (const auto& p : sweep["points"]) modes = std::max(modes, p.value("modes", json::array()).size());
     for (size_t m = 0; m < modes; ++m) {
-      std::vector<double> x, predicted, measured;
+      std::vector<double> x, predicted, x_measured, measured;
       for (const auto& p : sweep["points"]) {
         if ((by_delay ? p["loss"].get<double>() : p["delay_ms"].get<double>()) != fixed) continue;
         if (!p.contains("modes") || p["modes"].size() <= m) continue;
         x.push_back(by_delay ? p["delay_ms"].get<double>() : p["loss"].get<double>());
         predicted.push_back(p["modes"][m]["predicted_damping_ratio"].get<double>());
-        measured.push_back(p["modes"][m]["measured_damping_ratio"].get<double>());
+        // A null measurement (not determinable) is no point of the measured series.
+        const auto& got = p["modes"][m]["measured_damping_ratio"];
+        if (got.is_number()) {
+          x_measured.push_back(x.back());
+          measured.push_back(got.get<double>());
+        }
       }
       const std::string color = report::LinePlotColor(m);
       series.push_back(report::Line(fmt::format("mode {} predicted", m + 1), x, predicted, color));
-      report::Series pts = report::Line(fmt::format("mode {} measured", m + 1), x, measured, color);
+      report::Series pts =
+          report::Line(fmt::format("mode {} measured", m + 1), x_measured, measured, color);
       pts.markers = true;
       pts.line = false;
       series.push_back(pts);
@@ -163,7 +171,9 @@ int RunSweep(const SweepOptions& o) {
       if (d > 0 || p > 0) lo.extra_rules.push_back(rule);
       const int rc = RunTestbed(lo);
       json point = {{"delay_ms", d}, {"loss", p}, {"out", lo.out_dir}, {"exit_code", rc}};
-      if (rc != 0 || !fs::exists(fs::path(lo.out_dir) / "report.json")) {
+      // Exit 4 (diverged or interlocked) is a result past the delay margin, not a failure.
+      if ((rc != 0 && rc != kExitInterlocked) ||
+          !fs::exists(fs::path(lo.out_dir) / "report.json")) {
         ++failures;
         points.push_back(point);
         csv << fmt::format("{},{},,,,,,,failed ({})\n", d, p, rc);
@@ -175,19 +185,24 @@ int RunSweep(const SweepOptions& o) {
       point["sampled_spectral_radius"] = r["sampled_spectral_radius"];
       point["loop_delay_steps"] = r["loop_delay_steps"];
       point["injected"] = r["network"]["injected"];
+      point["verdict"] = r["verdict"];
       points.push_back(point);
+      const std::string observed = r["verdict"]["observed"].get<std::string>();
       const double e0 = r["energy"]["initial"].get<double>();
       const double e1 = r["energy"]["final"].get<double>();
       for (const auto& m : r["modes"]) {
-        csv << fmt::format("{},{},{},{},{},{},{},{},ok\n", d, p, m["mode"].get<int>(),
+        const auto& measured = m["measured_damping_ratio"];
+        const std::string got =
+            measured.is_number() ? fmt::format("{}", measured.get<double>()) : "";
+        csv << fmt::format("{},{},{},{},{},{},{},{},{}\n", d, p, m["mode"].get<int>(),
                            m["frequency"].get<double>(),
-                           m["predicted_damping_ratio"].get<double>(),
-                           m["measured_damping_ratio"].get<double>(), e0, e1);
-        std::cout << fmt::format("{:>9g} {:>6g} {:>5} {:>11.4f} {:>10.5f} {:>10.5f} {:>11.3e}\n",
-                                 d, p, m["mode"].get<int>(), m["frequency"].get<double>(),
-                                 m["predicted_damping_ratio"].get<double>(),
-                                 m["measured_damping_ratio"].get<double>(),
-                                 e0 > 0 ? e1 / e0 : 0.0);
+                           m["predicted_damping_ratio"].get<double>(), got, e0, e1, observed);
+        std::cout << fmt::format(
+            "{:>9g} {:>6g} {:>5} {:>11.4f} {:>10.5f} {:>10} {:>11.3e} {}\n", d, p,
+            m["mode"].get<int>(), m["frequency"].get<double>(),
+            m["predicted_damping_ratio"].get<double>(),
+            measured.is_number() ? fmt::format("{:.5f}", measured.get<double>()) : "n/a",
+            e0 > 0 ? e1 / e0 : 0.0, observed);
       }
     }
   }

@@ -48,6 +48,9 @@ void AddTestbedCommands(CLI::App& app, std::function<int()>& run) {
   trun->add_option("--domain", lo->domain_id, "DDS domain id (default: a random one)");
   trun->add_option("--secure", lo->secure_dir,
                    "Run with DDS Security: the material of 'dofc security init DIR'");
+  trun->add_flag("--allow-unstable", lo->allow_unstable,
+                 "Fly a design whose certificate fails (continuous, or the sampled loop at the "
+                 "rate); the plant interlock stops a divergence (exit 4)");
   trun->add_flag("--quiet,-q", verbosity->first, "No live status line");
   trun->add_flag("--verbose,-v", verbosity->second,
                  "Status line every second also when not on a terminal");
@@ -135,6 +138,8 @@ void AddTestbedCommands(CLI::App& app, std::function<int()>& run) {
   AddJoinOptions(coord, co->join);
   coord->add_option("--scenario", co->scenario, "Scenario file (default: Example 2.1)");
   coord->add_option("--out", co->out_dir, "Directory for coordinator.json (epochs)");
+  coord->add_flag("--allow-unstable", co->allow_unstable,
+                  "Distribute gains whose certificate fails (testbed run --allow-unstable)");
   coord->callback([&run, co] { run = [co] { return RunCoordinatorNode(*co); }; });
 }
 

@@ -29,3 +29,7 @@ if(Python3_Interpreter_FOUND)
                    --build-dir ${PROJECT_BINARY_DIR} --check)
   set_tests_properties(bench.smoke PROPERTIES LABELS "bench" TIMEOUT 120 RUN_SERIAL FALSE)
 endif()
+# The testbed's report step on a 100,000-step run with 1 s of loop delay (issue 13).
+dofc_bench(dofc_report_bench report_bench.cc)
+target_link_libraries(dofc_report_bench PRIVATE dofc::testbed fmt::fmt CLI11::CLI11
+                      nlohmann_json::nlohmann_json)

@@ -32,3 +32,6 @@ target_link_libraries(dofc_secure_test PRIVATE dofc::transport)  # StationPartit
 dofc_integration_test(dofc_netns_test netns 600 netns_test.cc)
 # deploy/systemd's units bring up a real (loopback, secure) deployment.
 dofc_integration_test(dofc_deploy_test deploy 300 deploy_test.cc)
+# Verdicts: refusal of unstable sampled loops, the plant interlock, null measurements, SIGTERM.
+dofc_integration_test(dofc_verdict_test verdict 300 verdict_test.cc)
+target_link_libraries(dofc_verdict_test PRIVATE fmt::fmt)

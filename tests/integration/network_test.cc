@@ -36,13 +36,14 @@ class NetworkTest : public dofc::testing::TestbedFixture {
     return p.string();
   }
   // Runs the testbed on `scenario` into Dir(name); returns the report.
+  // `exit_code`: 0, or 4 for a run that is meant to diverge.
   json Run(const std::string& scenario, const std::string& name,
-           std::vector<std::string> extra = {}) {
+           std::vector<std::string> extra = {}, int exit_code = 0) {
     std::vector<std::string> args = {"testbed", "run", scenario, "--out", Dir(name)};
     args.insert(args.end(), extra.begin(), extra.end());
     const auto r = RunDofc(args, std::chrono::seconds(280));
-    EXPECT_EQ(r.exit_code, 0) << r;
-    if (r.exit_code != 0) return json();
+    EXPECT_EQ(r.exit_code, exit_code) << r;
+    if (r.exit_code != exit_code) return json();
     return Read(dir_ / name / "report.json");
   }
   // The testbed trajectory against `dofc simulate` of the same scenario (same delays).
@@ -175,8 +176,12 @@ TEST_F(NetworkTest, TestbedDecaysBelowThePredictedDelayMarginAndGrowsAboveIt) {
     const std::string s = Scenario(
         name, "run { mode: LOCKSTEP rate_hz: 20 duration_s: 60 }",
         "network { rule { to: \"plant\" delay_ms: " + std::to_string(delay * 50) + " } }");
-    const json report = Run(s, name);
+    // Past the margin the plant diverges: exit 4, the verdict says so and agrees.
+    const json report = Run(s, name, {}, delay < k ? 0 : 4);
     ASSERT_FALSE(report.is_null());
+    EXPECT_EQ(report["verdict"]["observed"], delay < k ? "decaying" : "diverged");
+    EXPECT_EQ(report["verdict"]["predicted_stable"], delay < k);
+    EXPECT_EQ(report["verdict"]["agrees"], true);
     const auto t = Csv(dir_ / name / "trajectory.csv");
     const double slope = LogEnergySlope(t, t.size() / 2, t.size());
     const double rho = report["sampled_spectral_radius"].get<double>();

@@ -1,0 +1,75 @@
+#pragma once
+
+#include <cstdint>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "design/sampled_data.hpp"
+#include "testbed/run_model.hpp"
+
+namespace dofc::nodes {
+
+/// What report.json says about each controlled mode, measured from the recorded run.
+struct ModeMeasurement {
+  int mode = 0;                  ///< 1-based.
+  double frequency_rad_s = 0.0;  ///< Of the predicted sampled-loop pole.
+  double predicted_damping_ratio = 0.0;
+  double continuous_damping_ratio = 0.0;
+  std::optional<double> measured_damping_ratio;    ///< nullopt: not measurable (see note).
+  std::optional<double> identified_damping_ratio;  ///< From the identified loop.
+  std::optional<double> envelope_damping_ratio;    ///< From the mode's energy envelope.
+  std::optional<double> measured_frequency_rad_s;
+  std::string note;  ///< Why measured is null, or "" when it is a number.
+};
+
+/// The measured modes of a run and how they were obtained.
+struct ModesReport {
+  std::vector<ModeMeasurement> modes;
+  std::string method;  ///< "identified", "envelope" or "none".
+  std::string why;     ///< Why that method (time-varying loop, plant states not recorded, ...).
+  nlohmann::json identification;  ///< Residuals, samples, identified gains (or the failure note).
+};
+
+/// The controlled modes' damping: predicted (the matched poles of `predicted`, the sampled loop
+/// with the run's constant delays) and measured from the record `states` (2r x K+1 modal
+/// states) and `forces` (n x K applied): the poles of the loop identified by
+/// sim::IdentifyLoop for a time-invariant loop whose plant state is all recorded (no sensor lag
+/// or actuator states) and whose law fits (relative residual <= 5 %); otherwise each mode's
+/// energy envelope. A mode the data do not excite, or a record that cannot determine it (zero,
+/// too short, no force), gets a null measurement and a note. Time and memory linear in K; the
+/// eigenproblem has the prediction's order.
+ModesReport MeasureModes(const RunModel& model, const sim::DiscretePlant& plant,
+                         const design::SampledPrediction& predicted,
+                         const Eigen::MatrixXi& delays, const Eigen::MatrixXd& states,
+                         const Eigen::MatrixXd& forces, bool time_varying);
+
+/// One entry of report.json `modes`: mode, frequency, predicted_damping_ratio,
+/// measured_damping_ratio (null with measured_note when not measurable), identified_/envelope_
+/// damping ratios, measured_frequency, continuous_damping_ratio.
+nlohmann::json ModeToJson(const ModeMeasurement& mode);
+
+/// The run's verdict (report.json `verdict`).
+struct Verdict {
+  bool predicted_stable = false;
+  /// "decaying", "not_decaying", "diverged", "interlocked", "at_rest", "not_started",
+  /// "interrupted".
+  std::string observed;
+  std::optional<bool> agrees;  ///< Prediction vs observation; nullopt when nothing to compare.
+  std::string reason;
+  std::optional<int64_t> step;  ///< The step where it happened (trip, divergence), if any.
+  /// True when the run must not exit 0: diverged or interlocked.
+  bool failed() const { return observed == "diverged" || observed == "interlocked"; }
+  nlohmann::json ToJson() const;
+};
+
+/// Judges the run from the energy column (one entry a recorded step), the plant's interlock
+/// summary (plant.json `interlock`, may be null) and whether it was interrupted:
+/// interrupted; interlocked (force trip) or diverged (non-finite state or energy trip, or the
+/// energy's peak over the last tenth of the run above 1.01 x the first tenth's); at_rest (no
+/// energy ever); decaying (last tenth's peak below the first's); else not_decaying.
+Verdict JudgeRun(bool predicted_stable, const std::vector<double>& energy,
+                 const nlohmann::json& interlock, bool interrupted);
+
+}  // namespace dofc::nodes
