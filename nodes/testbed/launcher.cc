@@ -327,7 +327,7 @@ int RunTestbed(const LauncherOptions& o) {
   const Eigen::MatrixXi delays = LoopDelays(plan, model.design.stations, /*ignore_random=*/true);
   const design::SampledPrediction predicted = design::PredictSampledLoop(
       model.MakePlant(), model.design.gains, delays, model.max_age_steps());
-  if (!predicted.stable()) {
+  if (!predicted.stable() && predicted.delay_steps > 0) {
     std::cerr << fmt::format(
         "dofc testbed: note: with the injected delays (up to {} periods) the sampled loop is "
         "predicted unstable (spectral radius {:.4g}); the plant interlock will stop a "

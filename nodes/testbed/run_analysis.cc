@@ -116,12 +116,25 @@ ModesReport MeasureModes(const RunModel& m, const sim::DiscretePlant& plant,
       mm.identified_damping_ratio = got.damping_ratio;
       mm.measured_frequency_rad_s = got.frequency_rad_s;
     }
-    const double env =
-        sim::EnvelopeDampingRatio(states, ii, m.design.basis.omega_rad_s(ii), period_s);
-    if (std::isfinite(env)) mm.envelope_damping_ratio = env;
+    // An envelope needs the record to span half a period of the mode (and 20 samples): the
+    // modal energy is smooth, but a few steps say nothing about its slope.
+    const double omega = m.design.basis.omega_rad_s(ii);
+    const double span_s = static_cast<double>(states.cols() - 1) * period_s;
+    const double need_s = omega > 0.0 ? M_PI / omega : INFINITY;
+    const bool envelope_ok = states.cols() >= 20 && span_s >= need_s;
+    if (envelope_ok) {
+      const double env = sim::EnvelopeDampingRatio(states, ii, omega, period_s);
+      if (std::isfinite(env)) mm.envelope_damping_ratio = env;
+    }
     mm.measured_damping_ratio = identified ? mm.identified_damping_ratio : mm.envelope_damping_ratio;
     if (!mm.measured_damping_ratio) {
-      mm.note = identified ? "no identified pole" : "too few samples above rounding for an envelope";
+      mm.note = identified ? "no identified pole"
+                : !envelope_ok
+                    ? fmt::format("the record ({} steps, {:.3g} s) is shorter than half a period "
+                                  "of mode {} ({:.3g} s): too short for an envelope{}",
+                                  states.cols(), span_s, i + 1, need_s,
+                                  why.empty() ? "" : "; identification: " + why)
+                    : "too few samples above rounding for an envelope";
     }
     out.modes.push_back(mm);
   }

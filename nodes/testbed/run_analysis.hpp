@@ -37,8 +37,9 @@ struct ModesReport {
 /// states) and `forces` (n x K applied): the poles of the loop identified by
 /// sim::IdentifyLoop for a time-invariant loop whose plant state is all recorded (no sensor lag
 /// or actuator states) and whose law fits (relative residual <= 5 %); otherwise each mode's
-/// energy envelope. A mode the data do not excite, or a record that cannot determine it (zero,
-/// too short, no force), gets a null measurement and a note. Time and memory linear in K; the
+/// energy envelope (when the record spans half a period of the mode and 20 samples). A mode the
+/// data do not excite, or a record that cannot determine it (zero, too short, no force), gets a
+/// null measurement and a note. Time and memory linear in K; the
 /// eigenproblem has the prediction's order.
 ModesReport MeasureModes(const RunModel& model, const sim::DiscretePlant& plant,
                          const design::SampledPrediction& predicted,

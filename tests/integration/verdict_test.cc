@@ -89,6 +89,11 @@ TEST_F(VerdictTest, FlownAnywayTheInterlockStopsItAndTheReportSaysSo) {
   ASSERT_TRUE(v["step"].is_number());
   EXPECT_LT(v["step"].get<int64_t>(), 400);  // stopped long before the end of the run
   EXPECT_GT(report["certificate"]["sampled"]["spectral_radius"].get<double>(), 1.0);
+  // Two steps say nothing about damping: null with the reason, not a number.
+  for (const auto& m : report["modes"]) {
+    EXPECT_TRUE(m["measured_damping_ratio"].is_null()) << m;
+    EXPECT_THAT(m["measured_note"].get<std::string>(), HasSubstr("too short")) << m;
+  }
   ExpectFiniteTrajectory(dir_ / "run" / "trajectory.csv");
   const std::string html = Slurp(dir_ / "run" / "report.html");
   EXPECT_THAT(html, HasSubstr("id=\"verdict\""));
