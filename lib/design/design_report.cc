@@ -74,6 +74,59 @@ json SampledToJson(const SampledCertificate* c) {
           {"fixes", c->fixes}};
 }
 
+// Damping ratio and frequency of the first `count` oscillatory poles (ascending frequency).
+std::vector<std::pair<double, double>> Oscillatory(const ClosedLoop& loop, size_t count) {
+  std::vector<std::pair<double, double>> out;
+  for (const auto& pole : loop.poles) {
+    if (pole.real) continue;
+    if (out.size() == count) break;
+    out.push_back({pole.damping_ratio, pole.frequency_rad_s});
+  }
+  return out;
+}
+
+// Per mode: this graph's damping, the full law's and the decentralized law's; the targeted
+// modes and then up to 3 residual ones (spillover).
+json CommunicationModes(const DesignResult& r) {
+  const size_t n = r.stations.size();
+  const size_t count = n + 3;
+  const auto here = Oscillatory(r.closed_loop, count);
+  const auto full = r.full_law ? Oscillatory(*r.full_law, count) : here;
+  const auto none = r.decentralized_law ? Oscillatory(*r.decentralized_law, count) : here;
+  json modes = json::array();
+  for (size_t i = 0; i < here.size(); ++i) {
+    modes.push_back({{"mode", i + 1},
+                     {"targeted", i < n},
+                     {"frequency", here[i].second},
+                     {"damping_ratio", here[i].first},
+                     {"full_law_damping_ratio", i < full.size() ? json(full[i].first) : json()},
+                     {"decentralized_damping_ratio",
+                      i < none.size() ? json(none[i].first) : json()}});
+  }
+  return modes;
+}
+
+json CommunicationJson(const DesignResult& r) {
+  json edges = json::array();
+  for (const auto& [i, j] : r.communication.edges) {
+    edges.push_back({r.stations[static_cast<size_t>(i)], r.stations[static_cast<size_t>(j)]});
+  }
+  json c = {{"spec", r.communication.spec},
+            {"edges", edges},
+            {"messages_per_step", r.communication.messages_per_step()},
+            {"modes", CommunicationModes(r)}};
+  auto fit = [](const std::optional<SparseGain>& g) -> json {
+    if (!g) return nullptr;
+    return {{"objective", g->objective},
+            {"objective_projected_full_law", g->objective_projected},
+            {"iterations", g->iterations},
+            {"converged", g->converged}};
+  };
+  c["rate_gain_fit"] = fit(r.rate_sparse);
+  c["displacement_gain_fit"] = fit(r.displacement_sparse);
+  return c;
+}
+
 json DesignJson(const DesignProblem& p, const DesignResult& r) {
   json j;
   j["structure"] = {{"name", p.structure.name},
@@ -123,6 +176,7 @@ json DesignJson(const DesignProblem& p, const DesignResult& r) {
                           {"condition", s.condition}});
   }
   j["placements"] = placements;
+  j["communication"] = CommunicationJson(r);
   j["timing_s"] = {{"modal", r.elapsed_modal_s}, {"total", r.elapsed_total_s}};
   return j;
 }
@@ -224,6 +278,28 @@ std::string DesignToText(const DesignProblem& p, const DesignResult& r,
   }
   line(fmt::format("  max Re(lambda) closed loop: {:.6g}", r.closed_loop.max_real_part));
 
+  if (!r.communication.full()) {
+    line(fmt::format("\nCommunication: {} ({} edges, {} measurement messages per step instead of "
+                     "{}); gains: the best PSD ones on the graph (Theorem 2.1 holds)",
+                     r.communication.spec, r.communication.edges.size(),
+                     r.communication.messages_per_step(),
+                     static_cast<int>(n) * (static_cast<int>(n) - 1)));
+    if (r.rate_sparse) {
+      line(fmt::format("  C1 fit ||W(Theta^T C1 Theta - Lambda*)W||_F = {:.4g} (projected full law "
+                       "{:.4g}; {} ADMM iterations{})",
+                       r.rate_sparse->objective, r.rate_sparse->objective_projected,
+                       r.rate_sparse->iterations, r.rate_sparse->converged ? "" : ", NOT converged"));
+    }
+    line("  mode   omega [rad/s]   zeta this graph   zeta full law   zeta decentralized");
+    for (const auto& m : CommunicationModes(r)) {
+      line(fmt::format("  {:>4}{}  {:>12.5g}   {:>15.5f}   {:>13.5f}   {:>18.5f}",
+                       m["mode"].get<int>(), m["targeted"].get<bool>() ? " " : "*",
+                       m["frequency"].get<double>(), m["damping_ratio"].get<double>(),
+                       m["full_law_damping_ratio"].get<double>(),
+                       m["decentralized_damping_ratio"].get<double>()));
+    }
+    line("  (* residual modes: the spillover)");
+  }
   line("\nLocation (thesis Ch. 3):");
   line(fmt::format("  J of the chosen stations: {:.4g}", r.location_index));
   for (const auto& s : r.placements) {

@@ -130,8 +130,33 @@ DesignResult RunDesign(const DesignProblem& p) {
           ? Eigen::VectorXd()
           : Eigen::VectorXd(Eigen::Map<const Eigen::VectorXd>(p.displacement_diag.data(), n));
   r.gains = SynthesizeGains(r.basis, r.stations, rate_diag, disp_diag, p.max_condition);
+  r.communication =
+      MakeCommunicationGraph(p.communication, p.structure, r.stations, p.communication_origin);
+  const Gains full_gains = r.gains;
+  if (!r.communication.full()) {
+    const Eigen::MatrixXd theta_i = StationRows(r.basis, r.stations).leftCols(n);
+    r.rate_sparse = SynthesizeSparseGain(theta_i, rate_diag, r.communication);
+    r.gains.rate = r.rate_sparse->c;
+    if (disp_diag.size() == n) {
+      r.displacement_sparse = SynthesizeSparseGain(theta_i, disp_diag, r.communication);
+      r.gains.displacement = r.displacement_sparse->c;
+    }
+  }
 
   r.closed_loop = AnalyseClosedLoop(p.structure, r.basis, r.stations, r.gains, p.closed_loop);
+  if (!r.communication.full()) {
+    r.full_law = AnalyseClosedLoop(p.structure, r.basis, r.stations, full_gains, p.closed_loop);
+    Gains diagonal = full_gains;
+    const CommunicationGraph none =
+        MakeCommunicationGraph("decentralized", p.structure, r.stations, p.communication_origin);
+    const Eigen::MatrixXd theta_i = StationRows(r.basis, r.stations).leftCols(n);
+    diagonal.rate = SynthesizeSparseGain(theta_i, rate_diag, none).c;
+    if (disp_diag.size() == n) {
+      diagonal.displacement = SynthesizeSparseGain(theta_i, disp_diag, none).c;
+    }
+    r.decentralized_law =
+        AnalyseClosedLoop(p.structure, r.basis, r.stations, diagonal, p.closed_loop);
+  }
   Gains zero = r.gains;
   zero.rate.setZero();
   zero.displacement.setZero();

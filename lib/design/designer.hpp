@@ -6,8 +6,10 @@
 
 #include "design/certificate.hpp"
 #include "design/closed_loop.hpp"
+#include "design/communication_graph.hpp"
 #include "design/gain_synthesis.hpp"
 #include "design/location.hpp"
+#include "design/sparse_gain.hpp"
 #include "modal/modal_analysis.hpp"
 #include "model/structure.hpp"
 #include "model/structure_validator.hpp"
@@ -40,6 +42,11 @@ struct DesignProblem {
   /// the loop rate: the sampled certificate (sampled_certificate.hpp) decides that. Default 1e6.
   double max_condition = kDefaultMaxCondition;
   /// Where the numbers came from, for messages ("scenario ex21.pbtxt", "--stations").
+  /// Which pairs exchange measurements (MakeCommunicationGraph): "full" (default: the thesis
+  /// law), "decentralized", "neighbors:K", "edges:I-J,...". Not full: C1 (and C2) are the best
+  /// PSD gains on the graph (SynthesizeSparseGain).
+  std::string communication = "full";
+  std::string communication_origin = "--communication";
   std::string stations_origin = "stations";
   std::string targets_origin = "added damping";
 };
@@ -55,6 +62,11 @@ struct DesignResult {
   Eigen::VectorXd controllability;  ///< c_j for every mode of the basis.
   Eigen::VectorXd row_minima;       ///< min_j |Phi_ij| per station (over the basis' modes).
   double location_index = 0.0;      ///< J of the chosen stations.
+  CommunicationGraph communication;  ///< The graph the gains respect.
+  /// With a graph that is not full: how closely the sparse gains meet the targets, and the
+  /// closed loops of the full and the decentralized law for comparison.
+  std::optional<SparseGain> rate_sparse, displacement_sparse;
+  std::optional<ClosedLoop> full_law, decentralized_law;
   std::vector<PlacementScore> placements;  ///< What each criterion would choose.
   double elapsed_modal_s = 0.0;
   double elapsed_total_s = 0.0;

@@ -410,6 +410,10 @@ design::DesignProblem ToDesignProblem(const LoadedScenario& s, bool require_targ
   }
   if (d.has_residual_modes()) p.residual_modes = d.residual_modes();
   if (d.has_max_condition()) p.max_condition = d.max_condition();
+  if (!d.communication().empty()) {
+    p.communication = d.communication();
+    p.communication_origin = fmt::format("{}: design.communication", s.Where("design.communication"));
+  }
   p.closed_loop.sensor_lag_beta_per_s = d.sensor_lag_beta();
   p.closed_loop.actuator.beta1_per_s = d.actuator().beta1();
   p.closed_loop.actuator.beta2_per_s2 = d.actuator().beta2();

@@ -57,6 +57,8 @@ struct DesignFlags {
   double rate_hz = 0.0;
   int max_delay_steps = 50;
   std::string svg_dir;
+  std::string communication;
+  bool communication_sweep = false;
 };
 
 // location.svg (the thesis' Step 1-2 ranking: each station's row minimum over the controlled
@@ -150,6 +152,13 @@ void AddDesignOptions(CLI::App* c, DesignFlags& f) {
   c->add_flag("--compensated", f.compensated, "Drive the actuator with eq. 2.28's compensation");
   c->add_option("--max-condition", f.max_condition,
                 "Refuse stations whose Theta_I condition number exceeds this (default 1e6)");
+  c->add_option("--communication", f.communication,
+                "Which pairs exchange measurements: full (default), decentralized, neighbors:K "
+                "(K nearest by graph distance in K's sparsity), edges:I-J,... (stations); not full: "
+                "the best positive semidefinite gains on that graph");
+  c->add_flag("--communication-sweep", f.communication_sweep,
+              "Compare decentralized, neighbors:1, 2, 3 ... and full: targeted-mode damping "
+              "against measurement messages per step (table; --svg DIR adds communication.svg)");
   c->add_option("--svg", f.svg_dir,
                 "Also write location.svg (station ranking) and poles.svg (pole map) here");
   c->add_flag("--delay-margin", f.delay_margin,
@@ -335,6 +344,10 @@ design::DesignProblem BuildProblem(const StructureFlags& f, const DesignFlags* d
     }
     if (d->compensated) p.closed_loop.actuator.compensated = true;
     if (d->max_condition > 0.0) p.max_condition = d->max_condition;
+    if (!d->communication.empty()) {
+      p.communication = d->communication;
+      p.communication_origin = "Command line: --communication";
+    }
     CheckTargetCounts(p, f, *d);
   }
   return p;
@@ -371,8 +384,79 @@ std::optional<design::SampledLoopSpec> SampledSpecOf(const StructureFlags& f, co
   return spec;
 }
 
+// The communication trade-off: one design per graph, from decentralized to full.
+int RunCommunicationSweep(const StructureFlags& f, const DesignFlags& d,
+                          const design::DesignProblem& base) {
+  const design::DesignResult first = design::RunDesign(base);
+  const auto n = static_cast<int>(first.stations.size());
+  std::vector<std::string> specs{"decentralized"};
+  for (int k = 1; k < n - 1; k = k < 3 ? k + 1 : 2 * k) {
+    specs.push_back(fmt::format("neighbors:{}", k));
+  }
+  specs.push_back("full");
+  nlohmann::json rows = nlohmann::json::array();
+  report::Series lo = report::Line("least damped targeted mode", {}, {}, "#d62728");
+  report::Series mean = report::Line("mean over the targeted modes", {}, {}, "#1f77b4");
+  if (!f.json) {
+    std::cout << fmt::format("Communication sweep: {} pairs at {{{}}}\n", n,
+                             fmt::join(first.stations, ","));
+    std::cout << "  graph            edges  messages/step   zeta min   zeta mean   "
+                 "fit ||W(T'CT-L)W||   stable\n";
+  }
+  for (const auto& spec : specs) {
+    design::DesignProblem p = base;
+    p.stations = first.stations;
+    p.place = 0;
+    p.communication = spec;
+    const design::DesignResult r = design::RunDesign(p);
+    std::optional<design::SampledCertificate> sampled;
+    if (const auto sspec = SampledSpecOf(f, d, r)) sampled = design::CertifySampledLoop(p, r, *sspec, false);
+    const nlohmann::json c = design::DesignToJson(p, r, sampled ? &*sampled : nullptr);
+    double zmin = 1e300, zsum = 0.0;
+    int count = 0;
+    for (const auto& m : c["communication"]["modes"]) {
+      if (!m["targeted"].get<bool>()) continue;
+      zmin = std::min(zmin, m["damping_ratio"].get<double>());
+      zsum += m["damping_ratio"].get<double>();
+      ++count;
+    }
+    const double fit = r.rate_sparse ? r.rate_sparse->objective : 0.0;
+    const int messages = r.communication.messages_per_step();
+    rows.push_back({{"spec", spec},
+                    {"edges", r.communication.edges.size()},
+                    {"messages_per_step", messages},
+                    {"min_targeted_damping_ratio", zmin},
+                    {"mean_targeted_damping_ratio", count > 0 ? zsum / count : 0.0},
+                    {"rate_gain_fit", fit},
+                    {"stable", c["stable"]},
+                    {"communication", c["communication"]}});
+    lo.x.push_back(messages);
+    lo.y.push_back(zmin);
+    mean.x.push_back(messages);
+    mean.y.push_back(count > 0 ? zsum / count : 0.0);
+    if (!f.json) {
+      std::cout << fmt::format("  {:<15}  {:>5}  {:>13}   {:>8.5f}   {:>9.5f}   {:>18.4g}   {}\n",
+                               spec, r.communication.edges.size(), messages, zmin,
+                               count > 0 ? zsum / count : 0.0, fit,
+                               c["stable"].get<bool>() ? "yes" : "NO");
+    }
+  }
+  if (!d.svg_dir.empty()) {
+    std::filesystem::create_directories(d.svg_dir);
+    lo.markers = mean.markers = true;
+    std::ofstream(d.svg_dir + "/communication.svg") << report::LinePlot(
+        report::Plot("fig-communication",
+                     "Targeted-mode damping against measurement messages per step",
+                     "measurement messages per step", "damping ratio", 320),
+        {lo, mean});
+  }
+  if (f.json) std::cout << nlohmann::json{{"communication_sweep", rows}}.dump(2) << '\n';
+  return kExitOk;
+}
+
 int RunDesignCommand(const StructureFlags& f, const DesignFlags& d) {
   const design::DesignProblem p = BuildProblem(f, &d);
+  if (d.communication_sweep) return RunCommunicationSweep(f, d, p);
   const design::DesignResult r = design::RunDesign(p);
   std::optional<design::SampledCertificate> sampled;
   if (const auto spec = SampledSpecOf(f, d, r)) {

@@ -762,4 +762,68 @@ TEST_F(CliTest, IllConditionedStationsAreRefusedUnlessTheLimitIsRaised) {
                        "--max-condition"});
 }
 
+// ----------------------------------------------------------------------------------------------
+// Issue 16 (design side): communication-aware gains.
+
+std::vector<std::string> SixteenPairChain(std::vector<std::string> extra) {
+  std::vector<std::string> a = {"design", "--chain", "64", "--chain-springs", "10", "--boundary",
+                                "FIXED_FIXED", "--modal-damping", "0.005", "--stations",
+                                "2,6,10,14,18,22,26,30,34,38,42,46,50,54,58,62", "--added-damping",
+                                "0.03,0.03,0.03,0.03,0.03,0.03,0.03,0.03,0.03,0.03,0.03,0.03,0.03,"
+                                "0.03,0.03,0.03"};
+  a.insert(a.end(), extra.begin(), extra.end());
+  return a;
+}
+
+TEST_F(CliTest, NeighborGraphGivesSparsePsdGainsAndItsTraffic) {
+  const RunResult r = RunDofc(SixteenPairChain({"--communication", "neighbors:1", "--json"}));
+  ASSERT_EQ(r.exit_code, 0) << r;
+  const json d = json::parse(r.out);
+  const json& c = d["communication"];
+  EXPECT_EQ(c["spec"], "neighbors:1");
+  ASSERT_EQ(c["edges"].size(), 15u);  // a chain of neighbours
+  EXPECT_EQ(c["edges"][0], json({2, 6}));
+  EXPECT_EQ(c["messages_per_step"], 30);
+  EXPECT_EQ(d["stable"], true);
+  const json& g = d["rate_gain"];
+  for (size_t i = 0; i < 16; ++i) {
+    for (size_t j = 0; j < 16; ++j) {
+      if (i != j && (i > j ? i - j : j - i) > 1) {
+        EXPECT_EQ(g[i][j].get<double>(), 0.0) << i << "," << j;
+      }
+    }
+  }
+  EXPECT_LT(c["rate_gain_fit"]["objective"].get<double>(),
+            c["rate_gain_fit"]["objective_projected_full_law"].get<double>());
+  ASSERT_EQ(c["modes"].size(), 19u);  // 16 targeted + 3 residual
+  EXPECT_TRUE(c["modes"][15]["targeted"].get<bool>());
+  EXPECT_FALSE(c["modes"][16]["targeted"].get<bool>());
+  const RunResult text = RunDofc(SixteenPairChain({"--communication", "neighbors:1"}));
+  EXPECT_THAT(text.out, HasSubstr("30 measurement messages per step instead of 240"));
+}
+
+TEST_F(CliTest, CommunicationSweepRunsFromDecentralizedToFull) {
+  const RunResult r = RunDofc(SixteenPairChain({"--communication-sweep", "--json"}));
+  ASSERT_EQ(r.exit_code, 0) << r;
+  const json rows = json::parse(r.out)["communication_sweep"];
+  ASSERT_GE(rows.size(), 5u);
+  EXPECT_EQ(rows.front()["spec"], "decentralized");
+  EXPECT_EQ(rows.front()["messages_per_step"], 0);
+  EXPECT_EQ(rows[1]["spec"], "neighbors:1");
+  EXPECT_EQ(rows.back()["spec"], "full");
+  EXPECT_EQ(rows.back()["messages_per_step"], 240);
+  for (size_t i = 1; i < rows.size(); ++i) {
+    EXPECT_GE(rows[i]["messages_per_step"].get<int>(), rows[i - 1]["messages_per_step"].get<int>());
+    EXPECT_EQ(rows[i]["stable"], true);
+  }
+  EXPECT_NEAR(rows.back()["min_targeted_damping_ratio"].get<double>(), 0.035, 1e-3);
+}
+
+TEST_F(CliTest, BadCommunicationSpecIsBadInput) {
+  EXPECT_BAD_INPUT(RunDofc(SixteenPairChain({"--communication", "edges:2-7"})),
+                   {"--communication", "station 7 carries no pair"});
+  EXPECT_BAD_INPUT(RunDofc(SixteenPairChain({"--communication", "ring"})),
+                   {"'ring'", "neighbors:K"});
+}
+
 }  // namespace
