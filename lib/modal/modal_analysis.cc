@@ -115,8 +115,12 @@ ModalBasis Dense(const model::Structure& s, const ModalOptions& options) {
   Eigen::GeneralizedSelfAdjointEigenSolver<Eigen::MatrixXd> ges(
       k, m, Eigen::ComputeEigenvectors | Eigen::Ax_lBx);
   if (ges.info() != Eigen::Success) {
-    throw std::runtime_error(
-        fmt::format("Modal analysis of '{}': dense generalized eigensolver failed", s.name));
+    // The validated matrices are symmetric, M > 0 and K >= 0, so a failure is the model's
+    // scaling (M nearly singular against K): bad input, not an internal error.
+    throw InputError(fmt::format(
+        "Modal analysis of '{}': the dense generalized eigensolver failed on M, K; check the "
+        "units and scaling of the masses and stiffnesses",
+        s.source.empty() ? s.name : s.source));
   }
   ModalBasis out;
   out.complete = true;

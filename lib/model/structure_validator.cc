@@ -25,6 +25,15 @@ void CheckFinite(const Named& a, const std::string& source) {
             "Structure '{}': {}({},{}) = {} is not finite; fix the model or its export", source,
             a.name, it.row() + 1, it.col() + 1, it.value()));
       }
+      const double magnitude = std::abs(it.value());
+      if (magnitude > kMaxEntryMagnitude || (magnitude > 0.0 && magnitude < kMinEntryMagnitude)) {
+        throw InputError(fmt::format(
+            "Structure '{}': {}({},{}) = {} is outside [{:g}, {:g}] in magnitude: products of "
+            "such entries overflow or underflow and the modes are lost; check the units of the "
+            "model or its export",
+            source, a.name, it.row() + 1, it.col() + 1, it.value(), kMinEntryMagnitude,
+            kMaxEntryMagnitude));
+      }
     }
   }
 }
@@ -44,7 +53,8 @@ void CheckSymmetric(const Named& a, const std::string& source, double tolerance)
       }
     }
   }
-  const double scale = a.matrix.size() > 0 ? a.matrix.coeffs().cwiseAbs().maxCoeff() : 0.0;
+  // nonZeros(), not size(): a matrix with no stored entries (all zeros) has an empty coeffs().
+  const double scale = a.matrix.nonZeros() > 0 ? a.matrix.coeffs().cwiseAbs().maxCoeff() : 0.0;
   if (worst > tolerance * scale) {
     throw InputError(fmt::format(
         "Structure '{}': {} is not symmetric: {}({},{}) = {} but {}({},{}) = {} (difference {:.3g}, "

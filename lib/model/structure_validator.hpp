@@ -19,12 +19,18 @@ struct ValidationOptions {
   double definiteness_tolerance = 1e-9;
 };
 
+/// Range of the magnitude of a nonzero matrix entry: squares and products of entries must stay
+/// finite and normal in the modal analysis (SI models are many orders of magnitude inside it).
+inline constexpr double kMinEntryMagnitude = 1e-100;
+inline constexpr double kMaxEntryMagnitude = 1e100;
+
 /// Below this N the definiteness messages quote the exact extreme eigenvalue.
 inline constexpr Eigen::Index kExactEigenLimit = 500;
 
 /// Checks a structure before anything is computed from it.
 /// @throws InputError naming the matrix, the entry (1-based row, column) or eigenvalue, the
-///   source and what to do: M, K, D not square or of different sizes; a NaN or Inf; a
+///   source and what to do: M, K, D not square or of different sizes; a NaN or Inf or a nonzero
+///   entry outside [kMinEntryMagnitude, kMaxEntryMagnitude]; a
 ///   non-symmetric matrix (the worst pair); M not positive definite; K or D not positive
 ///   semidefinite (N <= dense_limit, and M in sparse form always).
 void ValidateStructure(const Structure& structure, const ValidationOptions& options = {});

@@ -104,6 +104,35 @@ TEST(StructureValidator, ModalDampingRatiosMustBeNonNegative) {
   EXPECT_THAT(ErrorOf(s), HasSubstr("modal damping ratio 2 = -0.02 must be finite and >= 0"));
 }
 
+// A matrix with no stored entries (all zeros, pruned by sparseView) has an empty coeffs(): its
+// maxCoeff() in the symmetry check was a SIGSEGV.
+TEST(StructureValidator, MatricesWithNoStoredEntriesAreCheckedWithoutCrashing) {
+  const Eigen::MatrixXd zero = Eigen::MatrixXd::Zero(2, 2);
+  Structure s = FromDense(Eigen::MatrixXd::Identity(2, 2), zero);
+  ASSERT_EQ(s.stiffness.nonZeros(), 0);
+  EXPECT_EQ(ErrorOf(s), "") << "K = 0 is positive semidefinite";
+  s.damping = SparseMatrix(2, 2);
+  s.damping_model.kind = DampingModel::Kind::kExplicit;
+  EXPECT_EQ(ErrorOf(s), "") << "D = 0 is positive semidefinite";
+  EXPECT_EQ(ErrorOf(FromDense(zero, zero)),
+            "Structure 'test.pbtxt': M is not positive definite: diagonal entry M(1,1) = 0; every "
+            "DOF needs a positive mass (a massless DOF must be condensed out)");
+}
+
+// Found by the fuzzer: a stiffness of 1e308 lost mode 1 to rounding ("omega_1 = 0"), a mass of
+// 4.9e-324 made the dense eigensolver fail (exit 1).
+TEST(StructureValidator, EntriesOutsideTheNumericRangeAreRefused) {
+  Eigen::MatrixXd k = Eigen::MatrixXd::Identity(2, 2);
+  k(1, 1) = 1e308;
+  EXPECT_EQ(ErrorOf(FromDense(Eigen::MatrixXd::Identity(2, 2), k)),
+            "Structure 'test.pbtxt': K(2,2) = 1e+308 is outside [1e-100, 1e+100] in magnitude: "
+            "products of such entries overflow or underflow and the modes are lost; check the "
+            "units of the model or its export");
+  EXPECT_THAT(ErrorOf(FromDense(4.9e-324 * Eigen::MatrixXd::Identity(2, 2),
+                                Eigen::MatrixXd::Identity(2, 2))),
+              HasSubstr("M(1,1) = 5e-324 is outside [1e-100, 1e+100]"));
+}
+
 TEST(DampingModel, RatioOfModeRepeatsTheLast) {
   DampingModel d;
   d.kind = DampingModel::Kind::kModal;
