@@ -1,6 +1,8 @@
 add_library(dofc_model
   chain.cc
+  input_checks.cc
   matrix_market.cc
+  memory_budget.cc
   structure.cc
   structure_validator.cc)
 add_library(dofc::model ALIAS dofc_model)

@@ -6,6 +6,7 @@
 #include <numbers>
 
 #include "model/input_error.hpp"
+#include "model/memory_budget.hpp"
 
 namespace dofc::model {
 namespace {
@@ -13,17 +14,18 @@ namespace {
 // Expands a one-value-for-all list to `count` values, or checks that it has `count`.
 std::vector<double> Expand(const std::vector<double>& values, Eigen::Index count,
                            const char* what, const std::string& expected) {
-  if (values.size() == 1) return std::vector<double>(static_cast<size_t>(count), values[0]);
-  if (static_cast<Eigen::Index>(values.size()) != count) {
+  if (values.size() != 1 && static_cast<Eigen::Index>(values.size()) != count) {
     throw InputError(fmt::format("Chain: got {} {}, expected 1 or {} ({})", values.size(), what,
                                  count, expected));
   }
+  // A single value stands for all of them, so it is checked like a list.
   for (size_t i = 0; i < values.size(); ++i) {
     if (!std::isfinite(values[i]) || values[i] <= 0.0) {
       throw InputError(fmt::format("Chain: {}[{}] = {} must be positive and finite", what, i + 1,
                                    values[i]));
     }
   }
+  if (values.size() == 1) return std::vector<double>(static_cast<size_t>(count), values[0]);
   return values;
 }
 
@@ -67,6 +69,8 @@ Structure MakeChain(const ChainSpec& spec) {
   if (spec.boundary == ChainSpec::Boundary::kFreeFree && n < 2) {
     throw InputError("Chain: a FREE_FREE chain needs at least 2 masses, got 1");
   }
+  // M has N entries, K 3N - 2: refuse a chain that cannot fit before the lists are expanded.
+  CheckModelFitsMemory(n, 4 * n, "Chain");
   const std::vector<double> m = Expand(spec.masses, n, "masses", fmt::format("dof {}", n));
   const Eigen::Index springs = SpringCount(n, spec.boundary);
   const std::vector<double> k =

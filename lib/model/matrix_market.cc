@@ -25,6 +25,7 @@
 #include <vector>
 
 #include "model/input_error.hpp"
+#include "model/memory_budget.hpp"
 
 namespace dofc::model {
 namespace {
@@ -44,6 +45,13 @@ constexpr int kSignificantDigits = std::numeric_limits<double>::max_digits10;
 constexpr std::ptrdiff_t kMaxNumberChars = 32;
 // Room for one entry line: three numbers, two spaces and a newline.
 constexpr std::size_t kMaxLineChars = 3 * kMaxNumberChars + 3;
+// Longest line read (comments included): a longer one is not Matrix Market text (a binary file,
+// /dev/zero), and is refused before it is buffered.
+constexpr std::size_t kMaxLineBytes = std::size_t{8} << 20;
+// Bytes read before the size line (header and comments), and after it per declared entry on
+// top of that: a file beyond these never ends or is not what its size line says.
+constexpr std::uint64_t kMaxPreambleBytes = std::uint64_t{16} << 20;
+constexpr std::uint64_t kMaxBytesPerEntry = 256;
 
 [[noreturn]] void Fail(const std::string& source, std::int64_t line, std::string_view what) {
   throw InputError(fmt::format("{}:{}: Matrix Market: {}", source, line, what));
@@ -163,7 +171,14 @@ class LineReader {
   // `read(buffer, size)` fills up to `size` bytes and returns how many, 0 at the end.
   using ReadFunction = std::function<std::size_t(char*, std::size_t)>;
 
-  explicit LineReader(ReadFunction read) : read_(std::move(read)), buffer_(kReadChunk) {}
+  LineReader(ReadFunction read, std::string source)
+      : read_(std::move(read)), source_(std::move(source)), buffer_(kReadChunk) {}
+
+  // Refuses to read more than `bytes` in total (from the start of the input).
+  void set_byte_limit(std::uint64_t bytes, std::string why) {
+    byte_limit_ = bytes;
+    limit_reason_ = std::move(why);
+  }
 
   // Sets `*line` to the next line (without its '\n') and returns true, or returns false at the
   // end of the input. `*line` stays valid until the next call.
@@ -215,13 +230,31 @@ class LineReader {
     if (begin_ > 0) std::memmove(buffer_.data(), buffer_.data() + begin_, partial);
     begin_ = 0;
     end_ = partial;
+    if (end_ >= kMaxLineBytes) {
+      Fail(source_, line_number_ + 1,
+           fmt::format("line {} is longer than {} bytes; this is not a Matrix Market text file "
+                       "(binary data, or a file without newlines)",
+                       line_number_ + 1, kMaxLineBytes));
+    }
     if (end_ == buffer_.size()) buffer_.resize(2 * buffer_.size());
     const std::size_t got = read_(buffer_.data() + end_, buffer_.size() - end_);
     if (got == 0) at_end_ = true;
     end_ += got;
+    bytes_read_ += got;
+    if (bytes_read_ > byte_limit_) {
+      Fail(source_, line_number_ + 1,
+           fmt::format("the input goes on beyond {} bytes, more than {}; the file never ends "
+                       "or is not a Matrix Market file",
+                       byte_limit_, limit_reason_));
+    }
   }
 
   ReadFunction read_;
+  std::string source_;
+  std::uint64_t bytes_read_ = 0;
+  std::uint64_t byte_limit_ = kMaxPreambleBytes;
+  std::string limit_reason_ = fmt::format(
+      "a header, comments and size line may take ({} bytes)", kMaxPreambleBytes);
   std::vector<char> buffer_;
   std::size_t begin_ = 0;  // Start of the unread data in buffer_.
   std::size_t end_ = 0;    // End of the valid data in buffer_.
@@ -353,6 +386,15 @@ int ParseIndex(std::string_view token, std::int64_t limit, std::string_view what
 SparseMatrix Parse(LineReader* reader, std::size_t size_hint, const std::string& source) {
   const Header header = ParseHeader(reader, source);
   const Size size = ParseSizeLine(reader, source, header);
+  const std::int64_t size_line = reader->line_number();
+  CheckModelFitsMemory(std::max(size.rows, size.cols),
+                       size.entries * (header.symmetric ? 2 : 1),
+                       fmt::format("{}:{}: Matrix Market size line", source, size_line));
+  reader->set_byte_limit(
+      kMaxPreambleBytes * 2 + static_cast<std::uint64_t>(size.entries) * kMaxBytesPerEntry,
+      fmt::format("{} declared entries may take ({} bytes per entry line and {} bytes of "
+                  "comments)",
+                  size.entries, kMaxBytesPerEntry, kMaxPreambleBytes));
 
   using Triplet = Eigen::Triplet<double, int>;
   std::vector<Triplet> triplets;
@@ -501,14 +543,16 @@ SparseMatrix ReadMatrixMarket(const std::string& path) {
     throw InputError(
         fmt::format("Matrix Market: cannot open '{}': {}", path, std::strerror(errno)));
   }
-  LineReader reader([&file, &path](char* buffer, std::size_t size) {
-    const std::size_t got = std::fread(buffer, 1, size, file.get());
-    if (got == 0 && std::ferror(file.get()) != 0) {
-      throw InputError(
-          fmt::format("Matrix Market: cannot read '{}': {}", path, std::strerror(errno)));
-    }
-    return got;
-  });
+  LineReader reader(
+      [&file, &path](char* buffer, std::size_t size) {
+        const std::size_t got = std::fread(buffer, 1, size, file.get());
+        if (got == 0 && std::ferror(file.get()) != 0) {
+          throw InputError(
+              fmt::format("Matrix Market: cannot read '{}': {}", path, std::strerror(errno)));
+        }
+        return got;
+      },
+      path);
   std::error_code error;
   const std::uintmax_t file_size = std::filesystem::file_size(path, error);
   return Parse(&reader, error ? 0 : static_cast<std::size_t>(file_size), path);
@@ -520,9 +564,11 @@ SparseMatrix ReadMatrixMarket(std::istream& in, const std::string& source_name) 
     throw InputError(fmt::format("Matrix Market: cannot read '{}'", source_name));
   }
   // The stream buffer directly: no formatted extraction and no failbit exceptions at the end.
-  LineReader reader([buf](char* buffer, std::size_t size) {
-    return static_cast<std::size_t>(buf->sgetn(buffer, static_cast<std::streamsize>(size)));
-  });
+  LineReader reader(
+      [buf](char* buffer, std::size_t size) {
+        return static_cast<std::size_t>(buf->sgetn(buffer, static_cast<std::streamsize>(size)));
+      },
+      source_name);
   const std::streamsize available = buf->in_avail();
   return Parse(&reader, available > 0 ? static_cast<std::size_t>(available) : 0, source_name);
 }

@@ -18,7 +18,11 @@ namespace dofc::model {
 ///   header (`array`, `complex`, `hermitian`, `skew-symmetric`, `pattern`: say which and what is
 ///   supported), a malformed size line, an index out of range, a non-number, NaN or Inf, a
 ///   `symmetric` file with entries in both strict triangles (one triangle is expected, lower or
-///   upper, and is mirrored), or fewer/more entries than declared.
+///   upper, and is mirrored), or fewer/more entries than declared. Reading is bounded: a line
+///   longer than 8 MiB (binary data, /dev/zero), more than 16 MiB before the size line, or more
+///   than 32 MiB + 256 bytes per declared entry in all is refused with the line reached; a size
+///   line whose model would not fit in memory (model::CheckModelFitsMemory) is refused before
+///   anything is allocated.
 SparseMatrix ReadMatrixMarket(const std::string& path);
 
 /// Same as ReadMatrixMarket(path), from a stream; `source_name` names it in messages.

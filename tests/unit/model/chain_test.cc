@@ -3,6 +3,8 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <cmath>
+
 #include "model/input_error.hpp"
 
 namespace dofc::model {
@@ -82,6 +84,22 @@ TEST(Chain, RefusesWrongCounts) {
   EXPECT_THAT(ErrorOf({1, {1.0}, {1.0}, ChainSpec::Boundary::kFreeFree}),
               HasSubstr("FREE_FREE chain needs at least 2 masses"));
   EXPECT_THAT(ErrorOf({0, {}, {1.0}, ChainSpec::Boundary::kFixedFree}), HasSubstr("dof >= 1"));
+}
+
+// `masses: [-1]` stands for every mass: it was expanded unchecked, and M = -I reached the
+// structure validator, whose message named no scenario file.
+TEST(Chain, RefusesASingleValueForAllThatIsNotPositive) {
+  EXPECT_EQ(ErrorOf({10, {-1.0}, {10.0}, ChainSpec::Boundary::kFixedFixed}),
+            "Chain: masses[1] = -1 must be positive and finite");
+  EXPECT_EQ(ErrorOf({10, {1.0}, {std::nan("")}, ChainSpec::Boundary::kFixedFixed}),
+            "Chain: springs[1] = nan must be positive and finite");
+}
+
+// dof: 100000000 was std::bad_alloc (exit 1) while the lists were expanded.
+TEST(Chain, RefusesAChainThatCannotFitInMemoryBeforeAllocatingIt) {
+  EXPECT_THAT(ErrorOf({100'000'000, {1.0}, {10.0}, ChainSpec::Boundary::kFixedFixed}),
+              HasSubstr("Chain: N = 1e+08 DOF (4e+08 stored entries) needs ~93.1 GB as a sparse "
+                        "model"));
 }
 
 }  // namespace

@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 #include <stdlib.h>
 
+#include <algorithm>
 #include <bit>
 #include <cmath>
 #include <cstdint>
@@ -14,6 +15,7 @@
 #include <random>
 #include <sstream>
 #include <stdexcept>
+#include <streambuf>
 #include <string>
 #include <vector>
 
@@ -326,6 +328,86 @@ TEST(ReadMatrixMarketErrorTest, SizeTooLarge) {
   EXPECT_THAT(ReadError("%%MatrixMarket matrix coordinate real general\n3000000000 3 1\n"),
               HasSubstr("K.mtx:2: Matrix Market: size 3000000000 x 3 with 1 entries exceeds the "
                         "supported maximum 2147483647"));
+}
+
+// A size line of 1e9 x 1e9 was std::bad_alloc (exit 1) when the matrix was allocated.
+TEST(ReadMatrixMarketErrorTest, SizeThatCannotFitInMemoryIsRefusedBeforeAllocation) {
+  EXPECT_THAT(ReadError("%%MatrixMarket matrix coordinate real symmetric\n% c\n"
+                        "1000000000 1000000000 3\n1 1 1\n"),
+              HasSubstr("K.mtx:3: Matrix Market size line: N = 1e+09 DOF (6 stored entries) "
+                        "needs ~559 GB as a sparse model"));
+}
+
+// An input streambuf that never ends: `pattern` repeated forever (/dev/zero with "\0").
+class EndlessBuffer : public std::streambuf {
+ public:
+  EndlessBuffer(std::string head, std::string pattern) : head_(std::move(head)) {
+    while (block_.size() < 4096) block_ += pattern;
+  }
+
+ protected:
+  std::streamsize xsgetn(char* s, std::streamsize n) override {
+    std::streamsize done = 0;
+    while (done < n) {
+      const std::string& from = head_.empty() ? block_ : head_;
+      const auto k = std::min<std::streamsize>(n - done, static_cast<std::streamsize>(from.size()));
+      std::copy_n(from.data(), k, s + done);
+      done += k;
+      if (!head_.empty()) head_.erase(0, static_cast<size_t>(k));
+    }
+    read_ += done;
+    return done;
+  }
+
+ public:
+  std::streamsize read() const { return read_; }
+
+ private:
+  std::string head_;
+  std::string block_;
+  std::streamsize read_ = 0;
+};
+
+std::string EndlessError(EndlessBuffer& buffer) {
+  std::istream in(&buffer);
+  try {
+    ReadMatrixMarket(in, kSource);
+  } catch (const InputError& error) {
+    return error.what();
+  }
+  return "<no InputError thrown>";
+}
+
+// /dev/zero as a matrix file read 3 GB into one line before std::bad_alloc.
+TEST(ReadMatrixMarketErrorTest, LineWithoutEndIsRefusedAtTheLineLimit) {
+  EndlessBuffer zeros("", std::string(1, '\0'));
+  EXPECT_EQ(EndlessError(zeros),
+            "K.mtx:1: Matrix Market: line 1 is longer than 8388608 bytes; this is not a Matrix "
+            "Market text file (binary data, or a file without newlines)");
+  EXPECT_LE(zeros.read(), 9 << 20) << "bounded reading";
+}
+
+TEST(ReadMatrixMarketErrorTest, EndlessCommentsAreRefusedAtTheSizeLimits) {
+  EndlessBuffer before_size("%%MatrixMarket matrix coordinate real general\n", "% more\n");
+  EXPECT_THAT(EndlessError(before_size),
+              HasSubstr("Matrix Market: the input goes on beyond 16777216 bytes, more than a "
+                        "header, comments and size line may take (16777216 bytes); the file never "
+                        "ends or is not a Matrix Market file"));
+  EndlessBuffer after_size("%%MatrixMarket matrix coordinate real general\n2 2 2\n1 1 1\n",
+                           "% more\n");
+  EXPECT_THAT(EndlessError(after_size),
+              HasSubstr("more than 2 declared entries may take (256 bytes per entry line and "
+                        "16777216 bytes of comments)"));
+  EXPECT_LE(after_size.read(), 40 << 20) << "bounded reading";
+}
+
+TEST(ReadMatrixMarketErrorTest, DevZeroAsAFile) {
+  try {
+    ReadMatrixMarket("/dev/zero");
+    ADD_FAILURE() << "no InputError";
+  } catch (const InputError& error) {
+    EXPECT_THAT(error.what(), StartsWith("/dev/zero:1: Matrix Market: line 1 is longer than"));
+  }
 }
 
 TEST(ReadMatrixMarketErrorTest, SymmetricNotSquare) {
