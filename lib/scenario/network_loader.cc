@@ -7,6 +7,7 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "model/input_checks.hpp"
 #include "model/input_error.hpp"
 
 namespace dofc::scenario {
@@ -58,14 +59,30 @@ NetworkScenario LoadNetwork(const LoadedScenario& s, const std::vector<int>& sta
     const std::string where = s.Where("network.rule", i);
     CheckInRun(r.from(), where, fmt::format("network.rule[{}].from", i), stations);
     CheckInRun(r.to(), where, fmt::format("network.rule[{}].to", i), stations);
+    const std::string field = fmt::format("network.rule[{}]", i);
     transport::LinkRule lr;
     lr.from = r.from();
     lr.to = r.to();
     lr.topic = r.topic();
-    lr.delay_ms = r.delay_ms();
+    lr.delay_ms = model::CheckDelayMs(r.delay_ms(), duration_s, {where, field + ".delay_ms"});
     lr.jitter.kind = KindOf(r.jitter().distribution());
     lr.jitter.scale_ms = r.jitter().scale_ms();
     lr.jitter.shape = r.jitter().shape();
+    if (lr.jitter.kind != transport::JitterSpec::Kind::kNone) {
+      // A jitter's scale is a delay as well: positive, and within the run.
+      model::CheckNonNegative(lr.jitter.scale_ms, {where, field + ".jitter.scale_ms"}, "ms",
+                              duration_s * 1e3, /*strict=*/true);
+    }
+    if (lr.jitter.kind == transport::JitterSpec::Kind::kPareto &&
+        !(std::isfinite(lr.jitter.shape) && lr.jitter.shape >= model::kMinParetoShape)) {
+      throw InputError(fmt::format(
+          "{}: {}.jitter.shape = {}: expected a finite Pareto tail index >= {}; below it the "
+          "mean delay is infinite and most samples would be held beyond the run (use loss for "
+          "samples that never arrive)",
+          where, field, lr.jitter.shape, model::kMinParetoShape));
+    }
+    model::CheckRunTimeS(r.start_s(), {where, field + ".start_s"});
+    if (r.has_end_s()) model::CheckRunTimeS(r.end_s(), {where, field + ".end_s"});
     lr.loss = r.loss();
     if (r.has_burst_loss()) {
       lr.burst.enabled = true;
@@ -87,13 +104,18 @@ NetworkScenario LoadNetwork(const LoadedScenario& s, const std::vector<int>& sta
     for (const auto& node : p.nodes()) {
       CheckInRun(node, where, fmt::format("network.partition[{}].nodes", i), stations);
     }
+    model::CheckRunTimeS(p.start_s(), {where, fmt::format("network.partition[{}].start_s", i)});
+    model::CheckRunTimeS(p.end_s(), {where, fmt::format("network.partition[{}].end_s", i)});
     out.plan.partitions.push_back(
         {{p.nodes().begin(), p.nodes().end()}, p.start_s(), p.end_s(), where});
   }
   try {
     transport::ValidateFaultPlan(out.plan);
   } catch (const std::invalid_argument& e) {
-    throw InputError(e.what());
+    // The plan's messages start with the rule's origin ("file:line: ...") when it has one.
+    const std::string what = e.what();
+    throw InputError(what.rfind(s.path(), 0) == 0 ? what
+                                                  : fmt::format("{}: {}", s.Where("network"), what));
   }
   for (int i = 0; i < n.crash_size(); ++i) {
     const Crash& c = n.crash(i);
@@ -112,8 +134,9 @@ NetworkScenario LoadNetwork(const LoadedScenario& s, const std::vector<int>& sta
     }
     CrashSpec spec{c.node(), c.at_s(), std::nullopt, where};
     if (c.has_restart_s()) {
-      if (!(c.restart_s() > c.at_s())) {
-        throw InputError(fmt::format("{}: {}.restart_s = {}, expected later than at_s = {}",
+      if (!(c.restart_s() > c.at_s()) || !std::isfinite(c.restart_s())) {
+        throw InputError(fmt::format("{}: {}.restart_s = {}, expected a finite time later than "
+                                     "at_s = {}",
                                      where, field, c.restart_s(), c.at_s()));
       }
       spec.restart_s = c.restart_s();

@@ -18,6 +18,7 @@
 #include <vector>
 
 #include "model/chain.hpp"
+#include "model/input_checks.hpp"
 #include "model/input_error.hpp"
 #include "model/matrix_market.hpp"
 
@@ -224,6 +225,8 @@ model::Structure BuildStructure(const LoadedScenario& s) {
       } catch (const InputError& e) {
         throw InputError(fmt::format("{}: structure.chain: {}", s.Where("structure.chain"), e.what()));
       }
+      // Later checks of the structure (ValidateStructure, the modal solver) name its source.
+      out.source = fmt::format("{} ({})", s.Where("structure.chain"), out.source);
       break;
     }
     case Structure::kMatrixMarket: {
@@ -254,7 +257,8 @@ model::Structure BuildStructure(const LoadedScenario& s) {
       out.mass = read(mm.mass(), "mass");
       out.stiffness = read(mm.stiffness(), "stiffness");
       if (!mm.damping().empty()) out.damping = read(mm.damping(), "damping");
-      out.source = fmt::format("{} (M {}, K {}{})", s.path(), mm.mass(), mm.stiffness(),
+      out.source = fmt::format("{} (M {}, K {}{})", s.Where("structure.matrix_market"), mm.mass(),
+                               mm.stiffness(),
                                mm.damping().empty() ? "" : ", D " + mm.damping());
       break;
     }
@@ -273,7 +277,7 @@ model::Structure BuildStructure(const LoadedScenario& s) {
         out.damping =
             DenseToSparse(d.damping(), d.dof(), s.Where("structure.matrices.damping"), "damping");
       }
-      out.source = fmt::format("{} (inline matrices)", s.path());
+      out.source = fmt::format("{} (inline matrices)", s.Where("structure.matrices"));
       break;
     }
     default:
@@ -387,7 +391,9 @@ design::DesignProblem ToDesignProblem(const LoadedScenario& s, bool require_targ
   }
   p.criterion = pairs.criterion() == CONDITIONING ? design::Criterion::kConditioning
                                                    : design::Criterion::kThesis;
-  p.closed_loop.pair_mass_kg = pairs.mass();
+  p.closed_loop.pair_mass_kg =
+      model::CheckPairMassKg(pairs.mass(), p.structure.mass.diagonal().sum(),
+                             {s.Where("pairs.mass"), "pairs.mass"});
 
   const Design& d = sc.design();
   const auto n = static_cast<int>(p.stations.empty() ? p.place : p.stations.size());
@@ -397,6 +403,11 @@ design::DesignProblem ToDesignProblem(const LoadedScenario& s, bool require_targ
     if (v.size() != n) {
       throw InputError(fmt::format("{}: design.{}: got {} entries, expected {} (one per pair)",
                                    s.Where(std::string("design.") + field), field, v.size(), n));
+    }
+    const std::string dotted = std::string("design.") + field;
+    for (int i = 0; i < v.size(); ++i) {
+      model::CheckNonNegative(v[i], {s.Where(dotted, i), fmt::format("{}[{}]", dotted, i + 1)},
+                              "", model::kMaxBandwidthPerS, /*strict=*/true);
     }
     out.assign(v.begin(), v.end());
   };
@@ -410,17 +421,30 @@ design::DesignProblem ToDesignProblem(const LoadedScenario& s, bool require_targ
   }
   if (d.has_residual_modes()) p.residual_modes = d.residual_modes();
   if (d.has_max_condition()) p.max_condition = d.max_condition();
-  p.closed_loop.sensor_lag_beta_per_s = d.sensor_lag_beta();
-  p.closed_loop.actuator.beta1_per_s = d.actuator().beta1();
-  p.closed_loop.actuator.beta2_per_s2 = d.actuator().beta2();
+  auto checked = [&s](double value, const std::string& dotted, const char* unit, double max) {
+    return model::CheckNonNegative(value, {s.Where(dotted), dotted}, unit, max);
+  };
+  p.closed_loop.sensor_lag_beta_per_s =
+      checked(d.sensor_lag_beta(), "design.sensor_lag_beta", "1/s", model::kMaxBandwidthPerS);
+  p.closed_loop.actuator.beta1_per_s =
+      checked(d.actuator().beta1(), "design.actuator.beta1", "1/s", model::kMaxBandwidthPerS);
+  p.closed_loop.actuator.beta2_per_s2 =
+      checked(d.actuator().beta2(), "design.actuator.beta2", "1/s^2",
+              model::kMaxBandwidthPerS * model::kMaxBandwidthPerS);
   p.closed_loop.actuator.compensated = d.actuator().compensated();
+  checked(d.actuator().saturation(), "design.actuator.saturation", "N", 1e300);
+  if (d.has_max_condition()) {
+    model::CheckNonNegative(d.max_condition(),
+                            {s.Where("design.max_condition"), "design.max_condition"}, "",
+                            1e300, /*strict=*/true);
+  }
   p.stations_origin = "pairs.stations";
   ValidateRecording(s);
   if (!require_targets) return p;
   try {
     design::ValidateProblem(p);
   } catch (const InputError& e) {
-    throw InputError(fmt::format("{}: {}", s.path(), e.what()));
+    throw InputError(fmt::format("{}: {}", s.Where("design"), e.what()));
   }
   return p;
 }

@@ -17,6 +17,7 @@
 
 #include "design/design_report.hpp"
 #include "model/chain.hpp"
+#include "model/input_checks.hpp"
 #include "report/svg_plot.hpp"
 #include "model/input_error.hpp"
 #include "model/matrix_market.hpp"
@@ -46,8 +47,8 @@ struct StructureFlags {
 
 struct DesignFlags {
   std::vector<double> added_damping, rate_diag, displacement_diag;
-  double pair_mass = -1.0;
-  double sensor_lag = -1.0;
+  double pair_mass = 0.0;
+  double sensor_lag = 0.0;
   std::vector<double> actuator;
   bool compensated = false;
   double max_condition = 0.0;
@@ -55,6 +56,12 @@ struct DesignFlags {
   double rate_hz = 0.0;
   int max_delay_steps = 50;
   std::string svg_dir;
+  /// Whether each value flag was given (a given value is checked like the scenario's field).
+  const CLI::Option* pair_mass_flag = nullptr;
+  const CLI::Option* sensor_lag_flag = nullptr;
+  const CLI::Option* max_condition_flag = nullptr;
+  const CLI::Option* rate_flag = nullptr;
+  static bool Given(const CLI::Option* flag) { return flag != nullptr && flag->count() > 0; }
 };
 
 // location.svg (the thesis' Step 1-2 ranking: each station's row minimum over the controlled
@@ -139,21 +146,25 @@ void AddDesignOptions(CLI::App* c, DesignFlags& f) {
   c->add_option("--displacement-diag", f.displacement_diag,
                 "Omega-bar diagonal, e.g. 0.25,0.25 [1/s^2]; omitted: C2 = 0")
       ->delimiter(',');
-  c->add_option("--pair-mass", f.pair_mass, "Lumped mass of each S/A pair [kg] (Thm 2.5)");
-  c->add_option("--sensor-lag", f.sensor_lag, "Rate-sensor lag beta [1/s] (Thm 2.3); 0 = none");
+  f.pair_mass_flag =
+      c->add_option("--pair-mass", f.pair_mass, "Lumped mass of each S/A pair [kg] (Thm 2.5)");
+  f.sensor_lag_flag = c->add_option("--sensor-lag", f.sensor_lag,
+                                    "Rate-sensor lag beta [1/s] (Thm 2.3); 0 = none");
   c->add_option("--actuator", f.actuator,
                 "Actuator BETA1,BETA2: u'' + beta1 u' + beta2 u = beta2 u_cmd (Thm 2.4)")
       ->delimiter(',')
       ->expected(2);
   c->add_flag("--compensated", f.compensated, "Drive the actuator with eq. 2.28's compensation");
-  c->add_option("--max-condition", f.max_condition,
-                "Refuse stations whose Theta_I condition number exceeds this (default 1e8)");
+  f.max_condition_flag =
+      c->add_option("--max-condition", f.max_condition,
+                    "Refuse stations whose Theta_I condition number exceeds this (default 1e8)");
   c->add_option("--svg", f.svg_dir,
                 "Also write location.svg (station ranking) and poles.svg (pole map) here");
   c->add_flag("--delay-margin", f.delay_margin,
               "Also predict the largest constant loop delay (whole periods at --rate) for which the "
               "sampled loop stays stable, and the controlled modes' damping versus delay");
-  c->add_option("--rate", f.rate_hz, "Loop rate [Hz] for --delay-margin (default: scenario's run)");
+  f.rate_flag = c->add_option("--rate", f.rate_hz,
+                              "Loop rate [Hz] for --delay-margin (default: scenario's run)");
   c->add_option("--max-delay-steps", f.max_delay_steps,
                 "Longest delay searched by --delay-margin [periods] (default 50)");
 }
@@ -316,19 +327,42 @@ design::DesignProblem BuildProblem(const StructureFlags& f, const DesignFlags* d
   if (f.residual_modes >= 0) p.residual_modes = f.residual_modes;
   p.modal.force_sparse = f.sparse;
   if (d != nullptr) {
+    // The flags get the checks of the scenario's fields (model/input_checks.hpp).
+    auto flag = [](const std::string& name) { return model::Origin{"Command line", name}; };
+    auto entries = [&flag](const std::vector<double>& v, const char* name) {
+      for (size_t i = 0; i < v.size(); ++i) {
+        model::CheckNonNegative(v[i], flag(fmt::format("{}[{}]", name, i + 1)), "",
+                                model::kMaxBandwidthPerS, /*strict=*/true);
+      }
+    };
+    entries(d->added_damping, "--added-damping");
+    entries(d->rate_diag, "--rate-diag");
+    entries(d->displacement_diag, "--displacement-diag");
     if (!d->added_damping.empty() || !d->rate_diag.empty()) {
       p.added_damping = d->added_damping;
       p.rate_diag = d->rate_diag;
     }
     if (!d->displacement_diag.empty()) p.displacement_diag = d->displacement_diag;
-    if (d->pair_mass >= 0.0) p.closed_loop.pair_mass_kg = d->pair_mass;
-    if (d->sensor_lag >= 0.0) p.closed_loop.sensor_lag_beta_per_s = d->sensor_lag;
+    if (DesignFlags::Given(d->pair_mass_flag)) {
+      p.closed_loop.pair_mass_kg = model::CheckPairMassKg(
+          d->pair_mass, p.structure.mass.diagonal().sum(), flag("--pair-mass"));
+    }
+    if (DesignFlags::Given(d->sensor_lag_flag)) {
+      p.closed_loop.sensor_lag_beta_per_s = model::CheckNonNegative(
+          d->sensor_lag, flag("--sensor-lag"), "1/s", model::kMaxBandwidthPerS);
+    }
     if (d->actuator.size() == 2) {
-      p.closed_loop.actuator.beta1_per_s = d->actuator[0];
-      p.closed_loop.actuator.beta2_per_s2 = d->actuator[1];
+      p.closed_loop.actuator.beta1_per_s = model::CheckNonNegative(
+          d->actuator[0], flag("--actuator[1] (beta1)"), "1/s", model::kMaxBandwidthPerS);
+      p.closed_loop.actuator.beta2_per_s2 =
+          model::CheckNonNegative(d->actuator[1], flag("--actuator[2] (beta2)"), "1/s^2",
+                                  model::kMaxBandwidthPerS * model::kMaxBandwidthPerS);
     }
     if (d->compensated) p.closed_loop.actuator.compensated = true;
-    if (d->max_condition > 0.0) p.max_condition = d->max_condition;
+    if (DesignFlags::Given(d->max_condition_flag)) {
+      p.max_condition = model::CheckNonNegative(d->max_condition, flag("--max-condition"), "",
+                                                1e300, /*strict=*/true);
+    }
     CheckTargetCounts(p, f, *d);
   }
   return p;
@@ -336,14 +370,25 @@ design::DesignProblem BuildProblem(const StructureFlags& f, const DesignFlags* d
 
 int RunDesignCommand(const StructureFlags& f, const DesignFlags& d) {
   const design::DesignProblem p = BuildProblem(f, &d);
-  const design::DesignResult r = design::RunDesign(p);
+  design::DesignResult r;
+  try {
+    r = design::RunDesign(p);
+  } catch (const InputError& e) {
+    // Errors of the design itself (modes, gains) name where the structure came from: the
+    // scenario entry and its files, or the flags.
+    throw model::NamingOrigin(e, p.structure.source);
+  }
   std::optional<design::DelayMargin> margin;
   if (d.delay_margin) {
-    double rate = d.rate_hz;
-    if (rate <= 0.0 && !f.scenario.empty()) {
-      rate = scenario::LoadScenario(f.scenario).proto().run().rate_hz();
+    double rate = 0.0;
+    if (DesignFlags::Given(d.rate_flag)) {
+      rate = model::CheckRateHz(d.rate_hz, {"Command line", "--rate"});
+    } else if (!f.scenario.empty()) {
+      const scenario::LoadedScenario s = scenario::LoadScenario(f.scenario);
+      rate = s.proto().run().rate_hz();
+      if (rate != 0.0) rate = model::CheckRateHz(rate, {s.Where("run.rate_hz"), "run.rate_hz"});
     }
-    if (!(rate > 0.0)) {
+    if (rate == 0.0) {
       throw InputError("design: --delay-margin needs the loop rate: give --rate HZ (or run { "
                        "rate_hz } in the scenario)");
     }
@@ -391,13 +436,19 @@ int RunPlaceCommand(const StructureFlags& f, Eigen::Index top) {
     p.place = pairs;
     p.stations.clear();
   }
-  design::ValidateProblem(p);
-  model::ValidateStructure(p.structure, p.validation);
   const Eigen::Index big_n = p.structure.dof();
   const Eigen::Index residual =
       p.residual_modes >= 0 ? p.residual_modes : std::max<Eigen::Index>(pairs, 10);
-  const modal::ModalBasis basis =
-      modal::ComputeModes(p.structure, std::min(big_n - 1, pairs + residual), p.modal);
+  modal::ModalBasis basis;
+  try {
+    design::ValidateProblem(p);
+    model::ValidateStructure(p.structure, p.validation);
+    basis = modal::ComputeModes(p.structure, std::min(big_n - 1, pairs + residual), p.modal);
+  } catch (const InputError& e) {
+    // Errors of the design itself (modes, gains) name where the structure came from: the
+    // scenario entry and its files, or the flags.
+    throw model::NamingOrigin(e, p.structure.source);
+  }
   const Eigen::VectorXd rm = design::RowMinima(basis);
   std::vector<int> order(static_cast<size_t>(big_n));
   std::iota(order.begin(), order.end(), 1);

@@ -10,6 +10,11 @@ struct CoordinatorNodeOptions {
   JoinOptions join;
   std::string scenario;  ///< Empty: the embedded Ex. 2.1.
   std::string out_dir;   ///< coordinator.json (epochs) goes here; empty: none.
+  /// Overrides of the scenario's run, as the launcher gives them to every node: "" / 0 keep
+  /// the scenario's (the rate sets the plant-step estimate of a new epoch's activation).
+  std::string mode;
+  double rate_hz = 0.0;     ///< [Hz]
+  double duration_s = 0.0;  ///< [s]
   /// Steps ahead of the plant's estimated step at which a new epoch activates, as run time [s]:
   /// after a failure (rows must reach every pair first) ... Default 0.05.
   double failover_margin_s = 0.05;

@@ -8,6 +8,7 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "model/input_checks.hpp"
 #include "model/input_error.hpp"
 
 namespace dofc::nodes {
@@ -87,22 +88,30 @@ RunModel LoadRunModel(const std::string& path, const std::string& mode, double r
   m.problem = scenario::ToDesignProblem(s);
   const auto& run = s.proto().run();
   m.mode = run.mode() == scenario::Run::REALTIME ? ClockMode::kRealtime : ClockMode::kLockstep;
-  if (run.rate_hz() > 0) m.rate_hz = run.rate_hz();
-  if (run.duration_s() > 0) m.duration_s = run.duration_s();
+  // 0 is "not given" (proto3); any other value, NaN and negatives included, is checked.
+  if (run.rate_hz() != 0.0) {
+    m.rate_hz = model::CheckRateHz(run.rate_hz(), {s.Where("run.rate_hz"), "run.rate_hz"});
+  }
+  if (run.duration_s() != 0.0) {
+    m.duration_s =
+        model::CheckDurationS(run.duration_s(), {s.Where("run.duration_s"), "run.duration_s"});
+  }
   if (mode == "realtime") m.mode = ClockMode::kRealtime;
   if (mode == "lockstep") m.mode = ClockMode::kLockstep;
-  if (rate_hz > 0) m.rate_hz = rate_hz;
-  if (duration_s > 0) m.duration_s = duration_s;
-  if (!(m.rate_hz > 0.0 && m.rate_hz <= 100000.0) || !(m.duration_s > 0.0)) {
-    throw model::InputError(fmt::format("{}: run: rate_hz = {} and duration_s = {}, expected "
-                                        "0 < rate_hz <= 100000 and duration_s > 0",
-                                        s.Where("run"), m.rate_hz, m.duration_s));
+  // The overrides come from flags (0: not given); the nodes' CLIs refuse an explicit 0.
+  if (rate_hz != 0.0) m.rate_hz = model::CheckRateHz(rate_hz, {"Command line", "--rate"});
+  if (duration_s != 0.0) {
+    m.duration_s = model::CheckDurationS(duration_s, {"Command line", "--duration"});
   }
-  if (m.steps() > 10'000'000) {
-    throw model::InputError(fmt::format("{}: run: {} steps is too long a run (at most 1e7)",
-                                        s.Where("run"), m.steps()));
+  const bool overridden = rate_hz != 0.0 || duration_s != 0.0;
+  model::CheckRunSteps(m.rate_hz, m.duration_s,
+                       {overridden ? std::string("Command line") : s.Where("run"),
+                        overridden ? "--rate/--duration with the scenario's run" : "run"});
+  try {
+    m.design = design::RunDesign(m.problem);
+  } catch (const model::InputError& e) {
+    throw model::NamingOrigin(e, m.problem.structure.source);
   }
-  m.design = design::RunDesign(m.problem);
   m.network = scenario::LoadNetwork(s, m.design.stations, m.mode == ClockMode::kRealtime,
                                     m.rate_hz, m.duration_s);
   m.plant_options.pair_mass_kg = m.problem.closed_loop.pair_mass_kg;
@@ -112,7 +121,9 @@ RunModel LoadRunModel(const std::string& path, const std::string& mode, double r
     m.plant_options.actuator_beta2_per_s2 = m.problem.closed_loop.actuator.beta2_per_s2;
   }
   m.saturation_n = s.proto().design().actuator().saturation();
-  m.cubic_ratio = s.proto().structure().cubic_ratio();
+  m.cubic_ratio = model::CheckNonNegative(
+      s.proto().structure().cubic_ratio(),
+      {s.Where("structure.cubic_ratio"), "structure.cubic_ratio"}, "", 1e12);
   const auto integrator = run.integrator();
   m.newmark = integrator == scenario::Run::NEWMARK ||
               (integrator == scenario::Run::INTEGRATOR_UNSPECIFIED && m.cubic_ratio > 0.0);

@@ -40,7 +40,9 @@ struct RunModel {
 };
 
 /// Loads and validates a scenario (file, or the embedded Ex. 2.1 when `path` is empty) and
-/// designs the gains. Overrides (mode "", rate <= 0, duration <= 0: keep the scenario's).
+/// designs the gains. Overrides from flags: mode "", rate 0, duration 0 keep the scenario's;
+/// any other rate or duration (NaN, negative, infinite included) is checked like the scenario's
+/// own run { rate_hz duration_s } (model/input_checks.hpp).
 /// @throws model::InputError before anything is started.
 RunModel LoadRunModel(const std::string& path, const std::string& mode, double rate_hz,
                       double duration_s);

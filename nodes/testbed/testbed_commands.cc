@@ -7,6 +7,7 @@
 #include <memory>
 #include <string>
 
+#include "model/input_checks.hpp"
 #include "testbed/coordinator_node.hpp"
 #include "testbed/launcher.hpp"
 #include "testbed/plant_node.hpp"
@@ -20,6 +21,35 @@ std::string SelfPath() {
   char buf[PATH_MAX];
   const ssize_t n = ::readlink("/proc/self/exe", buf, sizeof buf - 1);
   return n > 0 ? std::string(buf, static_cast<size_t>(n)) : std::string("dofc");
+}
+
+// The run's flags, checked like the scenario's run { rate_hz duration_s } (one validator for
+// both paths). Called from the `run` lambdas, so an InputError reaches main (exit 2); an option
+// that was not given keeps its "scenario's" sentinel 0.
+struct RunFlags {
+  CLI::Option* rate = nullptr;
+  CLI::Option* duration = nullptr;
+  CLI::Option* watchdog = nullptr;
+  void Check(double rate_hz, double duration_s, double watchdog_s) const {
+    const model::Origin rate_origin{"Command line", "--rate"};
+    const model::Origin duration_origin{"Command line", "--duration"};
+    if (rate != nullptr && rate->count() > 0) model::CheckRateHz(rate_hz, rate_origin);
+    if (duration != nullptr && duration->count() > 0) {
+      model::CheckDurationS(duration_s, duration_origin);
+    }
+    if (watchdog != nullptr && watchdog->count() > 0) {
+      model::CheckNonNegative(watchdog_s, {"Command line", "--watchdog"}, "s", 3600.0,
+                              /*strict=*/true);
+    }
+  }
+};
+
+RunFlags AddRunFlags(CLI::App* app, double& rate_hz, double& duration_s, const char* rate_help,
+                     const char* duration_help) {
+  RunFlags f;
+  f.rate = app->add_option("--rate", rate_hz, rate_help);
+  f.duration = app->add_option("--duration", duration_s, duration_help);
+  return f;
 }
 
 }  // namespace
@@ -36,10 +66,13 @@ void AddTestbedCommands(CLI::App& app, std::function<int()>& run) {
   trun->add_option("--out", lo->out_dir, "Output directory (report.json, logs, trajectory.csv)");
   trun->add_option("--mode", lo->mode, "lockstep (deterministic) or realtime (wall clock)")
       ->check(CLI::IsMember({"lockstep", "realtime"}));
-  trun->add_option("--rate", lo->rate_hz, "Loop rate [Hz] (default: scenario's, else 100)");
-  trun->add_option("--duration", lo->duration_s, "Simulated time [s] (default: scenario's)");
-  trun->add_option("--watchdog", lo->watchdog_s,
-                   "Actuator watchdog [s]: older commands mean zero force (default 0.5)");
+  RunFlags run_flags =
+      AddRunFlags(trun, lo->rate_hz, lo->duration_s,
+                  "Loop rate [Hz] (default: scenario's, else 100)",
+                  "Simulated time [s] (default: scenario's)");
+  run_flags.watchdog =
+      trun->add_option("--watchdog", lo->watchdog_s,
+                       "Actuator watchdog [s]: older commands mean zero force (default 0.5)");
   auto verbosity = std::make_shared<std::pair<bool, bool>>(false, false);
   trun->add_option("--hosts", lo->hosts,
                    "loopback (default) or netns: every node in its own network namespace and "
@@ -51,10 +84,11 @@ void AddTestbedCommands(CLI::App& app, std::function<int()>& run) {
   trun->add_flag("--quiet,-q", verbosity->first, "No live status line");
   trun->add_flag("--verbose,-v", verbosity->second,
                  "Status line every second also when not on a terminal");
-  trun->callback([&run, lo, verbosity] {
+  trun->callback([&run, lo, verbosity, run_flags] {
     if (verbosity->first) lo->verbosity = Progress::Verbosity::kQuiet;
     if (verbosity->second) lo->verbosity = Progress::Verbosity::kVerbose;
-    run = [lo] {
+    run = [lo, run_flags] {
+      run_flags.Check(lo->rate_hz, lo->duration_s, lo->watchdog_s);
       lo->self = SelfPath();
       return RunTestbed(*lo);
     };
@@ -74,10 +108,11 @@ void AddTestbedCommands(CLI::App& app, std::function<int()>& run) {
   sweep->add_option("--out", sw->base.out_dir, "Root directory of the runs (default ./sweep)");
   sweep->add_option("--mode", sw->base.mode, "lockstep or realtime")
       ->check(CLI::IsMember({"lockstep", "realtime"}));
-  sweep->add_option("--rate", sw->base.rate_hz, "Loop rate [Hz]");
-  sweep->add_option("--duration", sw->base.duration_s, "Simulated time per run [s]");
-  sweep->callback([&run, sw] {
-    run = [sw] {
+  const RunFlags sweep_flags = AddRunFlags(sweep, sw->base.rate_hz, sw->base.duration_s,
+                                           "Loop rate [Hz]", "Simulated time per run [s]");
+  sweep->callback([&run, sw, sweep_flags] {
+    run = [sw, sweep_flags] {
+      sweep_flags.Check(sw->base.rate_hz, sw->base.duration_s, sw->base.watchdog_s);
       sw->base.self = SelfPath();
       return RunSweep(*sw);
     };
@@ -89,10 +124,11 @@ void AddTestbedCommands(CLI::App& app, std::function<int()>& run) {
   simulate->add_option("scenario", std::get<0>(*so), "Scenario file (default: Example 2.1)")
       ->check(CLI::ExistingFile);
   simulate->add_option("--out", std::get<1>(*so), "trajectory CSV to write")->required();
-  simulate->add_option("--rate", std::get<2>(*so), "Loop rate [Hz]");
-  simulate->add_option("--duration", std::get<3>(*so), "Simulated time [s]");
-  simulate->callback([&run, so] {
-    run = [so] {
+  const RunFlags simulate_flags = AddRunFlags(simulate, std::get<2>(*so), std::get<3>(*so),
+                                              "Loop rate [Hz]", "Simulated time [s]");
+  simulate->callback([&run, so, simulate_flags] {
+    run = [so, simulate_flags] {
+      simulate_flags.Check(std::get<2>(*so), std::get<3>(*so), 0.0);
       return RunSimulate(std::get<0>(*so), std::get<1>(*so), std::get<2>(*so), std::get<3>(*so));
     };
   });
@@ -103,24 +139,35 @@ void AddTestbedCommands(CLI::App& app, std::function<int()>& run) {
   plant->add_option("--scenario", po->scenario, "Scenario file (default: Example 2.1)");
   plant->add_option("--mode", po->mode, "lockstep or realtime")
       ->check(CLI::IsMember({"lockstep", "realtime"}));
-  plant->add_option("--rate", po->rate_hz, "Loop rate [Hz]");
-  plant->add_option("--duration", po->duration_s, "Simulated time [s]");
+  RunFlags plant_flags =
+      AddRunFlags(plant, po->rate_hz, po->duration_s, "Loop rate [Hz]", "Simulated time [s]");
   plant->add_option("--out", po->out_dir, "Where trajectory.csv and plant.json go");
-  plant->add_option("--watchdog", po->watchdog_s, "Actuator watchdog [s]");
-  plant->add_option("--start-timeout", po->start_timeout_s, "Wait for the pairs [s]");
+  plant_flags.watchdog = plant->add_option("--watchdog", po->watchdog_s, "Actuator watchdog [s]");
+  CLI::Option* start_timeout =
+      plant->add_option("--start-timeout", po->start_timeout_s, "Wait for the pairs [s]");
   plant->add_option("--max-age", po->max_age_steps,
                     "Data-age limit [steps]: older commands are not applied (default 100)")
       ->check(CLI::Range(0, 1000000));
   plant->add_flag("--expect-recorder", po->expect_recorder,
                   "Wait for the recorder's READY before step 0");
-  plant->callback([&run, po] { run = [po] { return RunPlantNode(*po); }; });
+  plant->callback([&run, po, plant_flags, start_timeout] {
+    run = [po, plant_flags, start_timeout] {
+      plant_flags.Check(po->rate_hz, po->duration_s, po->watchdog_s);
+      if (start_timeout->count() > 0) {
+        model::CheckNonNegative(po->start_timeout_s, {"Command line", "--start-timeout"}, "s",
+                                86400.0, /*strict=*/true);
+      }
+      return RunPlantNode(*po);
+    };
+  });
 
   auto sa = std::make_shared<SaNodeOptions>();
   CLI::App* sap = app.add_subcommand("sa", "One collocated sensor/actuator pair node");
   AddJoinOptions(sap, sa->join);
   sap->add_option("--station", sa->station, "1-based DOF index of this pair")->required();
-  sap->add_option("--peer-deadline", sa->peer_deadline_s,
-                  "Wait for peers' measurements this long [s], then hold-last, then leave out");
+  CLI::Option* peer_deadline = sap->add_option(
+      "--peer-deadline", sa->peer_deadline_s,
+      "Wait for peers' measurements this long [s], then hold-last, then leave out");
   sap->add_option("--max-age", sa->max_age_steps,
                   "Data-age limit [steps]: older measurements are left out of u (default 100)")
       ->check(CLI::Range(0, 1000000));
@@ -128,14 +175,32 @@ void AddTestbedCommands(CLI::App& app, std::function<int()>& run) {
       ->transform(CLI::CheckedTransformer(
           std::map<std::string, bool>{{"lockstep", true}, {"realtime", false}}));
   sap->add_option("--out", sa->out_dir, "Directory for sa-<station>.json (counters)");
-  sap->callback([&run, sa] { run = [sa] { return RunSaNode(*sa); }; });
+  sap->callback([&run, sa, peer_deadline] {
+    run = [sa, peer_deadline] {
+      if (peer_deadline->count() > 0) {
+        model::CheckNonNegative(sa->peer_deadline_s, {"Command line", "--peer-deadline"}, "s",
+                                3600.0, /*strict=*/true);
+      }
+      return RunSaNode(*sa);
+    };
+  });
 
   auto co = std::make_shared<CoordinatorNodeOptions>();
   CLI::App* coord = app.add_subcommand("coordinator", "Designs and distributes the gain rows");
   AddJoinOptions(coord, co->join);
   coord->add_option("--scenario", co->scenario, "Scenario file (default: Example 2.1)");
   coord->add_option("--out", co->out_dir, "Directory for coordinator.json (epochs)");
-  coord->callback([&run, co] { run = [co] { return RunCoordinatorNode(*co); }; });
+  coord->add_option("--mode", co->mode, "lockstep or realtime (default: scenario's)")
+      ->check(CLI::IsMember({"lockstep", "realtime"}));
+  const RunFlags coord_flags =
+      AddRunFlags(coord, co->rate_hz, co->duration_s, "Loop rate [Hz] (default: scenario's)",
+                  "Simulated time [s] (default: scenario's)");
+  coord->callback([&run, co, coord_flags] {
+    run = [co, coord_flags] {
+      coord_flags.Check(co->rate_hz, co->duration_s, 0.0);
+      return RunCoordinatorNode(*co);
+    };
+  });
 }
 
 }  // namespace dofc::nodes

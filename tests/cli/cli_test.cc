@@ -661,6 +661,160 @@ TEST_F(CliTest, ModelChainRequiresItsFlags) {
                    {"--boundary is required", "dofc model chain --help"});
 }
 
+// ----------------------------------------------------------------------------------------------
+// Issue 14: crashes with bad files and values, one validator for scenario and flags, memory
+// estimated before it is allocated.
+
+// A scenario of Ex. 2.1 with `run` (and `extra`) replaced, for the run's values.
+std::string Ex21(const std::string& run, const std::string& extra = "") {
+  return "structure {\n"                                                             // 1
+         "  chain { dof: 10 masses: [1] springs: [10] boundary: FIXED_FIXED }\n"     // 2
+         "  modal_damping: 0.005\n"                                                  // 3
+         "}\n"                                                                       // 4
+         "pairs { stations: [2, 9] }\n"                                              // 5
+         "design { added_damping: [0.05, 0.025] }\n"                                 // 6
+         "run {\n"                                                                   // 7
+         "  " + run + "\n"                                                           // 8
+         "}\n" + extra;                                                              // 9
+}
+
+TEST_F(CliTest, MatricesWithNoStoredStiffnessAreNotACrash) {
+  // Was SIGSEGV in CheckSymmetric (maxCoeff of no entries), inline and from an all-zero K.mtx.
+  const std::string s = Write("zero_k.pbtxt",
+                              "structure { matrices { dof: 2 mass: [1, 0, 0, 1] stiffness: [0, "
+                              "0, 0, 0] } }\n"
+                              "pairs { stations: [1] }\n"
+                              "design { added_damping: [0.05] }\n");
+  EXPECT_BAD_INPUT(RunDofc({"design", s}),
+                   {"added damping for mode 1 gives Lambda* = 0 because omega_1 = 0 (rigid-body "
+                    "mode)"});
+  const std::string empty_k = WriteMatrix("K0.mtx", 3, {});
+  EXPECT_BAD_INPUT(RunDofc({"design", "--mass", Identity3(), "--stiffness", empty_k, "--stations",
+                            "1", "--added-damping", "0.05"}),
+                   {"rigid-body mode"});
+}
+
+TEST_F(CliTest, RunValuesOfTheScenarioAreCheckedWithTheirLine) {
+  const std::string out = Path("t.csv");
+  auto simulate = [&](const std::string& run) {
+    return RunDofc({"simulate", Write("run.pbtxt", Ex21(run)), "--out", out});
+  };
+  const std::string s = Path("run.pbtxt");
+  // Was "-9223372036854775808 steps".
+  EXPECT_BAD_INPUT(simulate("duration_s: inf"),
+                   {s + ":8: run.duration_s = inf: expected a finite run duration > 0 s"});
+  EXPECT_BAD_INPUT(simulate("rate_hz: 1e-300"),
+                   {s + ":7: run: duration 10 s at 1e-300 Hz is 0 steps, expected 1 to 10000000"});
+  // Silently became 100 Hz.
+  EXPECT_BAD_INPUT(simulate("rate_hz: -1 duration_s: 1"),
+                   {s + ":8: run.rate_hz = -1: expected a finite loop rate in (0, 100000] Hz"});
+  EXPECT_BAD_INPUT(simulate("rate_hz: nan duration_s: 1"), {s + ":8: run.rate_hz = nan"});
+  EXPECT_BAD_INPUT(simulate("rate_hz: 100 duration_s: 1e308"),
+                   {s + ":7: run: duration 1e+308 s at 100 Hz is inf steps"});
+  EXPECT_FALSE(std::filesystem::exists(out)) << "nothing written on bad input";
+}
+
+TEST_F(CliTest, RunFlagsGetTheScenarioChecks) {
+  const std::string out = Path("t.csv");
+  const std::string ex21 = Scenario("ex21.pbtxt");
+  EXPECT_BAD_INPUT(RunDofc({"simulate", ex21, "--out", out, "--duration", "1e308"}),
+                   {"Command line: --rate/--duration with the scenario's run: duration 1e+308 s "
+                    "at 100 Hz"});
+  EXPECT_BAD_INPUT(RunDofc({"simulate", ex21, "--out", out, "--rate", "nan"}),
+                   {"Command line: --rate = nan: expected a finite loop rate in (0, 100000] Hz"});
+  EXPECT_BAD_INPUT(RunDofc({"simulate", ex21, "--out", out, "--duration", "-1"}),
+                   {"Command line: --duration = -1: expected a finite run duration > 0 s"});
+  EXPECT_BAD_INPUT(RunDofc({"simulate", ex21, "--out", out, "--rate", "0"}),
+                   {"Command line: --rate = 0: expected"});
+  EXPECT_BAD_INPUT(RunDofc({"testbed", "run", ex21, "--out", Path("tb"), "--duration", "inf"}),
+                   {"Command line: --duration = inf"});
+  EXPECT_BAD_INPUT(RunDofc({"testbed", "run", ex21, "--out", Path("tb"), "--watchdog", "nan"}),
+                   {"Command line: --watchdog = nan"});
+  EXPECT_BAD_INPUT(RunDofc({"coordinator", "--scenario", ex21, "--domain", "7", "--rate", "-5"}),
+                   {"Command line: --rate = -5"});
+  EXPECT_BAD_INPUT(RunDofc({"plant", "--scenario", ex21, "--domain", "7", "--duration", "nan"}),
+                   {"Command line: --duration = nan"});
+  EXPECT_BAD_INPUT(RunDofc({"sa", "--station", "2", "--domain", "7", "--peer-deadline", "inf"}),
+                   {"Command line: --peer-deadline = inf"});
+  EXPECT_FALSE(std::filesystem::exists(out));
+  EXPECT_FALSE(std::filesystem::exists(Path("tb"))) << "refused before the output directory";
+}
+
+TEST_F(CliTest, DesignFlagsGetTheScenarioChecks) {
+  const std::string ex21 = Scenario("ex21.pbtxt");
+  // Both were accepted (the scenario refuses them).
+  EXPECT_BAD_INPUT(RunDofc({"design", ex21, "--pair-mass", "-1"}),
+                   {"Command line: --pair-mass = -1: expected a finite value >= 0 kg"});
+  EXPECT_BAD_INPUT(RunDofc({"design", ex21, "--sensor-lag", "nan"}),
+                   {"Command line: --sensor-lag = nan: expected a finite value in [0, "
+                    "1000000000] 1/s"});
+  EXPECT_BAD_INPUT(RunDofc({"design", ex21, "--pair-mass", "1e300"}),
+                   {"Command line: --pair-mass = 1e+300: expected at most 1000 x the structure's "
+                    "total mass 10 kg"});
+  EXPECT_BAD_INPUT(RunDofc({"design", ex21, "--added-damping", "0.05,inf"}),
+                   {"Command line: --added-damping[2] = inf"});
+  EXPECT_BAD_INPUT(RunDofc({"design", ex21, "--delay-margin", "--rate", "-1"}),
+                   {"Command line: --rate = -1"});
+  const RunResult ok = RunDofc({"design", ex21, "--pair-mass", "0.1", "--sensor-lag", "0"});
+  EXPECT_EQ(ok.exit_code, 0) << ok;
+}
+
+TEST_F(CliTest, AbsurdPairMassInTheScenarioIsRefusedWithItsLine) {
+  // 1e300 kg gave subnormal trajectories and "dofc: failed: stod" from the launcher.
+  const std::string s = Write("heavy.pbtxt", "structure { chain { dof: 10 masses: [1] springs: "
+                                             "[10] boundary: FIXED_FIXED } modal_damping: 0.005 }\n"
+                                             "pairs { stations: [2, 9]\n"
+                                             "  mass: 1e300 }\n"
+                                             "design { added_damping: [0.05, 0.025] }\n");
+  EXPECT_BAD_INPUT(RunDofc({"testbed", "run", s, "--out", Path("tb")}),
+                   {s + ":3: pairs.mass = 1e+300: expected at most 1000 x the structure's total "
+                        "mass 10 kg"});
+  EXPECT_FALSE(std::filesystem::exists(Path("tb")));
+}
+
+TEST_F(CliTest, NetworkDelaysLongerThanTheRunAreRefusedBeforeTheTestbedStarts) {
+  // Accepted, then SIGSEGV in the report step.
+  const std::string s =
+      Write("delay.pbtxt", Ex21("rate_hz: 100 duration_s: 2", "network {\n  rule { delay_ms: 1e308 }\n}\n"));
+  EXPECT_BAD_INPUT(RunDofc({"testbed", "run", s, "--out", Path("tb")}),
+                   {s + ":11: network.rule[0].delay_ms = 1e+308: expected a delay no longer than "
+                        "the run (2000 ms)"});
+  const std::string p = Write(
+      "pareto.pbtxt",
+      Ex21("rate_hz: 100 duration_s: 2",
+           "network {\n  rule { jitter { distribution: PARETO scale_ms: 2 shape: 1e-300 } }\n}\n"));
+  EXPECT_BAD_INPUT(RunDofc({"testbed", "run", p, "--out", Path("tb")}),
+                   {p + ":11: network.rule[0].jitter.shape = 1e-300"});
+  EXPECT_FALSE(std::filesystem::exists(Path("tb")));
+}
+
+TEST_F(CliTest, ModelsThatCannotFitAreRefusedBeforeTheyAreAllocated) {
+  // Each was std::bad_alloc, exit 1 (/dev/zero after 3 GB of RSS).
+  const std::string chain = Write("huge.pbtxt",
+                                  "structure {\n"
+                                  "  chain { dof: 100000000 masses: [1] springs: [10] boundary: "
+                                  "FIXED_FIXED }\n"
+                                  "}\n"
+                                  "pairs { stations: [2, 9] }\n"
+                                  "design { added_damping: [0.05, 0.025] }\n");
+  EXPECT_BAD_INPUT(RunDofc({"design", chain}),
+                   {chain + ":2: structure.chain: Chain: N = 1e+08 DOF", "GB as a sparse model",
+                    "use a smaller model"});
+  EXPECT_BAD_INPUT(RunDofc({"design", "--chain", "100000000", "--boundary", "FIXED_FIXED",
+                            "--stations", "2", "--added-damping", "0.05"}),
+                   {"Command line (--chain 100000000", "N = 1e+08 DOF"});
+  const std::string big = Write("big.mtx",
+                                "%%MatrixMarket matrix coordinate real symmetric\n"
+                                "1000000000 1000000000 1\n1 1 1\n");
+  EXPECT_BAD_INPUT(RunDofc({"design", "--mass", big, "--stiffness", big, "--stations", "1",
+                            "--added-damping", "0.05"}),
+                   {big + ":2: Matrix Market size line: N = 1e+09 DOF", "use a smaller model"});
+  EXPECT_BAD_INPUT(RunDofc({"design", "--mass", "/dev/zero", "--stiffness", Chain3(), "--stations",
+                            "1", "--added-damping", "0.05"},
+                           std::chrono::seconds(20)),
+                   {"/dev/zero:1: Matrix Market: line 1 is longer than 8388608 bytes"});
+}
+
 TEST(ProcessRunner, KillsTheChildOnTimeout) {
   // A child that outlives the deadline is killed; `dofc design` of a large dense problem takes
   // far longer than 1 ms.

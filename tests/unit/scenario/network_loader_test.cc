@@ -89,7 +89,7 @@ TEST(NetworkLoader, RefusesBadEntriesWithFileLineAndReason) {
   EXPECT_THAT(Error(Lines({"network {", "  rule { from: \"antenna\" }", "}"})),
               HasSubstr("net.pbtxt:2: network.rule[0].from = \"antenna\" is not a node name"));
   EXPECT_THAT(Error(Lines({"network {", "", "  rule { delay_ms: -5 }", "}"})),
-              HasSubstr("net.pbtxt:3: network.rule: delay_ms = -5, expected a finite delay >= 0"));
+              HasSubstr("net.pbtxt:3: network.rule[0].delay_ms = -5: expected a finite value >= 0 ms"));
   EXPECT_THAT(Error(Lines({"network {", "  rule { loss: 1.2 }", "}"})),
               HasSubstr("net.pbtxt:2: network.rule: loss = 1.2, expected a probability in [0, 1]"));
   EXPECT_THAT(Error(Lines({"network {", "  rule { to: \"plant\" delay_ms: 10 end_s: 5 }",
@@ -100,7 +100,7 @@ TEST(NetworkLoader, RefusesBadEntriesWithFileLineAndReason) {
   EXPECT_THAT(Error(Lines({"network {", "  crash { node: \"sa-2\" at_s: 11 }", "}"})),
               HasSubstr("network.crash[0].at_s = 11, expected a run time in [0, 10) s"));
   EXPECT_THAT(Error(Lines({"network {", "  crash { node: \"sa-2\" at_s: 2 restart_s: 1 }", "}"})),
-              HasSubstr("restart_s = 1, expected later than at_s = 2"));
+              HasSubstr("restart_s = 1, expected a finite time later than at_s = 2"));
   EXPECT_THAT(Error(Lines({"network {", "  crash { node: \"sa-2\" at_s: 2 restart_s: 5 }",
                            "  crash { node: \"sa-2\" at_s: 4 }", "}"})),
               HasSubstr("net.pbtxt:3: network.crash[1] crashes sa-2 at 4 s while it is still "
@@ -119,6 +119,42 @@ TEST(NetworkLoader, RefusesBadEntriesWithFileLineAndReason) {
                         "net.pbtxt:2"));
   EXPECT_THAT(Error(Lines({"network {", "  xmit_loss: 1", "}"})),
               HasSubstr("net.pbtxt:2: network.xmit_loss = 1, expected a fraction in [0, 1)"));
+}
+
+// Accepted, then a crash in the report step: delays and jitters must be finite and fit the run.
+TEST(NetworkLoader, DelaysAndJittersMustBeFiniteAndWithinTheRun) {
+  EXPECT_EQ(Error(Lines({"network {", "  rule { delay_ms: 1e308 }", "}"})),
+            "net.pbtxt:2: network.rule[0].delay_ms = 1e+308: expected a delay no longer than the "
+            "run (10000 ms); a delay longer than the run delivers nothing; use loss: 1 to cut a "
+            "link");
+  EXPECT_EQ(Error(Lines({"network {", "  rule { delay_ms: 10001 }", "}"})),
+            "net.pbtxt:2: network.rule[0].delay_ms = 10001: expected a delay no longer than the "
+            "run (10000 ms); a delay longer than the run delivers nothing; use loss: 1 to cut a "
+            "link");
+  EXPECT_THAT(Error(Lines({"network {", "  rule { delay_ms: nan }", "}"})),
+              HasSubstr("net.pbtxt:2: network.rule[0].delay_ms = nan: expected a finite value"));
+  EXPECT_EQ(Error(Lines({"network {", "  rule { delay_ms: 1 }",
+                         "  rule { to: \"plant\" jitter { distribution: UNIFORM scale_ms: 1e308 } "
+                         "}",
+                         "}"})),
+            "net.pbtxt:3: network.rule[1].jitter.scale_ms = 1e+308: expected a finite value in "
+            "(0, 10000] ms");
+  EXPECT_EQ(Error(Lines({"network {",
+                         "  rule { jitter { distribution: PARETO scale_ms: 2 shape: 1e-300 } }",
+                         "}"})),
+            "net.pbtxt:2: network.rule[0].jitter.shape = 1e-300: expected a finite Pareto tail "
+            "index >= 1; below it the mean delay is infinite and most samples would be held "
+            "beyond the run (use loss for samples that never arrive)");
+  EXPECT_THAT(Error(Lines({"network {", "  rule { loss: 0.1 start_s: inf }", "}"})),
+              HasSubstr("net.pbtxt:2: network.rule[0].start_s = inf: expected a finite value"));
+  EXPECT_THAT(
+      Error(Lines({"network {", "  crash { node: \"sa-2\" at_s: 1 restart_s: inf }", "}"})),
+      HasSubstr("net.pbtxt:2: network.crash[0].restart_s = inf, expected a finite time later"));
+  EXPECT_EQ(Error(Lines({"network {", "  rule { delay_ms: 150 }",
+                         "  rule { to: \"plant\" jitter { distribution: PARETO scale_ms: 2 shape: "
+                         "1.5 } }",
+                         "}"})),
+            "(accepted)");
 }
 
 }  // namespace

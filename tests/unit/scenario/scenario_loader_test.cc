@@ -511,7 +511,8 @@ TEST(ScenarioDesign, TargetsAreRequiredOnlyForADesign) {
 TEST(ScenarioDesign, NonPositiveTargetIsRefusedNamingTheScenario) {
   const std::string message = ErrorOf(
       Lines({kChain10, "pairs { stations: [2, 9] }", "design { added_damping: [0.05, 0] }"}));
-  EXPECT_THAT(message, StartsWith("s.pbtxt: Design: added damping[2] = 0 must be finite and > 0"));
+  EXPECT_THAT(message, StartsWith("s.pbtxt:3: design.added_damping[2] = 0: expected a finite value in (0, "
+                                "1000000000]"));
 }
 
 // ----------------------------------------------------------------------------------------------
@@ -637,6 +638,47 @@ TEST_F(ScenarioFilesTest, ExplicitDampingFileGivesAnExplicitModel) {
   ASSERT_TRUE(p.structure.damping.has_value());
   EXPECT_DOUBLE_EQ(p.structure.damping->coeff(1, 1), 0.5);
   EXPECT_EQ(p.structure.damping_model.kind, Kind::kExplicit);
+}
+
+// ----------------------------------------------------------------------------------------------
+// Values: every refusal names file:line, with the checks the command-line flags share
+// (model/input_checks.hpp).
+
+TEST(ScenarioValues, ASingleNonPositiveMassNamesTheScenarioLine) {
+  // Was "Structure 'chain-10-FIXED_FIXED': M is not positive definite" with no file.
+  EXPECT_EQ(ErrorOf(Lines({"structure {",
+                           "  chain { dof: 10 masses: [-1] springs: [10] boundary: FIXED_FIXED }",
+                           "}", "pairs { stations: [2, 9] }", "design { added_damping: [0.05, 0.05] }"})),
+            "s.pbtxt:2: structure.chain: Chain: masses[1] = -1 must be positive and finite");
+}
+
+TEST(ScenarioValues, PairMassMustBeFiniteAndPhysical) {
+  const char* design = "design { added_damping: [0.05, 0.05] }";
+  EXPECT_EQ(ErrorOf(Lines({kChain10, "pairs { stations: [2, 9]", "  mass: -1 }", design})),
+            "s.pbtxt:3: pairs.mass = -1: expected a finite value >= 0 kg");
+  // 1e300 kg made the trajectory subnormal; ten unit masses weigh 10 kg.
+  EXPECT_THAT(ErrorOf(Lines({kChain10, "pairs { stations: [2, 9] mass: 1e300 }", design})),
+              HasSubstr("s.pbtxt:2: pairs.mass = 1e+300: expected at most 1000 x the "
+                        "structure's total mass 10 kg"));
+}
+
+TEST(ScenarioValues, DesignEntriesNameTheirLine) {
+  EXPECT_EQ(ErrorOf(Lines({kChain10, "pairs { stations: [2, 9] }",
+                           "design { added_damping: [0.05,", "  nan] }"})),
+            "s.pbtxt:4: design.added_damping[2] = nan: expected a finite value in (0, 1000000000]");
+  EXPECT_EQ(ErrorOf(Lines({kChain10, "pairs { stations: [2, 9] }",
+                           "design { added_damping: [0.05, 0.05]", "  sensor_lag_beta: inf }"})),
+            "s.pbtxt:4: design.sensor_lag_beta = inf: expected a finite value in [0, 1000000000] "
+            "1/s");
+}
+
+// matrices { dof: 2 mass: [1,0,0,1] stiffness: [0,0,0,0] } was a SIGSEGV in the validator: the
+// scenario converts; the design then explains the rigid-body modes (tests/cli).
+TEST(ScenarioValues, AllZeroStiffnessConverts) {
+  EXPECT_EQ(ErrorOf(Lines({"structure { matrices { dof: 2 mass: [1, 0, 0, 1] stiffness: [0, 0, 0, "
+                           "0] } }",
+                           "pairs { stations: [1] }", "design { rate_diag: [0.1] }"})),
+            "<no InputError thrown>");
 }
 
 }  // namespace
