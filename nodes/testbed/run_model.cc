@@ -3,6 +3,8 @@
 #include <fmt/format.h>
 
 #include <algorithm>
+#include <cerrno>
+#include <cstdlib>
 #include <cmath>
 #include <fstream>
 #include <sstream>
@@ -206,10 +208,22 @@ Trajectory Trajectory::ReadCsv(const std::string& path) {
   for (size_t p = 0; (p = header.find(",x", p)) != std::string::npos; ++p) ++t.modes;
   for (size_t p = 0; (p = header.find(",u", p)) != std::string::npos; ++p) ++t.pairs;
   std::string line;
-  while (std::getline(f, line)) {
+  for (int64_t line_number = 2; std::getline(f, line); ++line_number) {
     std::stringstream ss(line);
     std::string cell;
-    while (std::getline(ss, cell, ',')) t.rows.push_back(std::stod(cell));
+    while (std::getline(ss, cell, ',')) {
+      // strtod, not stod: stod throws out_of_range on subnormals, which WriteCsv writes exactly
+      // ("4.9406564584124654e-324"); ERANGE is only an error if the value overflowed.
+      errno = 0;
+      char* end = nullptr;
+      const double value = std::strtod(cell.c_str(), &end);
+      if (cell.empty() || end != cell.c_str() + cell.size() ||
+          (errno == ERANGE && std::isinf(value))) {
+        throw std::runtime_error(fmt::format("Trajectory: {}:{}: '{}' is not a number", path,
+                                             line_number, cell));
+      }
+      t.rows.push_back(value);
+    }
   }
   return t;
 }

@@ -68,7 +68,10 @@ struct Trajectory {
               const Eigen::VectorXd& state, const Eigen::VectorXd& force);
   /// The modal states (2 modes x count) for identification.
   Eigen::MatrixXd ModalStates() const;
+  /// Every value with 17 significant digits: ReadCsv gets the same doubles back (subnormals,
+  /// signed zeros, inf and nan included).
   void WriteCsv(const std::string& path) const;
+  /// @throws std::runtime_error naming the file and line of a cell that is not a number.
   static Trajectory ReadCsv(const std::string& path);
 };
 

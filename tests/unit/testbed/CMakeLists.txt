@@ -1,0 +1,4 @@
+add_executable(dofc_testbed_run_model_test run_model_test.cc)
+target_link_libraries(dofc_testbed_run_model_test PRIVATE dofc::testbed GTest::gtest_main GTest::gmock)
+dofc_target_defaults(dofc_testbed_run_model_test)
+gtest_discover_tests(dofc_testbed_run_model_test)
