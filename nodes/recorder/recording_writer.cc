@@ -195,6 +195,9 @@ void RecordingWriter::Push(std::vector<QueuedMessage>& batch) {
 }
 
 void RecordingWriter::TriggerSnapshot() {
+  // Outside snapshot mode the snapshot path would replace the open recording by a snapshot
+  // file and close it, leaving no writer for the next message (and the recording empty).
+  if (options_.snapshot_s <= 0.0) return;
   {
     std::lock_guard<std::mutex> lock(mu_);
     snapshot_requested_ = true;

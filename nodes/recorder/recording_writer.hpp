@@ -62,6 +62,7 @@ class RecordingWriter {
   /// thread.
   void Push(std::vector<QueuedMessage>& batch);
   /// Snapshot mode: write the ring to a new file soon (async-signal-unsafe; call from the loop).
+  /// Outside snapshot mode (snapshot_s <= 0) everything is being written already: ignored.
   void TriggerSnapshot();
   /// Writes everything queued, then `metadata` into the current file, closes it and stops the
   /// thread. @throws record::RecordError from the last write or close.

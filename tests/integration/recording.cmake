@@ -8,7 +8,8 @@ if(NOT DOFC_NODE_EXECUTABLE)
 endif()
 add_executable(dofc_recording_test integration/recording_test.cc
                                    integration/recording_replay_test.cc
-                                   integration/recording_limits_test.cc)
+                                   integration/recording_limits_test.cc
+                                   integration/recording_failed_status_test.cc)
 target_link_libraries(dofc_recording_test PRIVATE GTest::gtest_main GTest::gmock
                       nlohmann_json::nlohmann_json)
 target_include_directories(dofc_recording_test PRIVATE ${PROJECT_SOURCE_DIR}/tests/support)
