@@ -97,7 +97,7 @@ GainSet DesignFor(const RunModel& m, const std::vector<int>& live) {
 
 int RunCoordinatorNode(const CoordinatorNodeOptions& o) {
   InstallStopHandlers();
-  const RunModel model = LoadRunModel(o.scenario, "", 0.0, 0.0);
+  const RunModel model = LoadRunModel(o.scenario, o.mode, o.rate_hz, o.duration_s);
   transport::Participant participant(o.join.transport("coordinator"));
   StatusPublisher status(participant, "coordinator");
   const auto& cert = model.design.certificate;

@@ -349,8 +349,12 @@ int RunTestbed(const LauncherOptions& o) {
   const bool recorder_on = recorder::SpawnRecorder(group, o.self, out.string(),
                                                    recording.disabled ? join : join_of("recorder"),
                                                    model.design.stations.size(), recording);
+  // The run's resolved mode, rate and duration, as the plant gets them (flags win over the
+  // scenario in every node).
   spawn("coordinator",
-        args("coordinator", {"coordinator", "--scenario", scenario_arg, "--out", out.string()}));
+        args("coordinator", {"coordinator", "--scenario", scenario_arg, "--out", out.string(),
+                             "--mode", mode, "--rate", fmt::format("{}", model.rate_hz),
+                             "--duration", fmt::format("{}", model.duration_s)}));
   // Realtime pairs wait for peers at most 40 % of a period; lockstep ones wait on arrivals.
   const double peer_deadline_s =
       model.mode == ClockMode::kRealtime ? std::max(0.4 / model.rate_hz, 0.0005) : 0.2;

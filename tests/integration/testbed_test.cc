@@ -218,4 +218,36 @@ TEST_F(TestbedTest, BadScenarioIsRefusedBeforeAnyProcessStarts) {
   EXPECT_FALSE(fs::exists(dir_ / "bad" / "nodes.json"));
 }
 
+// The coordinator loaded the scenario without the launcher's overrides: a 2e7-step scenario
+// (refused above 1e7 steps) made it exit at once, and with --duration 2 the plant waited 60 s
+// for its gain rows, then failed. Now every node gets the launcher's mode, rate and duration.
+TEST_F(TestbedTest, CommandLineOverridesReachTheCoordinator) {
+  const fs::path scenario = dir_ / "long.pbtxt";
+  std::ofstream(scenario) << "name: \"long\"\n"
+                             "structure {\n"
+                             "  chain { dof: 10 masses: [1] springs: [10] boundary: FIXED_FIXED }\n"
+                             "  modal_damping: 0.005\n"
+                             "}\n"
+                             "pairs { stations: [2, 9] }\n"
+                             "design { added_damping: [0.05, 0.025] }\n"
+                             "initial { thesis_step: true }\n"
+                             "run { mode: REALTIME rate_hz: 100 duration_s: 200000 }\n";
+  // Without the override the run is refused, before any process starts.
+  auto r = RunDofc({"testbed", "run", scenario.string(), "--out", Dir("refused")});
+  EXPECT_EQ(r.exit_code, 2) << r;
+  EXPECT_THAT(r.err, HasSubstr(scenario.string() + ":9: run: duration 200000 s at 100 Hz is "
+                                                   "2e+07 steps, expected 1 to 10000000 steps"));
+  r = RunDofc({"testbed", "run", scenario.string(), "--out", Dir("run"), "--mode", "lockstep",
+               "--duration", "2"},
+              std::chrono::seconds(120));
+  ASSERT_EQ(r.exit_code, 0) << r;
+  const json report = Read(dir_ / "run" / "report.json");
+  EXPECT_EQ(report["loop"]["steps"], 200);
+  EXPECT_EQ(report["loop"]["mode"], "lockstep");
+  for (const auto& n : report["nodes"]) EXPECT_EQ(n["exit_code"], 0) << n;
+  std::stringstream log;
+  log << std::ifstream(dir_ / "run" / "coordinator.log").rdbuf();
+  EXPECT_THAT(log.str(), HasSubstr("epoch 1 (initial design)")) << log.str();
+}
+
 }  // namespace
