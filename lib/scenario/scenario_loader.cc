@@ -14,6 +14,7 @@
 #include <sstream>
 #include <string>
 #include <system_error>
+#include <tuple>
 #include <utility>
 #include <vector>
 
@@ -470,10 +471,12 @@ void ValidateRecording(const LoadedScenario& s) {
                                    s.Where("recording.topics", i), i + 1, r.topics(i)));
     }
   }
-  if (r.split_size_mb() < 0 || r.split_duration_s() < 0 || r.chunk_kb() < 0) {
-    throw InputError(fmt::format("{}: recording: split_size_mb, split_duration_s and chunk_kb must "
-                                 "be >= 0 (0: the default)",
-                                 s.Where("recording")));
+  // 0: the default; NaN and inf passed the former "< 0" test.
+  for (const auto& [field, value, unit] :
+       {std::tuple{"recording.split_size_mb", r.split_size_mb(), "MB"},
+        std::tuple{"recording.split_duration_s", r.split_duration_s(), "s"},
+        std::tuple{"recording.chunk_kb", r.chunk_kb(), "KiB"}}) {
+    model::CheckNonNegative(value, {s.Where(field), field}, unit);
   }
 }
 

@@ -105,10 +105,16 @@ RunModel LoadRunModel(const std::string& path, const std::string& mode, double r
   if (duration_s != 0.0) {
     m.duration_s = model::CheckDurationS(duration_s, {"Command line", "--duration"});
   }
-  const bool overridden = rate_hz != 0.0 || duration_s != 0.0;
-  model::CheckRunSteps(m.rate_hz, m.duration_s,
-                       {overridden ? std::string("Command line") : s.Where("run"),
-                        overridden ? "--rate/--duration with the scenario's run" : "run"});
+  // With a flag the step count may come from a flag and the scenario together: name both.
+  const char* flags = rate_hz != 0.0 && duration_s != 0.0 ? "--rate and --duration"
+                      : rate_hz != 0.0                    ? "--rate"
+                      : duration_s != 0.0                 ? "--duration"
+                                                          : nullptr;
+  model::CheckRunSteps(
+      m.rate_hz, m.duration_s,
+      flags == nullptr ? model::Origin{s.Where("run"), "run"}
+                       : model::Origin{"Command line",
+                                       fmt::format("{} with run {{ }} at {}", flags, s.Where("run"))});
   try {
     m.design = design::RunDesign(m.problem);
   } catch (const model::InputError& e) {

@@ -718,8 +718,8 @@ TEST_F(CliTest, RunFlagsGetTheScenarioChecks) {
   const std::string out = Path("t.csv");
   const std::string ex21 = Scenario("ex21.pbtxt");
   EXPECT_BAD_INPUT(RunDofc({"simulate", ex21, "--out", out, "--duration", "1e308"}),
-                   {"Command line: --rate/--duration with the scenario's run: duration 1e+308 s "
-                    "at 100 Hz"});
+                   {"Command line: --duration with run { } at " + ex21 + ":13: duration 1e+308 s at "
+                    "100 Hz is inf steps"});
   EXPECT_BAD_INPUT(RunDofc({"simulate", ex21, "--out", out, "--rate", "nan"}),
                    {"Command line: --rate = nan: expected a finite loop rate in (0, 100000] Hz"});
   EXPECT_BAD_INPUT(RunDofc({"simulate", ex21, "--out", out, "--duration", "-1"}),

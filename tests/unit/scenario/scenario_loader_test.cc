@@ -672,6 +672,13 @@ TEST(ScenarioValues, DesignEntriesNameTheirLine) {
             "1/s");
 }
 
+TEST(ScenarioValues, RecordingLimitsMustBeFinite) {
+  EXPECT_EQ(ErrorOf(Lines({kChain10, "pairs { stations: [2, 9] }",
+                           "design { added_damping: [0.05, 0.05] }",
+                           "recording { split_duration_s: nan }"})),
+            "s.pbtxt:4: recording.split_duration_s = nan: expected a finite value >= 0 s");
+}
+
 // matrices { dof: 2 mass: [1,0,0,1] stiffness: [0,0,0,0] } was a SIGSEGV in the validator: the
 // scenario converts; the design then explains the rigid-body modes (tests/cli).
 TEST(ScenarioValues, AllZeroStiffnessConverts) {
