@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 #include <poll.h>
 #include <signal.h>
+#include <sys/resource.h>
 #include <sys/types.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -37,9 +38,11 @@ inline std::ostream& operator<<(std::ostream& os, const RunResult& r) {
             << r.err;
 }
 
-/// Runs `binary` (a path) with `args` as RunDofc does.
+/// Runs `binary` (a path) with `args` as RunDofc does; `address_space_bytes` > 0 limits the
+/// child's address space (RLIMIT_AS), so that an allocation beyond it fails in the child.
 inline RunResult RunBinary(const std::string& binary, const std::vector<std::string>& args,
-                           std::chrono::milliseconds deadline = std::chrono::seconds(60)) {
+                           std::chrono::milliseconds deadline = std::chrono::seconds(60),
+                           rlim_t address_space_bytes = 0) {
   std::vector<std::string> strings{binary};
   strings.insert(strings.end(), args.begin(), args.end());
   std::vector<char*> argv;
@@ -61,6 +64,10 @@ inline RunResult RunBinary(const std::string& binary, const std::vector<std::str
   if (pid == 0) {
     // Child: only async-signal-safe calls until execv.
     setpgid(0, 0);
+    if (address_space_bytes > 0) {
+      const rlimit limit{address_space_bytes, address_space_bytes};
+      setrlimit(RLIMIT_AS, &limit);
+    }
     dup2(out_pipe[1], STDOUT_FILENO);
     dup2(err_pipe[1], STDERR_FILENO);
     const int null = open("/dev/null", O_RDONLY);
