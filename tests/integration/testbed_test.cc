@@ -223,15 +223,9 @@ TEST_F(TestbedTest, BadScenarioIsRefusedBeforeAnyProcessStarts) {
 // for its gain rows, then failed. Now every node gets the launcher's mode, rate and duration.
 TEST_F(TestbedTest, CommandLineOverridesReachTheCoordinator) {
   const fs::path scenario = dir_ / "long.pbtxt";
-  std::ofstream(scenario) << "name: \"long\"\n"
-                             "structure {\n"
-                             "  chain { dof: 10 masses: [1] springs: [10] boundary: FIXED_FIXED }\n"
-                             "  modal_damping: 0.005\n"
-                             "}\n"
-                             "pairs { stations: [2, 9] }\n"
-                             "design { added_damping: [0.05, 0.025] }\n"
-                             "initial { thesis_step: true }\n"
-                             "run { mode: REALTIME rate_hz: 100 duration_s: 200000 }\n";
+  // Ex. 2.1 (8 lines), then the run on line 9.
+  std::ofstream(scenario) << dofc::testing::kEx21Scenario
+                          << "run { mode: REALTIME rate_hz: 100 duration_s: 200000 }\n";
   // Without the override the run is refused, before any process starts.
   auto r = RunDofc({"testbed", "run", scenario.string(), "--out", Dir("refused")});
   EXPECT_EQ(r.exit_code, 2) << r;
