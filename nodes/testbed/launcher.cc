@@ -402,8 +402,12 @@ int RunTestbed(const LauncherOptions& o) {
   const bool recorder_on = recorder::SpawnRecorder(group, o.self, out.string(),
                                                    recording.disabled ? join : join_of("recorder"),
                                                    model.design.stations.size(), recording);
-  std::vector<std::string> coordinator_argv = {"coordinator", "--scenario", scenario_arg, "--out",
-                                               out.string()};
+  // The run's resolved mode, rate and duration, as the plant gets them (flags win over the
+  // scenario in every node).
+  std::vector<std::string> coordinator_argv = {
+      "coordinator", "--scenario", scenario_arg, "--out", out.string(), "--mode", mode,
+      "--rate", fmt::format("{}", model.rate_hz), "--duration",
+      fmt::format("{}", model.duration_s)};
   if (o.allow_unstable) coordinator_argv.push_back("--allow-unstable");
   spawn("coordinator", args("coordinator", coordinator_argv));
   // Realtime pairs wait for peers at most 40 % of a period; lockstep ones wait on arrivals.

@@ -3,11 +3,14 @@
 #include <fmt/format.h>
 
 #include <algorithm>
+#include <cerrno>
+#include <cstdlib>
 #include <cmath>
 #include <fstream>
 #include <sstream>
 #include <stdexcept>
 
+#include "model/input_checks.hpp"
 #include "model/input_error.hpp"
 
 namespace dofc::nodes {
@@ -46,22 +49,36 @@ RunModel LoadRunModel(const std::string& path, const std::string& mode, double r
   m.problem = scenario::ToDesignProblem(s);
   const auto& run = s.proto().run();
   m.mode = run.mode() == scenario::Run::REALTIME ? ClockMode::kRealtime : ClockMode::kLockstep;
-  if (run.rate_hz() > 0) m.rate_hz = run.rate_hz();
-  if (run.duration_s() > 0) m.duration_s = run.duration_s();
+  // 0 is "not given" (proto3); any other value, NaN and negatives included, is checked.
+  if (run.rate_hz() != 0.0) {
+    m.rate_hz = model::CheckRateHz(run.rate_hz(), {s.Where("run.rate_hz"), "run.rate_hz"});
+  }
+  if (run.duration_s() != 0.0) {
+    m.duration_s =
+        model::CheckDurationS(run.duration_s(), {s.Where("run.duration_s"), "run.duration_s"});
+  }
   if (mode == "realtime") m.mode = ClockMode::kRealtime;
   if (mode == "lockstep") m.mode = ClockMode::kLockstep;
-  if (rate_hz > 0) m.rate_hz = rate_hz;
-  if (duration_s > 0) m.duration_s = duration_s;
-  if (!(m.rate_hz > 0.0 && m.rate_hz <= 100000.0) || !(m.duration_s > 0.0)) {
-    throw model::InputError(fmt::format("{}: run: rate_hz = {} and duration_s = {}, expected "
-                                        "0 < rate_hz <= 100000 and duration_s > 0",
-                                        s.Where("run"), m.rate_hz, m.duration_s));
+  // The overrides come from flags (0: not given); the nodes' CLIs refuse an explicit 0.
+  if (rate_hz != 0.0) m.rate_hz = model::CheckRateHz(rate_hz, {"Command line", "--rate"});
+  if (duration_s != 0.0) {
+    m.duration_s = model::CheckDurationS(duration_s, {"Command line", "--duration"});
   }
-  if (m.steps() > 10'000'000) {
-    throw model::InputError(fmt::format("{}: run: {} steps is too long a run (at most 1e7)",
-                                        s.Where("run"), m.steps()));
+  // With a flag the step count may come from a flag and the scenario together: name both.
+  const char* flags = rate_hz != 0.0 && duration_s != 0.0 ? "--rate and --duration"
+                      : rate_hz != 0.0                    ? "--rate"
+                      : duration_s != 0.0                 ? "--duration"
+                                                          : nullptr;
+  model::CheckRunSteps(
+      m.rate_hz, m.duration_s,
+      flags == nullptr ? model::Origin{s.Where("run"), "run"}
+                       : model::Origin{"Command line",
+                                       fmt::format("{} with run {{ }} at {}", flags, s.Where("run"))});
+  try {
+    m.design = design::RunDesign(m.problem);
+  } catch (const model::InputError& e) {
+    throw model::NamingOrigin(e, m.problem.structure.source);
   }
-  m.design = design::RunDesign(m.problem);
   m.network = scenario::LoadNetwork(s, m.design.stations, m.mode == ClockMode::kRealtime,
                                     m.rate_hz, m.duration_s);
   m.plant_options.pair_mass_kg = m.problem.closed_loop.pair_mass_kg;
@@ -87,7 +104,9 @@ RunModel LoadRunModel(const std::string& path, const std::string& mode, double r
         "{}: safety.max_force = {}: expected a finite force >= 0 [N] (0: no limit)",
         s.Where("safety.max_force"), m.safety.max_force_n));
   }
-  m.cubic_ratio = s.proto().structure().cubic_ratio();
+  m.cubic_ratio = model::CheckNonNegative(
+      s.proto().structure().cubic_ratio(),
+      {s.Where("structure.cubic_ratio"), "structure.cubic_ratio"}, "", 1e12);
   const auto integrator = run.integrator();
   m.newmark = integrator == scenario::Run::NEWMARK ||
               (integrator == scenario::Run::INTEGRATOR_UNSPECIFIED && m.cubic_ratio > 0.0);
@@ -170,10 +189,22 @@ Trajectory Trajectory::ReadCsv(const std::string& path) {
   for (size_t p = 0; (p = header.find(",x", p)) != std::string::npos; ++p) ++t.modes;
   for (size_t p = 0; (p = header.find(",u", p)) != std::string::npos; ++p) ++t.pairs;
   std::string line;
-  while (std::getline(f, line)) {
+  for (int64_t line_number = 2; std::getline(f, line); ++line_number) {
     std::stringstream ss(line);
     std::string cell;
-    while (std::getline(ss, cell, ',')) t.rows.push_back(std::stod(cell));
+    while (std::getline(ss, cell, ',')) {
+      // strtod, not stod: stod throws out_of_range on subnormals, which WriteCsv writes exactly
+      // ("4.9406564584124654e-324"); ERANGE is only an error if the value overflowed.
+      errno = 0;
+      char* end = nullptr;
+      const double value = std::strtod(cell.c_str(), &end);
+      if (cell.empty() || end != cell.c_str() + cell.size() ||
+          (errno == ERANGE && std::isinf(value))) {
+        throw std::runtime_error(fmt::format("Trajectory: {}:{}: '{}' is not a number", path,
+                                             line_number, cell));
+      }
+      t.rows.push_back(value);
+    }
   }
   return t;
 }

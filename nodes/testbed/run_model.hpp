@@ -43,7 +43,9 @@ struct RunModel {
 };
 
 /// Loads and validates a scenario (file, or the embedded Ex. 2.1 when `path` is empty) and
-/// designs the gains. Overrides (mode "", rate <= 0, duration <= 0: keep the scenario's).
+/// designs the gains. Overrides from flags: mode "", rate 0, duration 0 keep the scenario's;
+/// any other rate or duration (NaN, negative, infinite included) is checked like the scenario's
+/// own run { rate_hz duration_s } (model/input_checks.hpp).
 /// @throws model::InputError before anything is started.
 RunModel LoadRunModel(const std::string& path, const std::string& mode, double rate_hz,
                       double duration_s);
@@ -61,7 +63,10 @@ struct Trajectory {
               const Eigen::VectorXd& state, const Eigen::VectorXd& force);
   /// The modal states (2 modes x count) for identification.
   Eigen::MatrixXd ModalStates() const;
+  /// Every value with 17 significant digits: ReadCsv gets the same doubles back (subnormals,
+  /// signed zeros, inf and nan included).
   void WriteCsv(const std::string& path) const;
+  /// @throws std::runtime_error naming the file and line of a cell that is not a number.
   static Trajectory ReadCsv(const std::string& path);
 };
 
