@@ -4,12 +4,18 @@
 # compiled once, here, as C (our C++ warnings do not apply to it).
 add_library(dofc_transport
   clock.cc
+  command_validator.cc
   endpoint.cc
   fault_injector.cc
   fault_plan.cc
+  measurement_validator.cc
   participant.cc
   participant_census.cc
   qos.cc
+  refusal_log.cc
+  refusal_reason.cc
+  sensor_validator.cc
+  status_validator.cc
   topics.cc
   transport_error.cc
   security_files.cc

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cstdint>
+#include <functional>
 #include <limits>
 #include <memory>
 #include <string>
@@ -13,6 +14,8 @@
 #include "transport/clock.hpp"
 #include "transport/endpoint.hpp"
 #include "transport/fault_injector.hpp"
+#include "transport/refusal_log.hpp"
+#include "transport/refusal_reason.hpp"
 #include "transport/station_authority.hpp"
 
 namespace dofc::transport {
@@ -60,13 +63,24 @@ class InjectingReader {
   /// drops it or schedules its delivery); arrivals are recorded either way. Returns the number
   /// of samples taken from DDS.
   size_t Pull(size_t max) {
-    if (authority_ != nullptr) {
-      // Only commands whose writer may command the station they name (StationAuthority).
+    if (authority_ != nullptr || check_) {
+      // Only commands whose writer may command the station they name (StationAuthority), and
+      // only samples the validator accepts; the others are counted and never arrive.
       reader_.TakeWithInfo(raw_info_, max);
       raw_.clear();
       for (const auto& [sample, info] : raw_info_) {
-        if (info.valid_data && authority_->Allows(info.publication_handle, sample.station)) {
+        if (!info.valid_data) continue;
+        if (only_station_ != 0 && sample.station != only_station_) continue;
+        RefusalReason why = RefusalReason::kAccepted;
+        if (authority_ != nullptr && !authority_->Allows(info.publication_handle, sample.station)) {
+          why = RefusalReason::kWrongPartition;
+        } else if (check_) {
+          why = check_(sample, info.publication_handle);
+        }
+        if (why == RefusalReason::kAccepted) {
           raw_.push_back(sample);
+        } else if (log_ != nullptr) {
+          log_->Count(reader_.topic_name(), why, reader_.handle(), info.publication_handle);
         }
       }
     } else {
@@ -127,6 +141,18 @@ class InjectingReader {
         std::make_unique<StationAuthority>(reader_.handle(), run_partition, allow_any_station);
     raw_info_.reserve(detail::kTakeBatch);
   }
+  /// Validates every sample before it arrives: `check(sample, writer)` (a CommandValidator,
+  /// MeasurementValidator or SensorValidator bound to the node's state) returns kAccepted or the
+  /// reason of a refusal, which is counted in `log` (may be null; must outlive the reader) under
+  /// this reader's topic and the writer. A refused sample is not recorded as arrived, so a
+  /// forged step cannot advance a lockstep node. `check` must not throw.
+  void Validate(std::function<RefusalReason(const T&, dds_instance_handle_t)> check,
+                RefusalLog* log) {
+    check_ = std::move(check);
+    log_ = log;
+    raw_info_.reserve(detail::kTakeBatch);
+  }
+
   /// The authority check, or null if not required.
   const StationAuthority* authority() const { return authority_.get(); }
 
@@ -192,6 +218,8 @@ class InjectingReader {
   std::vector<T> raw_;
   std::vector<std::pair<T, dds_sample_info_t>> raw_info_;
   std::unique_ptr<StationAuthority> authority_;
+  std::function<RefusalReason(const T&, dds_instance_handle_t)> check_;
+  RefusalLog* log_ = nullptr;
   std::vector<Held> held_;
   uint64_t next_seq_ = 0;
   std::vector<std::pair<uint32_t, int64_t>> arrived_;

@@ -6,6 +6,7 @@ add_executable(dofc_transport_test
   fault_injector_test.cc
   liveliness_test.cc
   station_authority_test.cc
+  validators_test.cc
   wait_set_test.cc)
 target_link_libraries(dofc_transport_test PRIVATE dofc::transport fmt::fmt GTest::gtest_main GTest::gmock)
 dofc_target_defaults(dofc_transport_test)

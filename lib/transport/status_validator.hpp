@@ -1,0 +1,31 @@
+#pragma once
+
+#include <functional>
+#include <string>
+
+#include "dofc.h"
+#include "transport/refusal_reason.hpp"
+#include "transport/writer_pins.hpp"
+
+namespace dofc::transport {
+
+/// Every node's check of a dofc/status sample before it acts on it, in this order:
+///  1. `name` non-empty and terminated within its bound, `state` a NodeState (kInvalidValue);
+///  2. the writer is the one pinned for the name: the first writer a name's status came from,
+///     re-pinned only after it is gone (a restarted node; WriterPins; kSecondWriter). With DDS
+///     Security the permissions bind the name's writer to its identity as well.
+/// Samples without data (liveliness lost, disposed) carry only the key and are not checked.
+/// Never throws except std::bad_alloc on a name's first pin.
+class StatusValidator {
+ public:
+  explicit StatusValidator(std::function<bool(dds_instance_handle_t)> still_matched = {})
+      : pins_(std::move(still_matched)) {}
+
+  /// The verdict on `s` from `writer`.
+  RefusalReason Check(const dofc_wire_NodeStatus& s, dds_instance_handle_t writer);
+
+ private:
+  WriterPins<std::string> pins_;
+};
+
+}  // namespace dofc::transport
