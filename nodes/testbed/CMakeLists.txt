@@ -1,6 +1,7 @@
 add_library(dofc_testbed
   coordinator_node.cc
   crash_schedule.cc
+  gain_epoch_validator.cc
   launcher.cc
   link_cut_schedule.cc
   live_plant.cc

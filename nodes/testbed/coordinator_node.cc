@@ -15,6 +15,8 @@
 #include "design/design_command.hpp"
 #include "testbed/run_model.hpp"
 #include "transport/fault_plan.hpp"
+#include "transport/refusal_log.hpp"
+#include "transport/status_validator.hpp"
 #include "transport/topics.hpp"
 
 namespace dofc::nodes {
@@ -178,6 +180,12 @@ int RunCoordinatorNode(const CoordinatorNodeOptions& o) {
   const double contingency_ms =
       std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
 
+  // A node's status counts only from the writer pinned for its name (StatusValidator).
+  transport::RefusalLog refusals;
+  transport::StatusValidator status_check([reader = status_reader.handle()](
+                                              dds_instance_handle_t w) {
+    return transport::PublicationMatched(reader, w);
+  });
   DataWait wait(participant.handle());
   wait.Attach(status_reader.handle());
   std::vector<std::pair<dofc_wire_NodeStatus, dds_sample_info_t>> got;
@@ -193,6 +201,14 @@ int RunCoordinatorNode(const CoordinatorNodeOptions& o) {
     bool changed = false;
     bool restored = false;
     for (const auto& [s, info] : got) {
+      if (info.valid_data) {
+        const transport::RefusalReason why = status_check.Check(s, info.publication_handle);
+        if (why != transport::RefusalReason::kAccepted) {
+          refusals.Count(transport::kStatusTopic, why, status_reader.handle(),
+                         info.publication_handle);
+          continue;
+        }
+      }
       const std::string name = s.name;
       if (name == "plant") {
         if (!info.valid_data) continue;
@@ -270,6 +286,8 @@ int RunCoordinatorNode(const CoordinatorNodeOptions& o) {
     const json j = {{"epochs", epochs},
                     {"detections", detections},
                     {"contingencies_precomputed", contingency.size()},
+                    {"refused", refusals.Json()},
+                    {"refused_writers", refusals.WritersJson()},
                     {"contingencies_ms", contingency_ms},
                     {"status_lease_s",
                      std::chrono::duration<double>(transport::kDefaultStatusLease).count()}};

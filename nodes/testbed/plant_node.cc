@@ -15,7 +15,10 @@
 
 #include "report/html_report.hpp"
 #include "testbed/run_model.hpp"
+#include "transport/command_validator.hpp"
 #include "transport/injecting_reader.hpp"
+#include "transport/refusal_log.hpp"
+#include "transport/status_validator.hpp"
 #include "transport/participant_census.hpp"
 #include "transport/topics.hpp"
 
@@ -107,6 +110,26 @@ int RunPlantNode(const PlantNodeOptions& o) {
   commands.RequireStationAuthority(participant.partition(), !participant.secure());
   transport::Reader<dofc_wire_NodeStatus> status_reader(participant);
   StatusPublisher status(participant, "plant");
+  // Every command is validated before use (CommandValidator: finite, a pair's station, within
+  // the command limit, step in [k - max_age, k], the station's pinned writer); every status
+  // comes from its name's pinned writer. Refusals are counted by topic, reason and writer.
+  transport::RefusalLog refusals;
+  int64_t current_step = -1;  // the plant's step k, the commands' reference
+  const double max_force_n = std::max(o.max_force_n, model.saturation_n);
+  transport::CommandValidator command_check(
+      std::vector<uint32_t>(stations.begin(), stations.end()), max_force_n, o.max_age_steps,
+      [reader = commands.handle()](dds_instance_handle_t w) {
+        return transport::PublicationMatched(reader, w);
+      });
+  commands.Validate(
+      [&](const dofc_wire_Command& c, dds_instance_handle_t w) {
+        return command_check.Check(c, w, current_step);
+      },
+      &refusals);
+  transport::StatusValidator status_check([reader = status_reader.handle()](
+                                              dds_instance_handle_t w) {
+    return transport::PublicationMatched(reader, w);
+  });
   // With DDS Security: who was on the domain but never matched (refused participants).
   std::unique_ptr<transport::ParticipantCensus> census;
   if (participant.secure()) census = std::make_unique<transport::ParticipantCensus>(participant);
@@ -128,7 +151,7 @@ int RunPlantNode(const PlantNodeOptions& o) {
   std::set<std::string> ready;
   std::map<std::string, int> pids;
   status.Publish(dofc_wire_NODE_STARTING, 0, 0, "waiting for pairs");
-  std::vector<dofc_wire_NodeStatus> st;
+  std::vector<std::pair<dofc_wire_NodeStatus, dds_sample_info_t>> st;
   const auto start_deadline = Clock::now() + std::chrono::duration_cast<Clock::duration>(
                                                   std::chrono::duration<double>(o.start_timeout_s));
   while (ready.size() < expected.size()) {
@@ -143,8 +166,15 @@ int RunPlantNode(const PlantNodeOptions& o) {
       return 1;
     }
     wait.Wait(std::chrono::milliseconds(50));
-    status_reader.Take(st, 64);
-    for (const auto& s : st) {
+    status_reader.TakeWithInfo(st, 64);
+    for (const auto& [s, info] : st) {
+      if (!info.valid_data) continue;
+      const transport::RefusalReason why = status_check.Check(s, info.publication_handle);
+      if (why != transport::RefusalReason::kAccepted) {
+        refusals.Count(transport::kStatusTopic, why, status_reader.handle(),
+                       info.publication_handle);
+        continue;
+      }
       if (s.state == dofc_wire_NODE_READY && expected.count(s.name)) ready.insert(s.name);
       if (s.state == dofc_wire_NODE_FAILED && expected.count(s.name)) {
         std::cerr << "dofc plant: error: " << s.name << " failed: " << s.detail << '\n';
@@ -243,6 +273,7 @@ int RunPlantNode(const PlantNodeOptions& o) {
       if (MonotonicNs() > t0 + (k + 1) * period_ns) ++overruns;  // a whole period behind
       SleepUntil(t0 + k * period_ns);
     }
+    current_step = k;
     plant->Outputs(rate, disp);
     const int64_t sample_ns = NowRealtimeNs();
     const int64_t sample_mono = MonotonicNs();
@@ -405,6 +436,11 @@ int RunPlantNode(const PlantNodeOptions& o) {
   summary["injection"] = injector ? injector->CountersJson() : nlohmann::json();
   summary["dds_sample_lost"] = commands.reader().SampleLost().total_count;
   summary["command_authority"] = commands.authority()->Report();
+  summary["refused"] = refusals.Json();
+  summary["refused_writers"] = refusals.WritersJson();
+  summary["validation"] = {{"max_force_n", max_force_n},
+                           {"command_step_window", {{"behind", command_check.window().behind},
+                                                    {"ahead", command_check.window().ahead}}}};
   summary["secure"] = participant.secure();
   summary["security"] = census ? census->Report() : nlohmann::json{{"enabled", false}};
   if (census) summary["security"]["enabled"] = true;

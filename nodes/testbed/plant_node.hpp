@@ -22,6 +22,10 @@ struct PlantNodeOptions {
   /// Data-age discipline: a command computed from data older than this many steps (k minus its
   /// sample_step) is not applied (zero force). Default 100.
   int max_age_steps = 100;
+  /// Command limit [N]: a command with |force| above it is refused (counted, zero force for
+  /// the step if nothing else arrives); at least the actuator's saturation when one is modelled.
+  /// Default 1e6.
+  double max_force_n = 1e6;
   bool expect_recorder = false;  ///< Also wait for the recorder's READY before step 0.
 };
 

@@ -7,9 +7,15 @@
 #include <iostream>
 #include <nlohmann/json.hpp>
 #include <map>
+#include <optional>
 #include <vector>
 
+#include "testbed/gain_epoch_validator.hpp"
 #include "transport/injecting_reader.hpp"
+#include "transport/measurement_validator.hpp"
+#include "transport/refusal_log.hpp"
+#include "transport/sensor_validator.hpp"
+#include "transport/status_validator.hpp"
 #include "transport/topics.hpp"
 
 namespace dofc::nodes {
@@ -17,23 +23,7 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-struct Row {
-  uint32_t epoch = 0;
-  int64_t activation_step = 0;
-  std::vector<uint32_t> stations;
-  std::vector<double> rate, disp;
-};
-
-Row FromWire(const dofc_wire_GainRow& g) {
-  Row r;
-  r.epoch = g.epoch;
-  r.activation_step = g.activation_step;
-  r.stations.assign(g.stations._buffer, g.stations._buffer + g.stations._length);
-  r.rate.assign(g.rate_gain._buffer, g.rate_gain._buffer + g.rate_gain._length);
-  r.disp.assign(g.displacement_gain._buffer,
-                g.displacement_gain._buffer + g.displacement_gain._length);
-  return r;
-}
+using Row = GainEpochValidator::Row;
 
 struct Latest {
   int64_t cycle = -1;      // the step the data was published in
@@ -58,6 +48,23 @@ int RunSaNode(const SaNodeOptions& o) {
   transport::Writer<dofc_wire_Command> command(
       participant, transport::StationPartition(participant.partition(), o.station));
   StatusPublisher status(participant, name);
+  // Every sample is validated before use; refusals are counted by topic, reason and writer.
+  transport::RefusalLog refusals;
+  auto matched_by = [](dds_entity_t reader) {
+    return [reader](dds_instance_handle_t w) { return transport::PublicationMatched(reader, w); };
+  };
+  transport::SensorValidator sensor_check(me, o.max_age_steps, o.lockstep,
+                                          matched_by(sensors.handle()));
+  sensors.Validate([&](const dofc_wire_SensorSample& s,
+                       dds_instance_handle_t w) { return sensor_check.Check(s, w); },
+                   &refusals);
+  transport::MeasurementValidator peer_check(o.max_age_steps, matched_by(peers.handle()));
+  // The receiver's step for peers' data: the newest plant step that arrived on the own link.
+  peers.Validate([&](const dofc_wire_Measurement& m,
+                     dds_instance_handle_t w) { return peer_check.Check(m, w, sensors.ArrivedStep(me)); },
+                 &refusals);
+  GainEpochValidator gain_check(me, matched_by(gains.handle()));
+  transport::StatusValidator status_check(matched_by(status_reader.handle()));
   DataWait wait(participant.handle());
   for (dds_entity_t r : {sensors.handle(), peers.handle(), gains.handle(), status_reader.handle()}) {
     wait.Attach(r);
@@ -66,23 +73,42 @@ int RunSaNode(const SaNodeOptions& o) {
 
   // The gain row (transient-local: also after a restart). An empty row means: this station
   // is not part of the epoch (degraded mode after its failure); the pair then stays silent.
+  // Every row of every epoch is checked (GainEpochValidator) and an epoch is taken only when
+  // all its rows are there and its C1, C2 are symmetric PSD; a refused epoch leaves the one
+  // in force, and the status says so.
   Row row, next;
   bool have_next = false;
+  bool running = false;
+  int64_t cycle = -1;  // the step being answered; -1: none pending
+  int64_t last_cycle = -1;
+  uint32_t last_refused_epoch = 0;
   std::vector<transport::Sample<dofc_wire_GainRow>> rows;
+  auto epoch_stations = [&] {
+    peer_check.SetEpochStations(row.stations, have_next ? next.stations : std::vector<uint32_t>{});
+  };
   auto take_gains = [&] {
     gains.Take(rows, 16);
+    const int64_t k = std::max(cycle, last_cycle);
     for (const auto& g : rows) {
-      if (g.value().station != me) continue;
-      Row r = FromWire(g.value());
-      if (r.stations.size() != r.rate.size() || r.stations.size() != r.disp.size()) {
-        std::cerr << fmt::format("dofc sa: {}: gain row of epoch {} has {} stations, {} C1 and "
-                                 "{} C2 entries; ignored\n",
-                                 name, r.epoch, r.stations.size(), r.rate.size(), r.disp.size());
-        continue;
+      const dds_instance_handle_t w = g.info().publication_handle;
+      const transport::RefusalReason why = gain_check.Offer(g.value(), w, k, row.epoch);
+      if (why == transport::RefusalReason::kAccepted) continue;
+      refusals.Count(transport::kGainTopic, why, gains.handle(), w);
+      if (g.value().epoch != last_refused_epoch) {
+        last_refused_epoch = g.value().epoch;
+        const std::string what =
+            fmt::format("refused gain epoch {} (row of station {}: {}); keeping epoch {}",
+                        g.value().epoch, g.value().station, transport::ReasonName(why), row.epoch);
+        std::cerr << fmt::format("dofc sa: {}: {}\n", name, what);
+        status.Publish(running ? dofc_wire_NODE_RUNNING : dofc_wire_NODE_STARTING, k, row.epoch,
+                       what);
       }
-      if (r.epoch > row.epoch && (!have_next || r.epoch > next.epoch)) {
-        next = std::move(r);
+    }
+    if (std::optional<Row> r = gain_check.TakeReady(row.epoch)) {
+      if (!have_next || r->epoch > next.epoch) {
+        next = std::move(*r);
         have_next = true;
+        epoch_stations();
       }
     }
   };
@@ -100,6 +126,7 @@ int RunSaNode(const SaNodeOptions& o) {
   }
   row = next;
   have_next = false;
+  epoch_stations();
   // Before saying READY (the plant starts on it): the peers of the row matched both ways, so
   // their measurements of step 0 are not lost to discovery still in progress.
   if (!row.stations.empty()) {
@@ -114,6 +141,7 @@ int RunSaNode(const SaNodeOptions& o) {
   }
   status.Publish(dofc_wire_NODE_READY, 0, row.epoch,
                  row.stations.empty() ? "inactive in this epoch" : "gain row received");
+  running = true;
   std::cerr << fmt::format("dofc sa: {}: epoch {} ({} terms)\n", name, row.epoch,
                            row.stations.size());
 
@@ -122,11 +150,9 @@ int RunSaNode(const SaNodeOptions& o) {
   std::map<uint32_t, Latest> latest;
   std::vector<dofc_wire_SensorSample> own;
   std::vector<dofc_wire_Measurement> got;
-  std::vector<dofc_wire_NodeStatus> st;
+  std::vector<std::pair<dofc_wire_NodeStatus, dds_sample_info_t>> st;
   own.reserve(16);
   got.reserve(64);
-  int64_t cycle = -1;  // the step being answered; -1: none pending
-  int64_t last_cycle = -1;
   int64_t cycle_sample_ns = 0;
   auto cycle_since = Clock::now();
   const auto peer_deadline = std::chrono::duration_cast<Clock::duration>(
@@ -232,6 +258,7 @@ int RunSaNode(const SaNodeOptions& o) {
       if (have_next && cycle >= next.activation_step) {
         row = next;
         have_next = false;
+        epoch_stations();
         std::cerr << fmt::format("dofc sa: {}: epoch {} from step {} ({} terms)\n", name,
                                  row.epoch, cycle, row.stations.size());
         status.Publish(dofc_wire_NODE_RUNNING, cycle, row.epoch,
@@ -247,7 +274,8 @@ int RunSaNode(const SaNodeOptions& o) {
       m.sample_step = mine.data_step;  // -1 while no own sample was delivered yet
       m.rate = mine.rate;
       m.displacement = mine.disp;
-      measurement.Write(m);
+      // A pair not part of the epoch publishes nothing: its peers would refuse it.
+      if (!row.stations.empty()) measurement.Write(m);
       if (row.stations.empty()) {
         ++silent;
         last_cycle = cycle;
@@ -263,8 +291,15 @@ int RunSaNode(const SaNodeOptions& o) {
         answer();
       }
     }
-    status_reader.Take(st, 16);
-    for (const auto& s : st) {
+    status_reader.TakeWithInfo(st, 16);
+    for (const auto& [s, info] : st) {
+      if (!info.valid_data) continue;
+      const transport::RefusalReason why = status_check.Check(s, info.publication_handle);
+      if (why != transport::RefusalReason::kAccepted) {
+        refusals.Count(transport::kStatusTopic, why, status_reader.handle(),
+                       info.publication_handle);
+        continue;
+      }
       if (std::string(s.name) == "plant" &&
           (s.state == dofc_wire_NODE_DONE || s.state == dofc_wire_NODE_FAILED)) {
         done = true;
@@ -288,6 +323,8 @@ int RunSaNode(const SaNodeOptions& o) {
                         {"max_age_steps", o.max_age_steps},
                         {"epoch", row.epoch},
                         {"dds_sample_lost", peers.reader().SampleLost().total_count},
+                        {"refused", refusals.Json()},
+                        {"refused_writers", refusals.WritersJson()},
                         {"injection", injector ? injector->CountersJson() : nlohmann::json()}};
     std::ofstream(fmt::format("{}/{}.json", o.out_dir, name)) << j.dump(2) << '\n';
   }

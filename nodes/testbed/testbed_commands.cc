@@ -111,6 +111,10 @@ void AddTestbedCommands(CLI::App& app, std::function<int()>& run) {
   plant->add_option("--max-age", po->max_age_steps,
                     "Data-age limit [steps]: older commands are not applied (default 100)")
       ->check(CLI::Range(0, 1000000));
+  plant->add_option("--max-force", po->max_force_n,
+                    "Command limit [N]: larger commands are refused (default 1e6; at least the "
+                    "actuator saturation)")
+      ->check(CLI::Range(1e-9, 1e300));
   plant->add_flag("--expect-recorder", po->expect_recorder,
                   "Wait for the recorder's READY before step 0");
   plant->callback([&run, po] { run = [po] { return RunPlantNode(*po); }; });

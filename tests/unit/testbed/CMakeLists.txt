@@ -1,0 +1,5 @@
+# Node logic without DDS: the pairs' gain-epoch check.
+add_executable(dofc_testbed_unit_test gain_epoch_validator_test.cc)
+target_link_libraries(dofc_testbed_unit_test PRIVATE dofc::testbed GTest::gtest_main)
+dofc_target_defaults(dofc_testbed_unit_test)
+gtest_discover_tests(dofc_testbed_unit_test TEST_PREFIX "testbed_unit." PROPERTIES TIMEOUT 60)
