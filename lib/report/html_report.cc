@@ -109,6 +109,27 @@ std::string Nodes(const RunData& d) {
   return html;
 }
 
+// report.json network.refused {topic: {reason: count}} and, per writer, refused_writers.
+std::string Refusals(const RunData& d) {
+  const json network = d.report.value("network", json::object());
+  const json refused = network.value("refused", json::object());
+  if (refused.empty()) return "<p id=\"refused\">No sample was refused.</p>\n";
+  std::vector<std::vector<std::string>> rows;
+  for (const auto& [topic, reasons] : refused.items()) {
+    for (const auto& [reason, count] : reasons.items()) rows.push_back({topic, reason, Text(count)});
+  }
+  std::string html = Table({"topic", "reason", "samples refused"}, rows, "refused");
+  std::vector<std::vector<std::string>> writers;
+  const json by_writer = network.value("refused_writers", json::array());
+  for (const auto& w : by_writer) {
+    writers.push_back({Text(w.value("node", json())), Text(w.value("topic", json())),
+                       Text(w.value("reason", json())), Text(w.value("writer", json())),
+                       Text(w.value("partition", json())), Text(w.value("count", json()))});
+  }
+  return html + Table({"refused by", "topic", "reason", "writer (GUID)", "partition", "samples"},
+                      writers, "refused-writers");
+}
+
 std::string ModalFigures(const RunData& d) {
   std::vector<Series> all;
   std::string own = "<div id=\"fig-modes-own\">\n";
@@ -225,6 +246,7 @@ std::string HtmlReport(const RunData& d) {
   html += "<h2>Actuator forces</h2>\n" + LinePlot(fo, forces);
   html += "<h2>Latency and data age</h2>\n" + LatencyFigure(d) + AgeFigure(d);
   html += "<h2>Network: loss per link</h2>\n" + LossFigure(d);
+  html += "<h2>Network: refused samples</h2>\n" + Refusals(d);
   html += "<h2>Faults and epochs</h2>\n" + TimelineFigure(d);
   html += "<h2>Nodes</h2>\n" + Nodes(d);
   html += "</body></html>\n";

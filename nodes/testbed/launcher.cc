@@ -69,9 +69,33 @@ json HistogramSummary(const json& hist) {
   return s;
 }
 
-// What every node counted: injected events (by link), what never arrived, what DDS lost, and
-// the age of the data that was used.
+// The nodes' refused samples (their `refused` {topic: {reason: count}}, summed) and, per
+// writer, `refused_writers` with the node that refused.
+std::pair<json, json> MergeRefusals(const std::vector<std::pair<std::string, json>>& nodes) {
+  json refused = json::object();
+  json writers = json::array();
+  for (const auto& [name, j] : nodes) {
+    if (!j.is_object()) continue;
+    const json counts = j.value("refused", json::object());
+    for (const auto& [topic, reasons] : counts.items()) {
+      for (const auto& [reason, count] : reasons.items()) {
+        json& sum = refused[topic][reason];
+        sum = (sum.is_null() ? uint64_t{0} : sum.get<uint64_t>()) + count.get<uint64_t>();
+      }
+    }
+    const json by_writer = j.value("refused_writers", json::array());
+    for (json w : by_writer) {
+      w["node"] = name;
+      writers.push_back(std::move(w));
+    }
+  }
+  return {refused, writers};
+}
+
+// What every node counted: injected events (by link), what never arrived, what DDS lost,
+// what was refused, and the age of the data that was used.
 json NetworkReport(const RunModel& m, const fs::path& out, const json& plant) {
+  std::vector<std::pair<std::string, json>> validated{{"plant", plant}};
   json links = json::array();
   json totals = {{"received", 0},   {"injected_dropped", 0}, {"delayed", 0},
                  {"duplicated", 0}, {"reordered", 0},        {"not_arrived", 0}};
@@ -88,6 +112,7 @@ json NetworkReport(const RunModel& m, const fs::path& out, const json& plant) {
     if (!fs::exists(f)) continue;
     try {
       const json sa = json::parse(std::ifstream(f));
+      validated.emplace_back(fmt::format("sa-{}", st), sa);
       add(sa.value("injection", json()));
       dds_lost += sa.value("dds_sample_lost", uint64_t{0});
       pairs.push_back({{"name", sa["name"]},
@@ -98,13 +123,23 @@ json NetworkReport(const RunModel& m, const fs::path& out, const json& plant) {
       pairs.push_back({{"name", fmt::format("sa-{}", st)}, {"error", e.what()}});
     }
   }
+  if (fs::exists(out / "coordinator.json")) {
+    try {
+      validated.emplace_back("coordinator", json::parse(std::ifstream(out / "coordinator.json")));
+    } catch (const json::exception&) {
+    }
+  }
+  auto [refused, refused_writers] = MergeRefusals(validated);
   return {{"injected", totals},
           {"links", links},
+          {"refused", refused},
+          {"refused_writers", refused_writers},
           {"dds_sample_lost", dds_lost},
           {"definitions",
            "injected_*: done on purpose by the fault injector (receiving side); not_arrived: "
            "steps that never reached a node (lost inside DDS/the network or superseded); "
-           "dds_sample_lost: Cyclone's sample-lost status of the readers"},
+           "dds_sample_lost: Cyclone's sample-lost status of the readers; refused: samples a "
+           "node's validator refused, {topic: {reason: count}}, each writer in refused_writers"},
           {"max_data_age_steps", m.max_age_steps()},
           {"xmit_loss", m.network.xmit_loss},
           {"command_age_steps", HistogramSummary(plant.value("command_age_steps_histogram",
@@ -244,6 +279,26 @@ void WriteHtml(const json& report, const fs::path& out) {
     for (size_t i = 0; i < d.force.size(); ++i) d.force[i][k] = row[3 + 2 * d.modal.size() + i];
   }
   report::WriteHtmlReport(d, (out / "report.html").string());
+}
+
+// The node processes that died on their own with a non-zero exit code, and were neither killed
+// by the scenario's crash schedule (the first c processes of a node with c planned crashes)
+// nor stopped by the launcher after the run (`stopped`: their pids).
+std::vector<ProcessGroup::Child> UnplannedDeaths(const ProcessGroup& group,
+                                                 const json& crash_events,
+                                                 const std::vector<pid_t>& stopped) {
+  std::map<std::string, int> planned;
+  for (const auto& e : crash_events) {
+    if (e.value("event", "") == "crash" && e.value("sent", false)) ++planned[e["node"]];
+  }
+  std::vector<ProcessGroup::Child> deaths;
+  for (const auto& c : group.children()) {
+    if (planned[c.name]-- > 0) continue;
+    if (c.exit_code <= 0) continue;
+    if (std::find(stopped.begin(), stopped.end(), c.pid) != stopped.end()) continue;
+    deaths.push_back(c);
+  }
+  return deaths;
 }
 
 std::atomic<int> g_signal{0};
@@ -446,7 +501,11 @@ int RunTestbed(const LauncherOptions& o) {
     return 1;
   }
   // The pairs and the coordinator exit on the plant's DONE; give them a moment, then stop.
+  std::vector<pid_t> stopped;
   if (!group.WaitAll(std::chrono::steady_clock::now() + std::chrono::seconds(5))) {
+    for (const auto& c : group.children()) {
+      if (c.running()) stopped.push_back(c.pid);
+    }
     group.Stop(std::chrono::milliseconds(2000));
   }
   const int plant_exit = group.Find("plant")->exit_code;
@@ -491,8 +550,20 @@ int RunTestbed(const LauncherOptions& o) {
   }
   report["fault_windows"] = windows;
   report["html"] = (out / "report.html").string();
+  const std::vector<ProcessGroup::Child> deaths =
+      UnplannedDeaths(group, crashes.events(), stopped);
+  report["unplanned_exits"] = json::array();
+  for (const auto& c : deaths) {
+    report["unplanned_exits"].push_back({{"name", c.name}, {"pid", c.pid}, {"exit_code", c.exit_code}});
+  }
   std::ofstream(out / "report.json") << report.dump(2) << '\n';
   WriteHtml(report, out);
+  for (const auto& c : deaths) {
+    std::cerr << fmt::format("dofc testbed: error: {} (pid {}) exited with {} and no crash rule "
+                             "planned it (see {}/{}.log)\n",
+                             c.name, c.pid, c.exit_code, out.string(), c.name);
+  }
+  if (!deaths.empty()) return 1;
   if (o.quiet) return 0;
   std::cout << fmt::format("dofc testbed: {} steps; energy {:.4g} -> {:.4g}; latency p50 {:.0f} us "
                            "p99 {:.0f} us; report {}\n",
