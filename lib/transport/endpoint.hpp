@@ -141,10 +141,15 @@ class Reader {
   /// @throws TransportError if dds_create_topic / dds_create_reader fails.
   Reader(Participant& participant, std::string topic_name,
          const dds_topic_descriptor_t* descriptor, const Qos& qos)
+      : Reader(participant, std::move(topic_name), descriptor, qos, qos) {}
+  /// As above with a reader QoS of its own (e.g. a deeper history); the topic gets `topic_qos`,
+  /// which must equal the other endpoints' of the topic in this participant.
+  Reader(Participant& participant, std::string topic_name,
+         const dds_topic_descriptor_t* descriptor, const Qos& topic_qos, const Qos& reader_qos)
       : name_(std::move(topic_name)), descriptor_(descriptor) {
-    topic_ = detail::CreateTopic(participant, name_, descriptor, qos);
+    topic_ = detail::CreateTopic(participant, name_, descriptor, topic_qos);
     try {
-      reader_ = detail::CreateReader(participant, topic_, name_, qos);
+      reader_ = detail::CreateReader(participant, topic_, name_, reader_qos);
     } catch (...) {
       detail::DeleteQuietly(topic_);
       throw;

@@ -51,7 +51,8 @@ class InjectingReader {
   /// @param injector may be null (no faults); must outlive the reader.
   /// @throws TransportError as Reader<T>.
   InjectingReader(Participant& participant, FaultInjector* injector)
-      : reader_(participant),
+      : reader_(participant, WireTopic<T>::kName, WireTopic<T>::descriptor(),
+                WireTopic<T>::DefaultQos(), ReaderQos()),
         injector_(injector != nullptr && !injector->empty() ? injector : nullptr),
         lockstep_(injector == nullptr ||
                   injector->plan().clock == FaultPlan::Clock::kLockstep) {
@@ -191,6 +192,13 @@ class InjectingReader {
     uint64_t seq;
     T value;
   };
+
+  // WireTopic<T>'s QoS with kCycleReaderHistoryDepth per key.
+  static Qos ReaderQos() {
+    Qos q = WireTopic<T>::DefaultQos();
+    dds_qset_history(q.get(), DDS_HISTORY_KEEP_LAST, kCycleReaderHistoryDepth);
+    return q;
+  }
 
   void NoteArrival(uint32_t station, int64_t step) {
     for (auto& [st, s] : arrived_) {

@@ -33,6 +33,11 @@ std::string AnyStationPartition(const std::string& run_partition);
 /// Per-key history of the cycle topics (sensor, measurement, command): the newest sample of a
 /// station is the only one worth acting on.
 inline constexpr int32_t kCycleHistoryDepth = 1;
+/// Per-key history of the cycle topics' validating readers (InjectingReader): the key's
+/// history is shared by all writers of the key, so with depth 1 one forged sample of a second
+/// writer would displace the pinned writer's sample before the node takes (and refuses) it;
+/// the node takes everything each cycle and acts on the newest accepted step anyway.
+inline constexpr int32_t kCycleReaderHistoryDepth = 8;
 /// Liveliness lease of dofc/status writers and readers [ns]: a node that stops (crash, SIGKILL,
 /// hang of its DDS threads) is reported not alive within about one lease.
 inline constexpr std::chrono::nanoseconds kDefaultStatusLease = std::chrono::seconds(1);
