@@ -32,3 +32,8 @@ target_link_libraries(dofc_secure_test PRIVATE dofc::transport)  # StationPartit
 dofc_integration_test(dofc_netns_test netns 600 netns_test.cc)
 # deploy/systemd's units bring up a real (loopback, secure) deployment.
 dofc_integration_test(dofc_deploy_test deploy 300 deploy_test.cc)
+# Issue 14: a hostile participant on a plain run, one sample per row of the issue's table;
+# every refusal counted by reason, the lockstep loop bit-identical to the offline one.
+dofc_integration_test(dofc_hostile_test hostile 300 hostile_test.cc)
+target_compile_definitions(dofc_hostile_test PRIVATE DOFC_INTRUDER="$<TARGET_FILE:dofc_intruder>")
+add_dependencies(dofc_hostile_test dofc_intruder)

@@ -1,0 +1,240 @@
+// A hostile participant on a plain run (issue 14): one sample per row of the issue's table,
+// written by dofc_intruder (intruder_main.cc) at the plant's step 200 on the run's own domain
+// and partition. Every node validates every sample, so a lockstep run must stay bit-identical
+// to `dofc simulate`, exit 0, and count the refusal under the right topic and reason in
+// report.json network.refused, and nowhere else. Plus: the launcher fails when a node dies
+// without a crash rule planning it.
+#include <fmt/format.h>
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <cmath>
+#include <csignal>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "process_runner.hpp"
+#include "testbed_fixture.hpp"
+
+namespace {
+
+namespace fs = std::filesystem;
+using dofc::testing::Background;
+using dofc::testing::RunDofc;
+using nlohmann::json;
+using ::testing::HasSubstr;
+
+struct Attack {
+  const char* name;               // test name suffix
+  std::vector<std::string> args;  // dofc_intruder flags after --domain/--partition
+  const char* topic;              // where the refusal is counted
+  const char* reason;
+  int count;  // how many nodes refuse the one sample
+};
+
+std::ostream& operator<<(std::ostream& os, const Attack& a) { return os << a.name; }
+
+class HostileTest : public dofc::testing::TestbedFixture {
+ protected:
+  std::string Scenario(const std::string& run) {
+    const fs::path p = dir_ / "scenario.pbtxt";
+    std::ofstream(p) << dofc::testing::kEx21Scenario << run << "\nrecording { disabled: true }\n";
+    return p.string();
+  }
+  // Waits for the launcher's run.json (domain, partition) in `out`.
+  static json WaitForRun(const fs::path& out) {
+    const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+    while (std::chrono::steady_clock::now() < end) {
+      if (fs::exists(out / "run.json")) {
+        try {
+          return Read(out / "run.json");
+        } catch (const json::exception&) {
+        }
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    ADD_FAILURE() << "no run.json in " << out;
+    return json();
+  }
+  static std::string Text(const fs::path& p) {
+    std::ifstream f(p);
+    std::stringstream ss;
+    ss << f.rdbuf();
+    return ss.str();
+  }
+  // Runs the scenario with an intruder writing `attack` at step 200; returns report.json.
+  json RunWith(const std::string& scenario, const std::vector<std::string>& attack,
+               int expected_exit = 0) {
+    Background run({"testbed", "run", scenario, "--out", Dir("run"), "-q"}, Dir("run.log"));
+    const json info = WaitForRun(dir_ / "run");
+    if (!info.is_object()) return json();
+    std::vector<std::string> args = {"--domain",    std::to_string(info["domain"].get<int>()),
+                                     "--partition", info["partition"].get<std::string>(),
+                                     "--at-step",   "200",
+                                     "--timeout",   "60"};
+    args.insert(args.end(), attack.begin(), attack.end());
+    Background intruder(DOFC_INTRUDER, args, Dir("intruder.log"));
+    EXPECT_EQ(run.Wait(std::chrono::seconds(120)), expected_exit) << Text(Dir("run.log"));
+    EXPECT_EQ(intruder.Wait(std::chrono::seconds(30)), 0) << Text(Dir("intruder.log"));
+    EXPECT_THAT(Text(Dir("intruder.log")), HasSubstr("wrote dofc/"));
+    if (!fs::exists(dir_ / "run" / "report.json")) return json();
+    return Read(dir_ / "run" / "report.json");
+  }
+};
+
+class HostileRow : public HostileTest, public ::testing::WithParamInterface<Attack> {};
+
+TEST_P(HostileRow, LockstepRunIsTheOfflineLoopAndTheRefusalIsCounted) {
+  const Attack& a = GetParam();
+  // 10000 lockstep steps (a few seconds of wall time): long enough for the intruder, started
+  // with the run, to be discovered and write its sample at the first step >= 200 it sees.
+  const std::string sc = Scenario("run { mode: LOCKSTEP rate_hz: 100 duration_s: 100 }");
+  const auto sim = RunDofc({"simulate", sc, "--out", Dir("sim.csv")});
+  ASSERT_EQ(sim.exit_code, 0) << sim;
+  const json report = RunWith(sc, a.args);
+  ASSERT_TRUE(report.is_object());
+  // Bit-identical states and forces; the time column is k / rate offline and k * period live.
+  auto a_rows = Csv(dir_ / "run" / "trajectory.csv"), b_rows = Csv(Dir("sim.csv"));
+  EXPECT_LT(MaxDifference(a_rows, b_rows), 1e-12);
+  for (auto* rows : {&a_rows, &b_rows}) {
+    for (auto& row : *rows) row[1] = 0.0;
+  }
+  EXPECT_EQ(MaxDifference(a_rows, b_rows), 0.0);
+  // Exactly this refusal, by as many nodes as read the topic, and nothing else.
+  const json expected = {{a.topic, {{a.reason, a.count}}}};
+  EXPECT_EQ(report["network"]["refused"], expected) << report["network"].dump(2);
+  int by_writer = 0;
+  for (const auto& w : report["network"]["refused_writers"]) {
+    EXPECT_EQ(w["topic"], a.topic);
+    EXPECT_EQ(w["reason"], a.reason);
+    EXPECT_FALSE(w["writer"].get<std::string>().empty());
+    by_writer += w["count"].get<int>();
+  }
+  EXPECT_EQ(by_writer, a.count);
+  EXPECT_NE(Text(dir_ / "run" / "report.html").find(a.reason), std::string::npos)
+      << "report.html names the reason";
+}
+
+const Attack kRows[] = {
+    {"CommandForceNan",
+     {"--topic", "command", "--field", "force", "--value", "nan"},
+     "dofc/command",
+     "not_finite",
+     1},
+    {"CommandForce1e300",
+     {"--topic", "command", "--field", "force", "--value", "1e300"},
+     "dofc/command",
+     "force_out_of_range",
+     1},
+    {"CommandStep1e18",
+     {"--topic", "command", "--field", "step", "--value", "1e18"},
+     "dofc/command",
+     "step_out_of_window",
+     1},
+    {"CommandForStation999",
+     {"--topic", "command", "--station", "999"},
+     "dofc/command",
+     "unknown_station",
+     1},
+    {"CommandFromASecondWriter", {"--topic", "command"}, "dofc/command", "second_writer", 1},
+    // Both pairs read station 9's measurements (sa-9 its own too).
+    {"MeasurementNan",
+     {"--topic", "measurement", "--field", "rate", "--value", "nan"},
+     "dofc/measurement",
+     "not_finite",
+     2},
+    {"MeasurementStep1e18",
+     {"--topic", "measurement", "--field", "step", "--value", "1e18"},
+     "dofc/measurement",
+     "step_out_of_window",
+     2},
+    {"SensorNan",
+     {"--topic", "sensor", "--field", "rate", "--value", "nan"},
+     "dofc/sensor",
+     "not_finite",
+     1},
+    // Every pair reads every gain row.
+    {"GainEpoch999C1Is1e6",
+     {"--topic", "gain", "--field", "c1", "--value", "1e6"},
+     "dofc/gain",
+     "gain_out_of_bound",
+     2},
+    {"GainEpoch999C1Nan",
+     {"--topic", "gain", "--field", "c1", "--value", "nan"},
+     "dofc/gain",
+     "not_finite",
+     2},
+    {"GainEpoch999WrongLengths",
+     {"--topic", "gain", "--field", "lengths"},
+     "dofc/gain",
+     "bad_length",
+     2},
+    {"GainEpoch999FromASecondWriter", {"--topic", "gain"}, "dofc/gain", "second_writer", 2},
+    // The coordinator and both pairs act on the plant's status (the plant reads status only
+    // before step 0).
+    {"StatusPlantDone", {"--topic", "status"}, "dofc/status", "second_writer", 3},
+};
+
+INSTANTIATE_TEST_SUITE_P(Table, HostileRow, ::testing::ValuesIn(kRows),
+                         [](const ::testing::TestParamInfo<Attack>& i) {
+                           return std::string(i.param.name);
+                         });
+
+// Realtime: a command stamped step 1e18 used to make the watchdog zero actuator 2 for good.
+TEST_F(HostileTest, RealtimeCommandWithAFarStepLeavesTheLoopAsClean) {
+  const std::string sc = Scenario("run { mode: REALTIME rate_hz: 100 duration_s: 5 }");
+  const json report = RunWith(sc, {"--topic", "command", "--field", "step", "--value", "1e18"});
+  ASSERT_TRUE(report.is_object());
+  EXPECT_EQ(report["network"]["refused"], json({{"dofc/command", {{"step_out_of_window", 1}}}}));
+  EXPECT_EQ(report["loop"]["events"], json::array()) << "no watchdog event";
+  const auto t = Csv(dir_ / "run" / "trajectory.csv");
+  ASSERT_EQ(t.size(), 501u);
+  for (const auto& row : t) {
+    for (double v : row) ASSERT_TRUE(std::isfinite(v));
+  }
+  // The energy decays like the clean (offline) loop's: at most 15 % above it after 5 s.
+  const auto sim = RunDofc({"simulate", sc, "--out", Dir("sim.csv")});
+  ASSERT_EQ(sim.exit_code, 0) << sim;
+  const auto clean = Csv(Dir("sim.csv"));
+  EXPECT_LT(t.back()[2], 0.75 * t.front()[2]);
+  EXPECT_LT(t.back()[2], 1.15 * clean.back()[2]);
+}
+
+// The death of a node no crash rule planned makes the launcher fail, naming it.
+TEST_F(HostileTest, AnUnplannedDeathOfTheCoordinatorFailsTheRun) {
+  const std::string sc = Scenario("run { mode: REALTIME rate_hz: 100 duration_s: 3 }");
+  Background run({"testbed", "run", sc, "--out", Dir("run"), "-q"}, Dir("run.log"));
+  const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+  pid_t coordinator = -1;
+  while (coordinator < 0 && std::chrono::steady_clock::now() < end) {
+    if (fs::exists(dir_ / "run" / "nodes.json")) {
+      try {
+        for (const auto& n : Read(dir_ / "run" / "nodes.json")) {
+          if (n["name"] == "coordinator") coordinator = n["pid"].get<pid_t>();
+        }
+      } catch (const json::exception&) {
+      }
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  ASSERT_GT(coordinator, 0);
+  // Once the plant runs (the coordinator has published its gains by then).
+  ASSERT_TRUE(WaitForText(dir_ / "run" / "plant.log", "running", std::chrono::seconds(60)));
+  ASSERT_EQ(kill(coordinator, SIGKILL), 0);
+  EXPECT_EQ(run.Wait(std::chrono::seconds(90)), 1);
+  const std::string log = Text(Dir("run.log"));
+  EXPECT_THAT(log, HasSubstr("coordinator"));
+  EXPECT_THAT(log, HasSubstr("exited with 137"));
+  const json report = Read(dir_ / "run" / "report.json");
+  ASSERT_EQ(report["unplanned_exits"].size(), 1u) << report["unplanned_exits"];
+  EXPECT_EQ(report["unplanned_exits"][0]["name"], "coordinator");
+  EXPECT_EQ(report["unplanned_exits"][0]["exit_code"], 137);
+}
+
+}  // namespace
