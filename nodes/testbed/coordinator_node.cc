@@ -201,14 +201,7 @@ int RunCoordinatorNode(const CoordinatorNodeOptions& o) {
     bool changed = false;
     bool restored = false;
     for (const auto& [s, info] : got) {
-      if (info.valid_data) {
-        const transport::RefusalReason why = status_check.Check(s, info.publication_handle);
-        if (why != transport::RefusalReason::kAccepted) {
-          refusals.Count(transport::kStatusTopic, why, status_reader.handle(),
-                         info.publication_handle);
-          continue;
-        }
-      }
+      if (!AcceptStatus(status_check, refusals, status_reader.handle(), s, info)) continue;
       const std::string name = s.name;
       if (name == "plant") {
         if (!info.valid_data) continue;

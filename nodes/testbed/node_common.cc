@@ -8,6 +8,8 @@
 #include <ctime>
 #include <stdexcept>
 
+#include "transport/topics.hpp"
+
 namespace dofc::nodes {
 
 transport::TransportOptions JoinOptions::transport(const std::string& self) const {
@@ -124,6 +126,16 @@ void StatusPublisher::Publish(dofc_wire_NodeState state, int64_t step, uint32_t 
   s.source_time_ns = NowRealtimeNs();
   CopyBounded(s.detail, detail);
   writer_.Write(s);
+}
+
+bool AcceptStatus(transport::StatusValidator& check, transport::RefusalLog& log,
+                  dds_entity_t reader, const dofc_wire_NodeStatus& s,
+                  const dds_sample_info_t& info) {
+  if (!info.valid_data) return true;
+  const transport::RefusalReason why = check.Check(s, info.publication_handle);
+  if (why == transport::RefusalReason::kAccepted) return true;
+  log.Count(transport::kStatusTopic, why, reader, info.publication_handle);
+  return false;
 }
 
 }  // namespace dofc::nodes

@@ -12,6 +12,8 @@
 #include "transport/endpoint.hpp"
 #include "transport/fault_injector.hpp"
 #include "transport/participant.hpp"
+#include "transport/refusal_log.hpp"
+#include "transport/status_validator.hpp"
 
 namespace dofc::nodes {
 
@@ -74,6 +76,14 @@ class StatusPublisher {
   transport::Writer<dofc_wire_NodeStatus> writer_;
   std::string name_;
 };
+
+/// Whether a node may act on the status sample `s`: a sample without data (liveliness lost,
+/// disposed) carries only its key and passes; the others must pass `check`, and a refusal is
+/// counted in `log` under dofc/status and the writer (taken by `reader`). Never throws except
+/// std::bad_alloc.
+bool AcceptStatus(transport::StatusValidator& check, transport::RefusalLog& log,
+                  dds_entity_t reader, const dofc_wire_NodeStatus& s,
+                  const dds_sample_info_t& info);
 
 /// Copies a string into a bounded IDL char array.
 template <size_t N>

@@ -168,11 +168,8 @@ int RunPlantNode(const PlantNodeOptions& o) {
     wait.Wait(std::chrono::milliseconds(50));
     status_reader.TakeWithInfo(st, 64);
     for (const auto& [s, info] : st) {
-      if (!info.valid_data) continue;
-      const transport::RefusalReason why = status_check.Check(s, info.publication_handle);
-      if (why != transport::RefusalReason::kAccepted) {
-        refusals.Count(transport::kStatusTopic, why, status_reader.handle(),
-                       info.publication_handle);
+      if (!info.valid_data ||
+          !AcceptStatus(status_check, refusals, status_reader.handle(), s, info)) {
         continue;
       }
       if (s.state == dofc_wire_NODE_READY && expected.count(s.name)) ready.insert(s.name);

@@ -293,11 +293,8 @@ int RunSaNode(const SaNodeOptions& o) {
     }
     status_reader.TakeWithInfo(st, 16);
     for (const auto& [s, info] : st) {
-      if (!info.valid_data) continue;
-      const transport::RefusalReason why = status_check.Check(s, info.publication_handle);
-      if (why != transport::RefusalReason::kAccepted) {
-        refusals.Count(transport::kStatusTopic, why, status_reader.handle(),
-                       info.publication_handle);
+      if (!info.valid_data ||
+          !AcceptStatus(status_check, refusals, status_reader.handle(), s, info)) {
         continue;
       }
       if (std::string(s.name) == "plant" &&

@@ -47,21 +47,6 @@ class HostileTest : public dofc::testing::TestbedFixture {
     std::ofstream(p) << dofc::testing::kEx21Scenario << run << "\nrecording { disabled: true }\n";
     return p.string();
   }
-  // Waits for the launcher's run.json (domain, partition) in `out`.
-  static json WaitForRun(const fs::path& out) {
-    const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(60);
-    while (std::chrono::steady_clock::now() < end) {
-      if (fs::exists(out / "run.json")) {
-        try {
-          return Read(out / "run.json");
-        } catch (const json::exception&) {
-        }
-      }
-      std::this_thread::sleep_for(std::chrono::milliseconds(20));
-    }
-    ADD_FAILURE() << "no run.json in " << out;
-    return json();
-  }
   static std::string Text(const fs::path& p) {
     std::ifstream f(p);
     std::stringstream ss;

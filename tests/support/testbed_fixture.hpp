@@ -98,6 +98,21 @@ class TestbedFixture : public ::testing::Test {
     }
     return false;
   }
+  // Waits for the launcher's run.json (domain, partition) in `out`, at most 60 s.
+  static json WaitForRun(const std::filesystem::path& out) {
+    const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+    while (std::chrono::steady_clock::now() < end) {
+      if (std::filesystem::exists(out / "run.json")) {
+        try {
+          return Read(out / "run.json");
+        } catch (const json::exception&) {
+        }
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    ADD_FAILURE() << "no run.json in " << out;
+    return json();
+  }
   static std::vector<pid_t> NodePids(const std::filesystem::path& out) {
     std::vector<pid_t> pids;
     if (!std::filesystem::exists(out / "nodes.json")) return pids;

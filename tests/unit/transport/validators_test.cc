@@ -55,16 +55,17 @@ TEST(StepWindow, IsClosedAndOverflowSafe) {
 }
 
 TEST(WriterPins, SecondWriterIsRefusedUntilThePinnedOneIsGone) {
-  bool first_alive = true;
-  WriterPins<uint32_t> pins([&](dds_instance_handle_t w) { return w == 11 && first_alive; });
+  std::set<dds_instance_handle_t> matched{11, 12, 13};
+  WriterPins<uint32_t> pins([&](dds_instance_handle_t w) { return matched.count(w) > 0; });
   EXPECT_TRUE(pins.Admit(2, 11));
   EXPECT_TRUE(pins.Admit(9, 12));   // another key, another writer
   EXPECT_FALSE(pins.Admit(2, 13));  // a second writer for station 2
   EXPECT_TRUE(pins.Admit(2, 11));
-  first_alive = false;  // the pinned writer left: a restarted node
+  matched.erase(11);                // the pinned writer left: a restarted node takes over
   EXPECT_TRUE(pins.Admit(2, 13));
   EXPECT_EQ(pins.Pinned(2), 13u);
-  EXPECT_FALSE(pins.Admit(2, 11));  // 13 is "matched" (the predicate says 13 is not 11: gone)
+  EXPECT_FALSE(pins.Admit(2, 11));  // 13 is still matched
+  EXPECT_EQ(pins.Pinned(9), 12u);
 }
 
 TEST(CommandValidator, RulesInOrder) {
@@ -105,6 +106,9 @@ TEST(MeasurementValidator, OnlyTheEpochsStationsInTheWindowFromTheirWriter) {
   m.step = 1000000000000000000;
   EXPECT_EQ(v.Check(m, 1, 200), R::kStepOutOfWindow);
   m.step = 200;
+  m.sample_step = 201;  // data newer than the step it was published in
+  EXPECT_EQ(v.Check(m, 1, 200), R::kStepOutOfWindow);
+  m.sample_step = 200;
   m.rate = kNan;
   EXPECT_EQ(v.Check(m, 1, 200), R::kNotFinite);
   m.rate = 0.0;
