@@ -87,8 +87,12 @@ TEST_F(TestbedTest, KilledPairIsZeroedByTheWatchdogAndReported) {
   }
   ASSERT_GT(victim, 0);
   ASSERT_EQ(kill(victim, SIGKILL), 0);
-  ASSERT_EQ(launcher.Wait(std::chrono::seconds(120)), 0);
+  // No crash rule planned the kill: the run completes, its report is written, and the launcher
+  // exits 1 naming the dead pair (issue 14).
+  ASSERT_EQ(launcher.Wait(std::chrono::seconds(120)), 1);
   const json report = Read(out / "report.json");
+  ASSERT_EQ(report["unplanned_exits"].size(), 1u) << report["unplanned_exits"];
+  EXPECT_EQ(report["unplanned_exits"][0]["name"], "sa-9");
   bool zeroed = false;
   for (const auto& e : report["loop"]["events"]) {
     if (e["station"] == 9 && e["event"] == "watchdog_zero") zeroed = true;
