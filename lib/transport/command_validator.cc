@@ -11,7 +11,7 @@ CommandValidator::CommandValidator(std::vector<uint32_t> stations, double max_fo
     : stations_(std::move(stations)),
       max_force_n_(max_force_n),
       window_{std::max<int64_t>(0, max_age_steps), 0},
-      pins_(std::move(still_matched)) {}
+      pins_(std::move(still_matched), std::max<int64_t>(0, max_age_steps)) {}
 
 RefusalReason CommandValidator::Check(const dofc_wire_Command& c, dds_instance_handle_t writer,
                                       int64_t k) {
@@ -23,7 +23,7 @@ RefusalReason CommandValidator::Check(const dofc_wire_Command& c, dds_instance_h
   if (!window_.Contains(c.step, k) || c.sample_step < -1 || c.sample_step > c.step) {
     return RefusalReason::kStepOutOfWindow;
   }
-  if (!pins_.Admit(c.station, writer)) return RefusalReason::kSecondWriter;
+  if (!pins_.Admit(c.station, writer, k)) return RefusalReason::kSecondWriter;
   return RefusalReason::kAccepted;
 }
 

@@ -21,7 +21,8 @@ namespace dofc::transport {
 ///  4. `step` in [k - max_age, k] of the plant's step k (a pair answers a sample the plant has
 ///     published, never a later one) and `sample_step` in [-1, step] (kStepOutOfWindow);
 ///  5. the writer is the one pinned for the station: the first writer a station's commands came
-///     from, re-pinned only after it is gone (WriterPins; kSecondWriter).
+///     from, re-pinned only after it is gone: unmatched, or silent for more than max_age plant
+///     steps (a restarted pair; WriterPins; kSecondWriter).
 /// Never throws except std::bad_alloc on a station's first pin.
 class CommandValidator {
  public:

@@ -7,7 +7,8 @@ namespace dofc::transport {
 
 MeasurementValidator::MeasurementValidator(int64_t max_age_steps,
                                            std::function<bool(dds_instance_handle_t)> still_matched)
-    : window_{std::max<int64_t>(0, max_age_steps), 1}, pins_(std::move(still_matched)) {}
+    : window_{std::max<int64_t>(0, max_age_steps), 1},
+      pins_(std::move(still_matched), std::max<int64_t>(0, max_age_steps)) {}
 
 void MeasurementValidator::SetEpochStations(std::vector<uint32_t> current,
                                             const std::vector<uint32_t>& pending) {
@@ -24,7 +25,7 @@ RefusalReason MeasurementValidator::Check(const dofc_wire_Measurement& m,
   if (!window_.Contains(m.step, k) || m.sample_step < -1 || m.sample_step > m.step) {
     return RefusalReason::kStepOutOfWindow;
   }
-  if (!pins_.Admit(m.station, writer)) return RefusalReason::kSecondWriter;
+  if (!pins_.Admit(m.station, writer, k)) return RefusalReason::kSecondWriter;
   return RefusalReason::kAccepted;
 }
 

@@ -18,7 +18,8 @@ namespace dofc::transport {
 ///     arrived on its own sensor link (in lockstep a peer can be at most one step ahead of it:
 ///     step k + 1 exists only after the plant took every command of step k), and
 ///     `sample_step` in [-1, step] (kStepOutOfWindow);
-///  4. the writer is the one pinned for the station (WriterPins; kSecondWriter).
+///  4. the writer is the one pinned for the station, re-pinned after it is unmatched or silent
+///     for more than max_age steps (a restarted pair; WriterPins; kSecondWriter).
 /// Never throws except std::bad_alloc on a station's first pin or SetEpochStations.
 class MeasurementValidator {
  public:

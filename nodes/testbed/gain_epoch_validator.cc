@@ -107,6 +107,7 @@ std::optional<GainEpochValidator::Row> GainEpochValidator::TakeReady(uint32_t in
     if (it->first <= in_force) break;
     if (!it->second.checked) continue;
     ready = it->second.rows.at(station_);
+    ready->epoch_stations = it->second.stations;
     for (const auto& [s, r] : it->second.rows) {
       for (double v : r.rate) largest = std::max(largest, std::abs(v));
       for (double v : r.disp) largest = std::max(largest, std::abs(v));

@@ -49,6 +49,8 @@ class GainEpochValidator {
     int64_t activation_step = 0;
     std::vector<uint32_t> stations;  ///< Empty: the pair is not part of the epoch.
     std::vector<double> rate, disp;  ///< Its row of C1 [N s/m] and C2 [N/m].
+    /// The epoch's stations (also when this pair is not one of them), as far as known.
+    std::vector<uint32_t> epoch_stations;
   };
 
   /// @param station this pair's station.

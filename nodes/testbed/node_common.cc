@@ -131,7 +131,10 @@ void StatusPublisher::Publish(dofc_wire_NodeState state, int64_t step, uint32_t 
 bool AcceptStatus(transport::StatusValidator& check, transport::RefusalLog& log,
                   dds_entity_t reader, const dofc_wire_NodeStatus& s,
                   const dds_sample_info_t& info) {
-  if (!info.valid_data) return true;
+  if (!info.valid_data) {
+    if (info.instance_state != DDS_IST_ALIVE) check.NotAlive(s, info.publication_handle);
+    return true;
+  }
   const transport::RefusalReason why = check.Check(s, info.publication_handle);
   if (why == transport::RefusalReason::kAccepted) return true;
   log.Count(transport::kStatusTopic, why, reader, info.publication_handle);

@@ -78,7 +78,8 @@ class StatusPublisher {
 };
 
 /// Whether a node may act on the status sample `s`: a sample without data (liveliness lost,
-/// disposed) carries only its key and passes; the others must pass `check`, and a refusal is
+/// disposed) carries only its key and passes (a not-alive one from the pinned writer also
+/// releases the name's pin: StatusValidator::NotAlive); the others must pass `check`, and a refusal is
 /// counted in `log` under dofc/status and the writer (taken by `reader`). Never throws except
 /// std::bad_alloc.
 bool AcceptStatus(transport::StatusValidator& check, transport::RefusalLog& log,

@@ -168,8 +168,8 @@ int RunPlantNode(const PlantNodeOptions& o) {
     wait.Wait(std::chrono::milliseconds(50));
     status_reader.TakeWithInfo(st, 64);
     for (const auto& [s, info] : st) {
-      if (!info.valid_data ||
-          !AcceptStatus(status_check, refusals, status_reader.handle(), s, info)) {
+      if (!AcceptStatus(status_check, refusals, status_reader.handle(), s, info) ||
+          !info.valid_data) {
         continue;
       }
       if (s.state == dofc_wire_NODE_READY && expected.count(s.name)) ready.insert(s.name);

@@ -84,7 +84,8 @@ int RunSaNode(const SaNodeOptions& o) {
   uint32_t last_refused_epoch = 0;
   std::vector<transport::Sample<dofc_wire_GainRow>> rows;
   auto epoch_stations = [&] {
-    peer_check.SetEpochStations(row.stations, have_next ? next.stations : std::vector<uint32_t>{});
+    peer_check.SetEpochStations(row.epoch_stations,
+                                have_next ? next.epoch_stations : std::vector<uint32_t>{});
   };
   auto take_gains = [&] {
     gains.Take(rows, 16);
@@ -293,8 +294,8 @@ int RunSaNode(const SaNodeOptions& o) {
     }
     status_reader.TakeWithInfo(st, 16);
     for (const auto& [s, info] : st) {
-      if (!info.valid_data ||
-          !AcceptStatus(status_check, refusals, status_reader.handle(), s, info)) {
+      if (!AcceptStatus(status_check, refusals, status_reader.handle(), s, info) ||
+          !info.valid_data) {
         continue;
       }
       if (std::string(s.name) == "plant" &&

@@ -200,7 +200,9 @@ TEST_F(SecureTest, ParticipantsWithoutAValidCertificateNeverReachTheActuators) {
   page << html.rdbuf();
   EXPECT_THAT(page.str(), HasSubstr("participants refused (never matched)"));
 
-  // Control experiment: the same plain intruder against a plain run does reach the actuator.
+  // Control experiment: the same plain intruder against a plain run. It did reach the actuator
+  // before issue 14; now the plant's CommandValidator refuses every one of its commands (they
+  // are stamped far ahead of the plant's step, and station 2's writer is pinned to sa-2's).
   {
     Background run({"testbed", "run", sc, "--out", Dir("plain"), "-q"}, Dir("plain.log"));
     const json info = WaitForRun(dir_ / "plain");
@@ -211,7 +213,10 @@ TEST_F(SecureTest, ParticipantsWithoutAValidCertificateNeverReachTheActuators) {
     const std::string out = a.Stop();
     EXPECT_GT(Intruder::Written(out), 100) << out;
   }
-  EXPECT_DOUBLE_EQ(MaxForce(dir_ / "plain"), kIntruderForce);
+  EXPECT_LT(MaxForce(dir_ / "plain"), 10.0);
+  const json plain = Read(dir_ / "plain" / "report.json");
+  EXPECT_GT(plain["network"]["refused"]["dofc/command"]["step_out_of_window"].get<int>(), 100)
+      << plain["network"].dump(2);
 }
 
 TEST_F(SecureTest, APairCannotCommandAnotherStationsActuator) {

@@ -61,11 +61,22 @@ TEST(WriterPins, SecondWriterIsRefusedUntilThePinnedOneIsGone) {
   EXPECT_TRUE(pins.Admit(9, 12));   // another key, another writer
   EXPECT_FALSE(pins.Admit(2, 13));  // a second writer for station 2
   EXPECT_TRUE(pins.Admit(2, 11));
-  matched.erase(11);                // the pinned writer left: a restarted node takes over
+  matched.erase(11);  // the pinned writer left: a restarted node takes over
   EXPECT_TRUE(pins.Admit(2, 13));
   EXPECT_EQ(pins.Pinned(2), 13u);
   EXPECT_FALSE(pins.Admit(2, 11));  // 13 is still matched
   EXPECT_EQ(pins.Pinned(9), 12u);
+  pins.Release(9);
+  EXPECT_TRUE(pins.Admit(9, 11));
+}
+
+TEST(WriterPins, ASilentPinnedWriterCountsAsGone) {
+  WriterPins<uint32_t> pins({}, /*stale_after=*/100);
+  EXPECT_TRUE(pins.Admit(2, 11, 0));
+  EXPECT_TRUE(pins.Admit(2, 11, 50));
+  EXPECT_FALSE(pins.Admit(2, 13, 150));  // 11 silent for 100 steps: still pinned
+  EXPECT_TRUE(pins.Admit(2, 13, 151));   // 101: gone, 13 takes over
+  EXPECT_FALSE(pins.Admit(2, 11, 152));
 }
 
 TEST(CommandValidator, RulesInOrder) {
@@ -158,9 +169,16 @@ TEST(StatusValidator, ANamesStateCountsOnlyFromItsPinnedWriter) {
   s.state = dofc_wire_NODE_DONE;
   EXPECT_EQ(v.Check(s, 2), R::kSecondWriter);
   EXPECT_EQ(v.Check(s, 1), R::kAccepted);
+  // A dispose by another writer releases nothing; the pinned writer's own (liveliness lost)
+  // lets the restarted node's writer in.
+  v.NotAlive(s, 2);
+  EXPECT_EQ(v.Check(s, 2), R::kSecondWriter);
+  v.NotAlive(s, 1);
+  EXPECT_EQ(v.Check(s, 2), R::kAccepted);
+  EXPECT_EQ(v.Check(s, 1), R::kSecondWriter);
   const int bad_state = 77;  // not a NodeState (as a forged sample could carry)
   std::memcpy(&s.state, &bad_state, sizeof bad_state);
-  EXPECT_EQ(v.Check(s, 1), R::kInvalidValue);
+  EXPECT_EQ(v.Check(s, 2), R::kInvalidValue);
 }
 
 TEST(RefusalLog, CountsByTopicReasonAndWriter) {
