@@ -150,6 +150,10 @@ Verdict LinkInjector::Decide(int64_t step, int64_t arrival_ns) noexcept {
     counters_.delay_sum_ms += delay_ms;
     counters_.max_delay_ms = std::max(counters_.max_delay_ms, delay_ms);
   }
+  // A heavy-tailed draw (Pareto) can exceed any clock: past 1e9 ms (11.6 days, longer than any
+  // run: at most 1e7 steps) the sample is simply never delivered within the run, and the
+  // conversions below stay within int64.
+  delay_ms = std::min(delay_ms, kMaxInjectedDelayMs);
   const double periods = delay_ms * 1e-3 / plan_->period_s;
   v.release_cycle = step + static_cast<int64_t>(std::ceil(periods - 1e-9));
   v.release_ns = arrival_ns + static_cast<int64_t>(std::llround(delay_ms * 1e6));

@@ -80,6 +80,9 @@ class LinkInjector {
   LinkCounters counters_;
 };
 
+/// Longest delay the injector applies [ms] (a larger draw is clamped): longer than any run.
+inline constexpr double kMaxInjectedDelayMs = 1e9;
+
 /// The fault injector of one receiving node: one LinkInjector per (topic, publisher), created
 /// on first use. Not thread-safe (one per node, used from its loop thread).
 class FaultInjector {

@@ -35,3 +35,8 @@ dofc_integration_test(dofc_deploy_test deploy 300 deploy_test.cc)
 # Verdicts: refusal of unstable sampled loops, the plant interlock, null measurements, SIGTERM.
 dofc_integration_test(dofc_verdict_test verdict 300 verdict_test.cc)
 target_link_libraries(dofc_verdict_test PRIVATE fmt::fmt)
+# Issue 14: a hostile participant on a plain run, one sample per row of the issue's table;
+# every refusal counted by reason, the lockstep loop bit-identical to the offline one.
+dofc_integration_test(dofc_hostile_test hostile 300 hostile_test.cc)
+target_compile_definitions(dofc_hostile_test PRIVATE DOFC_INTRUDER="$<TARGET_FILE:dofc_intruder>")
+add_dependencies(dofc_hostile_test dofc_intruder)

@@ -127,8 +127,12 @@ TEST_F(RecordingTest, SigkilledRecorderLeavesAReadableFileThatRecoverCompletes) 
   }
   ASSERT_GT(recorder, 0);
   ASSERT_EQ(kill(recorder, SIGKILL), 0);
-  ASSERT_EQ(launcher.Wait(std::chrono::seconds(120)), 0) << Slurp(Dir("launcher.log"));
+  // No crash rule planned it: the run completes, its report is written, and the launcher
+  // exits 1 naming the recorder.
+  ASSERT_EQ(launcher.Wait(std::chrono::seconds(120)), 1) << Slurp(Dir("launcher.log"));
+  EXPECT_THAT(Slurp(Dir("launcher.log")), HasSubstr("exited with 137 and no crash rule"));
   EXPECT_TRUE(Read(out / "report.json")["recording"].contains("error"));
+  EXPECT_EQ(Read(out / "report.json")["unplanned_exits"][0]["name"], "recorder");
 
   // dofc bag info opens it and says it is truncated.
   const auto info = RunDofc({"bag", "info", file.string(), "--json"});

@@ -67,6 +67,23 @@ TEST(FaultInjectorTest, RuleSelectsOnlyItsLink) {
   }
 }
 
+TEST(FaultInjectorTest, HeavyTailedDelaysAreClampedWithinInt64) {
+  // A Pareto draw can exceed any clock (scale 1e300 ms here): clamped to kMaxInjectedDelayMs.
+  LinkRule r = Rule("sa-2", "plant");
+  r.jitter.kind = JitterSpec::Kind::kPareto;
+  r.jitter.scale_ms = 1e300;
+  r.jitter.shape = 1.0;
+  const FaultPlan plan = Plan({r});
+  LinkInjector link(plan, "sa-2", "plant", "dofc/command", 2);
+  for (int k = 0; k < 50; ++k) {
+    const auto v = link.Decide(k, 1000);
+    ASSERT_FALSE(v.drop);
+    EXPECT_GT(v.release_ns, 1000);
+    EXPECT_LE(v.release_ns, 1000 + static_cast<int64_t>(kMaxInjectedDelayMs * 1e6));
+    EXPECT_GE(v.release_cycle, k);
+  }
+}
+
 TEST(FaultInjectorTest, GilbertElliottBurstsHaveTheConfiguredMeanLength) {
   LinkRule r = Rule("", "plant");
   r.burst.enabled = true;
