@@ -13,7 +13,9 @@ add_library(dofc_testbed
   run_hosts.cc
   run_analysis.cc
   run_model.cc
+  run_report.cc
   sa_node.cc
+  simulate.cc
   sweep.cc
   testbed_commands.cc)
 add_library(dofc::testbed ALIAS dofc_testbed)

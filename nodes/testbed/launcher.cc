@@ -23,14 +23,13 @@
 #include "design/sampled_data.hpp"
 #include "model/input_error.hpp"
 #include "recorder/recorder_launch.hpp"
-#include "report/html_report.hpp"
-#include "sim/delayed_loop.hpp"
 #include "testbed/crash_schedule.hpp"
 #include "testbed/link_cut_schedule.hpp"
 #include "testbed/node_common.hpp"
 #include "testbed/process_group.hpp"
 #include "testbed/run_analysis.hpp"
 #include "testbed/run_hosts.hpp"
+#include "testbed/run_report.hpp"
 #include "testbed/run_model.hpp"
 #include "transport/endpoint.hpp"
 #include "transport/topics.hpp"
@@ -51,262 +50,10 @@ std::pair<uint32_t, std::string> UniqueRunId() {
   return {domain, fmt::format("dofc-{}-{:08x}", getpid(), static_cast<uint32_t>(rng()))};
 }
 
-// Percentiles of a histogram indexed by value (ages in steps).
-json HistogramSummary(const json& hist) {
-  uint64_t total = 0;
-  for (const auto& c : hist) total += c.get<uint64_t>();
-  json s = {{"count", total}, {"histogram", hist}};
-  if (total == 0) return s;
-  auto quantile = [&](double q) {
-    const auto target = static_cast<uint64_t>(std::ceil(q * static_cast<double>(total)));
-    uint64_t acc = 0;
-    for (size_t i = 0; i < hist.size(); ++i) {
-      acc += hist[i].get<uint64_t>();
-      if (acc >= std::max<uint64_t>(target, 1)) return static_cast<int64_t>(i);
-    }
-    return static_cast<int64_t>(hist.size()) - 1;
-  };
-  s["p50"] = quantile(0.5);
-  s["p99"] = quantile(0.99);
-  s["max"] = static_cast<int64_t>(hist.size()) - 1;
-  return s;
-}
-
-// The nodes' refused samples (their `refused` {topic: {reason: count}}, summed) and, per
-// writer, `refused_writers` with the node that refused.
-std::pair<json, json> MergeRefusals(const std::vector<std::pair<std::string, json>>& nodes) {
-  json refused = json::object();
-  json writers = json::array();
-  for (const auto& [name, j] : nodes) {
-    if (!j.is_object()) continue;
-    const json counts = j.value("refused", json::object());
-    for (const auto& [topic, reasons] : counts.items()) {
-      for (const auto& [reason, count] : reasons.items()) {
-        json& sum = refused[topic][reason];
-        sum = (sum.is_null() ? uint64_t{0} : sum.get<uint64_t>()) + count.get<uint64_t>();
-      }
-    }
-    const json by_writer = j.value("refused_writers", json::array());
-    for (json w : by_writer) {
-      w["node"] = name;
-      writers.push_back(std::move(w));
-    }
-  }
-  return {refused, writers};
-}
-
-// What every node counted: injected events (by link), what never arrived, what DDS lost,
-// what was refused, and the age of the data that was used.
-json NetworkReport(const RunModel& m, const fs::path& out, const json& plant) {
-  std::vector<std::pair<std::string, json>> validated{{"plant", plant}};
-  json links = json::array();
-  json totals = {{"received", 0},   {"injected_dropped", 0}, {"delayed", 0},
-                 {"duplicated", 0}, {"reordered", 0},        {"not_arrived", 0}};
-  uint64_t dds_lost = plant.value("dds_sample_lost", uint64_t{0});
-  auto add = [&](const json& inj) {
-    if (!inj.is_object()) return;
-    for (const auto& l : inj["links"]) links.push_back(l);
-    for (auto& [k, v] : totals.items()) v = v.get<uint64_t>() + inj["totals"][k].get<uint64_t>();
-  };
-  add(plant.value("injection", json()));
-  json pairs = json::array();
-  for (int st : m.design.stations) {
-    const fs::path f = out / fmt::format("sa-{}.json", st);
-    if (!fs::exists(f)) continue;
-    try {
-      const json sa = json::parse(std::ifstream(f));
-      validated.emplace_back(fmt::format("sa-{}", st), sa);
-      add(sa.value("injection", json()));
-      dds_lost += sa.value("dds_sample_lost", uint64_t{0});
-      pairs.push_back({{"name", sa["name"]},
-                       {"commands", sa["commands"]},
-                       {"terms", sa["terms"]},
-                       {"term_age_steps", HistogramSummary(sa["term_age_steps_histogram"])}});
-    } catch (const json::exception& e) {
-      pairs.push_back({{"name", fmt::format("sa-{}", st)}, {"error", e.what()}});
-    }
-  }
-  if (fs::exists(out / "coordinator.json")) {
-    try {
-      validated.emplace_back("coordinator", json::parse(std::ifstream(out / "coordinator.json")));
-    } catch (const json::exception&) {
-    }
-  }
-  auto [refused, refused_writers] = MergeRefusals(validated);
-  return {{"injected", totals},
-          {"links", links},
-          {"refused", refused},
-          {"refused_writers", refused_writers},
-          {"dds_sample_lost", dds_lost},
-          {"definitions",
-           "injected_*: done on purpose by the fault injector (receiving side); not_arrived: "
-           "steps that never reached a node (lost inside DDS/the network or superseded); "
-           "dds_sample_lost: Cyclone's sample-lost status of the readers; refused: samples a "
-           "node's validator refused, {topic: {reason: count}}, each writer in refused_writers"},
-          {"max_data_age_steps", m.max_age_steps()},
-          {"xmit_loss", m.network.xmit_loss},
-          {"command_age_steps", HistogramSummary(plant.value("command_age_steps_histogram",
-                                                             json::array()))},
-          {"pairs", pairs}};
-}
-
 // Checks the signal flag between the report's phases.
 std::atomic<int> g_signal{0};
 void OnLauncherSignal(int sig) { g_signal.store(sig); }
 int InterruptExit() { return g_signal.load() == SIGTERM ? kExitSigterm : kExitSigint; }
-
-// A loop with random faults, outages or crashes is time-varying: no fixed map to identify.
-bool TimeVarying(const RunModel& m, const transport::FaultPlan& plan) {
-  bool tv = !plan.partitions.empty() || !m.network.crashes.empty() ||
-            !m.network.link_cuts.empty() || m.network.xmit_loss > 0.0;
-  for (const auto& r : plan.rules) {
-    tv = tv || r.loss > 0 || r.burst.enabled || r.duplicate > 0 || r.reorder > 0 ||
-         r.jitter.kind != transport::JitterSpec::Kind::kNone || r.start_s > 0 ||
-         std::isfinite(r.end_s);
-  }
-  return tv;
-}
-
-// The modal states (2r x K+1) and applied forces (n x K) of a trajectory.
-void RecordOf(const Trajectory& t, Eigen::MatrixXd& states, Eigen::MatrixXd& forces) {
-  states = t.ModalStates();
-  const auto rows = static_cast<Eigen::Index>(t.count());
-  forces.resize(t.pairs, std::max<Eigen::Index>(0, rows - 1));
-  const size_t w = t.width();
-  for (Eigen::Index k = 0; k + 1 < rows; ++k) {
-    for (Eigen::Index i = 0; i < t.pairs; ++i) {
-      forces(i, k) = t.rows[static_cast<size_t>(k) * w + 3 + 2 * static_cast<size_t>(t.modes) +
-                            static_cast<size_t>(i)];
-    }
-  }
-}
-
-json Report(const RunModel& m, const fs::path& out, const ProcessGroup& group,
-            const transport::FaultPlan& plan, const design::SampledPrediction& predicted,
-            const Eigen::MatrixXi& delays, bool interrupted, const Progress& progress) {
-  json report;
-  report["scenario"] = m.problem.structure.name;
-  report["stations"] = m.design.stations;
-  const json plant = json::parse(std::ifstream(out / "plant.json"));
-  progress.Note("report: reading the trajectory");
-  const Trajectory t = Trajectory::ReadCsv((out / "trajectory.csv").string());
-  const sim::DiscretePlant dp = m.MakePlant();
-  std::vector<int> lags{0};
-  for (Eigen::Index i = 0; i < delays.size(); ++i) {
-    const int d = delays.data()[i];
-    if (d <= m.max_age_steps() && std::find(lags.begin(), lags.end(), d) == lags.end()) {
-      lags.push_back(d);
-    }
-  }
-  std::sort(lags.begin(), lags.end());
-  // Measured: the identified loop (plant map and applied law) or the energy envelopes.
-  Eigen::MatrixXd states, forces;
-  RecordOf(t, states, forces);
-  if (g_signal.load() != 0) interrupted = true;
-  progress.Note("report: identifying the loop from the record");
-  const ModesReport measured = g_signal.load() == 0
-                                   ? MeasureModes(m, dp, predicted, delays, states, forces,
-                                                  TimeVarying(m, plan))
-                                   : ModesReport{};
-  json modes = json::array();
-  for (const auto& mm : measured.modes) modes.push_back(ModeToJson(mm));
-  report["modes"] = modes;
-  report["measured_method"] = measured.method;
-  report["measured_method_why"] = measured.why;
-  report["identification"] = measured.identification;
-  report["modes_method"] =
-      "predicted: eigenvalues of the exact ZOH sampled loop at the run's rate with the fault "
-      "plan's constant per-term delays; measured (identified): the plant's one-step map "
-      "x_{k+1} = A x_k + B u_k and the applied law u_i(k) = -sum_j C_ij z_j(k - D_ij), both fit "
-      "by least squares to the recorded modal state and applied forces (plant_state), closed "
-      "with the same delays, its pole nearest to the predicted one; measured (envelope), for a "
-      "time-varying loop or a plant whose lag/actuator states are not recorded: the slope of "
-      "each mode's energy envelope; null with measured_note when the record cannot determine it";
-  std::vector<double> energy(t.count());
-  for (size_t k = 0; k < t.count(); ++k) energy[k] = t.rows[k * t.width() + 2];
-  const bool predicted_stable = m.design.certificate.stable && predicted.stable();
-  report["verdict"] =
-      JudgeRun(predicted_stable, energy, plant.value("interlock", json()), interrupted).ToJson();
-  report["loop_delay_steps"] = {{"max", delays.size() > 0 ? delays.maxCoeff() : 0},
-                                {"lags", lags}};
-  const size_t w = t.width();
-  report["energy"] = {{"initial", t.count() > 0 ? t.rows[2] : 0.0},
-                      {"final", t.count() > 0 ? t.rows[(t.count() - 1) * w + 2] : 0.0},
-                      {"definition", "thesis eq. 2.66, sum over the simulated modes"}};
-  report["loop"] = {{"mode", plant["mode"]},
-                    {"rate_hz", plant["rate_hz"]},
-                    {"steps", plant["steps"]},
-                    {"latency_us", plant["latency_us"]},
-                    {"latency_definition", "plant: sensor sample published -> command received"},
-                    {"late", plant["late"]},
-                    {"missing", plant["missing"]},
-                    {"held", plant["held"]},
-                    {"stale", plant["stale"]},
-                    {"saturated", plant["saturated"]},
-                    {"dds_sample_lost", plant["dds_sample_lost"]},
-                    {"events", plant["events"]}};
-  json nodes = json::array();
-  for (const auto& c : group.children()) {
-    nodes.push_back({{"name", c.name}, {"pid", c.pid}, {"exit_code", c.exit_code}});
-  }
-  report["nodes"] = nodes;
-  report["certificate"] = {
-      {"stable", m.design.certificate.stable},
-      {"theorem_2_1", m.design.certificate.theorem_2_1},
-      {"basis", m.design.certificate.basis},
-      {"sampled",
-       {{"rate_hz", m.rate_hz},
-        {"spectral_radius", std::isfinite(predicted.spectral_radius)
-                                ? json(predicted.spectral_radius)
-                                : json(nullptr)},
-        {"stable", predicted.stable()},
-        {"delay_steps", predicted.delay_steps},
-        {"definition", "the exact ZOH loop at the run's rate with pair masses, sensor lag, "
-                       "actuators and the fault plan's constant per-term delays"}}}};
-  report["sampled_spectral_radius"] =
-      std::isfinite(predicted.spectral_radius) ? json(predicted.spectral_radius) : json(nullptr);
-  report["network"] = NetworkReport(m, out, plant);
-  report["loop"]["too_old"] = plant.value("too_old", 0);
-  // Epochs: what the coordinator published, and when the plant saw them take effect.
-  json epochs = plant.value("epochs", json::array());
-  if (fs::exists(out / "coordinator.json")) {
-    try {
-      const json co = json::parse(std::ifstream(out / "coordinator.json"));
-      for (auto& e : epochs) {
-        for (const auto& c : co["epochs"]) {
-          if (c["epoch"] == e["epoch"]) {
-            e["stations"] = c["stations"];
-            e["reason"] = c["reason"];
-            e["activation_step"] = c["activation_step"];
-          }
-        }
-      }
-      report["coordinator"] = co;
-    } catch (const json::exception&) {
-    }
-  }
-  report["epochs"] = epochs;
-  return report;
-}
-
-// report.html from report.json, plant.json and the trajectory.
-void WriteHtml(const json& report, const fs::path& out) {
-  report::RunData d;
-  d.report = report;
-  d.plant = json::parse(std::ifstream(out / "plant.json"));
-  const Trajectory t = Trajectory::ReadCsv((out / "trajectory.csv").string());
-  const size_t w = t.width(), rows = t.count();
-  d.modal.assign(static_cast<size_t>(t.modes), std::vector<double>(rows));
-  d.force.assign(static_cast<size_t>(t.pairs), std::vector<double>(rows));
-  for (size_t k = 0; k < rows; ++k) {
-    const double* row = &t.rows[k * w];
-    d.time_s.push_back(row[1]);
-    d.energy.push_back(row[2]);
-    for (size_t i = 0; i < d.modal.size(); ++i) d.modal[i][k] = row[3 + i];
-    for (size_t i = 0; i < d.force.size(); ++i) d.force[i][k] = row[3 + 2 * d.modal.size() + i];
-  }
-  report::WriteHtmlReport(d, (out / "report.html").string());
-}
 
 // The node processes that died on their own with a non-zero exit code, and were neither killed
 // by the scenario's crash schedule (the first c processes of a node with c planned crashes)
@@ -590,7 +337,8 @@ int RunTestbed(const LauncherOptions& o) {
     return interrupted ? InterruptExit() : kExitFailure;
   }
   progress.Finish(model.steps());
-  json report = Report(model, out, group, plan, predicted, delays, interrupted, progress);
+  json report =
+      RunReport(model, out, group, plan, predicted, delays, interrupted, progress, g_signal);
   report["recording"] = recorder::RecordingReport(out.string(), recording);
   report["faults"] = crashes.events();
   for (const auto& e : cuts.events()) report["faults"].push_back(e);
@@ -633,7 +381,7 @@ int RunTestbed(const LauncherOptions& o) {
   }
   std::ofstream(out / "report.json") << report.dump(2) << '\n';
   if (!interrupted) progress.Note("report: writing report.html");
-  WriteHtml(report, out);
+  WriteRunHtml(report, out);
   const json& verdict = report["verdict"];
   int exit_code = interrupted || verdict["observed"] == "interrupted" ? InterruptExit()
                   : verdict["observed"] == "diverged" || verdict["observed"] == "interlocked"
@@ -671,63 +419,6 @@ int RunTestbed(const LauncherOptions& o) {
                                  : "n/a (" + m["measured_note"].get<std::string>() + ")");
   }
   return exit_code;
-}
-
-int RunSimulate(const std::string& scenario, const std::string& out, double rate_hz,
-                double duration_s) {
-  const RunModel m = LoadRunModel(scenario, "lockstep", rate_hz, duration_s);
-  std::unique_ptr<LivePlant> plant = m.MakeLivePlant();
-  const auto n = static_cast<Eigen::Index>(m.design.stations.size());
-  // The scenario's constant network delays, term by term, as the lockstep testbed runs them.
-  const Eigen::MatrixXi delays = LoopDelays(m.network.plan, m.design.stations);
-  sim::DelayedDofcLaw law(m.design.gains.rate, m.design.gains.displacement, delays,
-                          m.max_age_steps());
-  Trajectory t;
-  t.modes = plant->modes();
-  t.pairs = n;
-  const Eigen::VectorXd& omega = m.design.basis.omega_rad_s;
-  Eigen::VectorXd rate(n), disp(n), u(n);
-  // The plant's interlock, as in the testbed (a lockstep run that trips equals this too).
-  sim::Interlock interlock(m.safety, sim::ModalEnergy(omega.head(t.modes), plant->ModalState()));
-  int64_t k = 0;
-  bool last_row = false;
-  for (; k < m.steps(); ++k) {
-    plant->Outputs(rate, disp);
-    law.Command(rate, disp, u);
-    if (!interlock.CheckCommand(k, u)) {
-      t.Append(k, static_cast<double>(k) / m.rate_hz, omega, plant->ModalState(),
-               Eigen::VectorXd::Zero(n));
-      last_row = true;
-      break;
-    }
-    const Eigen::VectorXd x = plant->ModalState();
-    t.Append(k, static_cast<double>(k) / m.rate_hz, omega, x, u);
-    plant->Step(u);
-    const Eigen::VectorXd next = plant->ModalState();
-    if (!interlock.CheckState(k + 1, next, sim::ModalEnergy(omega.head(t.modes), next))) {
-      if (interlock.trip().kind == sim::TripKind::kEnergy) {
-        ++k;
-      } else {
-        last_row = true;
-      }
-      break;
-    }
-  }
-  if (!last_row) {
-    t.Append(k, static_cast<double>(k) / m.rate_hz, omega, plant->ModalState(),
-             Eigen::VectorXd::Zero(n));
-  }
-  t.WriteCsv(out);
-  std::cout << fmt::format("dofc simulate: {} steps at {} Hz ({}, loop delay up to {} steps) "
-                           "written to {}\n",
-                           k, m.rate_hz, plant->integrator(), n > 0 ? delays.maxCoeff() : 0,
-                           out);
-  if (interlock.tripped()) {
-    std::cerr << "dofc simulate: interlock tripped: " << interlock.trip().Reason()
-              << "; the trajectory ends there\n";
-    return kExitInterlocked;
-  }
-  return kExitOk;
 }
 
 }  // namespace dofc::nodes

@@ -1,0 +1,32 @@
+#pragma once
+
+#include <atomic>
+#include <filesystem>
+#include <nlohmann/json.hpp>
+
+#include "design/sampled_data.hpp"
+#include "testbed/process_group.hpp"
+#include "testbed/progress.hpp"
+#include "testbed/run_model.hpp"
+#include "transport/fault_plan.hpp"
+
+namespace dofc::nodes {
+
+/// report.json of a finished (or interrupted) run from the files in `out` (plant.json,
+/// trajectory.csv, sa-<i>.json, coordinator.json) and the processes of `group`: modes predicted
+/// (`predicted`, the sampled loop with the run's constant `delays`) and measured
+/// (MeasureModes), verdict (JudgeRun), energy, loop counters, network (injection, refusals,
+/// data age), certificate, epochs. Phases are announced on `progress`; when `signal` becomes
+/// non-zero the measurement is skipped and the verdict says interrupted.
+/// @throws nlohmann::json::exception, std::runtime_error if plant.json or trajectory.csv is
+///   unreadable.
+nlohmann::json RunReport(const RunModel& model, const std::filesystem::path& out,
+                         const ProcessGroup& group, const transport::FaultPlan& plan,
+                         const design::SampledPrediction& predicted,
+                         const Eigen::MatrixXi& delays, bool interrupted,
+                         const Progress& progress, const std::atomic<int>& signal);
+
+/// report.html from `report`, plant.json and the trajectory in `out`.
+void WriteRunHtml(const nlohmann::json& report, const std::filesystem::path& out);
+
+}  // namespace dofc::nodes

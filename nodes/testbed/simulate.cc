@@ -1,0 +1,71 @@
+#include "testbed/launcher.hpp"
+
+#include <fmt/format.h>
+
+#include <iostream>
+
+#include "design/design_command.hpp"
+#include "sim/delayed_loop.hpp"
+#include "sim/interlock.hpp"
+#include "testbed/run_model.hpp"
+
+namespace dofc::nodes {
+
+int RunSimulate(const std::string& scenario, const std::string& out, double rate_hz,
+                double duration_s) {
+  const RunModel m = LoadRunModel(scenario, "lockstep", rate_hz, duration_s);
+  std::unique_ptr<LivePlant> plant = m.MakeLivePlant();
+  const auto n = static_cast<Eigen::Index>(m.design.stations.size());
+  // The scenario's constant network delays, term by term, as the lockstep testbed runs them.
+  const Eigen::MatrixXi delays = LoopDelays(m.network.plan, m.design.stations);
+  sim::DelayedDofcLaw law(m.design.gains.rate, m.design.gains.displacement, delays,
+                          m.max_age_steps());
+  Trajectory t;
+  t.modes = plant->modes();
+  t.pairs = n;
+  const Eigen::VectorXd& omega = m.design.basis.omega_rad_s;
+  Eigen::VectorXd rate(n), disp(n), u(n);
+  // The plant's interlock, as in the testbed (a lockstep run that trips equals this too).
+  sim::Interlock interlock(m.safety, sim::ModalEnergy(omega.head(t.modes), plant->ModalState()));
+  int64_t k = 0;
+  bool last_row = false;
+  for (; k < m.steps(); ++k) {
+    plant->Outputs(rate, disp);
+    law.Command(rate, disp, u);
+    if (!interlock.CheckCommand(k, u)) {
+      t.Append(k, static_cast<double>(k) / m.rate_hz, omega, plant->ModalState(),
+               Eigen::VectorXd::Zero(n));
+      last_row = true;
+      break;
+    }
+    const Eigen::VectorXd x = plant->ModalState();
+    t.Append(k, static_cast<double>(k) / m.rate_hz, omega, x, u);
+    plant->Step(u);
+    const Eigen::VectorXd next = plant->ModalState();
+    if (!interlock.CheckState(k + 1, next, sim::ModalEnergy(omega.head(t.modes), next))) {
+      if (interlock.trip().kind == sim::TripKind::kEnergy) {
+        ++k;
+      } else {
+        last_row = true;
+      }
+      break;
+    }
+  }
+  if (!last_row) {
+    t.Append(k, static_cast<double>(k) / m.rate_hz, omega, plant->ModalState(),
+             Eigen::VectorXd::Zero(n));
+  }
+  t.WriteCsv(out);
+  std::cout << fmt::format("dofc simulate: {} steps at {} Hz ({}, loop delay up to {} steps) "
+                           "written to {}\n",
+                           k, m.rate_hz, plant->integrator(), n > 0 ? delays.maxCoeff() : 0,
+                           out);
+  if (interlock.tripped()) {
+    std::cerr << "dofc simulate: interlock tripped: " << interlock.trip().Reason()
+              << "; the trajectory ends there\n";
+    return kExitInterlocked;
+  }
+  return kExitOk;
+}
+
+}  // namespace dofc::nodes
