@@ -73,9 +73,8 @@ class InjectingReader {
         if (!info.valid_data) continue;
         if (only_station_ != 0 && sample.station != only_station_) continue;
         RefusalReason why = RefusalReason::kAccepted;
-        if (authority_ != nullptr && !authority_->Allows(info.publication_handle, sample.station)) {
-          why = RefusalReason::kWrongPartition;
-        } else if (check_) {
+        if (authority_ != nullptr) why = authority_->Check(info.publication_handle, sample.station);
+        if (why == RefusalReason::kAccepted && check_) {
           why = check_(sample, info.publication_handle);
         }
         if (why == RefusalReason::kAccepted) {

@@ -34,6 +34,8 @@ const char* ReasonName(RefusalReason reason) noexcept {
       return "not_symmetric_psd";
     case RefusalReason::kInconsistentEpoch:
       return "inconsistent_epoch";
+    case RefusalReason::kUnknownWriter:
+      return "unknown_writer";
   }
   return "unknown_reason";
 }

@@ -24,10 +24,13 @@ enum class RefusalReason : uint8_t {
   kActivationImplausible,  ///< A gain epoch's activation step outside its window.
   kNotSymmetricPsd,        ///< The epoch's C1 or C2 is not symmetric positive semidefinite.
   kInconsistentEpoch,      ///< The rows of one epoch disagree (stations, activation step).
+  /// The command's writer is not (yet) among the reader's matched publications, so its
+  /// partition cannot be checked (a sample that overtook discovery); looked up again next time.
+  kUnknownWriter,
 };
 
 /// Number of RefusalReason values (for tables indexed by reason).
-inline constexpr int kRefusalReasonCount = static_cast<int>(RefusalReason::kInconsistentEpoch) + 1;
+inline constexpr int kRefusalReasonCount = static_cast<int>(RefusalReason::kUnknownWriter) + 1;
 
 /// The snake_case name of `reason` ("not_finite", "second_writer", ...). Never null.
 const char* ReasonName(RefusalReason reason) noexcept;

@@ -12,8 +12,9 @@ StationAuthority::StationAuthority(dds_entity_t reader, std::string run_partitio
     : reader_(reader), run_partition_(std::move(run_partition)), allow_any_(allow_any_station) {}
 
 uint32_t StationAuthority::EntitledStation(dds_instance_handle_t publication,
-                                           std::string* partition) const {
+                                           std::string* partition, bool* known) const {
   dds_builtintopic_endpoint_t* ep = dds_get_matched_publication_data(reader_, publication);
+  *known = ep != nullptr;
   if (ep == nullptr) return 0;
   uint32_t n = 0;
   char** names = nullptr;
@@ -40,26 +41,32 @@ uint32_t StationAuthority::EntitledStation(dds_instance_handle_t publication,
   return station;
 }
 
-bool StationAuthority::Allows(dds_instance_handle_t publication, uint32_t station) noexcept {
+RefusalReason StationAuthority::Check(dds_instance_handle_t publication,
+                                     uint32_t station) noexcept {
   auto it = writers_.find(publication);
   if (it == writers_.end()) {
     Writer w;
-    w.station = EntitledStation(publication, &w.partition);
+    bool known = false;
+    w.station = EntitledStation(publication, &w.partition, &known);
+    if (!known) {
+      ++rejected_;
+      return RefusalReason::kUnknownWriter;  // not cached: looked up again next time
+    }
     it = writers_.emplace(publication, std::move(w)).first;
   }
   const Writer& w = it->second;
   const bool ok =
       w.station == station || (allow_any_ && w.station == std::numeric_limits<uint32_t>::max());
-  if (ok) return true;
+  if (ok) return RefusalReason::kAccepted;
   ++rejected_;
   for (Refusal& r : refusals_) {
     if (r.partition == w.partition && r.claimed_station == station) {
       ++r.count;
-      return false;
+      return RefusalReason::kWrongPartition;
     }
   }
   if (refusals_.size() < 64) refusals_.push_back({w.partition, station, 1});
-  return false;
+  return RefusalReason::kWrongPartition;
 }
 
 nlohmann::json StationAuthority::Report() const {

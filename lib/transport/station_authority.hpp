@@ -1,5 +1,7 @@
 #pragma once
 
+#include "transport/refusal_reason.hpp"
+
 #include <dds/dds.h>
 
 #include <cstdint>
@@ -19,14 +21,21 @@ namespace dofc::transport {
 /// are accepted only if `allow_any_station`.
 ///
 /// The writer's partition is looked up once per publication handle
-/// (dds_get_matched_publication_data) and cached. Not thread-safe; Allows never throws.
+/// (dds_get_matched_publication_data) and cached; a writer the reader does not list yet (its
+/// sample overtook discovery) is refused as unknown and looked up again at its next sample,
+/// never cached as unentitled. Not thread-safe; Check and Allows never throw.
 class StationAuthority {
  public:
   /// @param reader the command reader (its matched publications are looked up).
   StationAuthority(dds_entity_t reader, std::string run_partition, bool allow_any_station);
 
-  /// Whether the writer `publication` may command `station`; counts refusals.
-  bool Allows(dds_instance_handle_t publication, uint32_t station) noexcept;
+  /// kAccepted if the writer `publication` may command `station`, kWrongPartition if its
+  /// partition does not entitle it, kUnknownWriter if it is not (yet) a matched publication;
+  /// counts refusals.
+  RefusalReason Check(dds_instance_handle_t publication, uint32_t station) noexcept;
+  bool Allows(dds_instance_handle_t publication, uint32_t station) noexcept {
+    return Check(publication, station) == RefusalReason::kAccepted;
+  }
 
   /// Commands refused so far.
   uint64_t rejected() const { return rejected_; }
@@ -36,7 +45,9 @@ class StationAuthority {
  private:
   // The station a writer's partition entitles it to; 0: none (not a station partition),
   // UINT32_MAX: any station.
-  uint32_t EntitledStation(dds_instance_handle_t publication, std::string* partition) const;
+  // `known` false: the reader does not list the publication (yet).
+  uint32_t EntitledStation(dds_instance_handle_t publication, std::string* partition,
+                           bool* known) const;
 
   struct Writer {
     uint32_t station = 0;

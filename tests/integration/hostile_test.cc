@@ -176,7 +176,12 @@ TEST_F(HostileTest, RealtimeCommandWithAFarStepLeavesTheLoopAsClean) {
   const std::string sc = Scenario("run { mode: REALTIME rate_hz: 100 duration_s: 5 }");
   const json report = RunWith(sc, {"--topic", "command", "--field", "step", "--value", "1e18"});
   ASSERT_TRUE(report.is_object());
-  EXPECT_EQ(report["network"]["refused"], json({{"dofc/command", {{"step_out_of_window", 1}}}}));
+  // Refused once, by its step; or, when its single sample overtook the plant's discovery of the
+  // intruder's writer (seen once on a loaded machine), as an unknown writer: refused either way.
+  const json refused = report["network"]["refused"];
+  EXPECT_THAT(refused.dump(), ::testing::AnyOf(
+                                  json({{"dofc/command", {{"step_out_of_window", 1}}}}).dump(),
+                                  json({{"dofc/command", {{"unknown_writer", 1}}}}).dump()));
   EXPECT_EQ(report["loop"]["events"], json::array()) << "no watchdog event";
   const auto t = Csv(dir_ / "run" / "trajectory.csv");
   ASSERT_EQ(t.size(), 501u);

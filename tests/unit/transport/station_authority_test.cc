@@ -83,5 +83,24 @@ TEST(StationAuthority, CommandsCountOnlyFromTheirStationsPartition) {
   EXPECT_EQ(report["writers"][1]["partition"], AnyStationPartition(p.partition()));
 }
 
+TEST(StationAuthority, AWriterNotYetMatchedIsUnknownAndLookedUpAgain) {
+  // A sample can overtake the reader's discovery of its writer: refused as unknown, never
+  // cached as unentitled, so the writer's next sample is judged by its partition.
+  const TransportOptions options = UniqueOptions("authority-unknown");
+  Participant p(options);
+  InjectingReader<dofc_wire_Command> reader(p, nullptr);
+  reader.RequireStationAuthority(p.partition(), /*allow_any_station=*/false);
+  StationAuthority a(reader.handle(), p.partition(), /*allow_any_station=*/false);
+  const dds_instance_handle_t stranger = 0x7fffffff12345ull;  // no such publication
+  EXPECT_EQ(a.Check(stranger, 2), RefusalReason::kUnknownWriter);
+  EXPECT_EQ(a.Check(stranger, 2), RefusalReason::kUnknownWriter);  // looked up again
+  EXPECT_EQ(a.rejected(), 2u);
+  EXPECT_STREQ(ReasonName(RefusalReason::kUnknownWriter), "unknown_writer");
+  Writer<dofc_wire_Command> two(p, StationPartition(p.partition(), 2));
+  ASSERT_TRUE(WaitForMatched(two, 1, After(20s)));
+  ASSERT_EQ(two.Write(Command(2, 1)), DDS_RETCODE_OK);
+  EXPECT_EQ(Collect(reader, 1).size(), 1u);  // a matched writer of its own station: accepted
+}
+
 }  // namespace
 }  // namespace dofc::transport
