@@ -1,0 +1,43 @@
+#pragma once
+
+#include <dds/dds.h>
+
+#include <functional>
+#include <string>
+
+namespace dofc::runtime {
+
+/// Runs `on_data` in Cyclone's receive thread whenever `reader` gets data (a DDS
+/// on_data_available listener): the node reacts where the data arrives, without waking another
+/// thread through a waitset (one thread hand-off less per hop). `on_data` must not throw and
+/// must not block for long; it runs concurrently with the node's own thread, so both take the
+/// node's lock. Cyclone delivers a node's write to its own readers of the same topic from
+/// inside the write, in the writing thread: a node that writes such a topic while holding its
+/// lock must make `on_data` skip that re-entry (sa_node.cc: a thread-local flag), or ignore
+/// local samples (QoS ignorelocal).
+/// Non-copyable, non-movable; destruction removes the listener and waits for a running
+/// callback to return.
+class DataListener {
+ public:
+  /// @throws std::runtime_error naming dds_create_listener / dds_set_listener and the topic.
+  DataListener(dds_entity_t reader, const std::string& topic_name, std::function<void()> on_data);
+  ~DataListener();
+  DataListener(const DataListener&) = delete;
+  DataListener& operator=(const DataListener&) = delete;
+
+  /// How the testbed nodes react to cycle data: kListener (default) or kWaitSet (the main
+  /// thread woken per sample, as before; for A/B measurements). Read once from the environment
+  /// variable DOFC_REACTION ("listener" | "waitset").
+  /// @throws std::invalid_argument naming the variable and its value if it is anything else.
+  enum class Reaction { kListener, kWaitSet };
+  static Reaction FromEnvironment();
+  static const char* Name(Reaction r) { return r == Reaction::kListener ? "listener" : "waitset"; }
+
+ private:
+  static void Trampoline(dds_entity_t reader, void* arg);
+  dds_entity_t reader_;
+  std::function<void()> on_data_;
+  dds_listener_t* listener_ = nullptr;
+};
+
+}  // namespace dofc::runtime
