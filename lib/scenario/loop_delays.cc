@@ -5,6 +5,7 @@
 #include <cmath>
 
 #include "model/input_error.hpp"
+#include "transport/node_names.hpp"
 
 namespace dofc::scenario {
 
@@ -38,10 +39,10 @@ Eigen::MatrixXi LoopDelays(const transport::FaultPlan& plan, const std::vector<i
   const auto n = static_cast<Eigen::Index>(stations.size());
   Eigen::MatrixXi d(n, n);
   for (Eigen::Index i = 0; i < n; ++i) {
-    const std::string pi = fmt::format("sa-{}", stations[static_cast<size_t>(i)]);
+    const std::string pi = transport::PairNodeName(stations[static_cast<size_t>(i)]);
     const int command = link_ms(pi, "plant", "dofc/command");
     for (Eigen::Index j = 0; j < n; ++j) {
-      const std::string pj = fmt::format("sa-{}", stations[static_cast<size_t>(j)]);
+      const std::string pj = transport::PairNodeName(stations[static_cast<size_t>(j)]);
       const int sensor = link_ms("plant", pj, "dofc/sensor");
       d(i, j) = sensor + command + (i == j ? 0 : link_ms(pj, pi, "dofc/measurement"));
     }

@@ -101,8 +101,9 @@ class Writer {
 
   /// Publishes one sample (source timestamp: now). Never throws: returns DDS_RETCODE_OK or the
   /// Cyclone error (e.g. DDS_RETCODE_TIMEOUT if a reliable writer was blocked longer than the
-  /// QoS max_blocking_time, DDS_RETCODE_BAD_PARAMETER after the participant was deleted).
-  dds_return_t Write(const T& sample) noexcept { return dds_write(writer_, &sample); }
+  /// QoS max_blocking_time, DDS_RETCODE_BAD_PARAMETER after the participant was deleted). The
+  /// result must be looked at: a node counts its failed writes and reports them.
+  [[nodiscard]] dds_return_t Write(const T& sample) noexcept { return dds_write(writer_, &sample); }
 
   /// Blocks until every matched reliable reader acknowledged all samples written so far, or
   /// `timeout` passes. Returns DDS_RETCODE_OK or DDS_RETCODE_TIMEOUT (or another error); never

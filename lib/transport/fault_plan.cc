@@ -1,4 +1,5 @@
 #include "transport/fault_plan.hpp"
+#include "transport/node_names.hpp"
 
 #include <fmt/format.h>
 
@@ -78,12 +79,12 @@ double GetEnd(const json& j, const std::string& where) {
 }  // namespace
 
 bool IsNodeName(const std::string& name) {
-  if (name == "plant" || name == "coordinator" || name == "recorder") return true;
+  if (name == kPlantNode || name == kCoordinatorNode || name == kRecorderNode) return true;
   return StationOfNode(name) > 0;
 }
 
 uint32_t StationOfNode(const std::string& name) {
-  if (name.rfind("sa-", 0) != 0 || name.size() < 4 || name.size() > 13) return 0;
+  if (name.rfind(kPairNodePrefix, 0) != 0 || name.size() < 4 || name.size() > 13) return 0;
   uint64_t v = 0;
   for (size_t i = 3; i < name.size(); ++i) {
     if (name[i] < '0' || name[i] > '9') return 0;

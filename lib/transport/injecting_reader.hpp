@@ -17,16 +17,17 @@
 #include "transport/refusal_log.hpp"
 #include "transport/refusal_reason.hpp"
 #include "transport/station_authority.hpp"
+#include "transport/node_names.hpp"
 
 namespace dofc::transport {
 
 /// The publishing node of a cycle-topic sample: the plant for sensor samples, the pair of the
 /// sample's station for measurements and commands.
-inline std::string SenderOf(const dofc_wire_SensorSample&) { return "plant"; }
+inline std::string SenderOf(const dofc_wire_SensorSample&) { return kPlantNode; }
 inline std::string SenderOf(const dofc_wire_Measurement& m) {
-  return fmt::format("sa-{}", m.station);
+  return PairNodeName(m.station);
 }
-inline std::string SenderOf(const dofc_wire_Command& c) { return fmt::format("sa-{}", c.station); }
+inline std::string SenderOf(const dofc_wire_Command& c) { return PairNodeName(c.station); }
 
 /// A Reader<T> of a cycle topic (SensorSample, Measurement, Command) with the fault injector
 /// between DDS and the node logic, on the receiving side. Every sample taken from DDS is

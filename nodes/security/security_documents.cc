@@ -1,4 +1,5 @@
 #include "security/security_documents.hpp"
+#include "transport/node_names.hpp"
 
 #include <fmt/format.h>
 
@@ -55,7 +56,7 @@ std::vector<Grant> RunGrants(const std::vector<int>& stations) {
   g.push_back({"observer", {}, all, {}});
   g.push_back({"launcher", {}, {"dofc/status"}, {}});
   for (int s : stations) {
-    g.push_back({fmt::format("sa-{}", s),
+    g.push_back({transport::PairNodeName(s),
                  {"dofc/measurement", "dofc/status"},
                  {"dofc/sensor", "dofc/measurement", "dofc/gain", "dofc/status"},
                  {{"dofc/command", fmt::format("*/station-{}", s)}}});

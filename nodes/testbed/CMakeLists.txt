@@ -1,4 +1,5 @@
 add_library(dofc_testbed
+  command_collector.cc
   coordinator_node.cc
   crash_schedule.cc
   gain_epoch_validator.cc
@@ -7,6 +8,7 @@ add_library(dofc_testbed
   live_plant.cc
   netns_hosts.cc
   node_common.cc
+  pair_controller.cc
   plant_node.cc
   process_group.cc
   progress.cc
@@ -20,6 +22,6 @@ add_library(dofc_testbed
   testbed_commands.cc)
 add_library(dofc::testbed ALIAS dofc_testbed)
 target_include_directories(dofc_testbed PUBLIC ${PROJECT_SOURCE_DIR}/nodes)
-target_link_libraries(dofc_testbed PUBLIC dofc::scenario dofc::transport dofc::design_command dofc::report
+target_link_libraries(dofc_testbed PUBLIC dofc::scenario dofc::transport dofc::runtime dofc::design_command dofc::report
                       CLI11::CLI11)
 dofc_target_defaults(dofc_testbed)

@@ -18,6 +18,7 @@
 #include "transport/refusal_log.hpp"
 #include "transport/status_validator.hpp"
 #include "transport/topics.hpp"
+#include "transport/node_names.hpp"
 
 namespace dofc::nodes {
 namespace {
@@ -100,8 +101,8 @@ GainSet DesignFor(const RunModel& m, const std::vector<int>& live) {
 int RunCoordinatorNode(const CoordinatorNodeOptions& o) {
   InstallStopHandlers();
   const RunModel model = LoadRunModel(o.scenario, o.mode, o.rate_hz, o.duration_s);
-  transport::Participant participant(o.join.transport("coordinator"));
-  StatusPublisher status(participant, "coordinator");
+  transport::Participant participant(o.join.transport(transport::kCoordinatorNode));
+  StatusPublisher status(participant, transport::kCoordinatorNode);
   const auto& cert = model.design.certificate;
   if (!cert.stable && !o.allow_unstable) {
     const std::string why = fmt::format("certificate does not hold: {}", cert.basis);
@@ -203,7 +204,7 @@ int RunCoordinatorNode(const CoordinatorNodeOptions& o) {
     for (const auto& [s, info] : got) {
       if (!AcceptStatus(status_check, refusals, status_reader.handle(), s, info)) continue;
       const std::string name = s.name;
-      if (name == "plant") {
+      if (name == transport::kPlantNode) {
         if (!info.valid_data) continue;
         if (s.state == dofc_wire_NODE_DONE || s.state == dofc_wire_NODE_FAILED) done = true;
         if (s.state == dofc_wire_NODE_RUNNING && s.step > plant_step) {

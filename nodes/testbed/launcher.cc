@@ -33,6 +33,8 @@
 #include "testbed/run_model.hpp"
 #include "transport/endpoint.hpp"
 #include "transport/topics.hpp"
+#include "runtime/realtime_priority.hpp"
+#include "transport/node_names.hpp"
 
 namespace dofc::nodes {
 namespace {
@@ -145,14 +147,20 @@ int RunTestbed(const LauncherOptions& o) {
     domain = static_cast<uint32_t>(o.domain_id);
   }
   const std::string mode = model.mode == ClockMode::kRealtime ? "realtime" : "lockstep";
+  // Inherited by every node; only the plant and the pairs act on it.
+  if (o.rt_priority > 0) {
+    setenv(runtime::RealtimePriority::kVariable, std::to_string(o.rt_priority).c_str(), 1);
+  } else {
+    unsetenv(runtime::RealtimePriority::kVariable);
+  }
   // The recorder first (nodes/recorder/recorder_launch.hpp); the plant waits for its READY.
   const recorder::RecorderLaunchConfig recording =
       recorder::RecorderConfigFrom(scenario::LoadScenario(scenario.string()).proto().recording());
   std::vector<std::string> node_names;
-  if (!recording.disabled) node_names.push_back("recorder");
-  node_names.push_back("coordinator");
-  for (int s : model.design.stations) node_names.push_back(fmt::format("sa-{}", s));
-  node_names.push_back("plant");
+  if (!recording.disabled) node_names.push_back(transport::kRecorderNode);
+  node_names.push_back(transport::kCoordinatorNode);
+  for (int s : model.design.stations) node_names.push_back(transport::PairNodeName(s));
+  node_names.push_back(transport::kPlantNode);
   if (o.hosts != "netns" && !model.network.link_cuts.empty()) {
     throw model::InputError(fmt::format(
         "{}: network.link_cut cuts a physical link, which needs 'dofc testbed run --hosts "
@@ -202,7 +210,7 @@ int RunTestbed(const LauncherOptions& o) {
     return a;
   };
   const bool recorder_on = recorder::SpawnRecorder(group, o.self, out.string(),
-                                                   recording.disabled ? join : join_of("recorder"),
+                                                   recording.disabled ? join : join_of(transport::kRecorderNode),
                                                    model.design.stations.size(), recording);
   // The run's resolved mode, rate and duration, as the plant gets them (flags win over the
   // scenario in every node).
@@ -211,18 +219,18 @@ int RunTestbed(const LauncherOptions& o) {
       "--rate", fmt::format("{}", model.rate_hz), "--duration",
       fmt::format("{}", model.duration_s)};
   if (o.allow_unstable) coordinator_argv.push_back("--allow-unstable");
-  spawn("coordinator", args("coordinator", coordinator_argv));
+  spawn(transport::kCoordinatorNode, args(transport::kCoordinatorNode, coordinator_argv));
   // Realtime pairs wait for peers at most 40 % of a period; lockstep ones wait on arrivals.
   const double peer_deadline_s =
       model.mode == ClockMode::kRealtime ? std::max(0.4 / model.rate_hz, 0.0005) : 0.2;
   for (int s : model.design.stations) {
-    const std::string name = fmt::format("sa-{}", s);
+    const std::string name = transport::PairNodeName(s);
     spawn(name,
           args(name, with({"sa", "--station", std::to_string(s), "--mode", mode, "--out",
                            out.string(), "--peer-deadline", fmt::format("{}", peer_deadline_s)},
                           loop_flags)));
   }
-  spawn("plant", args("plant", with({"plant", "--scenario", scenario_arg, "--mode", mode, "--rate",
+  spawn(transport::kPlantNode, args(transport::kPlantNode, with({"plant", "--scenario", scenario_arg, "--mode", mode, "--rate",
                                      fmt::format("{}", model.rate_hz), "--duration",
                                      fmt::format("{}", model.duration_s), "--out", out.string(),
                                      "--watchdog", fmt::format("{}", o.watchdog_s)},
@@ -272,7 +280,7 @@ int RunTestbed(const LauncherOptions& o) {
     if (plant_status) {
       plant_status->Take(statuses, 64);
       for (const auto& st : statuses) {
-        if (std::string(st.name) == "plant" && st.state == dofc_wire_NODE_RUNNING) {
+        if (std::string(st.name) == transport::kPlantNode && st.state == dofc_wire_NODE_RUNNING) {
           plant_step = std::max<int64_t>(plant_step, st.step);
           // The loop's statuses carry the live figures as JSON (not the start one).
           const json live =
@@ -287,7 +295,7 @@ int RunTestbed(const LauncherOptions& o) {
       }
       if (plant_step >= 0 && hosts.netns()) cuts.Advance(plant_step, *hosts.hosts());
     }
-    const auto* plant = const_cast<ProcessGroup&>(group).Find("plant");
+    const auto* plant = const_cast<ProcessGroup&>(group).Find(transport::kPlantNode);
     if (!plant->running()) break;
     if (g_signal.load() != 0) {
       // The plant ends its loop on SIGTERM and writes what it has; the report follows.
@@ -317,7 +325,7 @@ int RunTestbed(const LauncherOptions& o) {
     }
     group.Stop(std::chrono::milliseconds(2000));
   }
-  const int plant_exit = group.Find("plant")->exit_code;
+  const int plant_exit = group.Find(transport::kPlantNode)->exit_code;
   const bool outputs = fs::exists(out / "trajectory.csv") && fs::exists(out / "plant.json");
   if (!outputs || (!interrupted && plant_exit != kExitOk && plant_exit != kExitInterlocked)) {
     std::cerr << fmt::format("dofc testbed: error: the plant exited with {} (see {}/plant.log)\n",
@@ -372,7 +380,7 @@ int RunTestbed(const LauncherOptions& o) {
   std::vector<ProcessGroup::Child> deaths;
   if (!interrupted) {
     for (const auto& c : UnplannedDeaths(group, crashes.events(), stopped)) {
-      if (!(c.name == "plant" && c.exit_code == kExitInterlocked)) deaths.push_back(c);
+      if (!(c.name == transport::kPlantNode && c.exit_code == kExitInterlocked)) deaths.push_back(c);
     }
   }
   report["unplanned_exits"] = json::array();
@@ -400,14 +408,19 @@ int RunTestbed(const LauncherOptions& o) {
   // A node's unplanned death fails the run (1) unless the verdict already does (4, 130, 143).
   if (!deaths.empty() && exit_code == kExitOk) exit_code = kExitFailure;
   if (o.quiet) return exit_code;
-  std::cout << fmt::format("dofc testbed: {}: {} steps; energy {:.4g} -> {:.4g}; latency p50 "
-                           "{:.0f} us p99 {:.0f} us; report {}\n",
+  // A latency that was not measured (no command timed) prints n/a, never 0.
+  auto us = [](const json& v) {
+    return v.is_number() ? fmt::format("{:.0f} us", v.get<double>()) : std::string("n/a");
+  };
+  const json& lat = report["loop"]["latency_us"];
+  std::cout << fmt::format("dofc testbed: {}: {} steps; energy {:.4g} -> {:.4g}; latency p50 {} "
+                           "p99 {} p99.9 {}; late {}; report {}\n",
                            verdict["observed"].get<std::string>(),
                            report["loop"]["steps"].get<int64_t>(),
                            report["energy"]["initial"].get<double>(),
-                           report["energy"]["final"].get<double>(),
-                           report["loop"]["latency_us"]["p50"].get<double>(),
-                           report["loop"]["latency_us"]["p99"].get<double>(),
+                           report["energy"]["final"].get<double>(), us(lat.value("p50", json())),
+                           us(lat.value("p99", json())), us(lat.value("p999", json())),
+                           report["loop"].value("late", json()).dump(),
                            (out / "report.json").string());
   for (const auto& m : report["modes"]) {
     const auto& measured = m["measured_damping_ratio"];

@@ -37,6 +37,11 @@ struct LauncherOptions {
   /// Fly a design whose certificate (continuous, or the sampled loop at the run's rate without
   /// the injected delays) fails; the plant interlock still stops a divergence. Default false.
   bool allow_unstable = false;
+  /// Opt-in real-time scheduling (SCHED_FIFO) of the loop's critical threads only: Cyclone's
+  /// receive threads of the plant and the pairs at this + 1, the plant's loop thread at this
+  /// (runtime::RealtimePriority; passed to the nodes as DOFC_RT_PRIORITY). 0 (default): off.
+  /// Not permitted (no CAP_SYS_NICE): each node warns and runs without.
+  int rt_priority = 0;
 };
 
 /// `dofc testbed run`: validates the scenario (refusing before any process starts), starts the

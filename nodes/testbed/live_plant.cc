@@ -11,6 +11,10 @@ class ExactPlant final : public LivePlant {
   }
   int Step(const Eigen::VectorXd& command) override { return p_.Step(command); }
   Eigen::VectorXd ModalState() const override { return p_.state().head(2 * modes()); }
+  void ModalStateInto(Eigen::VectorXd& out) const override {
+    out.resize(2 * modes());
+    out = p_.state().head(2 * modes());
+  }
   Eigen::Index modes() const override { return p_.continuous().modes; }
   const char* integrator() const override { return "exact ZOH (modal)"; }
 

@@ -20,6 +20,9 @@ class LivePlant {
   virtual int Step(const Eigen::VectorXd& command) = 0;
   /// [q; q'] in the r recorded modes.
   virtual Eigen::VectorXd ModalState() const = 0;
+  /// The same into `out` (resized only if its size is not 2r: no allocation in the loop for
+  /// the exact plant).
+  virtual void ModalStateInto(Eigen::VectorXd& out) const { out = ModalState(); }
   virtual Eigen::Index modes() const = 0;
   virtual const char* integrator() const = 0;
 };

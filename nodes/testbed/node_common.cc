@@ -5,9 +5,12 @@
 #include <unistd.h>
 
 #include <cmath>
+#include <cstdio>
 #include <ctime>
 #include <stdexcept>
 
+#include "runtime/realtime_priority.hpp"
+#include "transport/node_names.hpp"
 #include "transport/topics.hpp"
 
 namespace dofc::nodes {
@@ -19,6 +22,24 @@ transport::TransportOptions JoinOptions::transport(const std::string& self) cons
   t.loopback = !all_interfaces && interface_address.empty();
   if (!interface_address.empty()) {
     t.config_xml = transport::HostConfigXml(interface_address, peers);
+  }
+  // Opt-in real-time receive threads, for the loop's nodes only (the plant and the pairs):
+  // the coordinator and the recorder stay off the critical path.
+  if (self == transport::kPlantNode || self.rfind(transport::kPairNodePrefix, 0) == 0) {
+    static const runtime::RealtimePriority rt = runtime::RealtimePriority::FromEnvironment();
+    if (rt.priority > 0 && !rt.permitted) {
+      static bool warned = false;
+      if (!warned) {
+        warned = true;
+        std::fprintf(stderr, "dofc %s: warning: %s; running without real-time priority\n",
+                     self.c_str(), rt.why.c_str());
+      }
+    }
+    const std::string threads = rt.CycloneThreadsXml();
+    if (!threads.empty()) {
+      if (!t.config_xml.empty()) t.config_xml += ',';
+      t.config_xml += threads;
+    }
   }
   if (xmit_loss > 0.0) {
     // Cyclone's own test knob: drops this fraction of every outgoing packet (per mille).
@@ -125,7 +146,7 @@ void StatusPublisher::Publish(dofc_wire_NodeState state, int64_t step, uint32_t 
   s.epoch = epoch;
   s.source_time_ns = NowRealtimeNs();
   CopyBounded(s.detail, detail);
-  writer_.Write(s);
+  if (writer_.Write(s) != DDS_RETCODE_OK) ++failures_;
 }
 
 bool AcceptStatus(transport::StatusValidator& check, transport::RefusalLog& log,

@@ -71,10 +71,13 @@ class StatusPublisher {
   /// Waits until every matched reader acknowledged what was published, or `timeout`.
   void Flush(std::chrono::nanoseconds timeout) { writer_.WaitForAcks(timeout); }
   dds_entity_t handle() const { return writer_.handle(); }
+  /// Publishes that Cyclone refused (dds_write failed).
+  uint64_t failures() const { return failures_; }
 
  private:
   transport::Writer<dofc_wire_NodeStatus> writer_;
   std::string name_;
+  uint64_t failures_ = 0;
 };
 
 /// Whether a node may act on the status sample `s`: a sample without data (liveliness lost,

@@ -11,11 +11,15 @@
 #include <map>
 #include <nlohmann/json.hpp>
 #include <set>
+#include <condition_variable>
+#include <mutex>
 #include <thread>
 
 #include "design/design_command.hpp"
-#include "report/html_report.hpp"
+#include "runtime/data_listener.hpp"
+#include "runtime/realtime_priority.hpp"
 #include "sim/interlock.hpp"
+#include "testbed/command_collector.hpp"
 #include "testbed/run_model.hpp"
 #include "transport/command_validator.hpp"
 #include "transport/injecting_reader.hpp"
@@ -23,18 +27,12 @@
 #include "transport/status_validator.hpp"
 #include "transport/participant_census.hpp"
 #include "transport/topics.hpp"
+#include "transport/node_names.hpp"
 
 namespace dofc::nodes {
 namespace {
 
 using Clock = std::chrono::steady_clock;
-
-double Percentile(std::vector<double> v, double q) {
-  if (v.empty()) return 0.0;
-  std::sort(v.begin(), v.end());
-  const size_t i = std::min(v.size() - 1, static_cast<size_t>(q * static_cast<double>(v.size())));
-  return v[i];
-}
 
 // Sleeps until an absolute CLOCK_MONOTONIC time [ns].
 void SleepUntil(int64_t t_ns) {
@@ -61,28 +59,6 @@ transport::Writer<dofc_wire_SensorSample> MakeBatchingSensorWriter(
   return transport::Writer<dofc_wire_SensorSample>(participant);
 }
 
-// Latency histogram of 10 us bins up to 100 ms (plus overflow): percentiles so far for the live
-// status without sorting in the loop.
-struct RunningLatency {
-  std::vector<uint32_t> bins = std::vector<uint32_t>(10001, 0);
-  uint64_t count = 0;
-  void Add(double us) {
-    const auto b = static_cast<size_t>(std::clamp(us / 10.0, 0.0, 10000.0));
-    ++bins[b];
-    ++count;
-  }
-  double Quantile(double q) const {
-    if (count == 0) return 0.0;
-    const auto target = static_cast<uint64_t>(std::ceil(q * static_cast<double>(count)));
-    uint64_t acc = 0;
-    for (size_t b = 0; b < bins.size(); ++b) {
-      acc += bins[b];
-      if (acc >= std::max<uint64_t>(target, 1)) return static_cast<double>(b) * 10.0 + 5.0;
-    }
-    return 1e5;
-  }
-};
-
 int64_t MonotonicNs() {
   timespec ts{};
   clock_gettime(CLOCK_MONOTONIC, &ts);
@@ -102,8 +78,8 @@ int RunPlantNode(const PlantNodeOptions& o) {
   const bool realtime = model.mode == ClockMode::kRealtime;
   const double period_s = 1.0 / model.rate_hz;
 
-  std::unique_ptr<transport::FaultInjector> injector = o.join.MakeInjector("plant");
-  transport::Participant participant(o.join.transport("plant"));
+  std::unique_ptr<transport::FaultInjector> injector = o.join.MakeInjector(transport::kPlantNode);
+  transport::Participant participant(o.join.transport(transport::kPlantNode));
   transport::Writer<dofc_wire_SensorSample> sensor = MakeBatchingSensorWriter(participant);
   transport::Writer<dofc_wire_PlantState> state_writer(participant);
   transport::InjectingReader<dofc_wire_Command> commands(participant, injector.get());
@@ -111,7 +87,7 @@ int RunPlantNode(const PlantNodeOptions& o) {
   // certificate); tools' station-less commands only in a run without security.
   commands.RequireStationAuthority(participant.partition(), !participant.secure());
   transport::Reader<dofc_wire_NodeStatus> status_reader(participant);
-  StatusPublisher status(participant, "plant");
+  StatusPublisher status(participant, transport::kPlantNode);
   // Every command is validated before use (CommandValidator: finite, a pair's station, within
   // the command limit, step in [k - max_age, k], the station's pinned writer); every status
   // comes from its name's pinned writer. Refusals are counted by topic, reason and writer.
@@ -143,13 +119,16 @@ int RunPlantNode(const PlantNodeOptions& o) {
   // left unread in the loop would keep a shared waitset triggered and spin the plant).
   DataWait wait(participant.handle());
   wait.Attach(status_reader.handle());
+  // The loop reacts to commands in Cyclone's receive thread (DataListener) unless
+  // DOFC_REACTION=waitset, which wakes this thread per sample as before (for A/B runs).
+  const runtime::DataListener::Reaction reaction = runtime::DataListener::FromEnvironment();
   DataWait command_wait(participant.handle());
-  command_wait.Attach(commands.handle());
+  if (reaction == runtime::DataListener::Reaction::kWaitSet) command_wait.Attach(commands.handle());
 
   // Start gate: every pair and the coordinator ready (they have their gains and matched us).
-  std::set<std::string> expected{"coordinator"};
-  for (int s : stations) expected.insert(fmt::format("sa-{}", s));
-  if (o.expect_recorder) expected.insert("recorder");
+  std::set<std::string> expected{transport::kCoordinatorNode};
+  for (int s : stations) expected.insert(transport::PairNodeName(s));
+  if (o.expect_recorder) expected.insert(transport::kRecorderNode);
   std::set<std::string> ready;
   std::map<std::string, int> pids;
   status.Publish(dofc_wire_NODE_STARTING, 0, 0, "waiting for pairs");
@@ -186,36 +165,34 @@ int RunPlantNode(const PlantNodeOptions& o) {
   transport::WaitForMatched(commands.reader(), static_cast<uint32_t>(n), start_deadline);
   if (census) census->Poll(census_readers, census_writers);
   status.Publish(dofc_wire_NODE_RUNNING, 0, 0, realtime ? "realtime" : "lockstep");
-  std::cerr << fmt::format("dofc plant: running {} steps ({}), {} pairs\n", steps,
-                           realtime ? "realtime" : "lockstep", n);
+  std::cerr << fmt::format("dofc plant: running {} steps ({}), {} pairs, reacting in {}\n",
+                           steps, realtime ? "realtime" : "lockstep", n,
+                           runtime::DataListener::Name(reaction));
+  // Opt-in: the loop thread SCHED_FIFO (DOFC_RT_PRIORITY; the receive threads one above).
+  const runtime::RealtimePriority rt = runtime::RealtimePriority::FromEnvironment();
+  std::string rt_why;
+  const bool rt_on = rt.ApplyToThisThread(&rt_why);
+  if (rt.priority > 0 && !rt_on) {
+    std::cerr << "dofc plant: warning: loop thread not real-time: " << rt_why << '\n';
+  }
 
-  // The loop.
-  std::map<int, Eigen::Index> index_of;
-  for (Eigen::Index i = 0; i < n; ++i) index_of[stations[static_cast<size_t>(i)]] = i;
+  // The loop. Step logic (collection, watchdog, data age, statistics) is in CommandCollector;
+  // here only I/O and timing.
+  CommandCollector collector({.stations = stations,
+                              .realtime = realtime,
+                              .watchdog_ns = static_cast<int64_t>(o.watchdog_s * 1e9),
+                              .max_age_steps = o.max_age_steps});
   Eigen::VectorXd rate(n), disp(n), u = Eigen::VectorXd::Zero(n);
-  // The newest delivered command per station.
-  struct Latest {
-    int64_t step = -1, sample_step = -1, recv_mono = 0;
-    uint32_t epoch = 0;
-    double force = 0.0;
-  };
-  std::vector<Latest> latest(static_cast<size_t>(n));
-  std::vector<bool> zeroed(static_cast<size_t>(n), false);
-  std::vector<double> latency_us;
-  latency_us.reserve(static_cast<size_t>(steps * n));
-  RunningLatency running;
-  int64_t last_status_ns = 0;
-  std::vector<int64_t> age_hist;  // age of applied commands [steps] = k - sample_step
-  std::map<uint32_t, std::pair<int64_t, int64_t>> epoch_steps;  // first step any / all applied
+  std::vector<int64_t> arrived(static_cast<size_t>(n), -1);
   std::vector<dofc_wire_Command> got;
   got.reserve(64);
-  nlohmann::json events = nlohmann::json::array();
-  int64_t late = 0, missing = 0, stale = 0, held = 0, clipped = 0, overruns = 0,
-          unconverged = 0, too_old = 0;
+  int64_t clipped = 0, overruns = 0, unconverged = 0, last_status_ns = 0;
+  uint64_t write_failures = 0;
   Trajectory traj;
   traj.modes = plant->modes();
   traj.pairs = n;
   traj.rows.reserve(static_cast<size_t>(steps + 1) * traj.width());
+  const Eigen::VectorXd omega_r = omega.head(traj.modes);
   std::vector<double> modal_x(static_cast<size_t>(traj.modes)), modal_v(modal_x.size()),
       force(static_cast<size_t>(n));
   const int64_t t0 = MonotonicNs();
@@ -225,9 +202,10 @@ int RunPlantNode(const PlantNodeOptions& o) {
   // every 10 ms of run time.
   const int64_t status_every = std::max<int64_t>(1, std::llround(0.01 * model.rate_hz));
 
-  Eigen::VectorXd x = plant->ModalState();
+  Eigen::VectorXd x = plant->ModalState(), next = x;
+  double energy = sim::ModalEnergy(omega_r, x);
   // The interlock: commands checked before they act, the state after each step.
-  sim::Interlock interlock(model.safety, sim::ModalEnergy(omega.head(traj.modes), x));
+  sim::Interlock interlock(model.safety, energy);
   bool final_row_written = false;
   auto publish_state = [&](int64_t k, const Eigen::VectorXd& f) {
     for (Eigen::Index i = 0; i < traj.modes; ++i) {
@@ -239,33 +217,45 @@ int RunPlantNode(const PlantNodeOptions& o) {
     ps.step = k;
     ps.time_s = static_cast<double>(k) * period_s;
     ps.source_time_ns = NowRealtimeNs();
-    ps.energy = sim::ModalEnergy(omega.head(traj.modes), x);
+    ps.energy = energy;
     ps.modal_displacement = {static_cast<uint32_t>(modal_x.size()),
                              static_cast<uint32_t>(modal_x.size()), modal_x.data(), false};
     ps.modal_velocity = {static_cast<uint32_t>(modal_v.size()),
                          static_cast<uint32_t>(modal_v.size()), modal_v.data(), false};
     ps.force = {static_cast<uint32_t>(force.size()), static_cast<uint32_t>(force.size()),
                 force.data(), false};
-    state_writer.Write(ps);
+    if (state_writer.Write(ps) != DDS_RETCODE_OK) ++write_failures;
   };
   auto station_of = [&](size_t i) { return static_cast<uint32_t>(stations[i]); };
-  // Delivered commands update `latest`; returns how many stations now hold step k's command.
-  int64_t step_sample_mono = 0;
-  auto deliver = [&](int64_t k, std::vector<bool>& have) {
+  // Delivered commands go to the collector with the time they were taken. `mu` guards the
+  // reader, the collector and `arrived` (the listener runs in Cyclone's receive thread).
+  std::mutex mu;
+  std::condition_variable collected;
+  bool collecting = false;
+  auto deliver = [&](int64_t k) {
+    commands.Pull(64);
     commands.Release(got, {k, MonotonicNs()});
     const int64_t recv_mono = MonotonicNs();
-    for (const auto& c : got) {
-      const auto it = index_of.find(static_cast<int>(c.station));
-      if (it == index_of.end()) continue;
-      const auto i = static_cast<size_t>(it->second);
-      if (c.step <= latest[i].step) continue;  // duplicate or overtaken
-      if (c.step < k && c.step > latest[i].step && realtime) ++stale;
-      latest[i] = {c.step, c.sample_step, recv_mono, c.epoch, c.force};
-      if (c.step == k && !have[i]) {
-        have[i] = true;
-        latency_us.push_back(static_cast<double>(recv_mono - step_sample_mono) / 1e3);
-        running.Add(latency_us.back());
-      }
+    for (const auto& c : got) collector.Deliver(c, recv_mono);
+    for (size_t i = 0; i < arrived.size(); ++i) arrived[i] = commands.ArrivedStep(station_of(i));
+  };
+  std::unique_ptr<runtime::DataListener> on_commands;
+  if (reaction == runtime::DataListener::Reaction::kListener) {
+    on_commands = std::make_unique<runtime::DataListener>(
+        commands.handle(), transport::kCommandTopic, [&]() noexcept {
+          std::lock_guard<std::mutex> lock(mu);
+          deliver(current_step);
+          if (collecting && collector.Complete(arrived)) collected.notify_one();
+        });
+  }
+  // Waits until `until_ns` (CLOCK_MONOTONIC) at most, or until woken by data.
+  auto wait_for_commands = [&](std::unique_lock<std::mutex>& lock, int64_t until_ns) {
+    if (on_commands) {
+      collected.wait_until(lock, Clock::time_point(std::chrono::nanoseconds(until_ns)));
+    } else {
+      lock.unlock();
+      command_wait.Wait(std::chrono::nanoseconds(until_ns - MonotonicNs()));
+      lock.lock();
     }
   };
 
@@ -275,11 +265,19 @@ int RunPlantNode(const PlantNodeOptions& o) {
       if (MonotonicNs() > t0 + (k + 1) * period_ns) ++overruns;  // a whole period behind
       SleepUntil(t0 + k * period_ns);
     }
+    std::unique_lock<std::mutex> lock(mu);
     current_step = k;
     plant->Outputs(rate, disp);
     const int64_t sample_ns = NowRealtimeNs();
     const int64_t sample_mono = MonotonicNs();
-    step_sample_mono = sample_mono;
+    // Collect step k. Lockstep waits until every pair not given up on by the watchdog has
+    // *sent* its command of step k (the injector may delay or drop it), then applies the
+    // newest delivered command of each station. Realtime collects until the step's deadline.
+    const int64_t collect_until =
+        realtime ? t0 + k * period_ns +
+                       static_cast<int64_t>(o.deadline_fraction * static_cast<double>(period_ns))
+                 : sample_mono + watchdog_ns;
+    collector.BeginStep(k, sample_mono);
     for (Eigen::Index i = 0; i < n; ++i) {
       dofc_wire_SensorSample s{};
       s.station = station_of(static_cast<size_t>(i));
@@ -287,87 +285,39 @@ int RunPlantNode(const PlantNodeOptions& o) {
       s.source_time_ns = sample_ns;
       s.rate = rate(i);
       s.displacement = disp(i);
-      sensor.Write(s);
+      if (sensor.Write(s) != DDS_RETCODE_OK) ++write_failures;
     }
-    dds_write_flush(sensor.handle());
-    // Collect step k. Lockstep waits until every pair not given up on by the watchdog has
-    // *sent* its command of step k (the injector may delay or drop it), then applies the
-    // newest delivered command of each station. Realtime collects until the step's deadline.
-    std::vector<bool> have(static_cast<size_t>(n), false);
-    const int64_t collect_until =
-        realtime ? t0 + k * period_ns +
-                       static_cast<int64_t>(o.deadline_fraction * static_cast<double>(period_ns))
-                 : sample_mono + watchdog_ns;
-    auto complete = [&] {
-      for (size_t i = 0; i < static_cast<size_t>(n); ++i) {
-        if (realtime ? !have[i]
-                     : (!zeroed[i] && commands.ArrivedStep(station_of(i)) < k)) {
-          return false;
-        }
-      }
-      return true;
-    };
+    dds_write_flush(sensor.handle());  // void in Cyclone 0.10: nothing to check
     // Take what is there first (a plant running late must still read its commands), then
     // wait for the rest until the deadline.
+    collecting = true;
     for (bool first = true; !StopRequested(); first = false) {
       if (!first) {
         const int64_t before = MonotonicNs();
         if (before >= collect_until) break;
         int64_t wait_ns = std::min<int64_t>(collect_until - before, 10'000'000);
         wait_ns = std::min(wait_ns, std::max<int64_t>(0, commands.NextReleaseNs() - before));
-        if (wait_ns > 0) command_wait.Wait(std::chrono::nanoseconds(wait_ns));
+        if (wait_ns > 0) wait_for_commands(lock, before + wait_ns);
       }
-      commands.Pull(64);
-      deliver(k, have);
-      if (complete()) break;
+      deliver(k);
+      if (collector.Complete(arrived)) break;
     }
+    collecting = false;
     // Apply: the newest delivered command of each station if young enough (data-age
     // discipline); realtime also requires it within the watchdog; else zero force.
-    const int64_t now = MonotonicNs();
-    bool all_epoch = true;
-    uint32_t epoch_k = 0;
-    for (Eigen::Index i = 0; i < n; ++i) {
-      const auto si = static_cast<size_t>(i);
-      const Latest& l = latest[si];
-      if (realtime && !have[si]) ++late;
-      // The watchdog judges the pair: lockstep, its command of step k did not even arrive in
-      // time; realtime, nothing was delivered for watchdog_s.
-      const bool silent = realtime ? (l.step < 0 || now - l.recv_mono > watchdog_ns)
-                                   : commands.ArrivedStep(station_of(si)) < k;
-      if (silent && !zeroed[si] && l.step >= 0) {
-        zeroed[si] = true;
-        events.push_back({{"step", k}, {"station", stations[si]}, {"event", "watchdog_zero"}});
+    const size_t events_before = collector.events().size();
+    const uint32_t epoch_k = collector.Apply(MonotonicNs(), arrived, u);
+    lock.unlock();
+    for (size_t e = events_before; e < collector.events().size(); ++e) {
+      const CommandCollector::Event& ev = collector.events()[e];
+      if (std::string_view(ev.what) == "watchdog_zero") {
         std::cerr << fmt::format("dofc plant: watchdog: no command from station {} for step {}; "
                                  "its actuator goes to zero\n",
-                                 stations[si], k);
-      } else if (!silent && zeroed[si]) {
-        zeroed[si] = false;
-        events.push_back({{"step", k}, {"station", stations[si]}, {"event", "command_resumed"}});
+                                 ev.station, ev.step);
+      } else {
         std::cerr << fmt::format("dofc plant: station {} commands again at step {}\n",
-                                 stations[si], k);
+                                 ev.station, ev.step);
       }
-      bool usable = !silent && l.step >= 0 && l.sample_step >= 0;
-      if (usable && k - l.sample_step > o.max_age_steps) {
-        usable = false;  // data-age discipline
-        ++too_old;
-      }
-      if (!usable) {
-        u(i) = 0.0;
-        ++missing;
-        continue;
-      }
-      if (realtime && !have[si]) ++held;
-      u(i) = l.force;
-      const auto age = static_cast<size_t>(std::max<int64_t>(0, k - l.sample_step));
-      if (age_hist.size() <= age) age_hist.resize(age + 1, 0);
-      ++age_hist[age];
-      if (epoch_k == 0) epoch_k = l.epoch;
-      if (l.epoch != epoch_k) all_epoch = false;
-      epoch_steps.try_emplace(l.epoch, k, -1);
-    }
-    if (epoch_k != 0 && all_epoch) {
-      auto& e = epoch_steps[epoch_k];
-      if (e.second < 0) e.second = k;
     }
     if (!interlock.CheckCommand(k, u)) {
       // The commands of step k never act: the actuators go to zero and the run stops here.
@@ -385,32 +335,37 @@ int RunPlantNode(const PlantNodeOptions& o) {
     } else {
       clipped += c;
     }
-    {
-      Eigen::VectorXd next = plant->ModalState();
-      const double energy = sim::ModalEnergy(omega.head(traj.modes), next);
-      if (!interlock.CheckState(k + 1, next, energy)) {
-        if (interlock.trip().kind == sim::TripKind::kEnergy) {
-          // A finite state over the limit: it is the last row (with zero force).
-          x = std::move(next);
-          ++k;
-        } else {
-          final_row_written = true;  // the last finite state is row k
-        }
-        break;
+    plant->ModalStateInto(next);
+    const double next_energy = sim::ModalEnergy(omega_r, next);
+    if (!interlock.CheckState(k + 1, next, next_energy)) {
+      if (interlock.trip().kind == sim::TripKind::kEnergy) {
+        // A finite state over the limit: it is the last row (with zero force).
+        x.swap(next);
+        energy = next_energy;
+        ++k;
+      } else {
+        final_row_written = true;  // the last finite state is row k
       }
-      x = std::move(next);
+      break;
     }
+    x.swap(next);
+    energy = next_energy;
     // At most every 5 ms of wall time too (a fast lockstep run would otherwise publish one per
     // step).
     if (k % status_every == 0 && MonotonicNs() - last_status_ns >= 5'000'000) {
       last_status_ns = MonotonicNs();
       // Live progress for the launcher: latency so far, counts, energy.
-      const nlohmann::json live = {{"lat50", running.Quantile(0.5)},
-                                   {"lat99", running.Quantile(0.99)},
-                                   {"late", late},
-                                   {"missing", missing},
-                                   {"e", sim::ModalEnergy(omega.head(traj.modes), x)},
-                                   {"steps", steps}};
+      nlohmann::json live;
+      {
+        std::lock_guard<std::mutex> stats_lock(mu);
+        live = {{"lat50", collector.latency().QuantileNs(0.5) / 1e3},
+                {"lat99", collector.latency().QuantileNs(0.99) / 1e3},
+                {"samples", collector.latency().count()},
+                {"late", collector.late()},
+                {"missing", collector.missing()},
+                {"e", energy},
+                {"steps", steps}};
+      }
       status.Publish(dofc_wire_NODE_RUNNING, k, epoch_k, live.dump());
       if (census && last_status_ns - last_census_ns >= 250'000'000) {
         last_census_ns = last_status_ns;
@@ -418,6 +373,7 @@ int RunPlantNode(const PlantNodeOptions& o) {
       }
     }
   }
+  on_commands.reset();  // no callback runs from here on
   if (census) census->Poll(census_readers, census_writers);
   const bool tripped = interlock.tripped();
   const bool interrupted = !tripped && k < steps;
@@ -441,6 +397,8 @@ int RunPlantNode(const PlantNodeOptions& o) {
   summary["rate_hz"] = model.rate_hz;
   summary["steps"] = k;
   summary["interrupted"] = interrupted;
+  summary.update(collector.Json());
+  summary["write_failures"] = write_failures + status.failures();
   summary["interlock"] = {
       {"tripped", tripped},
       {"kind", sim::TripKindName(interlock.trip().kind)},
@@ -454,32 +412,15 @@ int RunPlantNode(const PlantNodeOptions& o) {
       {"max_force", model.safety.max_force_n > 0.0 ? nlohmann::json(model.safety.max_force_n)
                                                    : nlohmann::json(nullptr)},
       {"action", "actuators zeroed and the run stopped at the trip"}};
-  summary["latency_us"] = {{"p50", Percentile(latency_us, 0.5)},
-                           {"p99", Percentile(latency_us, 0.99)},
-                           {"max", latency_us.empty() ? 0.0 : *std::max_element(
-                                                                 latency_us.begin(), latency_us.end())},
-                           {"samples", latency_us.size()}};
-  summary["latency_histogram_us"] = report::HistogramJson(latency_us);
-  summary["late"] = late;
-  summary["missing"] = missing;
-  summary["held"] = held;
-  summary["stale"] = stale;
   summary["saturated"] = clipped;
   summary["overruns"] = overruns;
   summary["unconverged_steps"] = unconverged;
   summary["integrator"] = plant->integrator();
+  summary["reaction"] = runtime::DataListener::Name(reaction);
+  summary["realtime_priority"] =
+      rt_on ? nlohmann::json(rt.priority) : nlohmann::json(nullptr);
   summary["watchdog_s"] = o.watchdog_s;
-  summary["events"] = events;
-  summary["too_old"] = too_old;
   summary["max_age_steps"] = o.max_age_steps;
-  summary["command_age_steps_histogram"] = age_hist;
-  nlohmann::json epochs = nlohmann::json::array();
-  for (const auto& [e, ks] : epoch_steps) {
-    epochs.push_back({{"epoch", e}, {"first_step", ks.first},
-                      {"all_pairs_step", ks.second >= 0 ? nlohmann::json(ks.second)
-                                                        : nlohmann::json(nullptr)}});
-  }
-  summary["epochs"] = epochs;
   summary["injection"] = injector ? injector->CountersJson() : nlohmann::json();
   summary["dds_sample_lost"] = commands.reader().SampleLost().total_count;
   summary["command_authority"] = commands.authority()->Report();

@@ -11,6 +11,7 @@
 
 #include "report/html_report.hpp"
 #include "testbed/run_analysis.hpp"
+#include "transport/node_names.hpp"
 
 namespace dofc::nodes {
 namespace {
@@ -65,7 +66,7 @@ std::pair<json, json> MergeRefusals(const std::vector<std::pair<std::string, jso
 // What every node counted: injected events (by link), what never arrived, what DDS lost,
 // what was refused, and the age of the data that was used.
 json NetworkReport(const RunModel& m, const fs::path& out, const json& plant) {
-  std::vector<std::pair<std::string, json>> validated{{"plant", plant}};
+  std::vector<std::pair<std::string, json>> validated{{transport::kPlantNode, plant}};
   json links = json::array();
   json totals = {{"received", 0},   {"injected_dropped", 0}, {"delayed", 0},
                  {"duplicated", 0}, {"reordered", 0},        {"not_arrived", 0}};
@@ -82,20 +83,21 @@ json NetworkReport(const RunModel& m, const fs::path& out, const json& plant) {
     if (!fs::exists(f)) continue;
     try {
       const json sa = json::parse(std::ifstream(f));
-      validated.emplace_back(fmt::format("sa-{}", st), sa);
+      validated.emplace_back(transport::PairNodeName(st), sa);
       add(sa.value("injection", json()));
       dds_lost += sa.value("dds_sample_lost", uint64_t{0});
       pairs.push_back({{"name", sa["name"]},
                        {"commands", sa["commands"]},
                        {"terms", sa["terms"]},
+                       {"write_failures", sa.value("write_failures", json())},
                        {"term_age_steps", HistogramSummary(sa["term_age_steps_histogram"])}});
     } catch (const json::exception& e) {
-      pairs.push_back({{"name", fmt::format("sa-{}", st)}, {"error", e.what()}});
+      pairs.push_back({{"name", transport::PairNodeName(st)}, {"error", e.what()}});
     }
   }
   if (fs::exists(out / "coordinator.json")) {
     try {
-      validated.emplace_back("coordinator", json::parse(std::ifstream(out / "coordinator.json")));
+      validated.emplace_back(transport::kCoordinatorNode, json::parse(std::ifstream(out / "coordinator.json")));
     } catch (const json::exception&) {
     }
   }
@@ -202,7 +204,12 @@ json RunReport(const RunModel& m, const fs::path& out, const ProcessGroup& group
                     {"rate_hz", plant["rate_hz"]},
                     {"steps", plant["steps"]},
                     {"latency_us", plant["latency_us"]},
-                    {"latency_definition", "plant: sensor sample published -> command received"},
+                    {"late_latency_us", plant.value("late_latency_us", json())},
+                    {"latency_definition",
+                     "plant: sensor sample published -> command taken, every command timed "
+                     "(on time or late; late_latency_us: those after their step's deadline)"},
+                    {"untimed_commands", plant.value("untimed_commands", json())},
+                    {"plant_write_failures", plant.value("write_failures", json())},
                     {"late", plant["late"]},
                     {"missing", plant["missing"]},
                     {"held", plant["held"]},

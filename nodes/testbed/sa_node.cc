@@ -6,17 +6,20 @@
 #include <fstream>
 #include <iostream>
 #include <nlohmann/json.hpp>
-#include <map>
+#include <mutex>
 #include <optional>
 #include <vector>
 
+#include "runtime/data_listener.hpp"
 #include "testbed/gain_epoch_validator.hpp"
+#include "testbed/pair_controller.hpp"
 #include "transport/injecting_reader.hpp"
 #include "transport/measurement_validator.hpp"
 #include "transport/refusal_log.hpp"
 #include "transport/sensor_validator.hpp"
 #include "transport/status_validator.hpp"
 #include "transport/topics.hpp"
+#include "transport/node_names.hpp"
 
 namespace dofc::nodes {
 namespace {
@@ -25,17 +28,28 @@ using Clock = std::chrono::steady_clock;
 
 using Row = GainEpochValidator::Row;
 
-struct Latest {
-  int64_t cycle = -1;      // the step the data was published in
-  int64_t data_step = -1;  // the plant step of its sensor sample
-  double rate = 0.0, disp = 0.0;
+// Whether this thread holds the pair's cycle lock. Cyclone delivers the pair's own measurement
+// to its own peers reader from inside the write, in the writing thread, which holds the lock:
+// the listener skips that re-entry (a pair ignores its own measurement; the sample is taken
+// with the next pull).
+thread_local bool in_cycle = false;
+
+class CycleLock {
+ public:
+  explicit CycleLock(std::mutex& mu) : lock_(mu) { in_cycle = true; }
+  ~CycleLock() { in_cycle = false; }
+  CycleLock(const CycleLock&) = delete;
+  CycleLock& operator=(const CycleLock&) = delete;
+
+ private:
+  std::lock_guard<std::mutex> lock_;
 };
 
 }  // namespace
 
 int RunSaNode(const SaNodeOptions& o) {
   InstallStopHandlers();
-  const std::string name = fmt::format("sa-{}", o.station);
+  const std::string name = transport::PairNodeName(o.station);
   const auto me = static_cast<uint32_t>(o.station);
   std::unique_ptr<transport::FaultInjector> injector = o.join.MakeInjector(name);
   transport::Participant participant(o.join.transport(name));
@@ -65,9 +79,14 @@ int RunSaNode(const SaNodeOptions& o) {
                  &refusals);
   GainEpochValidator gain_check(me, matched_by(gains.handle()));
   transport::StatusValidator status_check(matched_by(status_reader.handle()));
+  // The cycle reacts to sensor samples and peers' measurements in Cyclone's receive thread
+  // (DataListener, below) unless DOFC_REACTION=waitset, which wakes this thread per sample.
+  const runtime::DataListener::Reaction reaction = runtime::DataListener::FromEnvironment();
   DataWait wait(participant.handle());
-  for (dds_entity_t r : {sensors.handle(), peers.handle(), gains.handle(), status_reader.handle()}) {
-    wait.Attach(r);
+  for (dds_entity_t r : {gains.handle(), status_reader.handle()}) wait.Attach(r);
+  if (reaction == runtime::DataListener::Reaction::kWaitSet) {
+    wait.Attach(sensors.handle());
+    wait.Attach(peers.handle());
   }
   status.Publish(dofc_wire_NODE_STARTING, 0, 0, "waiting for gain row");
 
@@ -146,9 +165,10 @@ int RunSaNode(const SaNodeOptions& o) {
   std::cerr << fmt::format("dofc sa: {}: epoch {} ({} terms)\n", name, row.epoch,
                            row.stations.size());
 
-  // The newest delivered data per station: `cycle` the step it was published in, `data_step`
-  // the plant step of its sensor sample (older than `cycle` under sensor-link delay).
-  std::map<uint32_t, Latest> latest;
+  // The step logic (data table, cycle, command law, counters) is in PairController; here
+  // only I/O: what is taken from DDS goes in, what it returns goes out.
+  PairController pair(me, o.max_age_steps, o.lockstep);
+  pair.SetRow(row);
   std::vector<dofc_wire_SensorSample> own;
   std::vector<dofc_wire_Measurement> got;
   std::vector<std::pair<dofc_wire_NodeStatus, dds_sample_info_t>> st;
@@ -158,139 +178,109 @@ int RunSaNode(const SaNodeOptions& o) {
   auto cycle_since = Clock::now();
   const auto peer_deadline = std::chrono::duration_cast<Clock::duration>(
       std::chrono::duration<double>(o.peer_deadline_s));
-  int64_t commands = 0, fresh_terms = 0, held_terms = 0, dropped_terms = 0, silent = 0;
-  std::vector<int64_t> age_hist;  // age of the terms used [steps], index = age
+  uint64_t write_failures = 0;
   bool done = false;
 
-  // Every peer of the row has delivered (realtime) or at least sent (lockstep) step `cycle`.
-  auto peers_complete = [&] {
-    for (uint32_t j : row.stations) {
-      if (j == me) continue;
-      if (o.lockstep) {
-        if (peers.ArrivedStep(j) < cycle) return false;
-      } else {
-        const auto it = latest.find(j);
-        if (it == latest.end() || it->second.cycle < cycle) return false;
-      }
-    }
-    return true;
-  };
   auto answer = [&] {
-    // Summed in station order, rate terms then displacement terms: the same arithmetic as
-    // sim::DofcCommand, so a lockstep run reproduces the offline loop bit for bit.
-    double rate_sum = 0.0;
-    double disp_sum = 0.0;
-    uint32_t used = 0;
-    int64_t oldest = -1;
-    for (size_t j = 0; j < row.stations.size(); ++j) {
-      const auto it = latest.find(row.stations[j]);
-      if (it == latest.end() || it->second.data_step < 0 ||
-          cycle - it->second.data_step > o.max_age_steps) {
-        ++dropped_terms;
-        continue;
-      }
-      const Latest& l = it->second;
-      if (l.cycle == cycle) {
-        ++fresh_terms;
-      } else {
-        ++held_terms;
-      }
-      // Realtime: a peer's data may be a step newer than our own sample (age 0 then).
-      const auto age = static_cast<size_t>(std::max<int64_t>(0, cycle - l.data_step));
-      if (age_hist.size() <= age) age_hist.resize(age + 1, 0);
-      ++age_hist[age];
-      rate_sum += row.rate[j] * l.rate;
-      disp_sum += row.disp[j] * l.disp;
-      oldest = oldest < 0 ? l.data_step : std::min(oldest, l.data_step);
-      ++used;
-    }
-    dofc_wire_Command c{};
-    c.station = me;
-    c.step = cycle;
+    dofc_wire_Command c = pair.Answer();
     c.source_time_ns = NowRealtimeNs();
     c.sample_time_ns = cycle_sample_ns;
-    c.sample_step = oldest;
-    c.epoch = row.epoch;
-    c.terms_used = used;
-    c.force = -(rate_sum + disp_sum);
-    command.Write(c);
-    ++commands;
-    last_cycle = cycle;
-    cycle = -1;
+    if (command.Write(c) != DDS_RETCODE_OK) ++write_failures;
   };
   auto take_peers = [&](int64_t now_cycle) {
     peers.Pull(64);
     peers.Release(got, {now_cycle, transport::NowMonotonicNs()});
-    for (const auto& m : got) {
-      if (m.station == me) continue;
-      Latest& l = latest[m.station];
-      if (m.step > l.cycle) l = {m.step, m.sample_step, m.rate, m.displacement};
-    }
+    for (const auto& m : got) pair.PeerMeasurement(m);
   };
+  auto arrived = [&](uint32_t j) { return peers.ArrivedStep(j); };
 
-  while (!StopRequested() && !done) {
-    // Realtime: wake for the next delayed delivery as well as for DDS data.
-    int64_t timeout_ns = 20'000'000;
-    const int64_t next_release =
-        std::min(sensors.NextReleaseNs(), peers.NextReleaseNs()) - transport::NowMonotonicNs();
-    timeout_ns = std::clamp<int64_t>(next_release, 0, timeout_ns);
-    if (timeout_ns > 0) wait.Wait(std::chrono::nanoseconds(timeout_ns));
-    take_gains();
+  // One pass of the cycle: deliveries in, measurement and command out. Runs in the listener
+  // (receive thread) and in this thread (timers: delayed deliveries, the peer deadline, gain
+  // epochs), always under `mu`.
+  std::mutex mu;
+  auto run_cycle = [&] {
     sensors.Pull(16);
     // A new cycle: lockstep, the plant's step k arrived (the sample itself may be delayed or
     // dropped); realtime, a sample was delivered.
-    const int64_t arrived = sensors.ArrivedStep(me);
+    const int64_t arrived_own = sensors.ArrivedStep(me);
     const transport::InjectingReader<dofc_wire_SensorSample>::Now now{
-        arrived, transport::NowMonotonicNs()};
+        arrived_own, transport::NowMonotonicNs()};
     sensors.Release(own, now);
     int64_t new_cycle = -1;
     for (const auto& s : own) {
-      Latest& l = latest[me];
-      if (s.step > l.data_step) l = {s.step, s.step, s.rate, s.displacement};
+      pair.OwnSample(s.step, s.rate, s.displacement);
       cycle_sample_ns = s.source_time_ns;
       if (!o.lockstep) new_cycle = std::max(new_cycle, s.step);
     }
-    if (o.lockstep && arrived > last_cycle && arrived > cycle) new_cycle = arrived;
-    if (new_cycle > std::max(cycle, last_cycle)) {
-      if (cycle >= 0 && !row.stations.empty()) answer();  // superseded: answer with what we have
-      cycle = new_cycle;
+    if (o.lockstep) new_cycle = arrived_own;
+    if (pair.IsNewCycle(new_cycle)) {
+      if (pair.pending() && pair.active()) answer();  // superseded: answer with what we have
+      pair.BeginCycle(new_cycle);
       cycle_since = Clock::now();
       // A new epoch takes effect at its activation step, for every pair alike.
-      if (have_next && cycle >= next.activation_step) {
+      if (have_next && new_cycle >= next.activation_step) {
         row = next;
         have_next = false;
+        pair.SetRow(row);
         epoch_stations();
         std::cerr << fmt::format("dofc sa: {}: epoch {} from step {} ({} terms)\n", name,
-                                 row.epoch, cycle, row.stations.size());
-        status.Publish(dofc_wire_NODE_RUNNING, cycle, row.epoch,
+                                 row.epoch, new_cycle, row.stations.size());
+        status.Publish(dofc_wire_NODE_RUNNING, new_cycle, row.epoch,
                        row.stations.empty() ? "inactive in this epoch" : "epoch switched");
       }
-      Latest& mine = latest[me];
-      if (o.lockstep) mine.cycle = cycle;
-      dofc_wire_Measurement m{};
-      m.station = me;
-      m.step = cycle;
+      dofc_wire_Measurement m = pair.Measurement();
       m.source_time_ns = NowRealtimeNs();
       m.sample_time_ns = cycle_sample_ns;
-      m.sample_step = mine.data_step;  // -1 while no own sample was delivered yet
-      m.rate = mine.rate;
-      m.displacement = mine.disp;
       // A pair not part of the epoch publishes nothing: its peers would refuse it.
-      if (!row.stations.empty()) measurement.Write(m);
-      if (row.stations.empty()) {
-        ++silent;
-        last_cycle = cycle;
-        cycle = -1;
-      }
+      if (pair.active() && measurement.Write(m) != DDS_RETCODE_OK) ++write_failures;
     }
-    take_peers(cycle >= 0 ? cycle : last_cycle);
-    if (cycle >= 0) {
-      if (peers_complete()) {
-        if (o.lockstep) take_peers(cycle);
+    take_peers(pair.pending() ? pair.cycle() : pair.last_cycle());
+    if (pair.pending()) {
+      if (pair.PeersComplete(arrived)) {
+        if (o.lockstep) take_peers(pair.cycle());
         answer();
       } else if (Clock::now() - cycle_since > peer_deadline) {
         answer();
       }
+    }
+    cycle = pair.cycle();
+    last_cycle = pair.last_cycle();
+  };
+  std::vector<std::unique_ptr<runtime::DataListener>> listeners;
+  if (reaction == runtime::DataListener::Reaction::kListener) {
+    auto react = [&]() noexcept {
+      if (in_cycle) return;  // re-entered by the local delivery of our own write
+      CycleLock lock(mu);
+      run_cycle();
+    };
+    listeners.push_back(
+        std::make_unique<runtime::DataListener>(sensors.handle(), transport::kSensorTopic, react));
+    listeners.push_back(std::make_unique<runtime::DataListener>(
+        peers.handle(), transport::kMeasurementTopic, react));
+  }
+
+  while (!StopRequested() && !done) {
+    // Wake for the next delayed delivery and the peer deadline as well as for DDS data.
+    int64_t timeout_ns = 20'000'000;
+    {
+      std::lock_guard<std::mutex> lock(mu);
+      const int64_t now_ns = transport::NowMonotonicNs();
+      timeout_ns = std::min(timeout_ns,
+                            std::min(sensors.NextReleaseNs(), peers.NextReleaseNs()) - now_ns);
+      if (pair.pending()) {
+        timeout_ns = std::min<int64_t>(
+            timeout_ns,
+            std::chrono::duration_cast<std::chrono::nanoseconds>(cycle_since + peer_deadline -
+                                                                 Clock::now())
+                    .count() +
+                1000);
+      }
+    }
+    if (timeout_ns > 0) wait.Wait(std::chrono::nanoseconds(timeout_ns));
+    {
+      CycleLock lock(mu);
+      take_gains();
+      run_cycle();
     }
     status_reader.TakeWithInfo(st, 16);
     for (const auto& [s, info] : st) {
@@ -298,32 +288,28 @@ int RunSaNode(const SaNodeOptions& o) {
           !info.valid_data) {
         continue;
       }
-      if (std::string(s.name) == "plant" &&
+      if (std::string(s.name) == transport::kPlantNode &&
           (s.state == dofc_wire_NODE_DONE || s.state == dofc_wire_NODE_FAILED)) {
         done = true;
       }
     }
   }
+  listeners.clear();  // no callback runs from here on
   status.Publish(dofc_wire_NODE_DONE, 0, row.epoch,
-                 fmt::format("commands {} held {} dropped {}", commands, held_terms,
-                             dropped_terms));
+                 fmt::format("commands {} held {} dropped {}", pair.commands(),
+                             pair.held_terms(), pair.dropped_terms()));
   status.Flush(std::chrono::seconds(1));
   std::cerr << fmt::format("dofc sa: {}: {} commands, {} fresh terms, {} held, {} left out\n",
-                           name, commands, fresh_terms, held_terms, dropped_terms);
+                           name, pair.commands(), pair.fresh_terms(), pair.held_terms(),
+                           pair.dropped_terms());
   if (!o.out_dir.empty()) {
-    nlohmann::json j = {{"name", name},
-                        {"commands", commands},
-                        {"silent_cycles", silent},
-                        {"terms", {{"fresh", fresh_terms},
-                                   {"held", held_terms},
-                                   {"left_out", dropped_terms}}},
-                        {"term_age_steps_histogram", age_hist},
-                        {"max_age_steps", o.max_age_steps},
-                        {"epoch", row.epoch},
-                        {"dds_sample_lost", peers.reader().SampleLost().total_count},
-                        {"refused", refusals.Json()},
-                        {"refused_writers", refusals.WritersJson()},
-                        {"injection", injector ? injector->CountersJson() : nlohmann::json()}};
+    nlohmann::json j = pair.Json();
+    j["name"] = name;
+    j["write_failures"] = write_failures + status.failures();
+    j["dds_sample_lost"] = peers.reader().SampleLost().total_count;
+    j["refused"] = refusals.Json();
+    j["refused_writers"] = refusals.WritersJson();
+    j["injection"] = injector ? injector->CountersJson() : nlohmann::json();
     std::ofstream(fmt::format("{}/{}.json", o.out_dir, name)) << j.dump(2) << '\n';
   }
   return 0;

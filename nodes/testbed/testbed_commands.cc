@@ -84,6 +84,10 @@ void AddTestbedCommands(CLI::App& app, std::function<int()>& run) {
   trun->add_flag("--allow-unstable", lo->allow_unstable,
                  "Fly a design whose certificate fails (continuous, or the sampled loop at the "
                  "rate); the plant interlock stops a divergence (exit 4)");
+  trun->add_option("--rt-priority", lo->rt_priority,
+                   "SCHED_FIFO for the loop's critical threads only (the plant's and pairs' "
+                   "receive threads at P + 1, the plant's loop thread at P); 0: off (default)")
+      ->check(CLI::Range(0, 89));
   trun->add_flag("--quiet,-q", verbosity->first, "No live status line");
   trun->add_flag("--verbose,-v", verbosity->second,
                  "Status line every second also when not on a terminal");

@@ -4,6 +4,7 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 #include <stdlib.h>
+#include <unistd.h>
 
 #include <cmath>
 #include <filesystem>
@@ -71,7 +72,56 @@ TEST_F(TestbedTest, RealtimeAt200HzStaysStableAndReportsLatency) {
   const auto& lat = report["loop"]["latency_us"];
   EXPECT_GT(lat["p50"].get<double>(), 0.0);
   EXPECT_GE(lat["p99"].get<double>(), lat["p50"].get<double>());
-  EXPECT_GE(lat["max"].get<double>(), lat["p99"].get<double>());
+  EXPECT_GE(lat["p999"].get<double>(), lat["p99"].get<double>());
+  EXPECT_GE(lat["max"].get<double>(), lat["p999"].get<double>());
+  // Uncensored: every command that arrived is timed, late ones too (and only those are in
+  // late_latency_us); none missing here, so the timed ones are all 2 x 3000 but the overtaken.
+  const json& loop = report["loop"];
+  const auto timed = lat["samples"].get<int64_t>();
+  const auto untimed = loop["untimed_commands"].get<int64_t>();
+  EXPECT_LE(timed + untimed, 2 * 3000);
+  EXPECT_GE(timed, 2 * 3000 - loop["late"].get<int64_t>());
+  EXPECT_LE(loop["late_latency_us"]["samples"].get<int64_t>(), loop["late"].get<int64_t>());
+  EXPECT_EQ(loop["plant_write_failures"], 0);
+  const json plant = Read(dir_ / "rt" / "plant.json");
+  EXPECT_EQ(plant["reaction"], "listener");
+}
+
+// The nodes' two reactions (Cyclone listener, the default; waitset hand-off, for A/B) fly the
+// same loop: lockstep, both equal the offline loop.
+TEST_F(TestbedTest, WaitsetReactionFliesTheSameLockstepLoop) {
+  setenv("DOFC_REACTION", "waitset", 1);
+  const auto r = RunDofc({"testbed", "run", "--out", Dir("ws"), "--mode", "lockstep", "--rate",
+                          "100", "--duration", "5"},
+                         std::chrono::seconds(240));
+  unsetenv("DOFC_REACTION");
+  ASSERT_EQ(r.exit_code, 0) << r;
+  EXPECT_EQ(Read(dir_ / "ws" / "plant.json")["reaction"], "waitset");
+  const auto sim = RunDofc({"simulate", "--out", Dir("ws.csv"), "--rate", "100", "--duration",
+                            "5"});
+  ASSERT_EQ(sim.exit_code, 0) << sim;
+  EXPECT_LT(MaxDifference(Csv(dir_ / "ws" / "trajectory.csv"), Csv(dir_ / "ws.csv")), 1e-12);
+}
+
+// --rt-priority: Cyclone accepts the receive-thread scheduling and the plant's loop thread
+// runs SCHED_FIFO (as root; otherwise every node warns and the run still flies).
+TEST_F(TestbedTest, RealtimePriorityIsAppliedOrRefusedWithAWarning) {
+  const auto r = RunDofc({"testbed", "run", "--out", Dir("fifo"), "--mode", "realtime", "--rate",
+                          "100", "--duration", "2", "--rt-priority", "10"},
+                         std::chrono::seconds(240));
+  ASSERT_EQ(r.exit_code, 0) << r;
+  const json plant = Read(dir_ / "fifo" / "plant.json");
+  if (geteuid() == 0) {
+    EXPECT_EQ(plant["realtime_priority"], 10);
+  } else {
+    EXPECT_TRUE(plant["realtime_priority"].is_null());
+    std::ifstream log(dir_ / "fifo" / "plant.log");
+    std::stringstream text;
+    text << log.rdbuf();
+    EXPECT_THAT(text.str(), HasSubstr("running without real-time priority"));
+  }
+  const auto bad = RunDofc({"testbed", "run", "--out", Dir("fifo-bad"), "--rt-priority", "95"});
+  EXPECT_EQ(bad.exit_code, 2) << bad;
 }
 
 TEST_F(TestbedTest, KilledPairIsZeroedByTheWatchdogAndReported) {

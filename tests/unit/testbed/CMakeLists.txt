@@ -2,8 +2,9 @@ add_executable(dofc_testbed_run_model_test run_model_test.cc)
 target_link_libraries(dofc_testbed_run_model_test PRIVATE dofc::testbed GTest::gtest_main GTest::gmock)
 dofc_target_defaults(dofc_testbed_run_model_test)
 gtest_discover_tests(dofc_testbed_run_model_test)
-# Node logic without DDS: the pairs' gain-epoch check.
-add_executable(dofc_testbed_unit_test gain_epoch_validator_test.cc)
+# Node logic without DDS: the pairs' gain-epoch check, the plant's command collection, the pair's control step.
+add_executable(dofc_testbed_unit_test gain_epoch_validator_test.cc command_collector_test.cc
+                                      pair_controller_test.cc)
 target_link_libraries(dofc_testbed_unit_test PRIVATE dofc::testbed GTest::gtest_main)
 dofc_target_defaults(dofc_testbed_unit_test)
 gtest_discover_tests(dofc_testbed_unit_test TEST_PREFIX "testbed_unit." PROPERTIES TIMEOUT 60)
