@@ -22,6 +22,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <iostream>
 #include <mutex>
 #include <string>
 #include <vector>
@@ -145,7 +146,7 @@ struct Reaction {
         out.step = m.step;
         out.sample_step = m.step;
         out.source_time_ns = m.source_time_ns;
-        side->w.Write(out);
+        if (side->w.Write(out) != DDS_RETCODE_OK) continue;  // not answered: the ping times out
         ++answered;
       } else if (!pong && m.station == 2) {
         {
@@ -231,7 +232,10 @@ int Ping(const Args& a) {
     m.step = k;
     const int64_t t0 = MonotonicNs();
     m.source_time_ns = t0;
-    w.Write(m);
+    if (w.Write(m) != DDS_RETCODE_OK) {
+      ++lost;
+      continue;
+    }
     bool back = false;
     int64_t t1 = 0;
     const int64_t give_up = t0 + 1'000'000'000;
@@ -255,7 +259,7 @@ int Ping(const Args& a) {
   }
   if (a.listener) SetListener(side, nullptr);
   m.step = -1;
-  w.Write(m);
+  if (w.Write(m) != DDS_RETCODE_OK) std::cerr << "hop_bench: the end marker was not written\n";
   w.WaitForAcks(std::chrono::seconds(2));
   const double p50 = Percentile(rtt_us, 0.5), p90 = Percentile(rtt_us, 0.9),
                p99 = Percentile(rtt_us, 0.99), mx = Percentile(rtt_us, 1.0);

@@ -14,6 +14,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -41,7 +42,7 @@ void WriteBatch(Writer<dofc_wire_Command>& w, int64_t step) {
     c.station = static_cast<uint32_t>(i + 1);
     c.step = step;
     c.force = 1.0;
-    w.Write(c);
+    if (w.Write(c) != DDS_RETCODE_OK) throw std::runtime_error("injection_bench: dds_write failed");
   }
 }
 

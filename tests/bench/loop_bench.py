@@ -33,10 +33,11 @@ What runs, in this order (every figure is measured in this run):
    timestamp), when each pair forwarded its measurement, when it published its command. The probe
    adds one unicast destination per write; its case is reported next to the same case without it.
 
-The plant's latency_us only counts commands that arrive within the step's collection window
-(half a period): commands arriving later count as late/stale and do not enter the percentiles, so
-when the deadline-miss fraction is large the reported p50/p99 are optimistic; `coverage` in the
-output is latency samples / (steps * n). The probe's sensor -> command times are not censored.
+Since issue 15 the plant's latency_us is uncensored: every command counts with its arrival time,
+late ones included (also in late_latency_us), so p50/p99/p999 describe the whole loop; `coverage`
+(latency samples / (steps * n)) is below 100 % only for commands that never arrived or were
+overtaken. Reports of older builds were censored at the deadline (commands arriving later were
+only counted as late).
 
 Output: a markdown report on stdout and tests/bench/results/loop_bench.json (machine: nproc, CPU
 model, kernel; load average before/after every case; date).
@@ -288,7 +289,7 @@ def scenario_text(n: int, rate: float, duration: float, record: bool = True) -> 
 name: "loop_n{n}_{int(rate)}hz"
 description: "loop latency benchmark: {n} pairs, {rate:g} Hz realtime"
 structure {{
-  chain {{ dof: {CHAIN_DOF} masses: [{MASS}] springs: [{SPRING}] boundary: FIXED_FIXED }}
+  chain {{ dof: {max(CHAIN_DOF, 2 * n)} masses: [{MASS}] springs: [{SPRING}] boundary: FIXED_FIXED }}
   modal_damping: {MODAL_DAMPING}
 }}
 pairs {{ place: {n} criterion: CONDITIONING }}
@@ -416,10 +417,12 @@ class Monitor:
 
 def run_testbed(dofc: str, n: int, rate: float, steps: int, work: Path, probe: str | None,
                 wait_idle_s: float, extra_args: list[str] | None = None,
-                prefix: list[str] | None = None, record: bool = True, tag: str = "") -> dict:
+                prefix: list[str] | None = None, record: bool = True, tag: str = "",
+                env: dict | None = None) -> dict:
     """One realtime testbed run. `extra_args` go to `dofc testbed run`; `prefix` runs the
     launcher under another command (e.g. chrt -f 20: every node inherits the policy);
-    `record` = False disables the recorder in the scenario; `tag` names the case's directory."""
+    `record` = False disables the recorder in the scenario; `tag` names the case's directory;
+    `env` adds environment variables (e.g. DOFC_REACTION=waitset, inherited by every node)."""
     duration = steps / rate
     tag = f"n{n}-{int(rate)}hz" + ("-probe" if probe else "") + (f"-{tag}" if tag else "")
     case_dir = work / tag
@@ -434,7 +437,8 @@ def run_testbed(dofc: str, n: int, rate: float, steps: int, work: Path, probe: s
     t_start = time.monotonic()
     launcher = subprocess.Popen([*(prefix or []), dofc, "testbed", "run", str(scen), "--out",
                                  str(out), *(extra_args or [])],
-                                stdout=log, stderr=subprocess.STDOUT)
+                                stdout=log, stderr=subprocess.STDOUT,
+                                env=dict(os.environ, **(env or {})))
     mon = Monitor(out, launcher.pid, 0.2)
     probe_proc = None
     probe_csv = case_dir / "probe.csv"
@@ -478,7 +482,10 @@ def run_testbed(dofc: str, n: int, rate: float, steps: int, work: Path, probe: s
     lat = loop["latency_us"]
     case.update({
         "steps": steps_done,
-        "latency_us": {k: lat[k] for k in ("p50", "p99", "max")},
+        # Uncensored since issue 15: every command timed, late ones included (p999 and
+        # late_latency_us are absent from older builds' reports).
+        "latency_us": {k: lat.get(k) for k in ("p50", "p99", "p999", "max")},
+        "late_latency_us": loop.get("late_latency_us"),
         "latency_samples": lat.get("samples"),
         "coverage": (lat.get("samples", 0) / (steps_done * n)) if steps_done else 0.0,
         "late": loop["late"], "missing": loop["missing"], "held": loop["held"],

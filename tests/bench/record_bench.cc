@@ -135,7 +135,7 @@ json RecordCase(const std::string& dofc, const fs::path& dir, size_t bytes, doub
   dofc_wire_NodeStatus done{};
   std::snprintf(done.name, sizeof done.name, "plant");
   done.state = dofc_wire_NODE_DONE;
-  status.Write(done);
+  if (status.Write(done) != DDS_RETCODE_OK) ++errors;
   const int rc = WaitExit(rec, std::chrono::seconds(120));
   const json side = json::parse(std::ifstream(fs::path(file).replace_extension(".json")));
   const auto& t = side["topics"]["dofc/plant_state"];

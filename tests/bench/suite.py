@@ -76,7 +76,9 @@ def log(msg: str) -> None:
     print(f"suite: {msg}", file=sys.stderr, flush=True)
 
 
-def us(x: float) -> str:
+def us(x: float | None) -> str:
+    if x is None:
+        return "n/a"
     return f"{x:.0f}" if x >= 100 else f"{x:.1f}"
 
 
@@ -154,55 +156,67 @@ def line1(b: dict, a, work: Path) -> tuple[list[dict], dict]:
 
 
 def line2(b: dict, a, work: Path) -> tuple[list[dict], dict]:
-    """Each loop case right after a ddsperf listener run at the same rate (its baseline)."""
-    rows, raw = [], {"cases": [], "ddsperf": []}
-    pairs = [2] if a.smoke else [2, 4, 8]
-    rates = [1000.0] if a.smoke else [200.0, 1000.0]
-    for n in pairs:
-        for rate in rates:
-            steps = a.loop_steps if rate >= 1000 else max(200, a.loop_steps // 4)
+    """The issue-15 grid: n = 2, 4, 8 at 1 kHz and n = 32 at 100 Hz, recorder on, each case
+    right after a ddsperf listener run at the same rate on the same transport (its baseline),
+    once per reaction of the nodes (DOFC_REACTION: listener, the default, and waitset, the
+    pre-issue-15 hand-off), interleaved so both see the same machine."""
+    rows, raw = [], {"cases": [], "ddsperf": [], "load": a.load}
+    grid = [(2, 1000.0)] if a.smoke else [(2, 1000.0), (4, 1000.0), (8, 1000.0), (32, 100.0)]
+    reactions = ["listener"] if a.smoke else ["listener", "waitset"]
+    for n, rate in grid:
+        steps = a.loop_steps if rate >= 1000 else max(200, a.loop_steps // 4)
+        for reaction in reactions:
             d = loop_bench.run_ddsperf(f"{rate:g}Hz", "listener", a.ddsperf_seconds, work)
             raw["ddsperf"].append(d)
-            c = loop_bench.run_testbed(b["dofc"], n, rate, steps, work, None, a.wait_idle)
+            c = loop_bench.run_testbed(b["dofc"], n, rate, steps, work, None, a.wait_idle,
+                                       tag=reaction, env={"DOFC_REACTION": reaction})
+            c["reaction"] = reaction
             raw["cases"].append(c)
-            label = f"loop n={n} {rate:g} Hz"
+            label = f"loop n={n} {rate:g} Hz {reaction}"
             if "error" in c:
                 rows.append(row(2, label, "error", "", None, "<= 1.3 at p50",
                                 f"not measured: {c['error']}"))
                 continue
             one_way = d["rtt_us"]["p50"] / 2
-            o = c["latency_us"]["p50"]
-            r = o / (3 * one_way)
+            lat = c["latency_us"]
+            o = lat["p50"]
+            r = o / (3 * one_way) if o is not None else None
             miss = c["deadline_miss_fraction"]
-            log(f"line 2 {label}: p50 {o:.0f} us p99 {c['latency_us']['p99']:.0f} us, "
-                f"miss {100 * miss:.1f} %, coverage {100 * c['coverage']:.0f} %")
-            rows.append(row(2, f"{label} p50 (miss {100 * miss:.1f} %, coverage "
-                               f"{100 * c['coverage']:.0f} %)", f"{us(o)} us",
-                            f"{us(3 * one_way)} us (3 x ddsperf)", r, "<= 1.3",
-                            verdict_max(r, 1.3), ours_us=o, baseline_us=3 * one_way))
-            o99 = c["latency_us"]["p99"]
+            log(f"line 2 {label}: p50 {o} us p99 {lat['p99']} us p99.9 {lat['p999']} us, "
+                f"miss {100 * miss:.3f} %")
+            goal = reaction == "listener"  # the goals are the default's; waitset is the A/B
+            rows.append(row(2, f"{label} p50", f"{us(o)} us",
+                            f"{us(3 * one_way)} us (3 x ddsperf)", r,
+                            "<= 1.3" if goal else "(info)",
+                            verdict_max(r, 1.3) if goal and r is not None else "", ours_us=o,
+                            baseline_us=3 * one_way))
             b99 = 3 * d["rtt_us"]["p99"] / 2
-            rows.append(row(2, f"{label} p99", f"{us(o99)} us", f"{us(b99)} us (3 x ddsperf)",
-                            o99 / b99, "(info)", "", ours_us=o99, baseline_us=b99))
-            if n == 4 and rate == 1000.0:
-                rows.append(row(2, "deadline misses n=4 1000 Hz", f"{100 * miss:.2f} %",
-                                "0.1 % (goal)", miss / 0.001, "< 0.1 %",
-                                "met" if miss < 0.001 else f"missed by {miss / 0.001:.0f}x",
-                                miss=miss))
-    if not a.smoke:
+            rows.append(row(2, f"{label} p99 / p99.9 / max", f"{us(lat['p99'])} / "
+                               f"{us(lat['p999'])} / {us(lat['max'])} us",
+                            f"{us(b99)} / - / {us(3 * d['rtt_us']['max'] / 2)} us (3 x ddsperf "
+                            f"p99 / no p99.9 / max)",
+                            lat["p99"] / b99 if lat["p99"] is not None else None, "(info)", "",
+                            ours_us=lat["p99"], baseline_us=b99))
+            rows.append(row(2, f"{label} deadline misses ({c['late']} of {c['steps'] * n})",
+                            f"{100 * miss:.3f} %", "0.1 % (goal)", miss / 0.001,
+                            "< 0.1 %" if goal else "(info)",
+                            ("met" if miss < 0.001 else f"missed by {miss / 0.001:.1f}x")
+                            if goal else "", miss=miss))
+    if not a.smoke and not a.no_variants:
         rows += loop_variants(b, a, work, raw)
     return rows, raw
 
 
 def loop_variants(b: dict, a, work: Path, raw: dict) -> list[dict]:
-    """n = 4 at 1 kHz once more without the recorder, and with every node SCHED_FIFO (chrt:
-    the launcher's policy is inherited by every node and its Cyclone threads): what they cost
-    or buy, next to the same case of the grid."""
+    """n = 4 at 1 kHz once more without the recorder, and with the selective real-time option
+    (--rt-priority 20: only the plant's and pairs' receive threads and the plant's loop thread
+    SCHED_FIFO; as root): what they cost or buy, next to the same case of the grid. (Every
+    thread at one FIFO priority, chrt -f 20 on the launcher, never starts: README.)"""
     rows = []
     variants = [("no recorder", {"record": False, "tag": "norec"})]
-    if shutil.which("chrt") and os.geteuid() == 0:
-        variants.append(("SCHED_FIFO 20 (chrt -f 20)", {"prefix": ["chrt", "-f", "20"],
-                                                        "tag": "fifo"}))
+    if os.geteuid() == 0:
+        variants.append(("--rt-priority 20", {"extra_args": ["--rt-priority", "20"],
+                                              "tag": "rtprio"}))
     for label, kw in variants:
         d = loop_bench.run_ddsperf("1000Hz", "listener", a.ddsperf_seconds, work)
         c = loop_bench.run_testbed(b["dofc"], 4, 1000.0, a.loop_steps, work, None, a.wait_idle,
@@ -219,8 +233,8 @@ def loop_variants(b: dict, a, work: Path, raw: dict) -> list[dict]:
         log(f"line 2 n=4 1000 Hz {label}: p50 {o:.0f} us, miss {100 * miss:.1f} %")
         rows.append(row(2, f"loop n=4 1000 Hz p50, {label} (miss {100 * miss:.1f} %, coverage "
                            f"{100 * c['coverage']:.0f} %)", f"{us(o)} us",
-                        f"{us(base)} us (3 x ddsperf)", o / base, "(info)", "", ours_us=o,
-                        baseline_us=base, miss=miss))
+                        f"{us(base)} us (3 x ddsperf)", o / base if o is not None else None,
+                        "(info)", "", ours_us=o, baseline_us=base, miss=miss))
     return rows
 
 
@@ -397,6 +411,21 @@ def find_binaries(build: Path) -> dict:
     return {k: str(v) for k, v in b.items()}
 
 
+def run_lines(runners: dict, lines: list[int], b: dict, a, work: Path, result: dict) -> None:
+    for ln in lines:
+        log(f"line {ln} ...")
+        t = time.monotonic()
+        try:
+            rows, raw = runners[ln](b, a, work)
+        except (subprocess.SubprocessError, RuntimeError, OSError, ValueError, KeyError) as e:
+            result["errors"].append(f"line {ln}: {e}")
+            log(f"line {ln} failed: {e}")
+            rows, raw = [row(ln, f"line {ln}", "error", "", None, "", f"not measured: {e}")], {}
+        raw["wall_s"] = round(time.monotonic() - t, 1)
+        result["lines"][str(ln)] = raw
+        result["table"] += rows
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--build-dir", default=os.environ.get("DOFC_BUILD_DIR", str(ROOT / "build")))
@@ -415,6 +444,11 @@ def main() -> int:
     ap.add_argument("--loop-steps", type=int, default=0, help="steps per 1 kHz loop case")
     ap.add_argument("--design-repeat", type=int, default=1)
     ap.add_argument("--wait-idle", type=float, default=-1)
+    ap.add_argument("--load", type=int, default=0,
+                    help="run N busy-loop processes (nice 0) throughout, a documented background "
+                         "load for the 'loaded' measurement (default 0: quiet)")
+    ap.add_argument("--no-variants", action="store_true",
+                    help="line 2 without the no-recorder and SCHED_FIFO variants")
     a = ap.parse_args()
     a.ddsperf_seconds = a.ddsperf_seconds or (2 if a.smoke else 5)
     a.rounds = a.rounds or (1 if a.smoke else 3)
@@ -457,18 +491,16 @@ def main() -> int:
     except (OSError, AttributeError):
         pass
     runners = {1: line1, 2: line2, 3: line3, 4: line4, 5: line5, 6: line6}
-    for ln in lines:
-        log(f"line {ln} ...")
-        t = time.monotonic()
-        try:
-            rows, raw = runners[ln](b, a, work)
-        except (subprocess.SubprocessError, RuntimeError, OSError, ValueError, KeyError) as e:
-            result["errors"].append(f"line {ln}: {e}")
-            log(f"line {ln} failed: {e}")
-            rows, raw = [row(ln, f"line {ln}", "error", "", None, "", f"not measured: {e}")], {}
-        raw["wall_s"] = round(time.monotonic() - t, 1)
-        result["lines"][str(ln)] = raw
-        result["table"] += rows
+    # The documented background load of a 'loaded' measurement: N busy loops at nice 0.
+    hogs = [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(a.load)]
+    result["machine"]["background_load"] = (f"{a.load} busy-loop process(es), nice 0"
+                                            if a.load else "none (quiet)")
+    try:
+        run_lines(runners, lines, b, a, work, result)
+    finally:
+        for h in hogs:
+            h.kill()
+            h.wait(timeout=10)
     result["wall_s"] = time.monotonic() - t0
     result["loadavg_at_end"] = list(os.getloadavg())
     md = markdown(result)
