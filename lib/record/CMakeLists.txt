@@ -16,7 +16,8 @@ add_library(dofc_record
   mcap_reader.cc
   mcap_recover.cc
   mcap_writer.cc
-  record_error.cc)
+  record_error.cc
+  record_scanner.cc)
 add_library(dofc::record ALIAS dofc_record)
 target_include_directories(dofc_record PUBLIC ${PROJECT_SOURCE_DIR}/lib)
 target_include_directories(dofc_record PRIVATE ${ZSTD_INCLUDE_DIR} ${LZ4_INCLUDE_DIR})

@@ -107,8 +107,8 @@ void FileSource::Read(uint64_t offset, size_t size, std::vector<uint8_t>& out) c
   out.resize(size);
   size_t done = 0;
   while (done < size) {
-    const ssize_t n = ::pread(fd_, out.data() + done, size - done,
-                              static_cast<off_t>(offset + done));
+    const ssize_t n =
+        ::pread(fd_, out.data() + done, size - done, static_cast<off_t>(offset + done));
     if (n < 0 && errno == EINTR) continue;
     if (n <= 0) {
       throw RecordError(path_, offset + done,
@@ -120,9 +120,9 @@ void FileSource::Read(uint64_t offset, size_t size, std::vector<uint8_t>& out) c
 
 void MemorySource::Read(uint64_t offset, size_t size, std::vector<uint8_t>& out) const {
   if (offset > bytes_.size() || size > bytes_.size() - offset) {
-    throw RecordError(name_, offset,
-                      fmt::format("{} bytes requested but the data ends at {}", size,
-                                  bytes_.size()));
+    throw RecordError(
+        name_, offset,
+        fmt::format("{} bytes requested but the data ends at {}", size, bytes_.size()));
   }
   out.assign(bytes_.begin() + static_cast<std::ptrdiff_t>(offset),
              bytes_.begin() + static_cast<std::ptrdiff_t>(offset + size));

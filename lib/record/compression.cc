@@ -8,8 +8,8 @@
 
 namespace dofc::record {
 
-void Compress(Compression c, const uint8_t* data, size_t size, std::vector<uint8_t>& out,
-              int level, const std::string& name) {
+void Compress(Compression c, const uint8_t* data, size_t size, std::vector<uint8_t>& out, int level,
+              const std::string& name) {
   switch (c) {
     case Compression::kNone:
       out.assign(data, data + size);
@@ -39,14 +39,27 @@ void Compress(Compression c, const uint8_t* data, size_t size, std::vector<uint8
 
 void Decompress(Compression c, const uint8_t* data, size_t size, uint64_t uncompressed_size,
                 std::vector<uint8_t>& out, const std::string& file, uint64_t offset) {
+  // Sizes the data itself states are checked before allocating anything.
+  if (c == Compression::kNone && size != uncompressed_size) {
+    throw RecordError(file, offset,
+                      fmt::format("uncompressed chunk holds {} bytes but says {}; the chunk is "
+                                  "corrupt",
+                                  size, uncompressed_size));
+  }
+  if (c == Compression::kZstd) {
+    const unsigned long long declared = ZSTD_getFrameContentSize(data, size);
+    if (declared != ZSTD_CONTENTSIZE_UNKNOWN && declared != uncompressed_size) {
+      throw RecordError(file, offset,
+                        declared == ZSTD_CONTENTSIZE_ERROR
+                            ? std::string("zstd chunk: not a zstd frame; the chunk is corrupt")
+                            : fmt::format("zstd chunk: the frame holds {} bytes but the chunk "
+                                          "says {}; the chunk is corrupt",
+                                          declared, uncompressed_size));
+    }
+  }
   out.resize(uncompressed_size);
   switch (c) {
     case Compression::kNone:
-      if (size != uncompressed_size) {
-        throw RecordError(file, offset,
-                          fmt::format("uncompressed chunk holds {} bytes but says {}", size,
-                                      uncompressed_size));
-      }
       std::copy(data, data + size, out.begin());
       return;
     case Compression::kZstd: {

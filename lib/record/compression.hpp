@@ -12,8 +12,8 @@ namespace dofc::record {
 /// Compresses `size` bytes into `out` (replaced): zstd (single frame, `level`, default 1: the
 /// recorder must keep up with the network) or LZ4 frame format (`level` ignored, fast mode);
 /// kNone copies. @throws RecordError(name) if the library reports an error.
-void Compress(Compression c, const uint8_t* data, size_t size, std::vector<uint8_t>& out,
-              int level, const std::string& name);
+void Compress(Compression c, const uint8_t* data, size_t size, std::vector<uint8_t>& out, int level,
+              const std::string& name);
 
 /// Decompresses `size` bytes into `out` (resized to exactly `uncompressed_size`).
 /// @throws RecordError(file, offset, …) naming the compression if the data is corrupt or does

@@ -4,6 +4,9 @@
 
 #include <stdexcept>
 
+#include "record/compression.hpp"
+#include "record/crc32.hpp"
+
 namespace dofc::record {
 
 std::string_view CompressionName(Compression c) {
@@ -22,8 +25,7 @@ Compression ParseCompression(std::string_view name) {
   if (name.empty() || name == "none") return Compression::kNone;
   if (name == "zstd") return Compression::kZstd;
   if (name == "lz4") return Compression::kLz4;
-  throw std::invalid_argument(
-      fmt::format("unknown compression '{}'; use zstd, lz4 or none", name));
+  throw std::invalid_argument(fmt::format("unknown compression '{}'; use zstd, lz4 or none", name));
 }
 
 namespace codec {
@@ -225,6 +227,171 @@ ChunkIndex ParseChunkIndex(const uint8_t* p, size_t n, const std::string& file, 
   c.compressed_size = r.Int<uint64_t>("compressed_size");
   c.uncompressed_size = r.Int<uint64_t>("uncompressed_size");
   return c;
+}
+
+std::string OpcodeName(uint8_t op) {
+  switch (static_cast<Opcode>(op)) {
+    case Opcode::kHeader:
+      return "Header";
+    case Opcode::kFooter:
+      return "Footer";
+    case Opcode::kSchema:
+      return "Schema";
+    case Opcode::kChannel:
+      return "Channel";
+    case Opcode::kMessage:
+      return "Message";
+    case Opcode::kChunk:
+      return "Chunk";
+    case Opcode::kMessageIndex:
+      return "Message Index";
+    case Opcode::kChunkIndex:
+      return "Chunk Index";
+    case Opcode::kAttachment:
+      return "Attachment";
+    case Opcode::kAttachmentIndex:
+      return "Attachment Index";
+    case Opcode::kStatistics:
+      return "Statistics";
+    case Opcode::kMetadata:
+      return "Metadata";
+    case Opcode::kMetadataIndex:
+      return "Metadata Index";
+    case Opcode::kSummaryOffset:
+      return "Summary Offset";
+    case Opcode::kDataEnd:
+      return "Data End";
+  }
+  return fmt::format("unknown (opcode 0x{:02x})", op);
+}
+
+ChunkHeader ParseChunk(const uint8_t* p, size_t n, const std::string& file, uint64_t offset) {
+  ByteReader r(p, n, file, offset, "Chunk");
+  ChunkHeader c;
+  c.message_start_time_ns = r.Int<uint64_t>("message_start_time");
+  c.message_end_time_ns = r.Int<uint64_t>("message_end_time");
+  c.uncompressed_size = r.Int<uint64_t>("uncompressed_size");
+  c.uncompressed_crc = r.Int<uint32_t>("uncompressed_crc");
+  const uint64_t comp_at = r.offset();
+  c.compression_name = r.String("compression");
+  try {
+    c.compression = ParseCompression(c.compression_name);
+  } catch (const std::invalid_argument& e) {
+    throw RecordError(file, comp_at, fmt::format("chunk compression: {}", e.what()));
+  }
+  c.records_size = r.Int<uint64_t>("records length");
+  if (c.records_size > r.remaining()) {
+    throw RecordError(file, r.offset(),
+                      fmt::format("Chunk record: records length {} but only {} bytes are left "
+                                  "in the record; the chunk is corrupt",
+                                  c.records_size, r.remaining()));
+  }
+  c.records = r.Take(static_cast<size_t>(c.records_size), "records");
+  return c;
+}
+
+void DecompressChunk(const ChunkHeader& c, uint64_t max_bytes, bool verify_crc,
+                     std::vector<uint8_t>& out, const std::string& file, uint64_t chunk_offset) {
+  if (c.uncompressed_size > max_bytes) {
+    throw RecordError(file, chunk_offset,
+                      fmt::format("chunk claims {} uncompressed bytes, more than the reader's "
+                                  "limit of {} (ReaderOptions::max_chunk_bytes); the chunk is "
+                                  "corrupt or from a writer with huge chunks",
+                                  c.uncompressed_size, max_bytes));
+  }
+  Decompress(c.compression, c.records, static_cast<size_t>(c.records_size), c.uncompressed_size,
+             out, file, chunk_offset);
+  if (verify_crc && c.uncompressed_crc != 0) {
+    const uint32_t got = Crc32(0, out.data(), out.size());
+    if (got != c.uncompressed_crc) {
+      throw RecordError(file, chunk_offset,
+                        fmt::format("chunk CRC mismatch (stored 0x{:08x}, computed 0x{:08x}): the "
+                                    "chunk is corrupt; `dofc bag recover {}` keeps the intact "
+                                    "chunks",
+                                    c.uncompressed_crc, got, file));
+    }
+  }
+}
+
+HeaderRecord ParseHeader(const uint8_t* p, size_t n, const std::string& file, uint64_t offset) {
+  ByteReader r(p, n, file, offset, "Header");
+  HeaderRecord h;
+  h.profile = r.String("profile");
+  h.library = r.String("library");
+  return h;
+}
+
+AttachmentInfo ParseAttachment(const uint8_t* p, size_t n, const std::string& file, uint64_t offset,
+                               bool verify_crc) {
+  ByteReader r(p, n, file, offset, "Attachment");
+  AttachmentInfo a;
+  a.log_time_ns = r.Int<uint64_t>("log_time");
+  a.create_time_ns = r.Int<uint64_t>("create_time");
+  a.name = r.String("name");
+  a.media_type = r.String("media_type");
+  a.data_size = r.Int<uint64_t>("data length");
+  if (a.data_size > r.remaining()) {
+    throw RecordError(file, r.offset(),
+                      fmt::format("Attachment record: data length {} but only {} bytes are left "
+                                  "in the record; the file is corrupt",
+                                  a.data_size, r.remaining()));
+  }
+  r.Take(static_cast<size_t>(a.data_size), "data");
+  const size_t covered = n - r.remaining();
+  const auto crc = r.Int<uint32_t>("crc");
+  if (verify_crc && crc != 0) {
+    const uint32_t got = Crc32(0, p, covered);
+    if (got != crc) {
+      throw RecordError(file, offset,
+                        fmt::format("attachment '{}' CRC mismatch (stored 0x{:08x}, computed "
+                                    "0x{:08x}): the attachment is corrupt",
+                                    a.name, crc, got));
+    }
+  }
+  return a;
+}
+
+void AppendAttachment(std::vector<uint8_t>& out, uint64_t log_time_ns, uint64_t create_time_ns,
+                      const std::string& name, const std::string& media_type, const uint8_t* data,
+                      size_t size, bool crc) {
+  ByteWriter w(out);
+  const size_t r = w.BeginRecord(Opcode::kAttachment);
+  w.Int(log_time_ns);
+  w.Int(create_time_ns);
+  w.String(name);
+  w.String(media_type);
+  w.Int(static_cast<uint64_t>(size));
+  w.Bytes(data, size);
+  const size_t content = r + kRecordPrefixSize;
+  w.Int(crc ? Crc32(0, out.data() + content, out.size() - content) : uint32_t{0});
+  w.EndRecord(r);
+}
+
+IndexEntry ParseMetadataIndex(const uint8_t* p, size_t n, const std::string& file,
+                              uint64_t offset) {
+  ByteReader r(p, n, file, offset, "Metadata Index");
+  IndexEntry e;
+  e.offset = r.Int<uint64_t>("offset");
+  e.length = r.Int<uint64_t>("length");
+  e.name = r.String("name");
+  return e;
+}
+
+IndexEntry ParseAttachmentIndex(const uint8_t* p, size_t n, const std::string& file,
+                                uint64_t offset) {
+  ByteReader r(p, n, file, offset, "Attachment Index");
+  IndexEntry e;
+  e.offset = r.Int<uint64_t>("offset");
+  e.length = r.Int<uint64_t>("length");
+  e.attachment.offset = e.offset;
+  e.attachment.length = e.length;
+  e.attachment.log_time_ns = r.Int<uint64_t>("log_time");
+  e.attachment.create_time_ns = r.Int<uint64_t>("create_time");
+  e.attachment.data_size = r.Int<uint64_t>("data_size");
+  e.attachment.name = r.String("name");
+  e.attachment.media_type = r.String("media_type");
+  e.name = e.attachment.name;
+  return e;
 }
 
 MessageView ParseMessage(const uint8_t* p, size_t n, const std::string& file, uint64_t offset) {

@@ -20,6 +20,15 @@ inline constexpr size_t kRecordPrefixSize = 9;
 /// Footer content: summary_start, summary_offset_start (uint64), summary_crc (uint32).
 inline constexpr size_t kFooterContentSize = 20;
 
+/// What a reader allocates at most for one record read from a file (its content) unless
+/// ReaderOptions says otherwise: 1 GiB. Every length is also checked against the bytes the file
+/// has left, so a hostile length never allocates more than min(file size, this limit).
+inline constexpr uint64_t kDefaultMaxRecordBytes = uint64_t{1} << 30;
+/// What a reader decompresses one chunk into at most unless ReaderOptions says otherwise:
+/// 256 MiB (a chunk's `uncompressed_size` is not bounded by the file size). dofc writes 1 MiB
+/// chunks; other writers use 1 to 8 MiB.
+inline constexpr uint64_t kDefaultMaxChunkBytes = uint64_t{256} << 20;
+
 enum class Opcode : uint8_t {
   kHeader = 0x01,
   kFooter = 0x02,
@@ -57,8 +66,8 @@ struct Schema {
 struct Channel {
   uint16_t id = 0;
   uint16_t schema_id = 0;
-  std::string topic;             ///< the DDS topic name, e.g. "dofc/sensor"
-  std::string message_encoding;  ///< "protobuf" or "cdr"
+  std::string topic;                            ///< the DDS topic name, e.g. "dofc/sensor"
+  std::string message_encoding;                 ///< "protobuf" or "cdr"
   std::map<std::string, std::string> metadata;  ///< e.g. the DDS QoS the recorder used
 };
 
@@ -77,8 +86,8 @@ struct MessageView {
 struct ChunkIndex {
   uint64_t message_start_time_ns = 0;
   uint64_t message_end_time_ns = 0;
-  uint64_t chunk_start_offset = 0;  ///< file offset of the chunk's opcode byte
-  uint64_t chunk_length = 0;        ///< whole chunk record, prefix included
+  uint64_t chunk_start_offset = 0;                     ///< file offset of the chunk's opcode byte
+  uint64_t chunk_length = 0;                           ///< whole chunk record, prefix included
   std::map<uint16_t, uint64_t> message_index_offsets;  ///< channel id -> Message Index offset
   uint64_t message_index_length = 0;  ///< bytes of Message Index records after the chunk
   Compression compression = Compression::kNone;
@@ -104,6 +113,17 @@ struct Statistics {
 struct Metadata {
   std::string name;
   std::map<std::string, std::string> values;
+};
+
+/// An Attachment record as listed by a reader (its data is not kept).
+struct AttachmentInfo {
+  uint64_t offset = 0;  ///< file offset of the record's opcode byte
+  uint64_t length = 0;  ///< whole record, prefix included
+  uint64_t log_time_ns = 0;
+  uint64_t create_time_ns = 0;
+  std::string name;
+  std::string media_type;
+  uint64_t data_size = 0;
 };
 
 /// Footer record: where the summary is; 0 = none.

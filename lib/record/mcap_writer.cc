@@ -65,8 +65,8 @@ uint16_t McapWriter::AddChannel(const std::string& topic, const std::string& mes
 void McapWriter::Write(uint16_t channel_id, uint32_t sequence, uint64_t log_time_ns,
                        uint64_t publish_time_ns, const uint8_t* data, size_t size) {
   if (channel_id >= channels_.size()) {
-    throw std::invalid_argument(fmt::format("McapWriter::Write: channel {} was never added",
-                                            channel_id));
+    throw std::invalid_argument(
+        fmt::format("McapWriter::Write: channel {} was never added", channel_id));
   }
   if (chunk_.empty()) {
     chunk_start_ns_ = log_time_ns;
@@ -97,13 +97,18 @@ void McapWriter::Write(uint16_t channel_id, uint32_t sequence, uint64_t log_time
   stats_.message_end_time_ns = std::max(stats_.message_end_time_ns, log_time_ns);
   ++stats_.message_count;
   ++channel_counts_[channel_id];
-  if (chunk_.size() >= options_.chunk_size_bytes) FlushChunk();
+  if (chunk_.size() >= options_.chunk_size_bytes ||
+      (options_.chunk_duration_ns > 0 &&
+       chunk_end_ns_ - chunk_start_ns_ >= options_.chunk_duration_ns)) {
+    FlushChunk();
+  }
 }
 
 const Statistics& McapWriter::statistics() const {
   stats_.channel_message_counts.clear();
   for (size_t id = 0; id < channel_counts_.size(); ++id) {
-    if (channel_counts_[id] > 0) stats_.channel_message_counts[static_cast<uint16_t>(id)] = channel_counts_[id];
+    if (channel_counts_[id] > 0)
+      stats_.channel_message_counts[static_cast<uint16_t>(id)] = channel_counts_[id];
   }
   return stats_;
 }
@@ -114,6 +119,25 @@ void McapWriter::AddMetadata(const Metadata& metadata) {
   metadata_indexes_.push_back({sink_.Position(), scratch_.size(), metadata.name});
   Emit(scratch_);
   ++stats_.metadata_count;
+}
+
+void McapWriter::AddAttachment(uint64_t log_time_ns, uint64_t create_time_ns,
+                               const std::string& name, const std::string& media_type,
+                               const uint8_t* data, size_t size) {
+  scratch_.clear();
+  codec::AppendAttachment(scratch_, log_time_ns, create_time_ns, name, media_type, data, size,
+                          options_.compute_crcs);
+  AttachmentInfo a;
+  a.offset = sink_.Position();
+  a.length = scratch_.size();
+  a.log_time_ns = log_time_ns;
+  a.create_time_ns = create_time_ns;
+  a.name = name;
+  a.media_type = media_type;
+  a.data_size = size;
+  attachment_indexes_.push_back(std::move(a));
+  Emit(scratch_);
+  ++stats_.attachment_count;
 }
 
 void McapWriter::FlushChunk() {
@@ -212,6 +236,20 @@ void McapWriter::Close() {
   group(Opcode::kStatistics, [&] { codec::AppendStatistics(summary, statistics()); });
   group(Opcode::kChunkIndex, [&] {
     for (const auto& c : chunk_indexes_) codec::AppendChunkIndex(summary, c);
+  });
+  group(Opcode::kAttachmentIndex, [&] {
+    for (const auto& a : attachment_indexes_) {
+      ByteWriter w(summary);
+      const size_t r = w.BeginRecord(Opcode::kAttachmentIndex);
+      w.Int(a.offset);
+      w.Int(a.length);
+      w.Int(a.log_time_ns);
+      w.Int(a.create_time_ns);
+      w.Int(a.data_size);
+      w.String(a.name);
+      w.String(a.media_type);
+      w.EndRecord(r);
+    }
   });
   group(Opcode::kMetadataIndex, [&] {
     for (const auto& m : metadata_indexes_) {

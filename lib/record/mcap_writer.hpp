@@ -22,6 +22,11 @@ struct WriterOptions {
   /// A chunk is closed once its uncompressed records reach this many bytes. Default 1 MiB:
   /// bounds what a crash can lose to one chunk and what a reader must decompress at once.
   uint64_t chunk_size_bytes = uint64_t{1} << 20;
+  /// A chunk is also closed once the log times of its messages span this long [ns] (0: only
+  /// by size). Default 0; the recorder sets it from `--chunk-ms` and also closes a chunk that
+  /// has been open that long by the clock (RecordingWriter), so a crash loses at most that
+  /// window.
+  uint64_t chunk_duration_ns = 0;
   /// Header profile. Default "" (no ROS profile: the channels are DDS topics).
   std::string profile;
   /// Header library string. Default "dofc-record".
@@ -58,10 +63,13 @@ class McapWriter {
                       uint16_t schema_id, const std::map<std::string, std::string>& metadata = {});
   /// Appends one message to the current chunk (closing the chunk when it is full).
   /// Times in ns since the epoch. @throws std::invalid_argument for an unknown channel.
-  void Write(uint16_t channel_id, uint32_t sequence, uint64_t log_time_ns,
-             uint64_t publish_time_ns, const uint8_t* data, size_t size);
+  void Write(uint16_t channel_id, uint32_t sequence, uint64_t log_time_ns, uint64_t publish_time_ns,
+             const uint8_t* data, size_t size);
   /// Writes a Metadata record (data section) and indexes it in the summary.
   void AddMetadata(const Metadata& metadata);
+  /// Writes an Attachment record (data section, with its CRC) and indexes it in the summary.
+  void AddAttachment(uint64_t log_time_ns, uint64_t create_time_ns, const std::string& name,
+                     const std::string& media_type, const uint8_t* data, size_t size);
   /// Closes the current chunk, if any, and flushes the sink.
   void FlushChunk();
   /// Writes everything that is left: chunk, Data End, summary, footer, magic; flushes.
@@ -75,6 +83,8 @@ class McapWriter {
   const std::vector<Schema>& schemas() const { return schemas_; }
   const std::vector<Channel>& channels() const { return channels_; }
   bool closed() const { return closed_; }
+  /// True while messages wait in the open chunk (not yet handed to the sink).
+  bool chunk_open() const { return !chunk_.empty(); }
 
  private:
   void Emit(const void* data, size_t size);
@@ -85,7 +95,7 @@ class McapWriter {
   uint32_t data_crc_ = 0;
   std::vector<Schema> schemas_;
   std::vector<Channel> channels_;
-  mutable Statistics stats_;             // channel_message_counts filled by statistics()
+  mutable Statistics stats_;              // channel_message_counts filled by statistics()
   std::vector<uint64_t> channel_counts_;  // per channel id: the hot path avoids the map
   std::vector<ChunkIndex> chunk_indexes_;
   struct MetadataIndex {
@@ -93,6 +103,7 @@ class McapWriter {
     std::string name;
   };
   std::vector<MetadataIndex> metadata_indexes_;
+  std::vector<AttachmentInfo> attachment_indexes_;
   // The open chunk: uncompressed records, its time range, and per channel (log time, offset).
   std::vector<uint8_t> chunk_;
   uint64_t chunk_start_ns_ = 0;

@@ -480,7 +480,8 @@ void ValidateRecording(const LoadedScenario& s) {
   for (const auto& [field, value, unit] :
        {std::tuple{"recording.split_size_mb", r.split_size_mb(), "MB"},
         std::tuple{"recording.split_duration_s", r.split_duration_s(), "s"},
-        std::tuple{"recording.chunk_kb", r.chunk_kb(), "KiB"}}) {
+        std::tuple{"recording.chunk_kb", r.chunk_kb(), "KiB"},
+        std::tuple{"recording.chunk_ms", r.chunk_ms(), "ms"}}) {
     model::CheckNonNegative(value, {s.Where(field), field}, unit);
   }
 }

@@ -36,13 +36,13 @@ class ChannelDecoder {
       }
       gp::FileDescriptorSet set;
       if (!set.ParseFromArray(schema->data.data(), static_cast<int>(schema->data.size()))) {
-        throw record::RecordError(file, fmt::format("schema '{}' is not a FileDescriptorSet",
-                                                    schema->name));
+        throw record::RecordError(
+            file, fmt::format("schema '{}' is not a FileDescriptorSet", schema->name));
       }
       for (const auto& f : set.file()) {
         if (pool_.BuildFile(f) == nullptr) {
-          throw record::RecordError(file, fmt::format("schema '{}': file {} does not build",
-                                                      schema->name, f.name()));
+          throw record::RecordError(
+              file, fmt::format("schema '{}': file {} does not build", schema->name, f.name()));
         }
       }
       type_ = pool_.FindMessageTypeByName(schema->name);
@@ -53,12 +53,15 @@ class ChannelDecoder {
       }
       prototype_ = factory_.GetPrototype(type_);
     } else {
-      codec_ = FindTopic(channel.topic);
+      codec_ = channel.message_encoding == "cdr" ? FindTopic(channel.topic) : nullptr;
       if (codec_ == nullptr) {
-        throw record::RecordError(file, fmt::format("channel {} ({}, {}): not a dofc topic, and "
-                                                    "only protobuf channels decode generically",
-                                                    channel.id, channel.topic,
-                                                    channel.message_encoding));
+        throw model::InputError(fmt::format(
+            "dofc bag export {}: channel {} ({}) has message encoding '{}' (schema encoding "
+            "'{}'), which bag export does not decode; it decodes protobuf channels with a "
+            "protobuf schema (any topic) and cdr channels of dofc/* topics. `dofc bag info` "
+            "lists every channel",
+            file, channel.id, channel.topic, channel.message_encoding,
+            schema == nullptr ? "none" : schema->encoding));
       }
       type_ = codec_->proto_descriptor();
     }
@@ -159,8 +162,7 @@ int RunBagExport(const std::string& file, const std::string& topic, bool as_json
                                         file, topic, topics));
   }
   const auto sc = info.schemas.find(channel->schema_id);
-  const ChannelDecoder decoder(file, *channel,
-                               sc == info.schemas.end() ? nullptr : &sc->second);
+  const ChannelDecoder decoder(file, *channel, sc == info.schemas.end() ? nullptr : &sc->second);
   const gp::Descriptor* type = decoder.type();
   std::ofstream file_out;
   if (!out.empty()) {
@@ -209,7 +211,8 @@ int RunBagExport(const std::string& file, const std::string& topic, bool as_json
         os << ',' << f->name();
         continue;
       }
-      for (int k = 0; k < width[static_cast<size_t>(i)]; ++k) os << ',' << f->name() << '[' << k << ']';
+      for (int k = 0; k < width[static_cast<size_t>(i)]; ++k)
+        os << ',' << f->name() << '[' << k << ']';
     }
     os << '\n';
     reader.ReadMessages([&](const record::MessageView& m, const record::Channel&) {

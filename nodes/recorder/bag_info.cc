@@ -2,6 +2,7 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <ctime>
 #include <filesystem>
 #include <fstream>
@@ -9,6 +10,7 @@
 #include <set>
 
 #include "record/byte_io.hpp"
+#include "recorder/topic_codec.hpp"
 
 namespace dofc::recorder {
 namespace {
@@ -37,12 +39,20 @@ json Losses(const std::string& file, const record::RecordingInfo& info, std::str
     } catch (const json::exception&) {
     }
   }
-  source = "unknown: no dofc.recording metadata (the recorder did not close the file) and no "
-           "sidecar";
+  source =
+      "unknown: no dofc.recording metadata and no sidecar (not a dofc recording, or the "
+      "recorder did not close it)";
   return json();
 }
 
 }  // namespace
+
+bool ExportDecodes(const record::Channel& channel, const record::Schema* schema) {
+  if (channel.message_encoding == "protobuf") {
+    return schema != nullptr && schema->encoding == "protobuf";
+  }
+  return channel.message_encoding == "cdr" && FindTopic(channel.topic) != nullptr;
+}
 
 std::string IsoTime(uint64_t ns) {
   const auto secs = static_cast<time_t>(ns / 1000000000ULL);
@@ -66,10 +76,13 @@ json BagInfoJson(const std::string& file, const record::McapReader& reader) {
     j["truncation"] = info.truncation;
   }
   j["read_via"] = info.from_summary ? "summary" : "linear scan";
+  if (!info.summary_gaps.empty()) j["summary_gaps"] = info.summary_gaps;
   j["profile"] = info.profile;
   j["library"] = info.library;
   j["messages"] = s.message_count;
-  j["chunks"] = info.chunk_indexes.size();
+  j["chunks"] = std::max<uint64_t>(s.chunk_count, info.chunk_indexes.size());
+  if (!info.from_summary) j["unchunked_messages"] = info.unchunked_messages;
+  j["unknown_records"] = info.unknown_records;
   std::set<std::string> comps;
   uint64_t compressed = 0, uncompressed = 0;
   for (const auto& c : info.chunk_indexes) {
@@ -91,14 +104,39 @@ json BagInfoJson(const std::string& file, const record::McapReader& reader) {
   for (const auto& [id, c] : info.channels) {
     const auto sc = info.schemas.find(c.schema_id);
     const auto n = s.channel_message_counts.find(id);
-    channels.push_back({{"id", id},
-                        {"topic", c.topic},
-                        {"message_encoding", c.message_encoding},
-                        {"schema", sc == info.schemas.end() ? "" : sc->second.name},
-                        {"schema_encoding", sc == info.schemas.end() ? "" : sc->second.encoding},
-                        {"messages", n == s.channel_message_counts.end() ? 0 : n->second}});
+    channels.push_back(
+        {{"id", id},
+         {"topic", c.topic},
+         {"message_encoding", c.message_encoding},
+         {"schema", sc == info.schemas.end() ? "" : sc->second.name},
+         {"schema_encoding", sc == info.schemas.end() ? "" : sc->second.encoding},
+         {"messages", n == s.channel_message_counts.end() ? 0 : n->second},
+         {"decodable", ExportDecodes(c, sc == info.schemas.end() ? nullptr : &sc->second)}});
   }
   j["channels"] = channels;
+  json schemas = json::array();
+  for (const auto& [id, sc] : info.schemas) {
+    schemas.push_back(
+        {{"id", id}, {"name", sc.name}, {"encoding", sc.encoding}, {"bytes", sc.data.size()}});
+  }
+  j["schemas"] = schemas;
+  json attachments = json::array();
+  for (const auto& a : info.attachments) {
+    attachments.push_back({{"name", a.name},
+                           {"media_type", a.media_type},
+                           {"bytes", a.data_size},
+                           {"log_time_ns", a.log_time_ns},
+                           {"create_time_ns", a.create_time_ns},
+                           {"offset", a.offset}});
+  }
+  j["attachments"] = attachments;
+  json metadata = json::array();
+  for (const auto& m : info.metadata) {
+    json values = json::object();
+    for (const auto& [k, v] : m.values) values[k] = v;
+    metadata.push_back({{"name", m.name}, {"metadata", values}});
+  }
+  j["metadata"] = metadata;
   std::string source;
   const json losses = Losses(file, info, source);
   j["loss_source"] = source;
@@ -128,10 +166,10 @@ int RunBagInfo(const std::string& file, bool as_json) {
   std::cout << fmt::format("file:      {} ({} bytes, {})\n", file, j["file_size"].get<uint64_t>(),
                            j["read_via"].get<std::string>());
   if (j["truncated"].get<bool>()) {
-    std::cout << fmt::format("TRUNCATED: readable up to byte {} ({}); `dofc bag recover {}` "
-                             "rewrites it with a summary\n",
-                             j["readable_bytes"].get<uint64_t>(),
-                             j["truncation"].get<std::string>(), file);
+    std::cout << fmt::format(
+        "TRUNCATED: readable up to byte {} ({}); `dofc bag recover {}` "
+        "rewrites it with a summary\n",
+        j["readable_bytes"].get<uint64_t>(), j["truncation"].get<std::string>(), file);
   }
   std::cout << fmt::format("library:   {}\nmessages:  {}\nchunks:    {} ({}; {} -> {} bytes)\n",
                            j["library"].get<std::string>(), j["messages"].get<uint64_t>(),
@@ -142,11 +180,20 @@ int RunBagInfo(const std::string& file, bool as_json) {
                            j["start_time"].get<std::string>(), j["end_time"].get<std::string>(),
                            j["duration_s"].get<double>());
   for (const auto& c : j["channels"]) {
-    std::cout << fmt::format("  {:3d} {:20s} {:9d} msgs  {} / {} ({})\n", c["id"].get<int>(),
+    std::cout << fmt::format("  {:3d} {:20s} {:9d} msgs  {} / {} ({}){}\n", c["id"].get<int>(),
                              c["topic"].get<std::string>(), c["messages"].get<uint64_t>(),
                              c["message_encoding"].get<std::string>(),
                              c["schema"].get<std::string>(),
-                             c["schema_encoding"].get<std::string>());
+                             c["schema_encoding"].get<std::string>(),
+                             c["decodable"].get<bool>() ? "" : "  [bag export cannot decode]");
+  }
+  for (const auto& a : j["attachments"]) {
+    std::cout << fmt::format("attachment: {} ({}, {} bytes)\n", a["name"].get<std::string>(),
+                             a["media_type"].get<std::string>(), a["bytes"].get<uint64_t>());
+  }
+  for (const auto& m : j["metadata"]) {
+    std::cout << fmt::format("metadata:  {} ({} keys)\n", m["name"].get<std::string>(),
+                             m["metadata"].size());
   }
   std::cout << "losses (" << j["loss_source"].get<std::string>() << "):\n";
   if (j.contains("losses")) {

@@ -18,6 +18,11 @@ int RunBagInfo(const std::string& file, bool json);
 /// The info of `reader` (opened on `file`) as JSON (what `bag info --json` prints).
 nlohmann::json BagInfoJson(const std::string& file, const record::McapReader& reader);
 
+/// True when `dofc bag export` decodes the channel: protobuf with a protobuf schema (its
+/// FileDescriptorSet), or cdr on a dofc/* topic (the wire types). Others (ros2msg, json, …) are
+/// listed by `bag info` but not decoded.
+bool ExportDecodes(const record::Channel& channel, const record::Schema* schema);
+
 /// Formats ns since the epoch as "2026-12-13T13:04:55.123456789Z".
 std::string IsoTime(uint64_t ns);
 

@@ -31,24 +31,43 @@ int RunRecover(const std::string& in, std::string out) {
     const std::filesystem::path p(in);
     out = (p.parent_path() / (p.stem().string() + "-recovered.mcap")).string();
   }
-  if (std::filesystem::exists(out) && std::filesystem::equivalent(in, out)) {
-    throw model::InputError(fmt::format("dofc bag recover: --out {} is the input; write the "
-                                        "recovered file elsewhere",
-                                        out));
+  std::error_code ec;
+  if (std::filesystem::exists(out) && std::filesystem::equivalent(in, out, ec)) {
+    throw model::InputError(
+        fmt::format("dofc bag recover: --out {} is the input; write the "
+                    "recovered file elsewhere",
+                    out));
   }
   const record::FileSource src(in);
-  record::FileSink sink(out);
-  const record::RecoverResult r = record::RecoverMcap(src, sink);
-  sink.Close(/*sync=*/true);
-  std::cout << fmt::format("dofc bag recover: {} messages from {} intact chunks written to {}",
-                           r.messages, r.chunks_read, out);
+  // Written beside the output and renamed at the end: a failed recover leaves no output file.
+  const std::string partial = out + ".partial";
+  record::RecoverResult r;
+  try {
+    record::FileSink sink(partial);
+    r = record::RecoverMcap(src, sink);
+    sink.Close(/*sync=*/true);
+    std::filesystem::rename(partial, out);
+  } catch (...) {
+    std::filesystem::remove(partial, ec);
+    throw;
+  }
+  std::cout << fmt::format(
+      "dofc bag recover: {} -> {}: {} messages kept, {} chunks kept, {} chunks dropped, {} "
+      "damaged records skipped, {} bytes skipped ({} resyncs)",
+      in, out, r.messages, r.chunks_kept, r.chunks_dropped, r.records_skipped, r.bytes_skipped,
+      r.resyncs);
+  if (r.unknown_channel_messages > 0) {
+    std::cout << fmt::format(", {} messages left out (their channel record is lost)",
+                             r.unknown_channel_messages);
+  }
   if (r.input_truncated) {
     std::cout << fmt::format("; the input was truncated ({}; {} bytes usable)", r.truncation,
                              r.input_valid_bytes);
   }
   std::cout << '\n';
-  for (const auto& b : r.bad_chunks) {
-    std::cout << fmt::format("  left out corrupt chunk at offset {}: {}\n", b.offset, b.reason);
+  for (const auto& b : r.skipped) {
+    std::cout << fmt::format("  skipped {} bytes at offset {} ({}): {}\n", b.length, b.offset,
+                             b.kind, b.reason);
   }
   return 0;
 }
@@ -61,7 +80,8 @@ void AddRecorderCommands(CLI::App& app, std::function<int()>& run) {
       "record", "Record dofc DDS topics to an MCAP file (until the plant is done or Ctrl-C)");
   rec->add_option("--join", ro->join_dir, "Testbed --out directory to attach to (its run.json)");
   rec->add_option("--domain", ro->domain_id, "DDS domain id (default: run.json, $DOFC_DOMAIN, 0)");
-  rec->add_option("--partition", ro->partition, "DDS partition (default: run.json, $DOFC_PARTITION)");
+  rec->add_option("--partition", ro->partition,
+                  "DDS partition (default: run.json, $DOFC_PARTITION)");
   rec->add_flag("--all-interfaces", ro->all_interfaces, "Not loopback-only");
   rec->add_option("--interface", ro->interface_address,
                   "Bind DDS to this IPv4 address only, multicast off (multi-host runs)");
@@ -76,6 +96,8 @@ void AddRecorderCommands(CLI::App& app, std::function<int()>& run) {
   rec->add_option("--compression", ro->compression, "zstd (default), lz4 or none")
       ->check(CLI::IsMember({"zstd", "lz4", "none"}));
   rec->add_option("--chunk-kb", ro->chunk_kb, "Chunk size [KiB] (default 1024)");
+  rec->add_option("--chunk-ms", ro->chunk_ms,
+                  "Close a chunk after this long [ms] (default 250): what a crash can lose");
   rec->add_option("--split-size", ro->split_size_mb, "New file every MB (0: one file)");
   rec->add_option("--split-duration", ro->split_duration_s, "New file every S seconds");
   rec->add_option("--snapshot", ro->snapshot_s,
@@ -109,8 +131,7 @@ void AddRecorderCommands(CLI::App& app, std::function<int()>& run) {
   exp->callback([&run, ex] {
     run = [ex] {
       return AsInput([&] {
-        return RunBagExport(std::get<0>(*ex), std::get<1>(*ex), std::get<3>(*ex),
-                            std::get<4>(*ex));
+        return RunBagExport(std::get<0>(*ex), std::get<1>(*ex), std::get<3>(*ex), std::get<4>(*ex));
       });
     };
   });
@@ -136,7 +157,7 @@ void AddRecorderCommands(CLI::App& app, std::function<int()>& run) {
 
   auto rv = std::make_shared<std::pair<std::string, std::string>>();
   CLI::App* rec2 = bag->add_subcommand(
-      "recover", "Rewrite a truncated or damaged recording with a summary (intact chunks)");
+      "recover", "Salvage a truncated or damaged recording into a complete one (intact records)");
   rec2->add_option("file", rv->first, "MCAP file")->required();
   rec2->add_option("--out", rv->second, "Output (default: <stem>-recovered.mcap)");
   rec2->callback([&run, rv] {

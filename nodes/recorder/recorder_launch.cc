@@ -36,8 +36,10 @@ bool SpawnRecorder(nodes::ProcessGroup& group, const std::string& self, const st
     for (const auto& s : c.topics) t += (t.empty() ? "" : ",") + s;
     argv.insert(argv.end(), {"--topics", t});
   }
-  if (c.split_size_mb > 0) argv.insert(argv.end(), {"--split-size", fmt::format("{}", c.split_size_mb)});
+  if (c.split_size_mb > 0)
+    argv.insert(argv.end(), {"--split-size", fmt::format("{}", c.split_size_mb)});
   if (c.chunk_kb > 0) argv.insert(argv.end(), {"--chunk-kb", fmt::format("{}", c.chunk_kb)});
+  if (c.chunk_ms > 0) argv.insert(argv.end(), {"--chunk-ms", fmt::format("{}", c.chunk_ms)});
   if (c.split_duration_s > 0) {
     argv.insert(argv.end(), {"--split-duration", fmt::format("{}", c.split_duration_s)});
   }
@@ -69,7 +71,7 @@ json RecordingReport(const std::string& out, const RecorderLaunchConfig& c) {
   // Injected drops by topic, from the nodes' final summaries.
   const InjectedCounts inj_counts = ReadInjectedCounts(out);
   const std::string& from = inj_counts.source;
-  json totals = {{"received", 0}, {"written", 0}, {"lost_in_dds", 0}, {"dropped_by_recorder", 0},
+  json totals = {{"received", 0}, {"written", 0},  {"lost_in_dds", 0}, {"dropped_by_recorder", 0},
                  {"injected", 0}, {"step_gaps", 0}};
   for (auto& [topic, t] : s["topics"].items()) {
     const auto it = inj_counts.by_topic.find(topic);

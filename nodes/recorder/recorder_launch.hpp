@@ -1,9 +1,8 @@
 #pragma once
 
+#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
-
-#include <nlohmann/json.hpp>
 
 #include "testbed/process_group.hpp"
 
@@ -19,6 +18,7 @@ struct RecorderLaunchConfig {
   double split_size_mb = 0.0;
   double split_duration_s = 0.0;
   double chunk_kb = 0.0;  ///< 0: the recorder's default (1024 KiB)
+  double chunk_ms = 0.0;  ///< 0: the recorder's default (250 ms)
 };
 
 /// The config from a scenario's `recording { … }` message (dofc.scenario.Recording; a template
@@ -34,6 +34,7 @@ RecorderLaunchConfig RecorderConfigFrom(const RecordingProto& r) {
   c.split_size_mb = r.split_size_mb();
   c.split_duration_s = r.split_duration_s();
   c.chunk_kb = r.chunk_kb();
+  c.chunk_ms = r.chunk_ms();
   return c;
 }
 

@@ -119,6 +119,12 @@ int RunRecorder(const RecorderOptions& o) {
     throw InputError(fmt::format("dofc record --compression: {}", e.what()));
   }
   fo.mcap.chunk_size_bytes = static_cast<uint64_t>(o.chunk_kb * 1024.0);
+  if (!(o.chunk_ms > 0.0) || o.chunk_ms > 3.6e6) {
+    throw InputError(fmt::format("dofc record --chunk-ms {}: must be > 0 and at most 3600000 "
+                                 "(one hour)",
+                                 o.chunk_ms));
+  }
+  fo.mcap.chunk_duration_ns = static_cast<uint64_t>(o.chunk_ms * 1e6);
   fo.split_size_bytes = static_cast<uint64_t>(o.split_size_mb * 1024.0 * 1024.0);
   fo.split_duration_s = o.split_duration_s;
   fo.snapshot_s = o.snapshot_s;

@@ -11,21 +11,24 @@ struct RecorderOptions {
   /// A testbed output directory: its run.json gives domain, partition and stations; the file
   /// goes to DIR/recording.mcap unless `out` is set. Empty: use domain/partition below.
   std::string join_dir;
-  int64_t domain_id = -1;     ///< -1: from --join, else $DOFC_DOMAIN, else 0
-  std::string partition;      ///< empty: from --join, else $DOFC_PARTITION, else ""
+  int64_t domain_id = -1;  ///< -1: from --join, else $DOFC_DOMAIN, else 0
+  std::string partition;   ///< empty: from --join, else $DOFC_PARTITION, else ""
   bool all_interfaces = false;
-  std::string interface_address;    ///< --interface: bind to this IPv4 address (multi-host).
-  std::vector<std::string> peers;   ///< --peers: unicast discovery peers.
-  std::string secure_dir;           ///< --secure: DDS Security material (identity "recorder").
-  std::vector<std::string> topics;  ///< empty: every dofc topic
-  std::string out;                  ///< default DIR/recording.mcap or ./recording.mcap
-  std::string encoding = "protobuf";   ///< protobuf | cdr
-  std::string compression = "zstd";    ///< zstd | lz4 | none
-  double chunk_kb = 1024.0;            ///< chunk size [KiB]
-  double split_size_mb = 0.0;          ///< 0: one file
-  double split_duration_s = 0.0;       ///< 0: one file
-  double snapshot_s = 0.0;             ///< > 0: snapshot mode
-  double buffer_mb = 512.0;            ///< recorder queue bound [MiB]
+  std::string interface_address;      ///< --interface: bind to this IPv4 address (multi-host).
+  std::vector<std::string> peers;     ///< --peers: unicast discovery peers.
+  std::string secure_dir;             ///< --secure: DDS Security material (identity "recorder").
+  std::vector<std::string> topics;    ///< empty: every dofc topic
+  std::string out;                    ///< default DIR/recording.mcap or ./recording.mcap
+  std::string encoding = "protobuf";  ///< protobuf | cdr
+  std::string compression = "zstd";   ///< zstd | lz4 | none
+  double chunk_kb = 1024.0;           ///< chunk size [KiB]
+  /// A chunk is closed (and written to the OS) once it has been open this long [ms], or at
+  /// chunk_kb, whichever comes first: what a SIGKILL can lose. Must be > 0. Default 250.
+  double chunk_ms = 250.0;
+  double split_size_mb = 0.0;     ///< 0: one file
+  double split_duration_s = 0.0;  ///< 0: one file
+  double snapshot_s = 0.0;        ///< > 0: snapshot mode
+  double buffer_mb = 512.0;       ///< recorder queue bound [MiB]
   /// Pairs expected (READY once every reader matched its writers); -1: from run.json
   /// `stations`, else not waited for (READY at once).
   int expect_pairs = -1;

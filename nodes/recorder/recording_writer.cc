@@ -46,7 +46,7 @@ RecordingWriter::RecordingWriter(RecordingFileOptions options,
   written_.assign(topics_.size(), 0);
   if (options_.snapshot_s <= 0.0) {
     OpenFile(options_.split_size_bytes > 0 || options_.split_duration_s > 0.0 ? NextSplitPath()
-                                                                               : options_.path);
+                                                                              : options_.path);
   }
   thread_ = std::thread([this] { Run(); });
 }
@@ -84,6 +84,7 @@ void RecordingWriter::CloseFile(const record::Metadata* metadata) {
   sink_->Close();
   writer_.reset();
   sink_.reset();
+  chunk_since_.reset();
 }
 
 void RecordingWriter::WriteOne(const QueuedMessage& m) {
@@ -109,6 +110,29 @@ void RecordingWriter::WriteOne(const QueuedMessage& m) {
   }
   writer_->Write(m.topic, m.sequence, m.log_time_ns, m.publish_time_ns,
                  reinterpret_cast<const uint8_t*>(m.payload.data()), m.payload.size());
+  if (!writer_->chunk_open()) {
+    chunk_since_.reset();  // closed by size or log-time span
+  } else if (!chunk_since_) {
+    chunk_since_ = std::chrono::steady_clock::now();
+  }
+}
+
+std::chrono::steady_clock::duration RecordingWriter::ChunkAge() const {
+  return std::chrono::nanoseconds(options_.mcap.chunk_duration_ns);
+}
+
+void RecordingWriter::CloseOldChunk() {
+  if (!chunk_since_ || options_.mcap.chunk_duration_ns == 0 || !writer_ || !error_.empty()) {
+    return;
+  }
+  if (std::chrono::steady_clock::now() - *chunk_since_ < ChunkAge()) return;
+  try {
+    writer_->FlushChunk();  // compressed, written and handed to the OS (write(2)) now
+  } catch (const std::exception& e) {
+    std::lock_guard<std::mutex> lock(mu_);
+    error_ = e.what();
+  }
+  chunk_since_.reset();
 }
 
 void RecordingWriter::Run() {
@@ -119,7 +143,12 @@ void RecordingWriter::Run() {
     bool stop = false;
     {
       std::unique_lock<std::mutex> lock(mu_);
-      cv_.wait(lock, [&] { return !queue_.empty() || stop_ || snapshot_requested_; });
+      const auto ready = [&] { return !queue_.empty() || stop_ || snapshot_requested_; };
+      if (chunk_since_ && options_.mcap.chunk_duration_ns > 0) {
+        cv_.wait_until(lock, *chunk_since_ + ChunkAge(), ready);
+      } else {
+        cv_.wait(lock, ready);
+      }
       local.swap(queue_);
       queued_bytes_ = 0;
       room_.notify_all();
@@ -139,6 +168,7 @@ void RecordingWriter::Run() {
       }
     }
     local.clear();
+    CloseOldChunk();
     if (snapshot && error_.empty()) {
       try {
         OpenFile(fmt::format("{}-snapshot-{}.mcap", Stem(options_.path), snapshot_index_++));
@@ -147,10 +177,9 @@ void RecordingWriter::Run() {
                          reinterpret_cast<const uint8_t*>(m.payload.data()), m.payload.size());
           ++wrote[m.topic];
         }
-        const record::Metadata md{
-            "dofc.recording",
-            {{"snapshot_s", fmt::format("{}", options_.snapshot_s)},
-             {"messages", std::to_string(ring_.size())}}};
+        const record::Metadata md{"dofc.recording",
+                                  {{"snapshot_s", fmt::format("{}", options_.snapshot_s)},
+                                   {"messages", std::to_string(ring_.size())}}};
         CloseFile(&md);
         ring_.clear();
       } catch (const std::exception& e) {

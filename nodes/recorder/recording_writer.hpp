@@ -1,11 +1,13 @@
 #pragma once
 
 #include <atomic>
+#include <chrono>
 #include <condition_variable>
 #include <cstdint>
 #include <deque>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <string>
 #include <thread>
 #include <vector>
@@ -19,7 +21,10 @@ namespace dofc::recorder {
 /// Where and how the recorder writes. Every field has a default.
 struct RecordingFileOptions {
   std::string path = "recording.mcap";  ///< With splitting: <stem>_000.mcap, <stem>_001.mcap…
-  record::WriterOptions mcap;            ///< chunking and compression (default zstd, 1 MiB)
+  /// Chunking and compression (default zstd, 1 MiB). With `mcap.chunk_duration_ns` > 0 the
+  /// writer thread also closes a chunk that has been open that long by the steady clock (when
+  /// no message arrives to close it), and each closed chunk is handed to the OS at once.
+  record::WriterOptions mcap;
   /// "protobuf" (default: decodable by mcap cat/Foxglove/@mcap/core) or "cdr" (the DDS bytes).
   std::string encoding = "protobuf";
   uint64_t split_size_bytes = 0;  ///< Start a new file past this size; 0 = never (default).
@@ -82,6 +87,9 @@ class RecordingWriter {
   void OpenFile(const std::string& path);
   void CloseFile(const record::Metadata* metadata);
   void WriteOne(const QueuedMessage& m);
+  // Closes the open chunk once it is ChunkAge() old (writer thread).
+  void CloseOldChunk();
+  std::chrono::steady_clock::duration ChunkAge() const;
   std::string NextSplitPath();
 
   RecordingFileOptions options_;
@@ -104,6 +112,8 @@ class RecordingWriter {
   std::unique_ptr<record::FileSink> sink_;
   std::unique_ptr<record::McapWriter> writer_;
   uint64_t file_start_ns_ = 0;
+  // When the open chunk received its first message (steady clock); empty: no open chunk.
+  std::optional<std::chrono::steady_clock::time_point> chunk_since_;
   int split_index_ = 0;
   int snapshot_index_ = 0;
   std::deque<QueuedMessage> ring_;

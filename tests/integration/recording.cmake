@@ -7,11 +7,13 @@ if(NOT DOFC_NODE_EXECUTABLE)
   set(DOFC_NODE_EXECUTABLE "")  # the tests then fail and say so; deploy/install-deps installs it
 endif()
 add_executable(dofc_recording_test integration/recording_test.cc
+                                   integration/recording_crash_test.cc
+                                   integration/recording_damage_cli_test.cc
                                    integration/recording_replay_test.cc
                                    integration/recording_limits_test.cc
                                    integration/recording_failed_status_test.cc)
 target_link_libraries(dofc_recording_test PRIVATE GTest::gtest_main GTest::gmock
-                      nlohmann_json::nlohmann_json)
+                      nlohmann_json::nlohmann_json dofc::record)
 target_include_directories(dofc_recording_test PRIVATE ${PROJECT_SOURCE_DIR}/tests/support)
 target_compile_definitions(dofc_recording_test PRIVATE DOFC_BINARY="$<TARGET_FILE:dofc>"
                            DOFC_SOURCE_DIR="${PROJECT_SOURCE_DIR}"

@@ -91,7 +91,9 @@ TEST_F(RecordingTest, BadInputIsRefusedWithFileOffsetAndWhatToDo) {
   EXPECT_THAT(r.err, AllOf(HasSubstr("t.csv: offset 0"), HasSubstr("not an MCAP file")));
   // A recording with one flipped byte inside its only chunk: the CRC names file and offset.
   const fs::path out = Dir("run");
-  ASSERT_EQ(RunDofc({"testbed", "run", Scenario("recording { compression: \"none\" }", 1),
+  // One chunk: closed by size only (chunk_ms one hour), not every 250 ms.
+  ASSERT_EQ(RunDofc({"testbed", "run",
+                     Scenario("recording { compression: \"none\" chunk_ms: 3600000 }", 1),
                      "--out", out.string()},
                     std::chrono::seconds(240))
                 .exit_code,

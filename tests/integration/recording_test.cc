@@ -1,7 +1,7 @@
 // Testbed recordings end to end: `dofc testbed run` records every topic (nodes/recorder); the
 // file is checked by an independent reader (tests/js/check_recording.js: @mcap/core +
 // protobufjs), against the nodes' own outputs (plant.json, sa-*.json, trajectory.csv,
-// report.json), and after a SIGKILL of the recorder.
+// report.json). SIGKILL of the recorder and of the launcher: recording_crash_test.cc.
 #include "recording_fixture.hpp"
 
 namespace dofc::testing {
@@ -108,53 +108,6 @@ TEST_F(RecordingTest, CdrEncodingStoresTheWireBytesWithTheIdlSchema) {
     ASSERT_EQ(std::stod(rows[k][col["modal_velocity[0]"]]), std::stod(traj[k][tcol["v1"]])) << k;
     ASSERT_EQ(std::stod(rows[k][col["force[1]"]]), std::stod(traj[k][tcol["u2"]])) << k;
   }
-}
-
-TEST_F(RecordingTest, SigkilledRecorderLeavesAReadableFileThatRecoverCompletes) {
-  const fs::path out = Dir("kill");
-  // Realtime, small chunks: several chunks are complete by the time of the kill.
-  Background launcher({"testbed", "run", Scenario("recording { chunk_kb: 8 }", 8, "REALTIME"),
-                       "--out", out.string()},
-                      Dir("launcher.log").string());
-  const fs::path file = out / "recording.mcap";
-  ASSERT_TRUE(WaitFor([&] {
-    std::error_code ec;
-    return fs::file_size(file, ec) > 64 * 1024 && !ec;
-  }, std::chrono::seconds(120))) << Slurp(Dir("launcher.log"));
-  pid_t recorder = -1;
-  for (const auto& n : Read(out / "nodes.json")) {
-    if (n["name"] == "recorder") recorder = n["pid"].get<pid_t>();
-  }
-  ASSERT_GT(recorder, 0);
-  ASSERT_EQ(kill(recorder, SIGKILL), 0);
-  // No crash rule planned it: the run completes, its report is written, and the launcher
-  // exits 1 naming the recorder.
-  ASSERT_EQ(launcher.Wait(std::chrono::seconds(120)), 1) << Slurp(Dir("launcher.log"));
-  EXPECT_THAT(Slurp(Dir("launcher.log")), HasSubstr("exited with 137 and no crash rule"));
-  EXPECT_TRUE(Read(out / "report.json")["recording"].contains("error"));
-  EXPECT_EQ(Read(out / "report.json")["unplanned_exits"][0]["name"], "recorder");
-
-  // dofc bag info opens it and says it is truncated.
-  const auto info = RunDofc({"bag", "info", file.string(), "--json"});
-  ASSERT_EQ(info.exit_code, 0) << info;
-  const json ij = json::parse(info.out);
-  EXPECT_TRUE(ij["truncated"].get<bool>()) << ij.dump(2);
-  const uint64_t readable = ij["messages"];
-  EXPECT_GT(readable, 100u);
-  // The independent reader reads the same prefix (consecutive plant steps from 0).
-  const RunResult js = Node({"--truncated", file.string()});
-  EXPECT_EQ(js.exit_code, 0) << js;
-  EXPECT_THAT(js.out, HasSubstr("\"messages\":" + std::to_string(readable)));
-  // recover writes a complete file with those messages.
-  const fs::path fixed = Dir("fixed.mcap");
-  const auto rv = RunDofc({"bag", "recover", file.string(), "--out", fixed.string()});
-  ASSERT_EQ(rv.exit_code, 0) << rv;
-  const auto info2 = RunDofc({"bag", "info", fixed.string(), "--json"});
-  ASSERT_EQ(info2.exit_code, 0) << info2;
-  const json fj = json::parse(info2.out);
-  EXPECT_TRUE(fj["complete"].get<bool>());
-  EXPECT_EQ(fj["read_via"], "summary");
-  EXPECT_EQ(fj["messages"].get<uint64_t>(), readable);
 }
 
 }  // namespace
