@@ -4,10 +4,14 @@
 //
 //   record_bench --dofc PATH [--dir DIR] [--seconds S] [--mb M] > results.json
 //
+// Also the cost of time-bounded chunks: the recorder's rate with `--chunk-ms` 250 (the default)
+// and 3600000 (chunks closed by size only, as before), and a realtime testbed recording rewritten
+// with chunk windows of 50 ms … off: file size, chunk count and zstd ratio per window.
+//
 // The publisher is a reliable KEEP_ALL dofc/plant_state writer (flow-controlled by the
 // recorder's acknowledgements, so "as fast as the recorder keeps up" and nothing is dropped by
 // the writer's history); the step numbers let the recorder count gaps. The recorder is the real
-// `dofc record` process with default options (protobuf, zstd, 1 MiB chunks).
+// `dofc record` process with default options (protobuf, zstd, 1 MiB / 250 ms chunks).
 #include <fcntl.h>
 #include <fmt/format.h>
 #include <signal.h>
@@ -21,6 +25,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <map>
 #include <nlohmann/json.hpp>
 #include <random>
 #include <sstream>
@@ -84,23 +89,25 @@ int WaitExit(pid_t pid, std::chrono::seconds deadline) {
 uint32_t DoublesFor(size_t bytes) { return static_cast<uint32_t>((bytes - 4 - 32 - 8 - 8) / 8); }
 
 json RecordCase(const std::string& dofc, const fs::path& dir, size_t bytes, double seconds,
-                bool write_batch) {
+                bool write_batch, double chunk_ms) {
   std::random_device rd;
   const uint32_t domain = 1 + rd() % 200;
   const std::string partition = fmt::format("dofc-bench-{}-{}", getpid(), rd());
   const fs::path file = dir / fmt::format("bench-{}.mcap", bytes);
   const std::string log = (dir / fmt::format("bench-{}.log", bytes)).string();
-  const pid_t rec = Spawn({dofc, "record", "--domain", std::to_string(domain), "--partition",
-                           partition, "--topics", "dofc/plant_state", "--expect-pairs", "0",
-                           "--out", file.string(), "--max-duration", "600"},
-                          log);
+  const pid_t rec =
+      Spawn({dofc, "record", "--domain", std::to_string(domain), "--partition", partition,
+             "--topics", "dofc/plant_state", "--expect-pairs", "0", "--out", file.string(),
+             "--max-duration", "600", "--chunk-ms", fmt::format("{}", chunk_ms)},
+            log);
   dofc::transport::TransportOptions to;
   to.domain_id = domain;
   to.partition = partition;
   // Cyclone's WriteBatch packs several samples into one packet on the publisher's side.
   if (write_batch) {
-    to.config_xml = "<CycloneDDS><Domain id=\"any\"><Internal><WriteBatch>true</WriteBatch>"
-                    "</Internal></Domain></CycloneDDS>";
+    to.config_xml =
+        "<CycloneDDS><Domain id=\"any\"><Internal><WriteBatch>true</WriteBatch>"
+        "</Internal></Domain></CycloneDDS>";
   }
   dofc::transport::Participant p(to);
   dofc::transport::Qos qos;
@@ -120,8 +127,8 @@ json RecordCase(const std::string& dofc, const fs::path& dir, size_t bytes, doub
                           x.data(), false};
   int64_t n = 0, errors = 0;
   const auto t0 = Clock::now();
-  const auto until = t0 + std::chrono::duration_cast<Clock::duration>(
-                              std::chrono::duration<double>(seconds));
+  const auto until =
+      t0 + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(seconds));
   while (Clock::now() < until) {
     for (int i = 0; i < 64; ++i) {
       s.step = n++;
@@ -146,8 +153,16 @@ json RecordCase(const std::string& dofc, const fs::path& dir, size_t bytes, doub
   const double span_s =
       static_cast<double>(st.message_end_time_ns - st.message_start_time_ns) / 1e9;
   const double received = t["received"].get<double>();
+  uint64_t compressed = 0, uncompressed = 0;
+  for (const auto& c : reader.info().chunk_indexes) {
+    compressed += c.compressed_size;
+    uncompressed += c.uncompressed_size;
+  }
   json j = {{"sample_bytes", bytes},
             {"publisher_write_batch", write_batch},
+            {"chunk_ms", chunk_ms},
+            {"chunks", reader.info().chunk_indexes.size()},
+            {"zstd_ratio", static_cast<double>(uncompressed) / static_cast<double>(compressed)},
             {"published", n},
             {"write_errors", errors},
             {"publish_s", Seconds(t0, t1)},
@@ -165,6 +180,70 @@ json RecordCase(const std::string& dofc, const fs::path& dir, size_t bytes, doub
             {"file_bytes", fs::file_size(file)}};
   fs::remove(file);
   return j;
+}
+
+// What smaller chunks cost in file size: a realtime testbed recording (Ex. 2.1, 100 Hz, every
+// topic) rewritten with McapWriter (zstd level 1, 1 MiB, the recorder's defaults) closing
+// chunks after `window_ms` of log time (0: by size only).
+json ChunkWindowCost(const std::string& dofc, const fs::path& dir) {
+  const fs::path scenario = dir / "chunk-cost.pbtxt";
+  std::ofstream(scenario) << "name: \"ex21\"\n"
+                          << "structure { chain { dof: 10 masses: [1] springs: [10] boundary: "
+                             "FIXED_FIXED } modal_damping: 0.005 }\n"
+                          << "pairs { stations: [2, 9] }\n"
+                          << "design { added_damping: [0.05, 0.025] }\n"
+                          << "initial { thesis_step: true }\n"
+                          << "run { mode: REALTIME rate_hz: 100 duration_s: 10 }\n";
+  const fs::path out = dir / "chunk-cost";
+  const pid_t run =
+      Spawn({dofc, "testbed", "run", scenario.string(), "--out", out.string(), "--quiet"},
+            (dir / "chunk-cost.log").string());
+  const int rc = WaitExit(run, std::chrono::seconds(300));
+  json result = {{"testbed_exit", rc}, {"windows", json::array()}};
+  const fs::path file = out / "recording.mcap";
+  if (!fs::exists(file)) return result;
+  const dofc::record::FileSource src(file.string());
+  const dofc::record::McapReader reader(src);
+  const auto& info = reader.info();
+  result["messages"] = info.statistics.message_count;
+  result["duration_s"] = static_cast<double>(info.statistics.message_end_time_ns -
+                                             info.statistics.message_start_time_ns) /
+                         1e9;
+  for (double window_ms : {0.0, 1000.0, 500.0, 250.0, 100.0, 50.0}) {
+    dofc::record::MemorySink sink;
+    dofc::record::WriterOptions o;
+    o.chunk_duration_ns = static_cast<uint64_t>(window_ms * 1e6);
+    dofc::record::McapWriter w(sink, o);
+    std::map<uint16_t, uint16_t> sid, cid;
+    for (const auto& [id, sc] : info.schemas) sid[id] = w.AddSchema(sc.name, sc.encoding, sc.data);
+    for (const auto& [id, c] : info.channels) {
+      cid[id] = w.AddChannel(c.topic, c.message_encoding, sid[c.schema_id], c.metadata);
+    }
+    uint64_t payload = 0;
+    reader.ReadMessages([&](const dofc::record::MessageView& m, const dofc::record::Channel&) {
+      w.Write(cid[m.channel_id], m.sequence, m.log_time_ns, m.publish_time_ns, m.data, m.size);
+      payload += m.size;
+    });
+    w.Close();
+    const dofc::record::MemorySource again(sink.bytes(), "rewritten");
+    const dofc::record::McapReader r2(again);
+    uint64_t compressed = 0, uncompressed = 0;
+    for (const auto& c : r2.info().chunk_indexes) {
+      compressed += c.compressed_size;
+      uncompressed += c.uncompressed_size;
+    }
+    result["windows"].push_back(
+        {{"chunk_ms", window_ms == 0.0 ? json(nullptr) : json(window_ms)},
+         {"chunks", r2.info().chunk_indexes.size()},
+         {"file_bytes", sink.bytes().size()},
+         {"payload_bytes", payload},
+         {"zstd_ratio", static_cast<double>(uncompressed) / static_cast<double>(compressed)},
+         {"file_over_payload",
+          static_cast<double>(sink.bytes().size()) / static_cast<double>(payload)}});
+    std::cerr << result["windows"].back().dump() << '\n';
+  }
+  fs::remove_all(out);
+  return result;
 }
 
 // The MCAP writer alone (no DDS) vs dd, both writing `mb` MB to `dir` (page cache, then
@@ -236,12 +315,17 @@ int main(int argc, char** argv) {
   out["machine"] = {{"cpus", std::thread::hardware_concurrency()}};
   out["seconds_per_case"] = seconds;
   out["record"] = json::array();
+  // The default 250 ms chunks, and chunks by size only (3600000 ms) for the batched cases.
   for (size_t bytes : {size_t{100}, size_t{65536}}) {
     for (bool batch : {false, true}) {
-      out["record"].push_back(RecordCase(dofc, dir, bytes, seconds, batch));
-      std::cerr << out["record"].back().dump() << '\n';
+      for (double chunk_ms : {250.0, 3600000.0}) {
+        if (chunk_ms > 250.0 && !batch) continue;
+        out["record"].push_back(RecordCase(dofc, dir, bytes, seconds, batch, chunk_ms));
+        std::cerr << out["record"].back().dump() << '\n';
+      }
     }
   }
+  out["chunk_window_cost"] = ChunkWindowCost(dofc, dir);
   out["writer_vs_dd"] = json::array();
   // Three rounds, interleaved, so that page-cache and disk noise hits both alike; the README
   // reports the medians.
@@ -266,7 +350,8 @@ int main(int argc, char** argv) {
         }
       }
       std::sort(r.begin(), r.end());
-      medians.push_back({{"sample_bytes", bytes}, {"compression", c},
+      medians.push_back({{"sample_bytes", bytes},
+                         {"compression", c},
                          {"median_writer_time_over_dd_time", r[r.size() / 2]}});
     }
   }
