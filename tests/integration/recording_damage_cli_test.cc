@@ -101,5 +101,17 @@ TEST_F(RecordingTest, ARecoverThatSalvagesNothingExits2AndLeavesNoOutput) {
   EXPECT_FALSE(fs::exists(out));
 }
 
+TEST_F(RecordingTest, AChunkWindowThatIsNotPositiveIsRefused) {
+  const auto r = RunDofc({"record", "--chunk-ms", "0", "--out", Dir("x.mcap").string()});
+  EXPECT_EQ(r.exit_code, 2) << r;
+  EXPECT_THAT(r.err, HasSubstr("--chunk-ms 0: must be > 0"));
+  EXPECT_FALSE(fs::exists(Dir("x.mcap")));
+  const auto s = RunDofc({"testbed", "run", Scenario("recording { chunk_ms: -5 }", 1), "--out",
+                          Dir("never").string()});
+  EXPECT_EQ(s.exit_code, 2) << s;
+  EXPECT_THAT(s.err, HasSubstr("recording.chunk_ms"));
+  EXPECT_FALSE(fs::exists(Dir("never") / "nodes.json"));
+}
+
 }  // namespace
 }  // namespace dofc::testing

@@ -258,6 +258,41 @@ TEST(Recover, AHostileUncompressedSizeDropsThatChunkOnly) {
   EXPECT_THAT(r.skipped[0].reason, HasSubstr("17179869184 uncompressed bytes"));
 }
 
+constexpr int kRandomRounds = 200;
+
+// Seeded random damage (several flipped bytes, a cut, or both): the reader either reads or
+// throws RecordError (never anything else), and recover either throws RecordError or writes a
+// complete file holding exactly the messages it reports, none of them invented.
+TEST(Recover, RandomDamageIsReadOrRefusedAndRecoverNeverWritesAnEmptyFile) {
+  const std::vector<uint8_t> full = Make(Compression::kZstd);
+  std::mt19937_64 rng(20261217);
+  for (int round = 0; round < kRandomRounds; ++round) {
+    std::vector<uint8_t> bad = full;
+    const int flips = 1 + static_cast<int>(rng() % 20);
+    for (int k = 0; k < flips; ++k) bad[rng() % bad.size()] = static_cast<uint8_t>(rng());
+    if (round % 3 == 0) bad.resize(8 + rng() % (bad.size() - 8));
+    const MemorySource src(bad, "random.mcap");
+    try {
+      const McapReader r(src);
+      r.ReadMessages([](const MessageView&, const Channel&) {});
+    } catch (const RecordError&) {
+    }
+    std::vector<uint8_t> out;
+    RecoverResult res;
+    try {
+      res = Recover(bad, out);
+    } catch (const RecordError& e) {
+      EXPECT_THAT(e.what(), HasSubstr("in.mcap: offset")) << round;
+      continue;
+    }
+    const MemorySource rec(out, "out.mcap");
+    const McapReader after(rec);
+    EXPECT_TRUE(after.info().from_summary) << round;
+    EXPECT_EQ(after.info().statistics.message_count, res.messages) << round;
+    EXPECT_GT(res.messages + res.channels, 0u) << round;
+  }
+}
+
 TEST(Recover, NothingToRecoverNamesTheOffset) {
   std::vector<uint8_t> head = Make(Compression::kZstd, false);
   head.resize(40);  // inside the first schema
