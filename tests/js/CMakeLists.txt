@@ -1,7 +1,9 @@
 # MCAP conformance (tests/js/conformance.js): a corpus written by the reference TypeScript
 # library (@mcap/core, pinned in package-lock.json; `npm ci` here, deploy/install-deps does it)
 # over the spec's optional features, read by its stream reader and by `dofc bag info --json` /
-# `dofc bag export --json`, which must agree on every file. ~300 files; about 20 s.
+# `dofc bag export --json`, which must agree on every file. 141 files; about 30 s
+# on the loaded 2-core machine. Found: @mcap/core 2.2.2 writes wrong Metadata Index offsets for
+# unchunked files (dofc then reads the metadata from the data section).
 # DOFC_NODE_EXECUTABLE comes from tests/integration/recording.cmake.
 if(DOFC_NODE_EXECUTABLE)
   add_test(NAME js.mcap_conformance
