@@ -369,12 +369,17 @@ RecoverResult RecoverMcap(const Source& input, Sink& output, const WriterOptions
   s.Merge(result);
 
   uint64_t salvageable = 0;
+  bool channel_lost = false;  // messages whose Channel record is gone
   for (const Kept& k : s.kept) {
     for (const auto& [id, n] : k.messages) {
-      if (s.channels.count(id)) salvageable += n;
+      if (s.channels.count(id)) {
+        salvageable += n;
+      } else {
+        channel_lost = true;
+      }
     }
   }
-  const bool damaged = result.input_truncated || !result.skipped.empty();
+  const bool damaged = result.input_truncated || !result.skipped.empty() || channel_lost;
   if (salvageable == 0 && damaged) {
     const uint64_t at =
         !result.skipped.empty() ? result.skipped.front().offset : result.input_valid_bytes;
