@@ -31,6 +31,13 @@ find_path(SPECTRA_INCLUDE_DIR Spectra/SymGEigsShiftSolver.h REQUIRED)
 find_path(CHOLMOD_INCLUDE_DIR cholmod.h PATH_SUFFIXES suitesparse REQUIRED)
 find_library(CHOLMOD_LIBRARY cholmod REQUIRED)
 find_library(SUITESPARSECONFIG_LIBRARY suitesparseconfig REQUIRED)
+# Dense eigensolvers (lib/modal/dense_lapack.cc): LAPACKE over the system's LAPACK and BLAS, the
+# libraries SciPy on the same machine uses (Debian: liblapack.so.3 / libblas.so.3, which
+# libopenblas-dev points at OpenBLAS through update-alternatives).
+find_path(LAPACKE_INCLUDE_DIR lapacke.h REQUIRED)
+find_library(LAPACKE_LIBRARY lapacke REQUIRED)
+find_library(LAPACK_LIBRARY lapack REQUIRED)
+find_library(BLAS_LIBRARY blas REQUIRED)
 
 # Every project target compiles with the same warnings.
 function(dofc_target_defaults target)

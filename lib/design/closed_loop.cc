@@ -5,10 +5,81 @@
 #include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
+#include <vector>
 
+#include "modal/dense_lapack.hpp"
 #include "sim/plant_state_space.hpp"
 
 namespace dofc::design {
+namespace {
+
+Eigen::VectorXcd EigenEigenvalues(const Eigen::MatrixXd& a) {
+  Eigen::EigenSolver<Eigen::MatrixXd> eig(a, /*computeEigenvectors=*/false);
+  return eig.eigenvalues();
+}
+
+int Root(std::vector<int>& parent, int i) {
+  while (parent[static_cast<size_t>(i)] != i) {
+    parent[static_cast<size_t>(i)] = parent[static_cast<size_t>(parent[static_cast<size_t>(i)])];
+    i = parent[static_cast<size_t>(i)];
+  }
+  return i;
+}
+
+// Eigenvalues of `a`: a symmetric permutation makes it block diagonal with one block per
+// connected part of its pattern (a_ij != 0 couples i and j), and the spectrum is the union of
+// the blocks' spectra; each block goes to LAPACK dgeev (Eigen if that fails). Open loops with
+// modal damping are 2 x 2 blocks, one per mode.
+Eigen::VectorXcd Eigenvalues(const Eigen::MatrixXd& a, bool reference) {
+  if (reference) return EigenEigenvalues(a);
+  const auto dim = static_cast<int>(a.rows());
+  std::vector<int> parent(static_cast<size_t>(dim));
+  for (int i = 0; i < dim; ++i) parent[static_cast<size_t>(i)] = i;
+  for (int j = 0; j < dim; ++j) {
+    for (int i = 0; i < dim; ++i) {
+      if (i != j && a(i, j) != 0.0) {
+        const int ri = Root(parent, i);
+        const int rj = Root(parent, j);
+        if (ri != rj) parent[static_cast<size_t>(std::max(ri, rj))] = std::min(ri, rj);
+      }
+    }
+  }
+  std::vector<std::vector<int>> blocks;
+  std::vector<int> block_of(static_cast<size_t>(dim), -1);
+  for (int i = 0; i < dim; ++i) {
+    const int r = Root(parent, i);
+    if (block_of[static_cast<size_t>(r)] < 0) {
+      block_of[static_cast<size_t>(r)] = static_cast<int>(blocks.size());
+      blocks.emplace_back();
+    }
+    blocks[static_cast<size_t>(block_of[static_cast<size_t>(r)])].push_back(i);
+  }
+  Eigen::VectorXcd out(dim);
+  Eigen::Index at = 0;
+  for (const std::vector<int>& b : blocks) {
+    const auto m = static_cast<Eigen::Index>(b.size());
+    if (m == 1) {
+      out(at++) = a(b[0], b[0]);
+      continue;
+    }
+    Eigen::MatrixXd sub(m, m);
+    for (Eigen::Index q = 0; q < m; ++q) {
+      for (Eigen::Index p = 0; p < m; ++p) {
+        sub(p, q) = a(b[static_cast<size_t>(p)], b[static_cast<size_t>(q)]);
+      }
+    }
+    Eigen::VectorXcd values;
+    const Eigen::MatrixXd keep = sub;
+    if (!modal::NonsymmetricEigenvalues(sub, values) || !values.allFinite()) {
+      values = EigenEigenvalues(keep);
+    }
+    out.segment(at, m) = values;
+    at += m;
+  }
+  return out;
+}
+
+}  // namespace
 
 Eigen::MatrixXd ModalDamping(const model::Structure& s, const modal::ModalBasis& basis) {
   return sim::ModalDampingMatrix(s, basis);
@@ -52,14 +123,14 @@ ClosedLoop AnalyseClosedLoop(const model::Structure& structure, const modal::Mod
   }
   const Eigen::Index dim = a.rows();
 
-  Eigen::EigenSolver<Eigen::MatrixXd> eig(a, /*computeEigenvectors=*/false);
+  const Eigen::VectorXcd eigenvalues = Eigenvalues(a, options.reference_solver);
   ClosedLoop out;
   out.modes_used = r;
   out.states = dim;
   out.reduced = r < structure.dof();
   out.max_real_part = -INFINITY;
   for (Eigen::Index i = 0; i < dim; ++i) {
-    const std::complex<double> l = eig.eigenvalues()(i);
+    const std::complex<double> l = eigenvalues(i);
     out.max_real_part = std::max(out.max_real_part, l.real());
     const double mag = std::abs(l);
     const bool is_real = std::abs(l.imag()) <= 1e-12 * std::max(1.0, mag);

@@ -30,6 +30,10 @@ struct ClosedLoopOptions {
   ActuatorDynamics actuator;
   /// Analyse the closed loop on all modes when the basis is complete and N <= this. Default 400.
   Eigen::Index full_limit = 400;
+  /// Solve the whole state matrix with Eigen's EigenSolver, as before issue 19 (tests compare
+  /// the two). Default false: the state matrix is split into the diagonal blocks of its
+  /// uncoupled parts (the open loop's modes are 2 x 2 blocks), each solved by LAPACK dgeev.
+  bool reference_solver = false;
 };
 
 /// One eigenvalue (or conjugate pair, listed once with Im >= 0) of the closed loop.

@@ -162,6 +162,7 @@ DesignResult RunDesign(const DesignProblem& p) {
   zero.displacement.setZero();
   ClosedLoopOptions plain;
   plain.full_limit = p.closed_loop.full_limit;
+  plain.reference_solver = p.closed_loop.reference_solver;
   r.open_loop = AnalyseClosedLoop(p.structure, r.basis, r.stations, zero, plain);
 
   // The ideal loop decides the certificate's eigenvalue fallback (Theorem 2.1 is about it).
@@ -169,6 +170,7 @@ DesignResult RunDesign(const DesignProblem& p) {
   if (!r.closed_loop.reduced) {
     ClosedLoopOptions ideal;
     ideal.full_limit = p.closed_loop.full_limit;
+    ideal.reference_solver = p.closed_loop.reference_solver;
     ideal.pair_mass_kg = p.closed_loop.pair_mass_kg;
     full_max_re = AnalyseClosedLoop(p.structure, r.basis, r.stations, r.gains, ideal).max_real_part;
   }

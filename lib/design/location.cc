@@ -44,9 +44,15 @@ std::vector<int> ThesisPlacement(const modal::ModalBasis& basis, Eigen::Index n)
   return chosen;
 }
 
+// sigma_min of Theta_I (the stations' rows of the first n modes), built n x n directly: the
+// exchange loop below calls this thousands of times, and StationRows copies every mode.
 double SigmaMin(const modal::ModalBasis& basis, const std::vector<int>& stations) {
   const auto n = static_cast<Eigen::Index>(stations.size());
-  return ConditionOf(StationRows(basis, stations).leftCols(n)).sigma_min;
+  Eigen::MatrixXd theta_i(n, n);
+  for (Eigen::Index i = 0; i < n; ++i) {
+    theta_i.row(i) = basis.phi.row(stations[static_cast<size_t>(i)] - 1).head(n);
+  }
+  return ConditionOf(theta_i).sigma_min;
 }
 
 std::vector<int> ConditioningPlacement(const modal::ModalBasis& basis, Eigen::Index n) {

@@ -24,6 +24,13 @@ struct ModalOptions {
   /// K + singular_shift * max(K_ii / M_ii) M instead. Defaults 1e-12 and 1e-10.
   double singular_tolerance = 1e-12;
   double singular_shift = 1e-10;
+  /// Use the solvers of before issue 19 (tests compare them with the faster ones): Eigen's
+  /// dense generalized eigensolver, and Spectra's generalized shift-invert Lanczos with the M
+  /// inner product for every M. Default false: dense structures are solved by LAPACK (a
+  /// diagonal M turns K phi = omega^2 M phi into a standard problem of M^-1/2 K M^-1/2, solved
+  /// by MRRR when that is tridiagonal, else by dsyevd; any other M by dsygvd), and a diagonal M
+  /// is scaled the same way for the sparse solver (standard Lanczos, no M products).
+  bool reference_solvers = false;
 };
 
 /// Mass-normalised modes, ascending: Phi^T M Phi = I, Phi^T K Phi = diag(omega^2).

@@ -85,6 +85,29 @@ void CheckDefinite(const Named& a, const std::string& source, bool strict,
                  : "check signs and units of the export"));
     }
   }
+  // A diagonal matrix (lumped masses) is decided by its diagonal alone: its eigenvalues and its
+  // LDL^T pivots are the diagonal entries, so this is the dense checks' decision, without
+  // forming an N x N matrix.
+  bool diagonal = true;
+  for (Eigen::Index j = 0; j < a.matrix.outerSize() && diagonal; ++j) {
+    for (SparseMatrix::InnerIterator it(a.matrix, j); it; ++it) {
+      if (it.row() != j && it.value() != 0.0) {
+        diagonal = false;
+        break;
+      }
+    }
+  }
+  if (diagonal) {
+    const double dmin = n > 0 ? a.matrix.diagonal().minCoeff() : 0.0;
+    if (n <= options.dense_limit && (strict ? dmin <= tol : dmin < -tol)) {
+      throw InputError(fmt::format(
+          "Structure '{}': {} is not {}: {} {:.6g} (tolerance {:.3g}); {}", source, a.name, want,
+          n <= kExactEigenLimit ? "smallest eigenvalue" : "LDL^T pivot", dmin, tol,
+          strict ? "every DOF needs a positive mass (a massless DOF must be condensed out)"
+                 : "check signs and units of the export"));
+    }
+    return;  // Above dense_limit a positive diagonal is positive definite (the sparse LLT's).
+  }
   // Every diagonal entry is fine, so the coupling terms are at fault.
   const char* hint = strict ? "the diagonal masses are positive, so the off-diagonal (consistent "
                               "mass) terms are too large; check the element mass matrices and "

@@ -4,3 +4,5 @@ add_library(dofc::sim ALIAS dofc_sim)
 target_include_directories(dofc_sim PUBLIC ${PROJECT_SOURCE_DIR}/lib)
 target_link_libraries(dofc_sim PUBLIC dofc::modal PRIVATE ${CHOLMOD_LIBRARY} ${SUITESPARSECONFIG_LIBRARY})
 dofc_target_defaults(dofc_sim)
+# The Jacobi path's loops (newmark_plant.cc) are written to be vectorised, which GCC does at -O3.
+set_source_files_properties(newmark_plant.cc PROPERTIES COMPILE_OPTIONS "-O3")

@@ -251,6 +251,66 @@ struct NewmarkPlant::Cholmod {
   }
 };
 
+// The Jacobi path (NewmarkOptions::Solver::kAuto) for a tridiagonal, strongly diagonally
+// dominant A. Row i of a tridiagonal matrix X is X_i,i-1 = sub[i], X_ii = diag[i],
+// X_i,i+1 = sub[i + 1], with sub[0] = sub[N] = 0 (arrays of N + 1). The step works through the
+// chain in chunks of kChunk rows with a halo of `halo` rows on each side: every stage (the
+// right-hand side, each sweep, the residual) needs the previous stage's values of the two
+// neighbours, so a stage's values are exact one row further inside the loaded range than the
+// previous stage's, and after `halo` stages the chunk's own rows are exact. The state is read
+// from y_, v_ and written to y_next_, v_next_ (swapped at the end), so a chunk's halo always
+// sees the old state.
+struct NewmarkPlant::Tridiagonal {
+  static constexpr int kChunk = 2048;
+  static constexpr int kMaxCubicSweeps = 16;
+  int n = 0;
+  int sweeps = 0;        // Linear: a priori count, rho^sweeps <= 2^-52.
+  int cubic_sweeps = 0;  // Cubic: sweeps before the residual check (grows after a fallback).
+  std::vector<double> a_diag, a_inv, a_sub;  // A
+  std::vector<double> k_diag, k_sub;         // K
+  std::vector<double> d_diag, d_sub;         // rhs_damping_ (2 alpha M_s or 2 D), if any
+  bool damping = false;
+  std::vector<double> k3_spring;  // N + 1: k3 of the spring joining DOF i - 1 and i (else 0)
+  std::vector<double> k3_ground;  // N: k3 of the ground spring at DOF i (else 0)
+  bool cubic = false;
+  bool gradient = true;
+  // Chunk buffers with one padding entry before and after (index -1 and `rows`).
+  std::vector<double> y_buf, v_buf, work_buf, rhs_buf, w_buf, w_next_buf, delta_buf, force_buf,
+      g_buf;
+  Eigen::VectorXd w;  // The last iterate on all N rows, for a Newton fallback.
+
+  void Allocate(int halo) {
+    const auto size = static_cast<size_t>(kChunk + 2 * halo + 3);
+    for (auto* b : {&y_buf, &v_buf, &work_buf, &rhs_buf, &w_buf, &w_next_buf, &delta_buf,
+                    &force_buf, &g_buf}) {
+      b->assign(size, 0.0);
+    }
+    w = Eigen::VectorXd::Zero(n);
+  }
+
+  // 2 G: the cubic force of the step y -> y + delta (delta = h v + w), NewmarkPlant::CubicForceOf
+  // spring by spring, over local rows [0, rows) into g; force_buf holds the spring forces.
+  void CubicForce(int lo, int rows, const double* y, const double* delta, double* g) {
+    double* f = force_buf.data() + 1;
+    const double* k3s = k3_spring.data() + lo;
+    const double* k3g = k3_ground.data() + lo;
+    // Spring joining local rows l - 1 and l (elongation y_l - y_l-1), l = 0..rows.
+    for (int l = 0; l <= rows; ++l) {
+      const double e0 = y[l] - y[l - 1];
+      const double e1 = e0 + (delta[l] - delta[l - 1]);
+      f[l] = gradient ? 0.5 * k3s[l] * (e0 + e1) * (e0 * e0 + e1 * e1)
+                      : k3s[l] * (e0 * e0 * e0 + e1 * e1 * e1);
+    }
+    for (int l = 0; l < rows; ++l) {
+      const double e0 = y[l];
+      const double e1 = e0 + delta[l];
+      const double ground = gradient ? 0.5 * k3g[l] * (e0 + e1) * (e0 * e0 + e1 * e1)
+                                     : k3g[l] * (e0 * e0 * e0 + e1 * e1 * e1);
+      g[l] = f[l] - f[l + 1] + ground;
+    }
+  }
+};
+
 NewmarkPlant::NewmarkPlant(const model::Structure& structure, std::vector<int> stations,
                            const NewmarkOptions& options, double period_s)
     : options_(options), period_s_(period_s) {
@@ -398,6 +458,7 @@ NewmarkPlant::NewmarkPlant(const model::Structure& structure, std::vector<int> s
   held_ = Eigen::VectorXd::Zero(pairs());
   // The linear path solves with a copy of the (constant) factor; the Newton path refactorises.
   if (!nonlinear()) cholmod_->Freeze();
+  SetUpJacobi(rhs_damping_.nonZeros() > 0);
   // A first solve allocates CHOLMOD's solution and workspace buffers; Step reuses them.
   if (!cholmod_->Solve(rhs_)) {
     throw std::runtime_error(fmt::format("NewmarkPlant '{}': CHOLMOD solve failed (status {})",
@@ -445,6 +506,14 @@ StepStatus NewmarkPlant::Step(const Eigen::VectorXd& command) {
       ++status.clipped;
     }
     held_(i) = u;
+  }
+  if (tri_ != nullptr) {
+    const StepStatus jacobi = StepJacobi();
+    status.converged = jacobi.converged;
+    status.iterations = jacobi.iterations;
+    status.residual = jacobi.residual;
+    ++step_;
+    return status;
   }
   // b = 2 S^T u - K (2 y + h v) - 2 D v. K and D are symmetric with both triangles stored, so
   // K^T x (a dot product per column: rhs_j stays in a register) equals K x (a scatter into
@@ -518,7 +587,7 @@ void NewmarkPlant::AssembleTangent(const Eigen::VectorXd& dy) {
   }
 }
 
-StepStatus NewmarkPlant::SolveNonlinear() {
+StepStatus NewmarkPlant::SolveNonlinear(bool from_increment) {
   StepStatus status;
   status.converged = false;
   for (size_t i = 0; i < springs_.size(); ++i) {
@@ -526,7 +595,7 @@ StepStatus NewmarkPlant::SolveNonlinear() {
   }
   const double h = period_s_;
   const double rhs_norm = rhs_.norm();
-  increment_.setZero();  // Predictor: constant velocity.
+  if (!from_increment) increment_.setZero();  // Predictor: constant velocity.
   for (int it = 0;; ++it) {
     // R = A w + 2 G(h v + w) - b, relative to the largest of its terms.
     delta_ = h * v_ + increment_;
@@ -550,6 +619,193 @@ StepStatus NewmarkPlant::SolveNonlinear() {
     }
     increment_ -= cholmod_->Solution();
   }
+  return status;
+}
+
+void NewmarkPlant::SetUpJacobi(bool damping) {
+  const Eigen::Index n = dof();
+  if (options_.solver != NewmarkOptions::Solver::kAuto) return;
+  // Row i of a tridiagonal full matrix into diag[i], sub[i] (= X_i,i-1), sub[i + 1]; false when
+  // an entry lies outside the three diagonals.
+  auto split = [n](const SparseMatrix& x, std::vector<double>& diag, std::vector<double>& sub) {
+    diag.assign(static_cast<size_t>(n), 0.0);
+    sub.assign(static_cast<size_t>(n) + 1, 0.0);
+    for (Eigen::Index j = 0; j < x.outerSize(); ++j) {
+      for (SparseMatrix::InnerIterator it(x, j); it; ++it) {
+        const Eigen::Index i = it.index();
+        if (i == j) {
+          diag[static_cast<size_t>(j)] = it.value();
+        } else if (i == j + 1) {
+          sub[static_cast<size_t>(i)] = it.value();  // X_i,i-1 (lower triangle)
+        } else if (i + 1 != j) {
+          if (it.value() != 0.0) return false;
+        }
+      }
+    }
+    return true;
+  };
+  auto t = std::make_unique<Tridiagonal>();
+  t->n = static_cast<int>(n);
+  if (!split(effective_, t->a_diag, t->a_sub) || !split(stiffness_, t->k_diag, t->k_sub)) return;
+  t->damping = damping;
+  if (damping && !split(rhs_damping_, t->d_diag, t->d_sub)) return;
+  double rho = 0.0;
+  t->a_inv.resize(static_cast<size_t>(n));
+  for (Eigen::Index i = 0; i < n; ++i) {
+    const auto u = static_cast<size_t>(i);
+    if (!(t->a_diag[u] > 0.0)) return;
+    t->a_inv[u] = 1.0 / t->a_diag[u];
+    rho = std::max(rho, (std::abs(t->a_sub[u]) + std::abs(t->a_sub[u + 1])) / t->a_diag[u]);
+  }
+  dominance_ = rho;
+  if (n < kJacobiMinDof || !(rho <= kJacobiMaxRho)) return;
+  // Linear: from w = 0 the Jacobi error after s sweeps is at most rho^s |w| (infinity norm).
+  t->sweeps = rho > 0.0 ? static_cast<int>(std::ceil(std::log(0x1p-52) / std::log(rho))) : 1;
+  t->sweeps = std::max(1, t->sweeps);
+  t->cubic = nonlinear();
+  t->gradient = options_.cubic_force == NewmarkOptions::CubicForce::kDiscreteGradient;
+  t->cubic_sweeps = t->sweeps;
+  t->k3_spring.assign(static_cast<size_t>(n) + 1, 0.0);
+  t->k3_ground.assign(static_cast<size_t>(n), 0.0);
+  for (const Spring& sp : springs_) {
+    if (sp.b < 0) {
+      t->k3_ground[static_cast<size_t>(sp.a)] += sp.k3;
+    } else if (sp.a == sp.b + 1) {
+      t->k3_spring[static_cast<size_t>(sp.a)] += sp.k3;
+    } else {
+      return;  // Not a chain spring (cannot happen with a tridiagonal K).
+    }
+  }
+  t->Allocate(Tridiagonal::kMaxCubicSweeps + 3);
+  y_next_ = Eigen::VectorXd::Zero(n);
+  v_next_ = Eigen::VectorXd::Zero(n);
+  tri_ = std::move(t);
+}
+
+StepStatus NewmarkPlant::StepJacobi() {
+  Tridiagonal& t = *tri_;
+  StepStatus status;
+  const int n = t.n;
+  const double h = period_s_;
+  const double c = rhs_velocity_factor_;
+  const double acceleration = 2.0 / (h * h);
+  const double velocity = 2.0 / h;
+  const int sweeps = t.cubic ? t.cubic_sweeps : t.sweeps;
+  const int halo = sweeps + 3;  // rhs, `sweeps` sweeps and the residual: one row each
+  double r2 = 0.0, b2 = 0.0, aw2 = 0.0, g2 = 0.0;
+  const double* y = y_.data();
+  const double* v = v_.data();
+  double* y_out = y_next_.data();
+  double* v_out = v_next_.data();
+  double* a_out = a_.data();
+  double* yl = t.y_buf.data() + 1;
+  double* vl = t.v_buf.data() + 1;
+  double* work = t.work_buf.data() + 1;
+  double* rhs = t.rhs_buf.data() + 1;
+  double* delta = t.delta_buf.data() + 1;
+  double* g = t.g_buf.data() + 1;
+  for (int b = 0; b < n; b += Tridiagonal::kChunk) {
+    const int e = std::min(n, b + Tridiagonal::kChunk);
+    const int lo = std::max(0, b - halo);
+    const int hi = std::min(n, e + halo);
+    const int rows = hi - lo;
+    for (int l = 0; l < rows; ++l) {
+      yl[l] = y[lo + l];
+      vl[l] = v[lo + l];
+      work[l] = 2.0 * yl[l] + c * vl[l];
+    }
+    yl[-1] = yl[rows] = vl[-1] = vl[rows] = work[-1] = work[rows] = 0.0;
+    // b = -K (2 y + c v) - D_rhs v + 2 S^T u.
+    const double* kd = t.k_diag.data() + lo;
+    const double* ks = t.k_sub.data() + lo;
+    for (int l = 0; l < rows; ++l) {
+      rhs[l] = -(ks[l] * work[l - 1] + kd[l] * work[l] + ks[l + 1] * work[l + 1]);
+    }
+    if (t.damping) {
+      const double* dd = t.d_diag.data() + lo;
+      const double* ds = t.d_sub.data() + lo;
+      for (int l = 0; l < rows; ++l) {
+        rhs[l] -= ds[l] * vl[l - 1] + dd[l] * vl[l] + ds[l + 1] * vl[l + 1];
+      }
+    }
+    for (Eigen::Index k = 0; k < held_.size(); ++k) {
+      const int s = stations_[static_cast<size_t>(k)];
+      if (s >= lo && s < hi) rhs[s - lo] += 2.0 * held_(k);
+    }
+    const double* ad = t.a_diag.data() + lo;
+    const double* ai = t.a_inv.data() + lo;
+    const double* as = t.a_sub.data() + lo;
+    double* w = t.w_buf.data() + 1;
+    double* wn = t.w_next_buf.data() + 1;
+    w[-1] = w[rows] = wn[-1] = wn[rows] = 0.0;
+    if (!t.cubic) {
+      for (int l = 0; l < rows; ++l) w[l] = ai[l] * rhs[l];
+      for (int k = 1; k < sweeps; ++k) {
+        for (int l = 0; l < rows; ++l) {
+          wn[l] = ai[l] * (rhs[l] - (as[l] * w[l - 1] + as[l + 1] * w[l + 1]));
+        }
+        std::swap(w, wn);
+      }
+    } else {
+      for (int l = 0; l < rows; ++l) w[l] = 0.0;
+      delta[-1] = delta[rows] = 0.0;
+      for (int k = 0; k < sweeps; ++k) {
+        for (int l = 0; l < rows; ++l) delta[l] = h * vl[l] + w[l];
+        t.CubicForce(lo, rows, yl, delta, g);
+        for (int l = 0; l < rows; ++l) {
+          wn[l] = ai[l] * (rhs[l] - (as[l] * w[l - 1] + as[l + 1] * w[l + 1]) - g[l]);
+        }
+        std::swap(w, wn);
+      }
+      // The Newton criterion on this chunk's rows: R = A w + 2 G(h v + w) - b.
+      for (int l = 0; l < rows; ++l) delta[l] = h * vl[l] + w[l];
+      t.CubicForce(lo, rows, yl, delta, g);
+      for (int l = b - lo; l < e - lo; ++l) {
+        const double aw = as[l] * w[l - 1] + ad[l] * w[l] + as[l + 1] * w[l + 1];
+        const double r = aw + g[l] - rhs[l];
+        r2 += r * r;
+        b2 += rhs[l] * rhs[l];
+        aw2 += aw * aw;
+        g2 += g[l] * g[l];
+      }
+      for (int l = b - lo; l < e - lo; ++l) t.w(lo + l) = w[l];
+    }
+    // y += h v + w, a = 2/h^2 w, v += 2/h w (Advance), into the next state.
+    for (int l = b - lo; l < e - lo; ++l) {
+      const int i = lo + l;
+      const double wi = w[l];
+      y_out[i] = y[i] + (h * v[i] + wi);
+      a_out[i] = acceleration * wi;
+      v_out[i] = v[i] + velocity * wi;
+    }
+  }
+  if (t.cubic) {
+    const double scale = std::sqrt(std::max({b2, aw2, g2}));
+    status.iterations = sweeps;
+    status.residual = scale > 0.0 ? std::sqrt(r2) / scale : 0.0;
+    status.converged = status.residual <= options_.newton_tolerance;
+    if (!status.converged) {
+      // Newton (CHOLMOD) from the last sweep, on the old state; more sweeps next time.
+      t.cubic_sweeps = std::min(t.cubic_sweeps + 1, Tridiagonal::kMaxCubicSweeps);
+      work_ = 2.0 * y_ + rhs_velocity_factor_ * v_;
+      rhs_.noalias() = rhs_stiffness_.transpose() * work_;
+      if (rhs_damping_.nonZeros() > 0) rhs_.noalias() -= rhs_damping_.transpose() * v_;
+      for (Eigen::Index i = 0; i < held_.size(); ++i) {
+        rhs_(stations_[static_cast<size_t>(i)]) += 2.0 * held_(i);
+      }
+      increment_ = t.w;
+      const StepStatus newton = SolveNonlinear(/*from_increment=*/true);
+      status.converged = newton.converged;
+      status.iterations = sweeps + newton.iterations;
+      status.residual = newton.residual;
+      Advance(increment_);
+      return status;
+    }
+  } else {
+    status.iterations = 1;
+  }
+  y_.swap(y_next_);
+  v_.swap(v_next_);
   return status;
 }
 

@@ -33,7 +33,27 @@ struct NewmarkOptions {
   double newton_tolerance = 1e-12;
   /// Newton gives up (status.converged = false) after this many corrections. >= 1.
   int newton_max_iterations = 20;
+  /// How a step's equation is solved.
+  enum class Solver {
+    /// The direct path below for every structure, unless A = K + 2/h D + 4/h^2 M is tridiagonal
+    /// (a chain in its natural order, M diagonal), N >= kJacobiMinDof, and strongly diagonally
+    /// dominant: rho = max_i (|A_i,i-1| + |A_i,i+1|) / A_ii <= kJacobiMaxRho (the period resolves
+    /// the structure's highest mode, omega_max h << 2). Then a step is a few Jacobi sweeps
+    /// w <- w - R(w) / A_ii, fused with the right-hand side and the update into one cache-blocked
+    /// pass: linear, ceil(log(2^-52) / log(rho)) sweeps from w = 0 (the error is below
+    /// rho^sweeps |w|, i.e. rounding); cubic, sweeps on the full residual until the Newton
+    /// criterion holds, with Newton (below) from the last sweep if they do not converge.
+    kAuto,
+    /// Always the direct path: CHOLMOD's factor of A (linear), Newton with CHOLMOD (cubic).
+    kDirect,
+  };
+  Solver solver = Solver::kAuto;
 };
+
+/// Smallest N for the Jacobi path (smaller chains are as fast with the direct solve).
+inline constexpr long kJacobiMinDof = 1024;
+/// Largest diagonal-dominance ratio rho for the Jacobi path (at most 6 sweeps when linear).
+inline constexpr double kJacobiMaxRho = 1e-3;
 
 /// Outcome of one NewmarkPlant::Step.
 struct StepStatus {
@@ -62,7 +82,10 @@ struct StepStatus {
 /// cancellation, so the energy drift stays at rounding). Linear: A is factorised once
 /// (CHOLMOD, LL^T) and a step is one forward/back solve. Cubic: Newton from w = 0 on the tangent
 /// A + 2 dG/dw (= K + dh/dy + 2/h D + 4/h^2 M for the trapezoidal form), analysed once and
-/// refactorised numerically each iteration.
+/// refactorised numerically each iteration. Large strongly diagonally dominant chains take the
+/// Jacobi path instead (NewmarkOptions::Solver::kAuto): the same equation, solved to rounding
+/// (linear) or to the same Newton criterion (cubic) without a triangular solve, whose serial
+/// recurrence bounds the direct path at about 3 ns per DOF and pass.
 ///
 /// Cubic spring topology from the linear K (meant for spring networks such as model::MakeChain):
 /// each K_ab < 0 (a > b) is a spring k = -K_ab of elongation y_a - y_b, and each row with
@@ -101,6 +124,10 @@ class NewmarkPlant {
   double factor_nonzeros() const;
   /// True when CHOLMOD chose a supernodal factor (else simplicial).
   bool factor_supernodal() const;
+  /// True when steps take the tridiagonal Jacobi path (NewmarkOptions::Solver::kAuto).
+  bool jacobi() const { return tri_ != nullptr; }
+  /// Diagonal-dominance ratio rho of A when it is tridiagonal (else 0).
+  double dominance() const { return dominance_; }
 
   /// Sets displacement y0 [m] and velocity v0 [m/s] (N entries each) and the step counter;
   /// a() becomes 0. @throws std::invalid_argument on a size mismatch.
@@ -136,6 +163,7 @@ class NewmarkPlant {
 
  private:
   struct Cholmod;  // CHOLMOD state; keeps cholmod.h out of this header.
+  struct Tridiagonal;  // The Jacobi path's coefficient arrays and chunk buffers.
   struct Spring {
     int a = 0;        // 0-based DOF.
     int b = -1;       // 0-based DOF, or -1 for a ground spring (elongation y_a).
@@ -150,8 +178,12 @@ class NewmarkPlant {
   double CubicForceOf(const Eigen::VectorXd& dy);
   // Tangent values A + 2 dG/dw at dy into the lower-triangular tangent matrix.
   void AssembleTangent(const Eigen::VectorXd& dy);
-  // Newton on A w + 2 G(h v + w) = rhs_ into increment_.
-  StepStatus SolveNonlinear();
+  // Newton on A w + 2 G(h v + w) = rhs_ into increment_, from w = 0 or from increment_.
+  StepStatus SolveNonlinear(bool from_increment = false);
+  // Sets up tri_ when the Jacobi path applies (see NewmarkOptions::Solver::kAuto).
+  void SetUpJacobi(bool damping);
+  // One step on the Jacobi path (tri_); the command is in held_.
+  StepStatus StepJacobi();
   // y += h v + w, a = 2/h^2 w, v += 2/h w.
   void Advance(const Eigen::Ref<const Eigen::VectorXd>& w);
 
@@ -170,11 +202,14 @@ class NewmarkPlant {
   std::vector<Spring> springs_;                 // Only those with k3 > 0.
   Eigen::Index spring_count_ = 0;
   std::unique_ptr<Cholmod> cholmod_;
+  std::unique_ptr<Tridiagonal> tri_;
+  double dominance_ = 0.0;
 
   Eigen::VectorXd y_, v_, a_;
   Eigen::VectorXd rhs_, increment_, delta_, residual_, work_, cubic_force_;
   Eigen::VectorXd e0_;  // Spring elongations at the start of the step.
   Eigen::VectorXd held_;
+  Eigen::VectorXd y_next_, v_next_;  // The Jacobi path writes the new state here, then swaps.
   int64_t step_ = 0;
 };
 

@@ -1,5 +1,5 @@
 #!/usr/bin/python3
-"""Benchmark of `dofc design` against SciPy on FIXED_FIXED spring-mass chains.
+"""Benchmark of `dofc design` against SciPy on spring-mass chains and a 2-D finite-element plate.
 
 Not a test: nothing here is registered with CTest. Run it through tests/bench/run (which builds
 dofc first) or directly:
@@ -13,9 +13,18 @@ as Matrix Market files, then, each --repeat times, interleaved:
   * a fresh /usr/bin/python3 that mmreads M and K, converts them to CSC and calls
     scipy.sparse.linalg.eigsh(K, k, M=M, sigma=0, which='LM'), k = 8 (and k = 18 for the
     18-mode line).
-Dense cases (default N = 1000, 2000): `dofc design --chain N ...` (all N modes, Eigen's dense
-generalized eigensolver) against a fresh python doing scipy.linalg.eigh(K, M) of the dense
-matrices read from the same Matrix Market files.
+Dense cases (default N = 1000, 2000): `dofc design --chain N ...` (all N modes: LAPACK, the
+closed loop on 400 modes included) against a fresh python doing scipy.linalg.eigh(K, M) of the
+dense matrices read from the same Matrix Market files.
+More sparse structures (written here as Matrix Market files, 8 and 18 modes like the chains): a
+chain with seeded random masses and springs (--random-chain-sizes), and a clamped 2-D plate of
+bilinear plane-stress elements with a consistent mass matrix (--plate-sizes, about N DOF).
+
+Both sides are timed twice: the kernel (matrices in memory: dofc's timing_s.modal against the
+eigsh / eigh call alone) and the whole process (spawn to exit: dofc's read, validation, modes,
+placement, gains, closed loop, certificate and JSON against SciPy's import, mmread and solve).
+Both children get the same environment (OPENBLAS_CORETYPE and OPENBLAS_L2_SIZE removed unless
+--keep-openblas-env) and use the same libblas.so.3 / liblapack.so.3, recorded in the JSON.
 
 Every process is timed from spawn to exit (wall) and its peak RSS is the ru_maxrss that wait4
 reports for it. The SciPy child also times its eigensolver call alone; dofc reports
@@ -93,6 +102,14 @@ def blas_info():
                 libs.add(os.path.realpath(parts[5]))
     info["loaded_libraries"] = sorted(libs)
     try:
+        import ctypes
+        ob = ctypes.CDLL("libopenblas.so.0")
+        ob.openblas_get_corename.restype = ctypes.c_char_p
+        info["openblas_core"] = ob.openblas_get_corename().decode()
+        info["openblas_threads"] = ob.openblas_get_num_threads()
+    except (OSError, AttributeError):
+        info["openblas_core"] = None
+    try:
         cfg = np.__config__
         opt = getattr(cfg, "blas_opt_info", None) or {}
         lap = getattr(cfg, "lapack_opt_info", None) or {}
@@ -159,6 +176,7 @@ WAIT_IDLE_S = 0.0  # set from --wait-idle
 def run_measured(cmd: list[str], env: dict | None = None) -> dict:
     """Runs cmd to completion; wall time from spawn to reaped exit, peak RSS from wait4."""
     idle = wait_idle(WAIT_IDLE_S) if WAIT_IDLE_S > 0 else None
+    load = os.getloadavg()[0]
     with tempfile.TemporaryFile() as out, tempfile.TemporaryFile() as err:
         busy0 = busy_cpu_s()
         start = time.perf_counter()
@@ -180,15 +198,21 @@ def run_measured(cmd: list[str], env: dict | None = None) -> dict:
             # well above 0 means the run competed for the 2 cores and its time is suspect.
             "other_cpu_s": max(0.0, busy1 - busy0 - usage.ru_utime - usage.ru_stime),
             "wait_idle": idle,
+            "loadavg_1min": load,
             "stdout": out.read().decode(errors="replace"),
             "stderr": err.read().decode(errors="replace"),
         }
 
 
-def scipy_env() -> dict:
+KEEP_OPENBLAS_ENV = False  # set from --keep-openblas-env
+
+
+def bench_env() -> dict:
+    """The environment of both children (dofc and SciPy use the same OpenBLAS)."""
     env = dict(os.environ)
-    for key in ("OPENBLAS_CORETYPE", "OPENBLAS_L2_SIZE"):
-        env.pop(key, None)
+    if not KEEP_OPENBLAS_ENV:
+        for key in ("OPENBLAS_CORETYPE", "OPENBLAS_L2_SIZE"):
+            env.pop(key, None)
     return env
 
 
@@ -197,15 +221,15 @@ def summarize(values: list[float]) -> dict:
             "all": values}
 
 
-def run_dofc(dofc: str, args: list[str], n_check: int, n: int) -> dict:
-    r = run_measured([dofc, "design", *args, "--json"])
+def run_dofc(dofc: str, args: list[str], n_check: int, n: int, exact_known: bool = True) -> dict:
+    r = run_measured([dofc, "design", *args, "--json"], env=bench_env())
     if r["returncode"] != 0:
         raise RuntimeError(f"dofc failed ({r['returncode']}): {' '.join(r['cmd'])}\n{r['stderr']}")
     j = json.loads(r["stdout"])
     freqs = j["frequencies"]
-    exact = analytic(n, len(freqs))
+    exact = analytic(n, len(freqs)) if exact_known else None
     rec = {k: r[k] for k in ("wall_s", "user_s", "sys_s", "peak_rss_mb", "other_cpu_s",
-                             "wait_idle")}
+                             "wait_idle", "loadavg_1min")}
     rec.update({
         "modal_s": j["timing_s"]["modal"],
         "total_s": j["timing_s"]["total"],
@@ -216,32 +240,33 @@ def run_dofc(dofc: str, args: list[str], n_check: int, n: int) -> dict:
         "stable": j["stable"],
         "stations": j["stations"],
         "frequencies_first": freqs[:n_check],
-        "max_rel_err_first8": max_rel_error(freqs[:n_check], exact[:n_check]),
-        "max_rel_err_all_computed": max_rel_error(freqs, exact),
+        "max_rel_err_first8": max_rel_error(freqs[:n_check], exact[:n_check]) if exact else None,
+        "max_rel_err_all_computed": max_rel_error(freqs, exact) if exact else None,
     })
     return rec
 
 
-def run_scipy(mode: str, directory: str, n: int, count: int, n_check: int) -> dict:
+def run_scipy(mode: str, directory: str, n: int, count: int, n_check: int,
+              exact_known: bool = True) -> dict:
     cmd = [PYTHON, "-c", SCIPY_CHILD, mode, directory]
     if mode == "sparse":
         cmd.append(str(count))
-    r = run_measured(cmd, env=scipy_env())
+    r = run_measured(cmd, env=bench_env())
     if r["returncode"] != 0:
         raise RuntimeError(f"SciPy child failed ({r['returncode']}):\n{r['stderr']}")
     j = json.loads(r["stdout"].strip().splitlines()[-1])
     freqs = [math.sqrt(max(w, 0.0)) for w in j["eigenvalues"]]
-    exact = analytic(n, len(freqs))
+    exact = analytic(n, len(freqs)) if exact_known else None
     rec = {k: r[k] for k in ("wall_s", "user_s", "sys_s", "peak_rss_mb", "other_cpu_s",
-                             "wait_idle")}
+                             "wait_idle", "loadavg_1min")}
     rec.update({
         "solve_s": j["solve_s"],
         "read_s": j["read_s"],
         "import_s": j["import_s"],
         "modes": len(freqs),
         "frequencies_first": freqs[:n_check],
-        "max_rel_err_first8": max_rel_error(freqs[:n_check], exact[:n_check]),
-        "max_rel_err_all_computed": max_rel_error(freqs, exact),
+        "max_rel_err_first8": max_rel_error(freqs[:n_check], exact[:n_check]) if exact else None,
+        "max_rel_err_all_computed": max_rel_error(freqs, exact) if exact else None,
         "versions": {"numpy": j["numpy"], "scipy": j["scipy"], "python": j["python"]},
         "blas": j["blas"],
     })
@@ -251,8 +276,8 @@ def run_scipy(mode: str, directory: str, n: int, count: int, n_check: int) -> di
 def aggregate(runs: list[dict]) -> dict:
     out = {}
     out["runs"] = [{k: r.get(k) for k in ("wall_s", "user_s", "sys_s", "peak_rss_mb",
-                                          "other_cpu_s", "wait_idle", "modal_s", "total_s",
-                                          "solve_s")} for r in runs]
+                                          "other_cpu_s", "wait_idle", "loadavg_1min", "modal_s",
+                                          "total_s", "solve_s")} for r in runs]
     for key in ("wall_s", "user_s", "sys_s", "peak_rss_mb", "other_cpu_s", "modal_s", "total_s",
                 "outside_design_s", "solve_s", "read_s", "import_s"):
         if key in runs[0]:
@@ -262,8 +287,10 @@ def aggregate(runs: list[dict]) -> dict:
                 "max_rel_err_first8", "max_rel_err_all_computed", "versions", "blas"):
         if key in last:
             out[key] = last[key]
-    out["max_rel_err_first8"] = max(r["max_rel_err_first8"] for r in runs)
-    out["max_rel_err_all_computed"] = max(r["max_rel_err_all_computed"] for r in runs)
+    for key in ("max_rel_err_first8", "max_rel_err_all_computed"):
+        values = [r[key] for r in runs if r[key] is not None]
+        out[key] = max(values) if values else None
+    out["loadavg_1min"] = summarize([r["loadavg_1min"] for r in runs])
     return out
 
 
@@ -275,6 +302,103 @@ def make_chain(dofc: str, n: int, directory: str) -> None:
     subprocess.run([dofc, "model", "chain", "--chain", str(n), "--chain-springs", str(SPRING),
                     "--boundary", "FIXED_FIXED", "--out", directory],
                    check=True, stdout=subprocess.DEVNULL)
+
+
+def write_mtx_lower(path: str, rows, cols, vals, n: int) -> None:
+    """Writes the lower triangle (rows >= cols, 0-based, summed duplicates) as symmetric
+    coordinate Matrix Market with 17 significant digits, column by column as dofc writes."""
+    import numpy as np
+    order = np.lexsort((rows, cols))
+    rows, cols, vals = rows[order], cols[order], vals[order]
+    with open(path, "w") as f:
+        f.write("%%MatrixMarket matrix coordinate real symmetric\n% written by design_bench.py\n")
+        f.write(f"{n} {n} {len(vals)}\n")
+        np.savetxt(f, np.column_stack([rows + 1, cols + 1, vals]), fmt="%d %d %.17g")
+
+
+def lower_coo(matrix):
+    import scipy.sparse as sp
+    low = sp.tril(sp.coo_matrix(matrix)).tocoo()
+    low.sum_duplicates()
+    return low.row.astype(int), low.col.astype(int), low.data
+
+
+def make_random_chain(n: int, directory: str, seed: int = 19) -> None:
+    """FIXED_FIXED chain with masses and springs uniform in [0.5, 2] (seeded)."""
+    import numpy as np
+    import scipy.sparse as sp
+    rng = np.random.default_rng(seed)
+    m = rng.uniform(0.5, 2.0, n)
+    k = rng.uniform(0.5, 2.0, n + 1) * SPRING  # spring i joins mass i - 1 and mass i
+    diag = k[:-1] + k[1:]
+    kmat = sp.diags([diag, -k[1:-1]], [0, -1], shape=(n, n))
+    os.makedirs(directory, exist_ok=True)
+    idx = np.arange(n)
+    write_mtx_lower(os.path.join(directory, "M.mtx"), idx, idx, m, n)
+    write_mtx_lower(os.path.join(directory, "K.mtx"), *lower_coo(kmat), n)
+
+
+def plate_grid(target_dof: int) -> int:
+    """Elements per side of a square plate whose clamped model has about target_dof DOF."""
+    return max(2, round(math.sqrt(target_dof / 2.0)) - 1)
+
+
+def make_plate(target_dof: int, directory: str) -> int:
+    """A square plate, ne x ne bilinear (Q4) plane-stress elements of side 1 m, thickness 1,
+    E = 1e4 Pa, nu = 0.3, density 1 kg/m^3; consistent mass; the edge x = 0 clamped. Two DOF
+    (u, v) per free node, numbered node by node along x then y. Returns N."""
+    import numpy as np
+    import scipy.sparse as sp
+    ne = plate_grid(target_dof)
+    e_mod, nu, rho = 1.0e4, 0.3, 1.0
+    dmat = e_mod / (1 - nu * nu) * np.array([[1, nu, 0], [nu, 1, 0], [0, 0, (1 - nu) / 2]])
+    gauss = [-1 / math.sqrt(3), 1 / math.sqrt(3)]
+    corners = [(-1, -1), (1, -1), (1, 1), (-1, 1)]
+    ke = np.zeros((8, 8))
+    me = np.zeros((8, 8))
+    for xi in gauss:
+        for eta in gauss:
+            shape = np.array([(1 + a * xi) * (1 + b * eta) / 4 for a, b in corners])
+            dxi = np.array([a * (1 + b * eta) / 4 for a, b in corners])
+            deta = np.array([b * (1 + a * xi) / 4 for a, b in corners])
+            jac = 0.5  # x = (xi + 1) / 2 for a unit element: dx/dxi = 1/2
+            dx, dy = dxi / jac, deta / jac
+            bmat = np.zeros((3, 8))
+            bmat[0, 0::2] = dx
+            bmat[1, 1::2] = dy
+            bmat[2, 0::2] = dy
+            bmat[2, 1::2] = dx
+            ke += bmat.T @ dmat @ bmat * jac * jac
+            nmat = np.zeros((2, 8))
+            nmat[0, 0::2] = shape
+            nmat[1, 1::2] = shape
+            me += rho * nmat.T @ nmat * jac * jac
+    nodes = ne + 1
+    # Element node numbers (counter-clockwise), then their DOF.
+    ex, ey = np.meshgrid(np.arange(ne), np.arange(ne), indexing="ij")
+    ex, ey = ex.ravel(), ey.ravel()
+    node = lambda x, y: y * nodes + x  # noqa: E731
+    conn = np.column_stack([node(ex, ey), node(ex + 1, ey), node(ex + 1, ey + 1), node(ex, ey + 1)])
+    dof = np.empty((conn.shape[0], 8), dtype=np.int64)
+    dof[:, 0::2] = 2 * conn
+    dof[:, 1::2] = 2 * conn + 1
+    rows = np.repeat(dof, 8, axis=1).ravel()
+    cols = np.tile(dof, (1, 8)).ravel()
+    total = 2 * nodes * nodes
+    kfull = sp.coo_matrix((np.tile(ke.ravel(), len(dof)), (rows, cols)), shape=(total, total))
+    mfull = sp.coo_matrix((np.tile(me.ravel(), len(dof)), (rows, cols)), shape=(total, total))
+    free = np.ones(total, dtype=bool)
+    clamped = node(0, np.arange(nodes))
+    free[2 * clamped] = False
+    free[2 * clamped + 1] = False
+    keep = np.flatnonzero(free)
+    kmat = kfull.tocsr()[keep][:, keep]
+    mmat = mfull.tocsr()[keep][:, keep]
+    n = len(keep)
+    os.makedirs(directory, exist_ok=True)
+    write_mtx_lower(os.path.join(directory, "M.mtx"), *lower_coo(mmat), n)
+    write_mtx_lower(os.path.join(directory, "K.mtx"), *lower_coo(kmat), n)
+    return n
 
 
 def dense_stations(n: int) -> list[int]:
@@ -339,23 +463,31 @@ def fmt_s(x: float) -> str:
     return f"{x:.3f}" if x < 10 else f"{x:.1f}"
 
 
+def fmt_err(x) -> str:
+    return "–" if x is None else f"{x:.1e}"
+
+
 def table(cases: list[dict]) -> str:
     lines = [
+        "Whole process (spawn to exit, median [s]): dofc design (read, validate, modes, placement, "
+        "gains, closed loop, certificate, JSON) vs python (import, mmread, eigsh/eigh)",
+        "",
         "| case | dofc median [s] | SciPy median [s] | ratio dofc/SciPy | dofc peak RSS [MB] | "
-        "SciPy peak RSS [MB] | max rel. freq error (dofc, SciPy) |",
-        "|---|---|---|---|---|---|---|",
+        "SciPy peak RSS [MB] | max rel. freq error (dofc, SciPy) | load avg (1 min) |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     for c in cases:
         d, s = c["dofc"], c["scipy"]
         dw, sw = d["wall_s"]["median"], s["wall_s"]["median"]
+        load = d["loadavg_1min"]
         lines.append(
             f"| {c['label']} | {fmt_s(dw)} (min {fmt_s(d['wall_s']['min'])}) | {fmt_s(sw)} "
             f"(min {fmt_s(s['wall_s']['min'])}) | {dw / sw:.2f} | {d['peak_rss_mb']['median']:.0f} | "
-            f"{s['peak_rss_mb']['median']:.0f} | {d['max_rel_err_first8']:.1e}, "
-            f"{s['max_rel_err_first8']:.1e} |")
+            f"{s['peak_rss_mb']['median']:.0f} | {fmt_err(d['max_rel_err_first8'])}, "
+            f"{fmt_err(s['max_rel_err_first8'])} | {load['min']:.1f}-{load['max']:.1f} |")
     lines.append("")
-    lines.append("Solver alone (median [s]): dofc timing_s.modal vs SciPy's eigsh/eigh call; "
-                 "dofc phases from its JSON")
+    lines.append("Kernel (matrices in memory, same mode count, median [s]): dofc timing_s.modal vs "
+                 "SciPy's eigsh/eigh call; dofc phases from its JSON")
     lines.append("")
     lines.append("| case | dofc modal | SciPy solve | ratio | dofc total (validate+modal+design) "
                  "| dofc wall - total (start, read, JSON) | SciPy read | SciPy import "
@@ -400,10 +532,20 @@ def main() -> int:
     ap.add_argument("--wait-idle", type=float, default=60.0,
                     help="before each run wait up to this many seconds for the machine to be "
                     "idle (default 60; 0 = never wait)")
+    ap.add_argument("--random-chain-sizes", default="100000",
+                    help="sizes of the chain with random masses and springs; '' for none")
+    ap.add_argument("--plate-sizes", default="100000",
+                    help="approximate DOF of the clamped 2-D FE plates; '' for none")
+    ap.add_argument("--repeat-large", type=int, default=1,
+                    help="runs of each measurement for N >= 1e6 (default 1)")
+    ap.add_argument("--keep-openblas-env", action="store_true",
+                    help="pass OPENBLAS_CORETYPE / OPENBLAS_L2_SIZE on to both children (default: "
+                    "removed for both)")
     ap.add_argument("--keep", action="store_true", help="keep the temporary matrix directory")
     args = ap.parse_args()
-    global WAIT_IDLE_S
+    global WAIT_IDLE_S, KEEP_OPENBLAS_ENV
     WAIT_IDLE_S = args.wait_idle
+    KEEP_OPENBLAS_ENV = args.keep_openblas_env
     # SIGTERM runs the finally blocks too (the temporary directory is removed).
     signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))
 
@@ -413,6 +555,8 @@ def main() -> int:
         return 2
     sizes = parse_sizes(args.sizes)
     dense_sizes = parse_sizes(args.dense_sizes)
+    random_sizes = parse_sizes(args.random_chain_sizes)
+    plate_sizes = parse_sizes(args.plate_sizes)
     for n in sizes:
         if n <= DENSE_LIMIT:
             ap.error(f"--sizes: N = {n} would take dofc's dense path; use --dense-sizes")
@@ -435,20 +579,36 @@ def main() -> int:
                          ",".join(map(str, st)), "--added-damping", ADDED_DAMPING]
             dr, sr = [], []
             for rep in range(args.repeat):
-                dr.append(run_dofc(dofc, dofc_args, PAIRS, n))
-                sr.append(run_scipy("dense", d, n, n, PAIRS))
+                order = ["dofc", "scipy"] if rep % 2 == 0 else ["scipy", "dofc"]
+                for side in order:
+                    if side == "dofc":
+                        dr.append(run_dofc(dofc, dofc_args, PAIRS, n))
+                    else:
+                        sr.append(run_scipy("dense", d, n, n, PAIRS))
                 print(f"  dense N={n} run {rep + 1}: dofc {dr[-1]['wall_s']:.3f} s, "
                       f"SciPy {sr[-1]['wall_s']:.3f} s", flush=True)
             da, sa = aggregate(dr), aggregate(sr)
             cases.append({
-                "label": f"dense N={n}: all {n} modes (dofc --chain, Eigen) vs scipy.linalg.eigh",
+                "label": f"dense chain N={n}: all {n} modes (dofc --chain, LAPACK) vs "
+                         "scipy.linalg.eigh",
                 "kind": "dense", "n": n, "modes": n, "dofc_args": dofc_args,
                 "dofc": da, "scipy": sa,
                 "dofc_vs_scipy_first8": agreement(da["frequencies_first"], sa["frequencies_first"]),
             })
-        for n in sizes:
-            d = os.path.join(tmp, f"chain-{n}")
-            make_chain(dofc, n, d)
+        sparse_cases = [("chain", n) for n in sizes]
+        sparse_cases += [("random chain", n) for n in random_sizes]
+        sparse_cases += [("plate", n) for n in plate_sizes]
+        for kind, target in sparse_cases:
+            d = os.path.join(tmp, f"{kind.replace(' ', '-')}-{target}")
+            if kind == "chain":
+                make_chain(dofc, target, d)
+                n = target
+            elif kind == "random chain":
+                make_random_chain(target, d)
+                n = target
+            else:
+                n = make_plate(target, d)
+            exact_known = kind == "chain"
             files = ["--mass", os.path.join(d, "M.mtx"), "--stiffness", os.path.join(d, "K.mtx")]
             common = [*files, "--modal-damping", MODAL_DAMPING, "--place", str(PAIRS),
                       "--added-damping", ADDED_DAMPING, "--criterion", args.criterion]
@@ -456,21 +616,29 @@ def main() -> int:
             if not args.no_residual_line:
                 lines.append(("18 (default residual)", common, PAIRS + max(PAIRS, 10)))
             runs = {name: ([], []) for name, _, _ in lines}
-            for rep in range(args.repeat):
+            repeat = args.repeat if n < 1000000 else min(args.repeat, args.repeat_large)
+            for rep in range(repeat):
                 for name, dofc_args, k in lines:
                     dr, sr = runs[name]
-                    dr.append(run_dofc(dofc, dofc_args, PAIRS, n))
-                    sr.append(run_scipy("sparse", d, n, k, PAIRS))
-                    print(f"  sparse N={n} {name} modes run {rep + 1}: dofc "
+                    # Interleaved, alternating which side goes first.
+                    order = ["dofc", "scipy"] if rep % 2 == 0 else ["scipy", "dofc"]
+                    for side in order:
+                        if side == "dofc":
+                            dr.append(run_dofc(dofc, dofc_args, PAIRS, n, exact_known))
+                        else:
+                            sr.append(run_scipy("sparse", d, n, k, PAIRS, exact_known))
+                    print(f"  sparse {kind} N={n} {name} modes run {rep + 1}: dofc "
                           f"{dr[-1]['wall_s']:.3f} s (modal {dr[-1]['modal_s']:.3f}), SciPy "
-                          f"{sr[-1]['wall_s']:.3f} s (eigsh {sr[-1]['solve_s']:.3f})", flush=True)
+                          f"{sr[-1]['wall_s']:.3f} s (eigsh {sr[-1]['solve_s']:.3f}), load "
+                          f"{os.getloadavg()[0]:.1f}", flush=True)
             for name, dofc_args, k in lines:
                 dr, sr = runs[name]
                 da, sa = aggregate(dr), aggregate(sr)
+                size = f"{n:.0e}".replace("e+0", "e") if kind != "plate" else f"{n}"
                 cases.append({
-                    "label": f"N={n:.0e}: {name} modes, eigsh k={k}".replace("e+0", "e"),
-                    "kind": "sparse", "n": n, "modes": k, "dofc_args": dofc_args,
-                    "dofc": da, "scipy": sa,
+                    "label": f"{kind} N={size}: {name} modes, eigsh k={k}",
+                    "kind": "sparse", "structure": kind, "n": n, "modes": k,
+                    "dofc_args": dofc_args, "dofc": da, "scipy": sa,
                     "dofc_vs_scipy_first8": agreement(da["frequencies_first"],
                                                       sa["frequencies_first"]),
                 })
@@ -500,8 +668,10 @@ def main() -> int:
         "machine": info,
         "parameters": {"spring_n_per_m": SPRING, "mass_kg": MASS, "pairs": PAIRS,
                        "modal_damping": MODAL_DAMPING, "added_damping": ADDED_DAMPING,
-                       "repeat": args.repeat, "criterion": args.criterion,
-                       "sizes": sizes, "dense_sizes": dense_sizes},
+                       "repeat": args.repeat, "repeat_large": args.repeat_large,
+                       "criterion": args.criterion, "sizes": sizes, "dense_sizes": dense_sizes,
+                       "random_chain_sizes": random_sizes, "plate_sizes": plate_sizes,
+                       "openblas_env_kept": args.keep_openblas_env},
         "cases": cases,
         "table_markdown": md,
     }

@@ -5,6 +5,7 @@
 //   dofc_plant_step_bench [--sizes 1000,10000,100000,1000000] [--modal-sizes 1000]
 //                         [--reduced-sizes 10000,100000,1000000] [--reduced-modes 18]
 //                         [--pairs 4] [--rate 1000] [--steps 500] [--triad-mb 64]
+//                         [--cubic-sizes 100000] [--cubic-ratio 1e4] [--direct-sizes 100000]
 // Prints one JSON object on stdout:
 // - triad: a = b + s c over three arrays of --triad-mb MiB each, best of 5 passes; GB/s counted
 //   as STREAM does (24 bytes per element: two reads, one write); measured before and after the
@@ -13,6 +14,12 @@
 //   damping alpha = 0.01/s) per N: step time p50/p99/min [us] over --steps steps (1e6: a fifth
 //   of them), real-time factor = period / p50, nnz(L), and the bytes a step must move at least
 //   (estimate below) with the time that takes at the triad's bandwidth.
+//   The solver is NewmarkOptions::Solver::kAuto (the tridiagonal Jacobi path where it applies:
+//   "jacobi", "dominance", "sweeps"); --direct-sizes repeats those sizes with kDirect (CHOLMOD's
+//   factor, the path before issue 19) in the same process, interleaved in blocks of 50 steps
+//   with the kAuto plant; --cubic-sizes adds cubic springs (cubic_ratio --cubic-ratio: with the
+//   start below the cubic force is about 2 % of the linear one), kAuto and kDirect (Newton with
+//   CHOLMOD) interleaved the same way.
 // - modal: DiscretePlant (exact ZOH, dense Ad of dim 2r) on the chain's analytic modes
 //   (phi_ij = sqrt(2/(N+1)) sin(i j pi/(N+1)), omega_j = 2 sqrt(10) sin(j pi/(2(N+1))), modal
 //   damping 0.005): all N modes for --modal-sizes (the testbed's default for N <= 2000), the
@@ -29,6 +36,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <numbers>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -50,6 +58,9 @@ struct Args {
   std::vector<long> modal_sizes{1000};
   std::vector<long> reduced_sizes{10000, 100000, 1000000};
   long reduced_modes = 18;
+  std::vector<long> cubic_sizes{100000};
+  double cubic_ratio = 1e4;
+  std::vector<long> direct_sizes{100000};
   int pairs = 4;
   double rate_hz = 1000.0;
   int steps = 500;
@@ -63,6 +74,12 @@ void AddOptions(CLI::App& app, Args& a) {
   app.add_option("--reduced-sizes", a.reduced_sizes, "modal propagator, lowest modes only")
       ->delimiter(',');
   app.add_option("--reduced-modes", a.reduced_modes, "modes of the reduced cases");
+  app.add_option("--cubic-sizes", a.cubic_sizes, "Newmark chain sizes with cubic springs")
+      ->delimiter(',');
+  app.add_option("--cubic-ratio", a.cubic_ratio, "k3 / k of the cubic springs");
+  app.add_option("--direct-sizes", a.direct_sizes,
+                 "sizes also run with the direct solver (kDirect), interleaved")
+      ->delimiter(',');
   app.add_option("--pairs", a.pairs, "S/A pairs spread along the chain");
   app.add_option("--rate", a.rate_hz, "step rate [Hz] for the real-time factor");
   app.add_option("--steps", a.steps, "timed steps per case");
@@ -139,38 +156,91 @@ dofc::model::Structure Chain(long n) {
   return dofc::model::MakeChain({n, {1.0}, {10.0}, dofc::model::ChainSpec::Boundary::kFixedFixed});
 }
 
-Case NewmarkCase(long n, const Args& a) {
+dofc::sim::NewmarkPlant MakeNewmark(long n, const Args& a, double cubic_ratio,
+                                    dofc::sim::NewmarkOptions::Solver solver) {
   dofc::model::Structure s = Chain(n);
   s.damping_model.kind = dofc::model::DampingModel::Kind::kRayleigh;
   s.damping_model.alpha_per_s = 0.01;
-  const double period = 1.0 / a.rate_hz;
-  const auto t0 = Clock::now();
-  dofc::sim::NewmarkPlant p(s, Stations(n, a.pairs), dofc::sim::NewmarkOptions{}, period);
-  const double build_s = Seconds(t0, Clock::now());
+  dofc::sim::NewmarkOptions o;
+  o.cubic_ratio = cubic_ratio;
+  o.solver = solver;
+  dofc::sim::NewmarkPlant p(s, Stations(n, a.pairs), o, 1.0 / a.rate_hz);
   Eigen::VectorXd y0(n), v0 = Eigen::VectorXd::Zero(n);
   for (long i = 0; i < n; ++i) y0(i) = 0.5 * std::sin(3.0e-3 * static_cast<double>(i));
   p.Reset(y0, v0);
-  Eigen::VectorXd rate(a.pairs), disp(a.pairs), u(a.pairs);
-  const int steps = n >= 1000000 ? std::max(20, a.steps / 5) : a.steps;
-  const Timing t = TimeSteps(steps, [&] {
-    p.Outputs(rate, disp);
-    u = -0.5 * rate;
-    p.Step(u);
-  });
+  return p;
+}
+
+// Times `plants` (one or two) step by step, in blocks of 50 steps taken in turn, so that both
+// see the same machine; returns one Timing per plant and the largest iteration count.
+std::vector<Timing> TimeInterleaved(std::vector<dofc::sim::NewmarkPlant*> plants, int steps,
+                                    int pairs, int* max_iterations) {
+  std::vector<std::vector<double>> t(plants.size());
+  Eigen::VectorXd rate(pairs), disp(pairs), u(pairs);
+  *max_iterations = 0;
+  constexpr int kBlock = 50;
+  for (int done = -10; done < steps; done += kBlock) {
+    for (size_t q = 0; q < plants.size(); ++q) {
+      for (int k = 0; k < kBlock && done + k < steps; ++k) {
+        const auto t0 = Clock::now();
+        plants[q]->Outputs(rate, disp);
+        u = -0.5 * rate;
+        const dofc::sim::StepStatus st = plants[q]->Step(u);
+        const auto t1 = Clock::now();
+        if (done + k >= 0) t[q].push_back(Seconds(t0, t1) * 1e6);
+        *max_iterations = std::max(*max_iterations, st.iterations);
+      }
+    }
+  }
+  std::vector<Timing> out;
+  for (auto& v : t) {
+    std::sort(v.begin(), v.end());
+    out.push_back({v[v.size() / 2], v[std::min(v.size() - 1, v.size() * 99 / 100)], v.front()});
+  }
+  return out;
+}
+
+std::vector<Case> NewmarkCases(long n, const Args& a, double cubic_ratio, bool with_direct) {
+  using Solver = dofc::sim::NewmarkOptions::Solver;
+  const double period = 1.0 / a.rate_hz;
+  const auto t0 = Clock::now();
+  dofc::sim::NewmarkPlant fast = MakeNewmark(n, a, cubic_ratio, Solver::kAuto);
+  const double build_s = Seconds(t0, Clock::now());
+  std::vector<dofc::sim::NewmarkPlant*> plants{&fast};
+  std::optional<dofc::sim::NewmarkPlant> direct;
+  if (with_direct) {
+    direct.emplace(MakeNewmark(n, a, cubic_ratio, Solver::kDirect));
+    plants.push_back(&*direct);
+  }
+  int steps = n >= 1000000 ? std::max(20, a.steps / 5) : a.steps;
+  if (cubic_ratio > 0.0 && with_direct) steps = std::max(20, steps / 5);  // Newton is slow
+  int max_iterations = 0;
+  const std::vector<Timing> t = TimeInterleaved(plants, steps, a.pairs, &max_iterations);
   // Least traffic of one linear step [bytes]: the factor L read forward and backward (value +
   // row index, 12 B per entry, each pass), -K and 2 alpha M in CSC (12 B per entry), and the
   // N-vectors it streams: 2y + h v (r, r, w), K x (r x, r+w rhs), D v (r v, r+w rhs), the solve's
   // permuted copies in and out (4 passes) and its two triangular passes over x (r+w each), and
   // Advance (y += h v + w: r, r, r, w; a = c w: r, w; v += c w: r, r, w) = 25 passes of 8 N.
-  const double lnz = p.factor_nonzeros();
-  const double nnz_k = 3.0 * static_cast<double>(n) - 2.0;
-  const double bytes = 2.0 * 12.0 * lnz + 12.0 * (nnz_k + static_cast<double>(n)) +
-                       25.0 * 8.0 * static_cast<double>(n);
-  return {fmt::format("\"integrator\": \"newmark\", \"dof\": {}, \"pairs\": {}, "
-                      "\"build_s\": {:.4f}, \"steps\": {}, \"factor_nonzeros\": {:.0f}, "
-                      "\"supernodal\": {}",
-                      n, a.pairs, build_s, steps, lnz, p.factor_supernodal() ? "true" : "false"),
-          t, period, bytes};
+  // (The Jacobi path moves less: y, v, the coefficient arrays and y, v, a out, ~11 passes.)
+  std::vector<Case> out;
+  for (size_t q = 0; q < plants.size(); ++q) {
+    const dofc::sim::NewmarkPlant& p = *plants[q];
+    const double lnz = p.factor_nonzeros();
+    const double nnz_k = 3.0 * static_cast<double>(n) - 2.0;
+    const double bytes = 2.0 * 12.0 * lnz + 12.0 * (nnz_k + static_cast<double>(n)) +
+                         25.0 * 8.0 * static_cast<double>(n);
+    out.push_back({fmt::format("\"integrator\": \"newmark\", \"dof\": {}, \"pairs\": {}, "
+                               "\"build_s\": {:.4f}, \"steps\": {}, \"factor_nonzeros\": {:.0f}, "
+                               "\"supernodal\": {}, \"solver\": \"{}\", \"jacobi\": {}, "
+                               "\"dominance\": {:.3g}, \"cubic_ratio\": {:g}, "
+                               "\"max_iterations\": {}",
+                               n, a.pairs, build_s, steps, lnz,
+                               p.factor_supernodal() ? "true" : "false",
+                               q == 0 ? "auto" : "direct", p.jacobi() ? "true" : "false",
+                               p.dominance(), cubic_ratio, max_iterations),
+                   t[q], period, bytes});
+  }
+  return out;
 }
 
 Case ModalCase(long n, long modes, const Args& a) {
@@ -239,8 +309,16 @@ int main(int argc, char** argv) {
       cases.push_back(std::move(c));
     };
     // (An empty list on the command line arrives as {0}.)
+    auto has = [](const std::vector<long>& v, long n) {
+      return std::find(v.begin(), v.end(), n) != v.end();
+    };
     for (long n : a.sizes) {
-      if (n > 0) add(NewmarkCase(n, a));
+      if (n <= 0) continue;
+      for (Case& c : NewmarkCases(n, a, 0.0, has(a.direct_sizes, n))) add(std::move(c));
+    }
+    for (long n : a.cubic_sizes) {
+      if (n <= 0) continue;
+      for (Case& c : NewmarkCases(n, a, a.cubic_ratio, has(a.direct_sizes, n))) add(std::move(c));
     }
     for (long n : a.modal_sizes) {
       if (n > 0) add(ModalCase(n, n, a));

@@ -12,9 +12,11 @@ Lines (each compares with a baseline measured in this run, on this machine):
    one-way p50/p99 vs ddsperf ping/pong, 48-byte samples, reliable keep-last 1, same rate.
 2. whole loop, realtime: plant sample -> command at the plant for n = 2, 4, 8 at 200 Hz and
    1 kHz (loop_bench.run_testbed) vs 3 x ddsperf one-way at the same rate; deadline misses.
-3. plant step vs N (dofc_plant_step_bench): Newmark and the modal propagator vs the memory
-   traffic they need at the bandwidth of a STREAM-like triad of the same process.
-4. design: dofc design vs SciPy (design_bench.py, one repeat).
+3. plant step vs N (dofc_plant_step_bench): Newmark (linear and cubic, the Jacobi path and the
+   direct one interleaved at 1e5) and the modal propagator vs the memory traffic they need at
+   the bandwidth of a STREAM-like triad of the same process.
+4. design: dofc design vs SciPy (design_bench.py, one repeat): the whole process and the
+   kernel, chains 1e4-1e6, a random chain and a 2-D plate (8 and 18 modes), dense 1000/2000.
 5. recorder: dofc record rate with zero loss (dofc_record_bench), MCAP writer vs dd.
 6. scale-out: loop in network namespaces vs loopback, when `dofc testbed run --hosts netns`
    exists in the build; otherwise the row says "not measured" and why.
@@ -230,23 +232,31 @@ def loop_variants(b: dict, a, work: Path, raw: dict) -> list[dict]:
 def line3(b: dict, a, work: Path) -> tuple[list[dict], dict]:
     if a.smoke:
         args = ["--sizes", "1000,10000", "--modal-sizes", "200", "--reduced-sizes", "10000",
-                "--steps", "50", "--triad-mb", "16"]
+                "--steps", "50", "--triad-mb", "16", "--cubic-sizes", "10000", "--direct-sizes",
+                "10000"]
     else:
         args = []
+    load0 = os.getloadavg()
     out = subprocess.run([b["plant_step"], *args], capture_output=True, text=True,
                          timeout=1800, check=True)
     (work / "plant_step.log").write_text(out.stderr)
     raw = json.loads(out.stdout)
+    raw["loadavg_before_after"] = [load0[0], os.getloadavg()[0]]
     gbs = raw["triad"]["gb_per_s"]
     rows = []
     for c in raw["cases"]:
         n = c["dof"]
-        kind = ("Newmark (sparse implicit)" if c["integrator"] == "newmark" else
-                f"modal propagator, {c['modes']} modes (dim {c['state_dim']})")
+        if c["integrator"] == "newmark":
+            path = ("Jacobi" if c.get("jacobi") else
+                    "direct, CHOLMOD" if c.get("solver") == "direct" else "direct")
+            cubic = f", cubic k3/k = {c['cubic_ratio']:g}" if c.get("cubic_ratio") else ""
+            kind = f"Newmark ({path}{cubic}, max {c.get('max_iterations', 1)} it.)"
+        else:
+            kind = f"modal propagator, {c['modes']} modes (dim {c['state_dim']})"
         t = c["step_us"]["p50"]
         rtf = c["realtime_factor"]
         goal, verdict = "(info)", ""
-        if c["integrator"] == "newmark" and n == 100000:
+        if c["integrator"] == "newmark" and n == 100000 and c.get("solver", "auto") == "auto":
             goal, verdict = "RTF >= 1 at 1 kHz", verdict_min(rtf, 1.0)
         rows.append(row(3, f"step N={n:.0e} {kind}".replace("e+0", "e"),
                         f"{us(t)} us (RTF {rtf:.2f})",
@@ -260,24 +270,34 @@ def line3(b: dict, a, work: Path) -> tuple[list[dict], dict]:
 
 
 def line4(b: dict, a, work: Path) -> tuple[list[dict], dict]:
+    """dofc design vs SciPy: the whole process (read included) and the kernel (matrices in
+    memory), each with the mode count, for the chains, a random chain and a 2-D plate."""
     js = work / "design_bench.json"
     if a.smoke:
-        args = ["--sizes", "3000", "--dense-sizes", "100", "--repeat", "1"]
+        args = ["--sizes", "3000", "--dense-sizes", "100", "--repeat", "1",
+                "--random-chain-sizes", "3000", "--plate-sizes", "3000", "--no-residual-line"]
     else:
         args = ["--sizes", "10000,100000,1000000", "--dense-sizes", "1000,2000", "--repeat",
-                str(a.design_repeat)]
+                str(a.design_repeat), "--random-chain-sizes", "100000", "--plate-sizes", "100000"]
     subprocess.run(["/usr/bin/python3", str(HERE / "design_bench.py"), "--dofc", b["dofc"],
-                    *args, "--no-residual-line", "--wait-idle", str(a.wait_idle), "--json-out",
-                    str(js)], check=True, stdout=subprocess.DEVNULL, timeout=3600)
+                    *args, "--wait-idle", str(a.wait_idle), "--json-out", str(js)], check=True,
+                   stdout=subprocess.DEVNULL, timeout=5400)
     raw = json.loads(js.read_text())
     rows = []
     for c in raw["cases"]:
-        o = c["dofc"]["wall_s"]["median"]
-        s = c["scipy"]["wall_s"]["median"]
-        r = o / s
-        rows.append(row(4, "design " + c["label"], f"{o:.3f} s", f"{s:.3f} s (SciPy)", r,
-                        "<= 1", verdict_max(r, 1.0), ours_s=o, baseline_s=s))
-    return rows, {"cases": raw["cases"], "parameters": raw["parameters"]}
+        d, s = c["dofc"], c["scipy"]
+        load = d.get("loadavg_1min", {})
+        state = f", load {load['min']:.1f}-{load['max']:.1f}" if load else ""
+        o, sw = d["wall_s"]["median"], s["wall_s"]["median"]
+        rows.append(row(4, f"design process {c['label']}{state}", f"{o:.3f} s",
+                        f"{sw:.3f} s (SciPy process)", o / sw, "<= 1", verdict_max(o / sw, 1.0),
+                        ours_s=o, baseline_s=sw))
+        k, ks = d["modal_s"]["median"], s["solve_s"]["median"]
+        rows.append(row(4, f"design kernel {c['label']}", f"{k:.3f} s",
+                        f"{ks:.3f} s (SciPy {'eigh' if c['kind'] == 'dense' else 'eigsh'})",
+                        k / ks, "<= 1", verdict_max(k / ks, 1.0), ours_s=k, baseline_s=ks))
+    return rows, {"cases": raw["cases"], "parameters": raw["parameters"],
+                  "machine": raw.get("machine")}
 
 
 # ----------------------------------------------------------------------------- line 5

@@ -7,8 +7,10 @@
 
 #include <Eigen/Eigenvalues>
 #include <algorithm>
+#include <random>
 
 #include "design/certificate.hpp"
+#include "design/designer.hpp"
 #include "model/chain.hpp"
 
 namespace dofc::design {
@@ -197,6 +199,115 @@ TEST(ClosedLoop, ReducedModelConvergesToFull) {
     EXPECT_LT(err30, 1e-4) << "mode " << i + 1;
     EXPECT_LT(err60, err30) << "mode " << i + 1;
     EXPECT_NEAR(part.poles[i].damping_ratio, all.poles[i].damping_ratio, 1e-4);
+  }
+}
+
+// ---- Issue 19: block splitting + LAPACK dgeev against Eigen's EigenSolver on the whole matrix --
+
+// Sorted poles of both analyses agree to 1e-10 of the largest |lambda|.
+void ExpectSameLoop(const ClosedLoop& fast, const ClosedLoop& ref) {
+  ASSERT_EQ(fast.poles.size(), ref.poles.size());
+  EXPECT_EQ(fast.states, ref.states);
+  EXPECT_EQ(fast.reduced, ref.reduced);
+  EXPECT_EQ(fast.model, ref.model);
+  std::vector<std::complex<double>> a = Poles(fast), b = Poles(ref);
+  auto order = [](auto x, auto y) {
+    return x.real() != y.real() ? x.real() < y.real() : x.imag() < y.imag();
+  };
+  std::sort(a.begin(), a.end(), order);
+  std::sort(b.begin(), b.end(), order);
+  double scale = 0.0;
+  for (const auto& x : b) scale = std::max(scale, std::abs(x));
+  double worst = 0.0;
+  for (size_t i = 0; i < a.size(); ++i) worst = std::max(worst, std::abs(a[i] - b[i]));
+  EXPECT_LT(worst, 1e-10 * scale);
+  EXPECT_NEAR(fast.max_real_part, ref.max_real_part, 1e-10 * scale);
+}
+
+TEST(ClosedLoop, LapackBlocksMatchTheEigenReference) {
+  auto s = model::MakeChain({150, {1.0}, {10.0}, ChainSpec::Boundary::kFixedFixed});
+  s.damping_model.kind = model::DampingModel::Kind::kModal;
+  s.damping_model.ratios = {0.005, 0.01, 0.02};
+  const modal::ModalBasis basis = modal::ComputeModes(s, 150);
+  const std::vector<int> st{17, 50, 101, 133};
+  Eigen::Vector4d lam, om;
+  for (int i = 0; i < 4; ++i) {
+    lam(i) = 2 * 0.05 * basis.omega_rad_s(i);
+    om(i) = 0.1 * (i + 1);
+  }
+  const Gains g = SynthesizeGains(basis, st, lam, om, 1e8);
+  Gains zero = g;
+  zero.rate.setZero();
+  zero.displacement.setZero();
+  std::vector<ClosedLoopOptions> variants(4);
+  variants[1].pair_mass_kg = 0.2;
+  variants[1].sensor_lag_beta_per_s = 50.0;
+  variants[2].actuator = {30.0, 900.0, false};
+  variants[3].actuator = {30.0, 900.0, true};
+  for (size_t v = 0; v < variants.size(); ++v) {
+    ClosedLoopOptions ref = variants[v];
+    ref.reference_solver = true;
+    for (const Gains* gains : std::initializer_list<const Gains*>{&g, &zero}) {
+      SCOPED_TRACE(::testing::Message() << "variant " << v << (gains == &zero ? " open" : ""));
+      ExpectSameLoop(AnalyseClosedLoop(s, basis, st, *gains, variants[v]),
+                     AnalyseClosedLoop(s, basis, st, *gains, ref));
+    }
+  }
+}
+
+// The whole design on the faster paths (LAPACK modes, LAPACK closed loop) against the reference
+// paths: same stations, gains to 1e-10, same certificate, poles to 1e-10. On a chain with
+// seeded random masses and springs; a uniform chain is mirror-symmetric, so the placement's
+// choice between a station set and its mirror image is decided by rounding (either path may
+// take either): there the placement's score and the poles agree.
+TEST(ClosedLoop, WholeDesignMatchesTheReferencePaths) {
+  auto random_chain = [](Eigen::Index n) {
+    model::Structure s = model::MakeChain({n, {1.0}, {10.0}, ChainSpec::Boundary::kFixedFixed});
+    std::mt19937 rng(static_cast<unsigned>(n));
+    std::uniform_real_distribution<double> u(0.5, 2.0);
+    for (Eigen::Index i = 0; i < n; ++i) s.mass.coeffRef(i, i) = u(rng);
+    for (Eigen::Index i = 0; i + 1 < n; ++i) {  // a random extra spring between i and i + 1
+      const double k = u(rng);
+      s.stiffness.coeffRef(i, i) += k;
+      s.stiffness.coeffRef(i + 1, i + 1) += k;
+      s.stiffness.coeffRef(i, i + 1) -= k;
+      s.stiffness.coeffRef(i + 1, i) -= k;
+    }
+    return s;
+  };
+  for (int c = 0; c < 3; ++c) {
+    const bool uniform = c == 2;
+    const Eigen::Index n = c == 0 ? 120 : 500;
+    SCOPED_TRACE(::testing::Message() << "N = " << n << (uniform ? " uniform" : " random"));
+    DesignProblem p;
+    p.structure = uniform ? model::MakeChain({n, {1.0}, {10.0}, ChainSpec::Boundary::kFixedFixed})
+                          : random_chain(n);
+    p.structure.damping_model.kind = model::DampingModel::Kind::kModal;
+    p.structure.damping_model.ratios = {0.005};
+    p.place = 4;
+    p.added_damping = {0.05, 0.05, 0.05, 0.05};
+    p.closed_loop.full_limit = 200;
+    DesignProblem q = p;
+    q.modal.reference_solvers = true;
+    q.closed_loop.reference_solver = true;
+    const DesignResult fast = RunDesign(p);
+    const DesignResult ref = RunDesign(q);
+    EXPECT_EQ(fast.certificate.stable, ref.certificate.stable);
+    EXPECT_EQ(fast.certificate.theorem_2_1, ref.certificate.theorem_2_1);
+    ExpectSameLoop(fast.closed_loop, ref.closed_loop);
+    ExpectSameLoop(fast.open_loop, ref.open_loop);
+    // The conditioning placement (the one used): same score. (The thesis criterion's row
+    // minima over all N modes of a complete basis are rounding-level numbers on every row, so
+    // its choice is rounding on either path, and not compared.)
+    ASSERT_EQ(fast.placements.size(), 2u);
+    ASSERT_EQ(ref.placements[1].criterion, Criterion::kConditioning);
+    EXPECT_NEAR(fast.placements[1].sigma_min, ref.placements[1].sigma_min,
+                1e-10 * ref.placements[1].sigma_min);
+    if (!uniform) {
+      EXPECT_EQ(fast.stations, ref.stations);
+      const double gscale = ref.gains.rate.cwiseAbs().maxCoeff();
+      EXPECT_LT((fast.gains.rate - ref.gains.rate).cwiseAbs().maxCoeff(), 1e-10 * gscale);
+    }
   }
 }
 

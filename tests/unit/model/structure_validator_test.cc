@@ -97,6 +97,21 @@ TEST(StructureValidator, LargerDenseUsesFactorisation) {
               HasSubstr("K is not positive semidefinite: LDL^T pivot"));
 }
 
+// Issue 19: a diagonal M is decided by its diagonal (no dense eigen- or LDL^T factorisation),
+// with the dense checks' tolerance: a mass below it is refused at every size as before.
+TEST(StructureValidator, DiagonalMassKeepsTheDenseDecision) {
+  for (Eigen::Index n : {Eigen::Index{20}, kExactEigenLimit + 10}) {
+    const Structure chain = MakeChain({n, {1.0}, {1.0}, ChainSpec::Boundary::kFixedFixed});
+    EXPECT_EQ(ErrorOf(chain), "");
+    Structure tiny = chain;
+    tiny.mass.coeffRef(3, 3) = 1e-20;  // positive, but below 1e-9 x the largest mass
+    const std::string e = ErrorOf(tiny);
+    EXPECT_THAT(e, HasSubstr("M is not positive definite"));
+    EXPECT_THAT(e, HasSubstr(n <= kExactEigenLimit ? "smallest eigenvalue 1e-20"
+                                                   : "LDL^T pivot 1e-20"));
+  }
+}
+
 TEST(StructureValidator, ModalDampingRatiosMustBeNonNegative) {
   Structure s = MakeChain({3, {1.0}, {1.0}, ChainSpec::Boundary::kFixedFixed});
   s.damping_model.kind = DampingModel::Kind::kModal;

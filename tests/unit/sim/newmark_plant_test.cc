@@ -8,6 +8,7 @@
 #include <cmath>
 #include <cstddef>
 #include <numbers>
+#include <random>
 #include <string>
 
 #include "modal/modal_analysis.hpp"
@@ -458,6 +459,104 @@ TEST(NewmarkPlant, LargeChainStepDoesNotAllocateAndIsDeterministic) {
   EXPECT_TRUE(p.y().allFinite());
   EXPECT_NEAR(p.Energy() - e0, work_p, 1e-10 * e0);  // Measured 2.4e-14 e0.
   EXPECT_LT(work_p, 0.0);
+}
+
+model::Structure Lattice(int side);
+
+// 4b. Issue 19: the tridiagonal Jacobi path against the direct path it replaces on large chains:
+// the same states after 300 steps of a forced, fed-back loop (1e-10 of the state's size), linear
+// and cubic (both cubic forms), with Rayleigh or explicit (tridiagonal) damping and pair masses.
+model::Structure RandomChain(Eigen::Index n, unsigned seed) {
+  model::Structure s = Ex21Chain(n);
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> u(0.5, 2.0);
+  for (Eigen::Index i = 0; i < n; ++i) s.mass.coeffRef(i, i) = u(rng);
+  return s;
+}
+
+double RelativeDifference(const Eigen::VectorXd& a, const Eigen::VectorXd& b) {
+  const double scale = std::max(b.cwiseAbs().maxCoeff(), 1e-300);
+  return (a - b).cwiseAbs().maxCoeff() / scale;
+}
+
+TEST(NewmarkPlant, JacobiPathMatchesTheDirectPath) {
+  const Eigen::Index n = 5000;
+  const std::vector<int> stations{3, 1200, 2500, 4999};
+  struct Case {
+    const char* name;
+    double cubic;
+    NewmarkOptions::CubicForce form;
+    model::DampingModel::Kind damping;
+    double pair_mass;
+  };
+  const Case cases[] = {
+      {"linear Rayleigh", 0.0, NewmarkOptions::CubicForce::kDiscreteGradient,
+       model::DampingModel::Kind::kRayleigh, 0.0},
+      {"linear explicit D, pair masses", 0.0, NewmarkOptions::CubicForce::kDiscreteGradient,
+       model::DampingModel::Kind::kExplicit, 0.3},
+      {"cubic gradient Rayleigh", 2.0, NewmarkOptions::CubicForce::kDiscreteGradient,
+       model::DampingModel::Kind::kRayleigh, 0.0},
+      {"cubic trapezoidal undamped, pair masses", 2.0, NewmarkOptions::CubicForce::kTrapezoidal,
+       model::DampingModel::Kind::kNone, 0.3},
+  };
+  for (const Case& c : cases) {
+    SCOPED_TRACE(c.name);
+    model::Structure s = RandomChain(n, 42);
+    s.damping_model.kind = c.damping;
+    s.damping_model.alpha_per_s = 0.05;
+    s.damping_model.beta_s = 1e-4;
+    if (c.damping == model::DampingModel::Kind::kExplicit) s.damping = 0.01 * s.stiffness;
+    NewmarkOptions fast_options;
+    fast_options.cubic_ratio = c.cubic;
+    fast_options.cubic_force = c.form;
+    fast_options.pair_mass_kg = c.pair_mass;
+    NewmarkOptions direct_options = fast_options;
+    direct_options.solver = NewmarkOptions::Solver::kDirect;
+    NewmarkPlant fast(s, stations, fast_options, 0.001);
+    NewmarkPlant direct(s, stations, direct_options, 0.001);
+    EXPECT_TRUE(fast.jacobi());
+    EXPECT_FALSE(direct.jacobi());
+    EXPECT_LT(fast.dominance(), kJacobiMaxRho);
+    // A large, non-modal start (elongations ~0.1: the cubic force is 2 % of the linear one).
+    const Eigen::VectorXd y0 = 3.0 * Pattern(n, 0.03, 0.011), v0 = Pattern(n, 0.02, 0.005);
+    fast.Reset(y0, v0);
+    direct.Reset(y0, v0);
+    Eigen::VectorXd rate(4), disp(4), u(4);
+    int max_sweeps = 0;
+    g_allocations = 0;
+    for (int k = 0; k < 300; ++k) {
+      fast.Outputs(rate, disp);
+      u = -2.0 * rate;
+      u(1) += std::sin(0.05 * k);
+      g_counting = true;
+      const StepStatus a = fast.Step(u);
+      g_counting = false;
+      direct.Outputs(rate, disp);
+      u = -2.0 * rate;
+      u(1) += std::sin(0.05 * k);
+      const StepStatus b = direct.Step(u);
+      ASSERT_TRUE(a.converged && b.converged) << "step " << k;
+      max_sweeps = std::max(max_sweeps, a.iterations);
+    }
+    EXPECT_LT(RelativeDifference(fast.y(), direct.y()), 1e-10);
+    EXPECT_LT(RelativeDifference(fast.v(), direct.v()), 1e-10);
+    EXPECT_LT(RelativeDifference(fast.a(), direct.a()), 1e-10);
+    EXPECT_NEAR(fast.Energy(), direct.Energy(), 1e-10 * direct.Energy());
+    EXPECT_LE(max_sweeps, 6);
+    if (DOFC_COUNT_MALLOC) {
+      EXPECT_EQ(g_allocations.load(), 0);  // No Newton fallback either.
+    }
+  }
+}
+
+TEST(NewmarkPlant, JacobiPathOnlyWhereItApplies) {
+  // Too small, too coarse a period (rho > 1e-3), not tridiagonal: the direct path.
+  EXPECT_FALSE(NewmarkPlant(Ex21Chain(500), {2}, {}, 0.001).jacobi());
+  NewmarkPlant coarse(Ex21Chain(5000), {2}, {}, 0.1);
+  EXPECT_FALSE(coarse.jacobi());
+  EXPECT_GT(coarse.dominance(), kJacobiMaxRho);
+  EXPECT_FALSE(NewmarkPlant(Lattice(12), {2}, {}, 0.001).jacobi());
+  EXPECT_TRUE(NewmarkPlant(Ex21Chain(5000), {2}, {}, 0.001).jacobi());
 }
 
 // A 3-D lattice of unit masses, each joined to its 6 neighbours by springs k (ground springs

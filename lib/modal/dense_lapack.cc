@@ -1,0 +1,68 @@
+#include "modal/dense_lapack.hpp"
+
+#include <lapacke.h>
+
+#include <limits>
+#include <vector>
+
+namespace dofc::modal {
+namespace {
+
+lapack_int Int(Eigen::Index n) { return static_cast<lapack_int>(n); }
+
+bool FitsLapackInt(Eigen::Index n) {
+  return n >= 0 && n <= static_cast<Eigen::Index>(std::numeric_limits<lapack_int>::max() / 2);
+}
+
+}  // namespace
+
+bool TridiagonalEigen(const Eigen::VectorXd& d, const Eigen::VectorXd& e, Eigen::VectorXd& values,
+                      Eigen::MatrixXd& vectors) {
+  const Eigen::Index n = d.size();
+  if (!FitsLapackInt(n) || (n > 0 && e.size() != n - 1)) return false;
+  values.resize(n);
+  vectors.resize(n, n);
+  if (n == 0) return true;
+  Eigen::VectorXd diag = d;
+  Eigen::VectorXd sub = Eigen::VectorXd::Zero(n);  // dstemr wants n entries (the last is work)
+  sub.head(n - 1) = e;
+  std::vector<lapack_int> support(static_cast<size_t>(2 * n));
+  lapack_int found = 0;
+  lapack_logical tryrac = 1;  // try for high relative accuracy where the matrix allows it
+  const lapack_int info = LAPACKE_dstemr(LAPACK_COL_MAJOR, 'V', 'A', Int(n), diag.data(),
+                                         sub.data(), 0.0, 0.0, 0, 0, &found, values.data(),
+                                         vectors.data(), Int(n), Int(n), support.data(), &tryrac);
+  return info == 0 && found == Int(n);
+}
+
+bool SymmetricEigen(Eigen::MatrixXd& a, Eigen::VectorXd& values) {
+  const Eigen::Index n = a.rows();
+  if (!FitsLapackInt(n) || a.cols() != n) return false;
+  values.resize(n);
+  if (n == 0) return true;
+  return LAPACKE_dsyevd(LAPACK_COL_MAJOR, 'V', 'L', Int(n), a.data(), Int(n), values.data()) == 0;
+}
+
+bool GeneralizedSymmetricEigen(Eigen::MatrixXd& k, Eigen::MatrixXd& m, Eigen::VectorXd& values) {
+  const Eigen::Index n = k.rows();
+  if (!FitsLapackInt(n) || k.cols() != n || m.rows() != n || m.cols() != n) return false;
+  values.resize(n);
+  if (n == 0) return true;
+  return LAPACKE_dsygvd(LAPACK_COL_MAJOR, 1, 'V', 'L', Int(n), k.data(), Int(n), m.data(), Int(n),
+                        values.data()) == 0;
+}
+
+bool NonsymmetricEigenvalues(Eigen::MatrixXd& a, Eigen::VectorXcd& values) {
+  const Eigen::Index n = a.rows();
+  if (!FitsLapackInt(n) || a.cols() != n) return false;
+  values.resize(n);
+  if (n == 0) return true;
+  Eigen::VectorXd re(n), im(n);
+  const lapack_int info = LAPACKE_dgeev(LAPACK_COL_MAJOR, 'N', 'N', Int(n), a.data(), Int(n),
+                                        re.data(), im.data(), nullptr, 1, nullptr, 1);
+  if (info != 0) return false;
+  for (Eigen::Index i = 0; i < n; ++i) values(i) = {re(i), im(i)};
+  return true;
+}
+
+}  // namespace dofc::modal

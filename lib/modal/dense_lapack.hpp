@@ -1,0 +1,32 @@
+#pragma once
+
+#include <Eigen/Core>
+
+namespace dofc::modal {
+
+/// Thin wrappers around the LAPACK drivers (through LAPACKE, linked against the system's
+/// liblapack.so.3 / libblas.so.3: on Debian with libopenblas-dev, OpenBLAS) that the dense
+/// modal and closed-loop analyses use. Each returns false when the driver reports a failure
+/// (info != 0); outputs are then unspecified. Matrices are column-major Eigen matrices.
+
+/// All eigenpairs of the symmetric tridiagonal matrix with diagonal `d` (n) and sub-diagonal
+/// `e` (n - 1), by MRRR (dstemr), O(n^2): eigenvalues ascending, orthonormal eigenvectors in
+/// the columns of `vectors` (n x n).
+bool TridiagonalEigen(const Eigen::VectorXd& d, const Eigen::VectorXd& e, Eigen::VectorXd& values,
+                      Eigen::MatrixXd& vectors);
+
+/// All eigenpairs of the symmetric matrix `a` (only its lower triangle is read), by divide and
+/// conquer (dsyevd): eigenvalues ascending, orthonormal eigenvectors. `a` is overwritten by the
+/// eigenvectors (pass by value to keep the input).
+bool SymmetricEigen(Eigen::MatrixXd& a, Eigen::VectorXd& values);
+
+/// All eigenpairs of K x = lambda M x, K symmetric, M symmetric positive definite (lower
+/// triangles read), by dsygvd (what scipy.linalg.eigh(K, M) calls): eigenvalues ascending,
+/// M-orthonormal eigenvectors overwrite `k`; `m` is overwritten by its Cholesky factor.
+bool GeneralizedSymmetricEigen(Eigen::MatrixXd& k, Eigen::MatrixXd& m, Eigen::VectorXd& values);
+
+/// Eigenvalues of the general real square matrix `a` (dgeev without eigenvectors: balancing,
+/// Hessenberg reduction, multishift QR with aggressive early deflation). `a` is overwritten.
+bool NonsymmetricEigenvalues(Eigen::MatrixXd& a, Eigen::VectorXcd& values);
+
+}  // namespace dofc::modal
