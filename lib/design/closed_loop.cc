@@ -142,20 +142,20 @@ ClosedLoop AnalyseClosedLoop(const model::Structure& structure, const modal::Mod
     p.damping_ratio = mag > 0.0 ? -l.real() / mag : 0.0;
     out.poles.push_back(p);
   }
-  std::sort(out.poles.begin(), out.poles.end(), [](const auto& x, const auto& y) {
-    return x.frequency_rad_s < y.frequency_rad_s;
-  });
+  std::sort(out.poles.begin(), out.poles.end(),
+            [](const auto& x, const auto& y) { return x.frequency_rad_s < y.frequency_rad_s; });
   std::string extras;
-  if (options.pair_mass_kg > 0.0) extras += fmt::format(", pair mass {:g} kg", options.pair_mass_kg);
+  if (options.pair_mass_kg > 0.0)
+    extras += fmt::format(", pair mass {:g} kg", options.pair_mass_kg);
   if (lag) extras += fmt::format(", rate-sensor lag beta {:g} 1/s", options.sensor_lag_beta_per_s);
   if (act) {
     extras += fmt::format(", actuator beta1 {:g} beta2 {:g}{}", options.actuator.beta1_per_s,
                           options.actuator.beta2_per_s2,
                           options.actuator.compensated ? " (compensated, eq. 2.28)" : "");
   }
-  out.model = out.reduced
-                  ? fmt::format("reduced model: lowest {} of {} modes{}", r, structure.dof(), extras)
-                  : fmt::format("full model: all {} modes{}", r, extras);
+  out.model = out.reduced ? fmt::format("reduced model: lowest {} of {} modes{}", r,
+                                        structure.dof(), extras)
+                          : fmt::format("full model: all {} modes{}", r, extras);
   return out;
 }
 

@@ -39,7 +39,7 @@ struct ClosedLoopOptions {
 /// One eigenvalue (or conjugate pair, listed once with Im >= 0) of the closed loop.
 struct ClosedLoopPole {
   std::complex<double> lambda;
-  double damping_ratio = 0.0;  ///< -Re / |lambda| (1 for a stable real pole).
+  double damping_ratio = 0.0;    ///< -Re / |lambda| (1 for a stable real pole).
   double frequency_rad_s = 0.0;  ///< |lambda|, the natural frequency.
   bool real = false;
 };

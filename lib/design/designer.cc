@@ -20,13 +20,13 @@ Eigen::Index PairCount(const DesignProblem& p) {
 
 void CheckTargets(const std::vector<double>& v, Eigen::Index n, const char* what, bool strict) {
   if (static_cast<Eigen::Index>(v.size()) != n) {
-    throw InputError(fmt::format("Design: got {} {} entries, expected {} (one per pair)",
-                                 v.size(), what, n));
+    throw InputError(
+        fmt::format("Design: got {} {} entries, expected {} (one per pair)", v.size(), what, n));
   }
   for (size_t i = 0; i < v.size(); ++i) {
     if (!std::isfinite(v[i]) || (strict ? v[i] <= 0.0 : v[i] < 0.0)) {
-      throw InputError(fmt::format("Design: {}[{}] = {} must be finite and {} 0", what, i + 1,
-                                   v[i], strict ? ">" : ">="));
+      throw InputError(fmt::format("Design: {}[{}] = {} must be finite and {} 0", what, i + 1, v[i],
+                                   strict ? ">" : ">="));
     }
   }
 }
@@ -53,14 +53,16 @@ void ValidateProblem(const DesignProblem& p) {
   for (size_t i = 0; i < p.stations.size(); ++i) {
     const int s = p.stations[i];
     if (s < 1 || s > big_n) {
-      throw InputError(fmt::format("Design: {}[{}] = {} is out of range 1..{} (stations are 1-based "
-                                   "DOF indices)",
-                                   p.stations_origin, i + 1, s, big_n));
+      throw InputError(
+          fmt::format("Design: {}[{}] = {} is out of range 1..{} (stations are 1-based "
+                      "DOF indices)",
+                      p.stations_origin, i + 1, s, big_n));
     }
     if (!seen.insert(s).second) {
-      throw InputError(fmt::format("Design: {}[{}] = {} is repeated; each station carries one "
-                                   "S/A pair",
-                                   p.stations_origin, i + 1, s));
+      throw InputError(
+          fmt::format("Design: {}[{}] = {} is repeated; each station carries one "
+                      "S/A pair",
+                      p.stations_origin, i + 1, s));
     }
   }
   if (p.added_damping.empty() == p.rate_diag.empty()) {
@@ -92,7 +94,8 @@ DesignResult RunDesign(const DesignProblem& p) {
   ValidateProblem(p);
   const Eigen::Index big_n = p.structure.dof();
   const Eigen::Index n = PairCount(p);
-  const Eigen::Index residual = p.residual_modes >= 0 ? p.residual_modes : std::max<Eigen::Index>(n, 10);
+  const Eigen::Index residual =
+      p.residual_modes >= 0 ? p.residual_modes : std::max<Eigen::Index>(n, 10);
   const Eigen::Index count = std::min(big_n - 1, n + residual);
 
   DesignResult r;
@@ -108,8 +111,8 @@ DesignResult RunDesign(const DesignProblem& p) {
     r.placements.push_back(ScorePlacement(r.basis, r.row_minima, c, PlaceStations(r.basis, n, c)));
   }
   r.placed = p.stations.empty();
-  r.stations = r.placed ? r.placements[p.criterion == Criterion::kThesis ? 0 : 1].stations
-                        : p.stations;
+  r.stations =
+      r.placed ? r.placements[p.criterion == Criterion::kThesis ? 0 : 1].stations : p.stations;
 
   Eigen::VectorXd rate_diag(n);
   if (!p.rate_diag.empty()) {

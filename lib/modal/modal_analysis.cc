@@ -1,12 +1,12 @@
 #include "modal/modal_analysis.hpp"
 
+#include <Spectra/MatOp/SparseSymMatProd.h>
+#include <Spectra/SymEigsShiftSolver.h>
+#include <Spectra/SymGEigsShiftSolver.h>
 #include <fmt/format.h>
 
 #include <Eigen/CholmodSupport>
 #include <Eigen/Eigenvalues>
-#include <Spectra/MatOp/SparseSymMatProd.h>
-#include <Spectra/SymEigsShiftSolver.h>
-#include <Spectra/SymGEigsShiftSolver.h>
 #include <algorithm>
 #include <cmath>
 #include <memory>
@@ -178,7 +178,8 @@ ModalBasis DenseEigen(const model::Structure& s, const ModalOptions& options) {
   if (ges.info() != Eigen::Success) DenseFailed(s);
   ModalBasis out;
   out.complete = true;
-  out.method = fmt::format("dense generalized symmetric eigensolver (Eigen), all {} modes", s.dof());
+  out.method =
+      fmt::format("dense generalized symmetric eigensolver (Eigen), all {} modes", s.dof());
   Finish(s, ges.eigenvalues(), ges.eigenvectors(), options, out);
   return out;
 }
@@ -208,8 +209,8 @@ ModalBasis Dense(const model::Structure& s, const ModalOptions& options) {
       if (ok) phi = inv_sqrt.asDiagonal() * psi;
       how = "tridiagonal M^-1/2 K M^-1/2 (diagonal M), LAPACK dstemr";
     } else {
-      Eigen::MatrixXd ks = inv_sqrt.asDiagonal() * Eigen::MatrixXd(s.stiffness) *
-                           inv_sqrt.asDiagonal();
+      Eigen::MatrixXd ks =
+          inv_sqrt.asDiagonal() * Eigen::MatrixXd(s.stiffness) * inv_sqrt.asDiagonal();
       ok = SymmetricEigen(ks, lambda);
       if (ok) phi = inv_sqrt.asDiagonal() * ks;
       how = "M^-1/2 K M^-1/2 (diagonal M), LAPACK dsyevd";
@@ -242,8 +243,8 @@ ModalBasis Sparse(const model::Structure& s, Eigen::Index count, const ModalOpti
   double sigma = 0.0;
   // K itself when it is safely positive definite; otherwise (rigid-body modes make it singular,
   // and a rounding-level positive pivot can hide that) a small negative shift.
-  if (!op.TryFactor(sigma) || op.RayleighAfterInverseIteration(s.mass, s.stiffness) <
-                                   options.singular_tolerance * scale) {
+  if (!op.TryFactor(sigma) ||
+      op.RayleighAfterInverseIteration(s.mass, s.stiffness) < options.singular_tolerance * scale) {
     sigma = -options.singular_shift * scale;
     if (!op.TryFactor(sigma)) {
       throw InputError(fmt::format(
@@ -279,10 +280,9 @@ ModalBasis Sparse(const model::Structure& s, Eigen::Index count, const ModalOpti
     restarts = eigs.num_iterations();
   } else {
     Spectra::SparseSymMatProd<double, Eigen::Lower, Eigen::ColMajor, int> bop(s.mass);
-    Spectra::SymGEigsShiftSolver<ShiftInvertOperator,
-                                 Spectra::SparseSymMatProd<double, Eigen::Lower, Eigen::ColMajor,
-                                                           int>,
-                                 Spectra::GEigsMode::ShiftInvert>
+    Spectra::SymGEigsShiftSolver<
+        ShiftInvertOperator, Spectra::SparseSymMatProd<double, Eigen::Lower, Eigen::ColMajor, int>,
+        Spectra::GEigsMode::ShiftInvert>
         eigs(op, bop, count, ncv, sigma);
     eigs.init();
     eigs.compute(Spectra::SortRule::LargestMagn, options.max_restarts, options.tolerance,

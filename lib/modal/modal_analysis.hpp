@@ -35,13 +35,13 @@ struct ModalOptions {
 
 /// Mass-normalised modes, ascending: Phi^T M Phi = I, Phi^T K Phi = diag(omega^2).
 struct ModalBasis {
-  Eigen::VectorXd omega_rad_s;  ///< r natural frequencies [rad/s], ascending; rigid modes 0.
-  Eigen::MatrixXd phi;          ///< N x r mode shapes; the largest |entry| of each is positive.
-  bool complete = false;        ///< True iff r == N (every mode computed).
-  Eigen::Index rigid_modes = 0; ///< How many of the r modes are rigid-body modes.
-  std::string method;           ///< Human-readable description of the solver that ran.
-  double shift = 0.0;           ///< Shift sigma of the sparse factorisation K - sigma M.
-  Eigen::Index restarts = 0;    ///< Lanczos restarts used (sparse only).
+  Eigen::VectorXd omega_rad_s;   ///< r natural frequencies [rad/s], ascending; rigid modes 0.
+  Eigen::MatrixXd phi;           ///< N x r mode shapes; the largest |entry| of each is positive.
+  bool complete = false;         ///< True iff r == N (every mode computed).
+  Eigen::Index rigid_modes = 0;  ///< How many of the r modes are rigid-body modes.
+  std::string method;            ///< Human-readable description of the solver that ran.
+  double shift = 0.0;            ///< Shift sigma of the sparse factorisation K - sigma M.
+  Eigen::Index restarts = 0;     ///< Lanczos restarts used (sparse only).
   Eigen::Index dof() const { return phi.rows(); }
   Eigen::Index count() const { return phi.cols(); }
 };

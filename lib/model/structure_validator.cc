@@ -21,9 +21,9 @@ void CheckFinite(const Named& a, const std::string& source) {
   for (int k = 0; k < a.matrix.outerSize(); ++k) {
     for (SparseMatrix::InnerIterator it(a.matrix, k); it; ++it) {
       if (!std::isfinite(it.value())) {
-        throw InputError(fmt::format(
-            "Structure '{}': {}({},{}) = {} is not finite; fix the model or its export", source,
-            a.name, it.row() + 1, it.col() + 1, it.value()));
+        throw InputError(
+            fmt::format("Structure '{}': {}({},{}) = {} is not finite; fix the model or its export",
+                        source, a.name, it.row() + 1, it.col() + 1, it.value()));
       }
       const double magnitude = std::abs(it.value());
       if (magnitude > kMaxEntryMagnitude || (magnitude > 0.0 && magnitude < kMinEntryMagnitude)) {
@@ -56,11 +56,13 @@ void CheckSymmetric(const Named& a, const std::string& source, double tolerance)
   // nonZeros(), not size(): a matrix with no stored entries (all zeros) has an empty coeffs().
   const double scale = a.matrix.nonZeros() > 0 ? a.matrix.coeffs().cwiseAbs().maxCoeff() : 0.0;
   if (worst > tolerance * scale) {
-    throw InputError(fmt::format(
-        "Structure '{}': {} is not symmetric: {}({},{}) = {} but {}({},{}) = {} (difference {:.3g}, "
-        "tolerance {:.3g}); export the full symmetric matrix or use a 'symmetric' Matrix Market file",
-        source, a.name, a.name, wr + 1, wc + 1, a.matrix.coeff(wr, wc), a.name, wc + 1, wr + 1,
-        a.matrix.coeff(wc, wr), worst, tolerance * scale));
+    throw InputError(
+        fmt::format("Structure '{}': {} is not symmetric: {}({},{}) = {} but {}({},{}) = {} "
+                    "(difference {:.3g}, "
+                    "tolerance {:.3g}); export the full symmetric matrix or use a 'symmetric' "
+                    "Matrix Market file",
+                    source, a.name, a.name, wr + 1, wc + 1, a.matrix.coeff(wr, wc), a.name, wc + 1,
+                    wr + 1, a.matrix.coeff(wc, wr), worst, tolerance * scale));
   }
 }
 
@@ -129,18 +131,18 @@ void CheckDefinite(const Named& a, const std::string& source, bool strict,
     Eigen::LDLT<Eigen::MatrixXd> ldlt(dense);
     const double dmin = ldlt.vectorD().minCoeff();
     if (ldlt.info() != Eigen::Success || (strict ? dmin <= tol : dmin < -tol)) {
-      throw InputError(fmt::format(
-          "Structure '{}': {} is not {}: LDL^T pivot {:.6g} (tolerance {:.3g}); {}", source,
-          a.name, want, dmin, tol, hint));
+      throw InputError(
+          fmt::format("Structure '{}': {} is not {}: LDL^T pivot {:.6g} (tolerance {:.3g}); {}",
+                      source, a.name, want, dmin, tol, hint));
     }
     return;
   }
   if (strict) {
     Eigen::SimplicialLLT<SparseMatrix> llt(a.matrix);
     if (llt.info() != Eigen::Success) {
-      throw InputError(fmt::format(
-          "Structure '{}': {} is not positive definite: sparse Cholesky failed; {}", source,
-          a.name, hint));
+      throw InputError(
+          fmt::format("Structure '{}': {} is not positive definite: sparse Cholesky failed; {}",
+                      source, a.name, hint));
     }
   }
   // Large K and D: decided by the modal solver's shifted factorisation.
@@ -189,9 +191,9 @@ void ValidateStructure(const Structure& s, const ValidationOptions& options) {
   }
   if (dm.kind == DampingModel::Kind::kRayleigh &&
       (!(dm.alpha_per_s >= 0.0) || !(dm.beta_s >= 0.0))) {
-    throw InputError(fmt::format(
-        "Structure '{}': Rayleigh coefficients alpha = {}, beta = {} must both be >= 0", source,
-        dm.alpha_per_s, dm.beta_s));
+    throw InputError(
+        fmt::format("Structure '{}': Rayleigh coefficients alpha = {}, beta = {} must both be >= 0",
+                    source, dm.alpha_per_s, dm.beta_s));
   }
 }
 

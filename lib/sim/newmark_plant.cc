@@ -261,7 +261,7 @@ struct NewmarkPlant::Cholmod {
 // from y_, v_ and written to y_next_, v_next_ (swapped at the end), so a chunk's halo always
 // sees the old state.
 struct NewmarkPlant::Tridiagonal {
-  static constexpr int kChunk = 2048;
+  static constexpr int kChunk = 512;
   static constexpr int kMaxCubicSweeps = 16;
   int n = 0;
   int sweeps = 0;        // Linear: a priori count, rho^sweeps <= 2^-52.
@@ -272,42 +272,136 @@ struct NewmarkPlant::Tridiagonal {
   bool damping = false;
   std::vector<double> k3_spring;  // N + 1: k3 of the spring joining DOF i - 1 and i (else 0)
   std::vector<double> k3_ground;  // N: k3 of the ground spring at DOF i (else 0)
+  std::vector<int> ground_rows;   // The DOF with a ground spring, ascending
   bool cubic = false;
   bool gradient = true;
   // Chunk buffers with one padding entry before and after (index -1 and `rows`).
-  std::vector<double> y_buf, v_buf, work_buf, rhs_buf, w_buf, w_next_buf, delta_buf, force_buf,
-      g_buf;
-  Eigen::VectorXd w;  // The last iterate on all N rows, for a Newton fallback.
+  std::vector<double> y_buf, v_buf, work_buf, rhs_buf, w_buf, w_next_buf, force_buf, g_buf,
+      tangent_buf, t_buf, work_spring_buf;
+  Eigen::VectorXd last;  // The last iterate on all N rows, for a Newton fallback.
 
   void Allocate(int halo) {
     const auto size = static_cast<size_t>(kChunk + 2 * halo + 3);
-    for (auto* b : {&y_buf, &v_buf, &work_buf, &rhs_buf, &w_buf, &w_next_buf, &delta_buf,
-                    &force_buf, &g_buf}) {
+    for (auto* b : {&y_buf, &v_buf, &work_buf, &rhs_buf, &w_buf, &w_next_buf, &force_buf, &g_buf,
+                    &tangent_buf, &t_buf, &work_spring_buf}) {
       b->assign(size, 0.0);
     }
-    w = Eigen::VectorXd::Zero(n);
+    last = Eigen::VectorXd::Zero(n);
   }
 
-  // 2 G: the cubic force of the step y -> y + delta (delta = h v + w), NewmarkPlant::CubicForceOf
-  // spring by spring, over local rows [0, rows) into g; force_buf holds the spring forces.
-  void CubicForce(int lo, int rows, const double* y, const double* delta, double* g) {
-    double* f = force_buf.data() + 1;
-    const double* k3s = k3_spring.data() + lo;
-    const double* k3g = k3_ground.data() + lo;
+  // 2 G: the cubic force of the step y -> y + delta, delta = h v + w (NewmarkPlant::CubicForceOf
+  // spring by spring), over local rows [0, rows) into g; with kTangent also the diagonal of the
+  // Newton tangent A + 2 dG/dw (NewmarkPlant::AssembleTangent) into t, from a_diag (local).
+  template <bool kGradient, bool kTangent>
+  void CubicForce(int lo, int rows, double h, const double* __restrict y,
+                  const double* __restrict v, const double* __restrict w, double* __restrict g,
+                  const double* __restrict a_diag_local, double* __restrict t) {
+    double* __restrict f = force_buf.data() + 1;
+    double* __restrict ts = tangent_buf.data() + 1;
+    const double* __restrict k3s = k3_spring.data() + lo;
     // Spring joining local rows l - 1 and l (elongation y_l - y_l-1), l = 0..rows.
     for (int l = 0; l <= rows; ++l) {
       const double e0 = y[l] - y[l - 1];
-      const double e1 = e0 + (delta[l] - delta[l - 1]);
-      f[l] = gradient ? 0.5 * k3s[l] * (e0 + e1) * (e0 * e0 + e1 * e1)
-                      : k3s[l] * (e0 * e0 * e0 + e1 * e1 * e1);
+      const double e1 = e0 + ((h * v[l] + w[l]) - (h * v[l - 1] + w[l - 1]));
+      if constexpr (kGradient) {
+        f[l] = 0.5 * k3s[l] * (e0 + e1) * (e0 * e0 + e1 * e1);
+        if constexpr (kTangent) ts[l] = 0.5 * k3s[l] * (3.0 * e1 * e1 + 2.0 * e0 * e1 + e0 * e0);
+      } else {
+        f[l] = k3s[l] * (e0 * e0 * e0 + e1 * e1 * e1);
+        if constexpr (kTangent) ts[l] = 3.0 * k3s[l] * e1 * e1;
+      }
     }
     for (int l = 0; l < rows; ++l) {
-      const double e0 = y[l];
-      const double e1 = e0 + delta[l];
-      const double ground = gradient ? 0.5 * k3g[l] * (e0 + e1) * (e0 * e0 + e1 * e1)
-                                     : k3g[l] * (e0 * e0 * e0 + e1 * e1 * e1);
-      g[l] = f[l] - f[l + 1] + ground;
+      g[l] = f[l] - f[l + 1];
+      if constexpr (kTangent) t[l] = a_diag_local[l] + ts[l] + ts[l + 1];
     }
+    // Ground springs (a fixed end of a chain): few, listed.
+    for (const int i : ground_rows) {
+      if (i < lo || i >= lo + rows) continue;
+      const int l = i - lo;
+      const double k3 = k3_ground[static_cast<size_t>(i)];
+      const double e0 = y[l];
+      const double e1 = e0 + (h * v[l] + w[l]);
+      if constexpr (kGradient) {
+        g[l] += 0.5 * k3 * (e0 + e1) * (e0 * e0 + e1 * e1);
+        if constexpr (kTangent) t[l] += 0.5 * k3 * (3.0 * e1 * e1 + 2.0 * e0 * e1 + e0 * e0);
+      } else {
+        g[l] += k3 * (e0 * e0 * e0 + e1 * e1 * e1);
+        if constexpr (kTangent) t[l] += 3.0 * k3 * e1 * e1;
+      }
+    }
+  }
+
+  // Cubic sweeps from w = 0 and the residual of the last iterate on the own rows [own0, own1);
+  // returns the final iterate (w_buf or w_next_buf).
+  template <bool kGradient>
+  double* CubicSweeps(int lo, int rows, int own0, int own1, int count, double h, const double* rhs,
+                      double sums[4]) {
+    double* __restrict yl = y_buf.data() + 1;
+    double* __restrict vl = v_buf.data() + 1;
+    double* w = w_buf.data() + 1;
+    double* wn = w_next_buf.data() + 1;
+    double* __restrict g = g_buf.data() + 1;
+    double* __restrict td = t_buf.data() + 1;
+    const double* __restrict ad = a_diag.data() + lo;
+    const double* __restrict as = a_sub.data() + lo;
+    for (int l = -1; l <= rows; ++l) w[l] = 0.0;
+    wn[-1] = wn[rows] = 0.0;
+    // Jacobi-Newton: w <- w - R(w) / T_ii, T_ii the diagonal of the Newton tangent
+    // A + 2 dG/dw at the first iterate (w = 0). Its diagonal takes a strongly stretched spring's
+    // stiffening, where A_ii alone would converge slowly; which T_ii is used only changes how
+    // fast the sweeps converge, not what they converge to (R = 0).
+    double* __restrict f = force_buf.data() + 1;
+    double* __restrict e0s = tangent_buf.data() + 1;      // per spring: e0
+    double* __restrict e0h = work_spring_buf.data() + 1;  // per spring: e0 + h (v_l - v_l-1)
+    double* __restrict tinv = t_buf.data() + 1;
+    {
+      CubicForce<kGradient, true>(lo, rows, h, yl, vl, w, g, ad, td);
+      for (int l = 0; l < rows; ++l) tinv[l] = 1.0 / td[l];
+      for (int l = 0; l <= rows; ++l) {
+        e0s[l] = yl[l] - yl[l - 1];
+        e0h[l] = e0s[l] + (h * vl[l] - h * vl[l - 1]);
+      }
+    }
+    const double* __restrict k3s = k3_spring.data() + lo;
+    for (int k = 0; k < count; ++k) {
+      const double* __restrict wc = w;
+      double* __restrict wo = wn;
+      for (int l = 0; l <= rows; ++l) {
+        const double e0 = e0s[l];
+        const double e1 = e0h[l] + (wc[l] - wc[l - 1]);
+        f[l] = kGradient ? 0.5 * k3s[l] * (e0 + e1) * (e0 * e0 + e1 * e1)
+                         : k3s[l] * (e0 * e0 * e0 + e1 * e1 * e1);
+      }
+      for (int l = 0; l < rows; ++l) {
+        const double r = (as[l] * wc[l - 1] + ad[l] * wc[l] + as[l + 1] * wc[l + 1]) +
+                         (f[l] - f[l + 1]) - rhs[l];
+        wo[l] = wc[l] - r * tinv[l];
+      }
+      // Rows with a ground spring: add its force to the residual.
+      for (const int i : ground_rows) {
+        if (i < lo || i >= lo + rows) continue;
+        const int l = i - lo;
+        const double k3 = k3_ground[static_cast<size_t>(i)];
+        const double e0 = yl[l];
+        const double e1 = e0 + (h * vl[l] + wc[l]);
+        const double fg = kGradient ? 0.5 * k3 * (e0 + e1) * (e0 * e0 + e1 * e1)
+                                    : k3 * (e0 * e0 * e0 + e1 * e1 * e1);
+        wo[l] -= fg * tinv[l];
+      }
+      std::swap(w, wn);
+    }
+    // The Newton criterion on the own rows: R = A w + 2 G(h v + w) - b.
+    CubicForce<kGradient, false>(lo, rows, h, yl, vl, w, g, ad, td);
+    for (int l = own0; l < own1; ++l) {
+      const double aw = as[l] * w[l - 1] + ad[l] * w[l] + as[l + 1] * w[l + 1];
+      const double r = aw + g[l] - rhs[l];
+      sums[0] += r * r;
+      sums[1] += rhs[l] * rhs[l];
+      sums[2] += aw * aw;
+      sums[3] += g[l] * g[l];
+    }
+    return w;
   }
 };
 
@@ -669,6 +763,7 @@ void NewmarkPlant::SetUpJacobi(bool damping) {
   t->k3_ground.assign(static_cast<size_t>(n), 0.0);
   for (const Spring& sp : springs_) {
     if (sp.b < 0) {
+      if (t->k3_ground[static_cast<size_t>(sp.a)] == 0.0) t->ground_rows.push_back(sp.a);
       t->k3_ground[static_cast<size_t>(sp.a)] += sp.k3;
     } else if (sp.a == sp.b + 1) {
       t->k3_spring[static_cast<size_t>(sp.a)] += sp.k3;
@@ -676,6 +771,7 @@ void NewmarkPlant::SetUpJacobi(bool damping) {
       return;  // Not a chain spring (cannot happen with a tridiagonal K).
     }
   }
+  std::sort(t->ground_rows.begin(), t->ground_rows.end());
   t->Allocate(Tridiagonal::kMaxCubicSweeps + 3);
   y_next_ = Eigen::VectorXd::Zero(n);
   v_next_ = Eigen::VectorXd::Zero(n);
@@ -702,8 +798,6 @@ StepStatus NewmarkPlant::StepJacobi() {
   double* vl = t.v_buf.data() + 1;
   double* work = t.work_buf.data() + 1;
   double* rhs = t.rhs_buf.data() + 1;
-  double* delta = t.delta_buf.data() + 1;
-  double* g = t.g_buf.data() + 1;
   for (int b = 0; b < n; b += Tridiagonal::kChunk) {
     const int e = std::min(n, b + Tridiagonal::kChunk);
     const int lo = std::max(0, b - halo);
@@ -732,7 +826,6 @@ StepStatus NewmarkPlant::StepJacobi() {
       const int s = stations_[static_cast<size_t>(k)];
       if (s >= lo && s < hi) rhs[s - lo] += 2.0 * held_(k);
     }
-    const double* ad = t.a_diag.data() + lo;
     const double* ai = t.a_inv.data() + lo;
     const double* as = t.a_sub.data() + lo;
     double* w = t.w_buf.data() + 1;
@@ -747,28 +840,14 @@ StepStatus NewmarkPlant::StepJacobi() {
         std::swap(w, wn);
       }
     } else {
-      for (int l = 0; l < rows; ++l) w[l] = 0.0;
-      delta[-1] = delta[rows] = 0.0;
-      for (int k = 0; k < sweeps; ++k) {
-        for (int l = 0; l < rows; ++l) delta[l] = h * vl[l] + w[l];
-        t.CubicForce(lo, rows, yl, delta, g);
-        for (int l = 0; l < rows; ++l) {
-          wn[l] = ai[l] * (rhs[l] - (as[l] * w[l - 1] + as[l + 1] * w[l + 1]) - g[l]);
-        }
-        std::swap(w, wn);
-      }
-      // The Newton criterion on this chunk's rows: R = A w + 2 G(h v + w) - b.
-      for (int l = 0; l < rows; ++l) delta[l] = h * vl[l] + w[l];
-      t.CubicForce(lo, rows, yl, delta, g);
-      for (int l = b - lo; l < e - lo; ++l) {
-        const double aw = as[l] * w[l - 1] + ad[l] * w[l] + as[l + 1] * w[l + 1];
-        const double r = aw + g[l] - rhs[l];
-        r2 += r * r;
-        b2 += rhs[l] * rhs[l];
-        aw2 += aw * aw;
-        g2 += g[l] * g[l];
-      }
-      for (int l = b - lo; l < e - lo; ++l) t.w(lo + l) = w[l];
+      double sums[4] = {r2, b2, aw2, g2};
+      w = t.gradient ? t.CubicSweeps<true>(lo, rows, b - lo, e - lo, sweeps, h, rhs, sums)
+                     : t.CubicSweeps<false>(lo, rows, b - lo, e - lo, sweeps, h, rhs, sums);
+      r2 = sums[0];
+      b2 = sums[1];
+      aw2 = sums[2];
+      g2 = sums[3];
+      for (int l = b - lo; l < e - lo; ++l) t.last(lo + l) = w[l];
     }
     // y += h v + w, a = 2/h^2 w, v += 2/h w (Advance), into the next state.
     for (int l = b - lo; l < e - lo; ++l) {
@@ -784,16 +863,24 @@ StepStatus NewmarkPlant::StepJacobi() {
     status.iterations = sweeps;
     status.residual = scale > 0.0 ? std::sqrt(r2) / scale : 0.0;
     status.converged = status.residual <= options_.newton_tolerance;
+    if (!status.converged && sweeps < Tridiagonal::kMaxCubicSweeps) {
+      // Again with more sweeps (kept for the next steps), from w = 0: the pass is cheap.
+      t.cubic_sweeps = std::min(2 * sweeps, Tridiagonal::kMaxCubicSweeps);
+      const StepStatus again = StepJacobi();
+      status.converged = again.converged;
+      status.iterations = sweeps + again.iterations;
+      status.residual = again.residual;
+      return status;
+    }
     if (!status.converged) {
-      // Newton (CHOLMOD) from the last sweep, on the old state; more sweeps next time.
-      t.cubic_sweeps = std::min(t.cubic_sweeps + 1, Tridiagonal::kMaxCubicSweeps);
+      // Newton (CHOLMOD) from the last sweep, on the old state.
       work_ = 2.0 * y_ + rhs_velocity_factor_ * v_;
       rhs_.noalias() = rhs_stiffness_.transpose() * work_;
       if (rhs_damping_.nonZeros() > 0) rhs_.noalias() -= rhs_damping_.transpose() * v_;
       for (Eigen::Index i = 0; i < held_.size(); ++i) {
         rhs_(stations_[static_cast<size_t>(i)]) += 2.0 * held_(i);
       }
-      increment_ = t.w;
+      increment_ = t.last;
       const StepStatus newton = SolveNonlinear(/*from_increment=*/true);
       status.converged = newton.converged;
       status.iterations = sweeps + newton.iterations;

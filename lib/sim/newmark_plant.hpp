@@ -162,7 +162,7 @@ class NewmarkPlant {
   Eigen::VectorXd ModalCoordinates(const Eigen::MatrixXd& phi_r) const;
 
  private:
-  struct Cholmod;  // CHOLMOD state; keeps cholmod.h out of this header.
+  struct Cholmod;      // CHOLMOD state; keeps cholmod.h out of this header.
   struct Tridiagonal;  // The Jacobi path's coefficient arrays and chunk buffers.
   struct Spring {
     int a = 0;        // 0-based DOF.

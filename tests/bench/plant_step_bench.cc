@@ -166,31 +166,56 @@ dofc::sim::NewmarkPlant MakeNewmark(long n, const Args& a, double cubic_ratio,
   o.solver = solver;
   dofc::sim::NewmarkPlant p(s, Stations(n, a.pairs), o, 1.0 / a.rate_hz);
   Eigen::VectorXd y0(n), v0 = Eigen::VectorXd::Zero(n);
-  for (long i = 0; i < n; ++i) y0(i) = 0.5 * std::sin(3.0e-3 * static_cast<double>(i));
+  // A smooth start that vanishes at both fixed ends: 0.5 sin(j pi x), x = (i + 1) / (N + 1),
+  // with j = round(3e-3 N / pi) half-waves, so neighbouring masses differ by at most ~1.5e-3 m
+  // whatever N (a start that does not vanish at an end stretches the end spring by 0.5 m).
+  const double waves =
+      std::max(1.0, std::round(3.0e-3 * static_cast<double>(n) / std::numbers::pi));
+  for (long i = 0; i < n; ++i) {
+    y0(i) = 0.5 * std::sin(waves * std::numbers::pi * static_cast<double>(i + 1) /
+                           static_cast<double>(n + 1));
+  }
   p.Reset(y0, v0);
   return p;
 }
 
 // Times `plants` (one or two) step by step, in blocks of 50 steps taken in turn, so that both
 // see the same machine; returns one Timing per plant and the largest iteration count.
+double ThreadCpuSeconds() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+}
+
 std::vector<Timing> TimeInterleaved(std::vector<dofc::sim::NewmarkPlant*> plants, int steps,
-                                    int pairs, int* max_iterations) {
-  std::vector<std::vector<double>> t(plants.size());
+                                    int pairs, int* max_iterations,
+                                    std::vector<double>* cpu_p50_us) {
+  std::vector<std::vector<double>> t(plants.size()), cpu(plants.size());
   Eigen::VectorXd rate(pairs), disp(pairs), u(pairs);
   *max_iterations = 0;
   constexpr int kBlock = 50;
   for (int done = -10; done < steps; done += kBlock) {
     for (size_t q = 0; q < plants.size(); ++q) {
       for (int k = 0; k < kBlock && done + k < steps; ++k) {
+        const double c0 = ThreadCpuSeconds();
         const auto t0 = Clock::now();
         plants[q]->Outputs(rate, disp);
         u = -0.5 * rate;
         const dofc::sim::StepStatus st = plants[q]->Step(u);
         const auto t1 = Clock::now();
-        if (done + k >= 0) t[q].push_back(Seconds(t0, t1) * 1e6);
+        const double c1 = ThreadCpuSeconds();
+        if (done + k >= 0) {
+          t[q].push_back(Seconds(t0, t1) * 1e6);
+          cpu[q].push_back((c1 - c0) * 1e6);
+        }
         *max_iterations = std::max(*max_iterations, st.iterations);
       }
     }
+  }
+  cpu_p50_us->clear();
+  for (auto& v : cpu) {
+    std::sort(v.begin(), v.end());
+    cpu_p50_us->push_back(v[v.size() / 2]);
   }
   std::vector<Timing> out;
   for (auto& v : t) {
@@ -215,7 +240,8 @@ std::vector<Case> NewmarkCases(long n, const Args& a, double cubic_ratio, bool w
   int steps = n >= 1000000 ? std::max(20, a.steps / 5) : a.steps;
   if (cubic_ratio > 0.0 && with_direct) steps = std::max(20, steps / 5);  // Newton is slow
   int max_iterations = 0;
-  const std::vector<Timing> t = TimeInterleaved(plants, steps, a.pairs, &max_iterations);
+  std::vector<double> cpu_us;
+  const std::vector<Timing> t = TimeInterleaved(plants, steps, a.pairs, &max_iterations, &cpu_us);
   // Least traffic of one linear step [bytes]: the factor L read forward and backward (value +
   // row index, 12 B per entry, each pass), -K and 2 alpha M in CSC (12 B per entry), and the
   // N-vectors it streams: 2y + h v (r, r, w), K x (r x, r+w rhs), D v (r v, r+w rhs), the solve's
@@ -229,16 +255,17 @@ std::vector<Case> NewmarkCases(long n, const Args& a, double cubic_ratio, bool w
     const double nnz_k = 3.0 * static_cast<double>(n) - 2.0;
     const double bytes = 2.0 * 12.0 * lnz + 12.0 * (nnz_k + static_cast<double>(n)) +
                          25.0 * 8.0 * static_cast<double>(n);
-    out.push_back({fmt::format("\"integrator\": \"newmark\", \"dof\": {}, \"pairs\": {}, "
-                               "\"build_s\": {:.4f}, \"steps\": {}, \"factor_nonzeros\": {:.0f}, "
-                               "\"supernodal\": {}, \"solver\": \"{}\", \"jacobi\": {}, "
-                               "\"dominance\": {:.3g}, \"cubic_ratio\": {:g}, "
-                               "\"max_iterations\": {}",
-                               n, a.pairs, build_s, steps, lnz,
-                               p.factor_supernodal() ? "true" : "false",
-                               q == 0 ? "auto" : "direct", p.jacobi() ? "true" : "false",
-                               p.dominance(), cubic_ratio, max_iterations),
-                   t[q], period, bytes});
+    out.push_back(
+        {fmt::format("\"integrator\": \"newmark\", \"dof\": {}, \"pairs\": {}, "
+                     "\"build_s\": {:.4f}, \"steps\": {}, \"factor_nonzeros\": {:.0f}, "
+                     "\"supernodal\": {}, \"solver\": \"{}\", \"jacobi\": {}, "
+                     "\"dominance\": {:.3g}, \"cubic_ratio\": {:g}, "
+                     "\"max_iterations\": {}, \"thread_cpu_us_p50\": {:.2f}, "
+                     "\"cpu_realtime_factor\": {:.3f}",
+                     n, a.pairs, build_s, steps, lnz, p.factor_supernodal() ? "true" : "false",
+                     q == 0 ? "auto" : "direct", p.jacobi() ? "true" : "false", p.dominance(),
+                     cubic_ratio, max_iterations, cpu_us[q], period * 1e6 / cpu_us[q]),
+         t[q], period, bytes});
   }
   return out;
 }

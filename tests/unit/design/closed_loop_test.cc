@@ -39,7 +39,8 @@ Plant Ex21(double xi = 0.005) {
 
 Eigen::MatrixXd Selector(const std::vector<int>& stations, Eigen::Index n_dof) {
   Eigen::MatrixXd sel = Eigen::MatrixXd::Zero(static_cast<Eigen::Index>(stations.size()), n_dof);
-  for (size_t i = 0; i < stations.size(); ++i) sel(static_cast<Eigen::Index>(i), stations[i] - 1) = 1;
+  for (size_t i = 0; i < stations.size(); ++i)
+    sel(static_cast<Eigen::Index>(i), stations[i] - 1) = 1;
   return sel;
 }
 
@@ -162,8 +163,8 @@ TEST(ClosedLoop, CompensatedActuatorKeepsIdealPolesPlusItsOwn) {
   ClosedLoopOptions o;
   o.actuator = {4.0, 100.0, true};
   const ClosedLoop comp = AnalyseClosedLoop(t.s, t.basis, t.stations, t.gains, o);
-  std::vector<std::complex<double>> expected = Poles(AnalyseClosedLoop(t.s, t.basis, t.stations,
-                                                                       t.gains, {}));
+  std::vector<std::complex<double>> expected =
+      Poles(AnalyseClosedLoop(t.s, t.basis, t.stations, t.gains, {}));
   const std::complex<double> act(-2.0, std::sqrt(100.0 - 4.0));
   expected.push_back(act);
   expected.push_back(act);

@@ -84,14 +84,15 @@ TEST(StructureValidator, StiffnessAndDampingMustBeSemidefinite) {
   d << 1, 0, 0, -0.5;
   s.damping = d.sparseView();
   s.damping_model.kind = DampingModel::Kind::kExplicit;
-  EXPECT_THAT(ErrorOf(s), HasSubstr("D is not positive semidefinite: diagonal entry D(2,2) = -0.5"));
+  EXPECT_THAT(ErrorOf(s),
+              HasSubstr("D is not positive semidefinite: diagonal entry D(2,2) = -0.5"));
 }
 
 TEST(StructureValidator, LargerDenseUsesFactorisation) {
   // N above the exact-eigenvalue limit: the LDL^T pivot decides.
   const Eigen::Index n = kExactEigenLimit + 10;
-  Eigen::MatrixXd k = Eigen::MatrixXd(MakeChain({n, {1.0}, {1.0}, ChainSpec::Boundary::kFixedFixed})
-                                          .stiffness);
+  Eigen::MatrixXd k =
+      Eigen::MatrixXd(MakeChain({n, {1.0}, {1.0}, ChainSpec::Boundary::kFixedFixed}).stiffness);
   k(0, n - 1) = k(n - 1, 0) = -3.0;  // makes K indefinite while keeping a positive diagonal
   EXPECT_THAT(ErrorOf(FromDense(Eigen::MatrixXd::Identity(n, n), k)),
               HasSubstr("K is not positive semidefinite: LDL^T pivot"));
@@ -107,8 +108,8 @@ TEST(StructureValidator, DiagonalMassKeepsTheDenseDecision) {
     tiny.mass.coeffRef(3, 3) = 1e-20;  // positive, but below 1e-9 x the largest mass
     const std::string e = ErrorOf(tiny);
     EXPECT_THAT(e, HasSubstr("M is not positive definite"));
-    EXPECT_THAT(e, HasSubstr(n <= kExactEigenLimit ? "smallest eigenvalue 1e-20"
-                                                   : "LDL^T pivot 1e-20"));
+    EXPECT_THAT(
+        e, HasSubstr(n <= kExactEigenLimit ? "smallest eigenvalue 1e-20" : "LDL^T pivot 1e-20"));
   }
 }
 
