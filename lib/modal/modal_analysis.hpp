@@ -24,17 +24,24 @@ struct ModalOptions {
   /// K + singular_shift * max(K_ii / M_ii) M instead. Defaults 1e-12 and 1e-10.
   double singular_tolerance = 1e-12;
   double singular_shift = 1e-10;
+  /// Use the solvers of before issue 19 (tests compare them with the faster ones): Eigen's
+  /// dense generalized eigensolver, and Spectra's generalized shift-invert Lanczos with the M
+  /// inner product for every M. Default false: dense structures are solved by LAPACK (a
+  /// diagonal M turns K phi = omega^2 M phi into a standard problem of M^-1/2 K M^-1/2, solved
+  /// by MRRR when that is tridiagonal, else by dsyevd; any other M by dsygvd), and a diagonal M
+  /// is scaled the same way for the sparse solver (standard Lanczos, no M products).
+  bool reference_solvers = false;
 };
 
 /// Mass-normalised modes, ascending: Phi^T M Phi = I, Phi^T K Phi = diag(omega^2).
 struct ModalBasis {
-  Eigen::VectorXd omega_rad_s;  ///< r natural frequencies [rad/s], ascending; rigid modes 0.
-  Eigen::MatrixXd phi;          ///< N x r mode shapes; the largest |entry| of each is positive.
-  bool complete = false;        ///< True iff r == N (every mode computed).
-  Eigen::Index rigid_modes = 0; ///< How many of the r modes are rigid-body modes.
-  std::string method;           ///< Human-readable description of the solver that ran.
-  double shift = 0.0;           ///< Shift sigma of the sparse factorisation K - sigma M.
-  Eigen::Index restarts = 0;    ///< Lanczos restarts used (sparse only).
+  Eigen::VectorXd omega_rad_s;   ///< r natural frequencies [rad/s], ascending; rigid modes 0.
+  Eigen::MatrixXd phi;           ///< N x r mode shapes; the largest |entry| of each is positive.
+  bool complete = false;         ///< True iff r == N (every mode computed).
+  Eigen::Index rigid_modes = 0;  ///< How many of the r modes are rigid-body modes.
+  std::string method;            ///< Human-readable description of the solver that ran.
+  double shift = 0.0;            ///< Shift sigma of the sparse factorisation K - sigma M.
+  Eigen::Index restarts = 0;     ///< Lanczos restarts used (sparse only).
   Eigen::Index dof() const { return phi.rows(); }
   Eigen::Index count() const { return phi.cols(); }
 };
