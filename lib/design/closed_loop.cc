@@ -52,12 +52,13 @@ ClosedLoop AnalyseClosedLoop(const model::Structure& structure, const modal::Mod
   }
   const Eigen::Index dim = a.rows();
 
-  Eigen::EigenSolver<Eigen::MatrixXd> eig(a, /*computeEigenvectors=*/false);
+  Eigen::EigenSolver<Eigen::MatrixXd> eig(a, /*computeEigenvectors=*/true);
   ClosedLoop out;
   out.modes_used = r;
   out.states = dim;
   out.reduced = r < structure.dof();
   out.max_real_part = -INFINITY;
+  std::vector<Eigen::Index> column;  // eigenvector column of each listed pole
   for (Eigen::Index i = 0; i < dim; ++i) {
     const std::complex<double> l = eig.eigenvalues()(i);
     out.max_real_part = std::max(out.max_real_part, l.real());
@@ -70,10 +71,65 @@ ClosedLoop AnalyseClosedLoop(const model::Structure& structure, const modal::Mod
     p.frequency_rad_s = mag;
     p.damping_ratio = mag > 0.0 ? -l.real() / mag : 0.0;
     out.poles.push_back(p);
+    column.push_back(i);
   }
-  std::sort(out.poles.begin(), out.poles.end(), [](const auto& x, const auto& y) {
-    return x.frequency_rad_s < y.frequency_rad_s;
+  {
+    std::vector<size_t> order(out.poles.size());
+    for (size_t i = 0; i < order.size(); ++i) order[i] = i;
+    std::stable_sort(order.begin(), order.end(), [&](size_t x, size_t y) {
+      return out.poles[x].frequency_rad_s < out.poles[y].frequency_rad_s;
+    });
+    std::vector<ClosedLoopPole> poles;
+    std::vector<Eigen::Index> cols;
+    for (size_t i : order) {
+      poles.push_back(out.poles[i]);
+      cols.push_back(column[i]);
+    }
+    out.poles = std::move(poles);
+    column = std::move(cols);
+  }
+  // One pole per structural mode: the share of each mode in each pole's eigenvector energy,
+  // e_i = (omega_i^2 + |lambda|^2) |v_i|^2 (q' = lambda q), then the largest shares first.
+  const Eigen::Index poles_n = static_cast<Eigen::Index>(out.poles.size());
+  Eigen::MatrixXd share = Eigen::MatrixXd::Zero(poles_n, r);
+  for (Eigen::Index k = 0; k < poles_n; ++k) {
+    const Eigen::VectorXcd v = eig.eigenvectors().col(column[static_cast<size_t>(k)]);
+    const double l2 = std::norm(out.poles[static_cast<size_t>(k)].lambda);
+    double total = 0.0, plain = 0.0;
+    for (Eigen::Index i = 0; i < r; ++i) {
+      const double w = basis.omega_rad_s(i);
+      share(k, i) = (w * w + l2) * std::norm(v(i));
+      total += share(k, i);
+      plain += std::norm(v(i));
+    }
+    if (total > 0.0) {
+      share.row(k) /= total;
+    } else if (plain > 0.0) {  // a rigid mode's pole at 0: the displacements alone
+      for (Eigen::Index i = 0; i < r; ++i) share(k, i) = std::norm(v(i)) / plain;
+    }
+  }
+  std::vector<std::pair<Eigen::Index, Eigen::Index>> pairs;
+  pairs.reserve(static_cast<size_t>(poles_n * r));
+  for (Eigen::Index k = 0; k < poles_n; ++k) {
+    for (Eigen::Index i = 0; i < r; ++i) pairs.push_back({k, i});
+  }
+  std::stable_sort(pairs.begin(), pairs.end(), [&](const auto& x, const auto& y) {
+    return share(x.first, x.second) > share(y.first, y.second);
   });
+  std::vector<Eigen::Index> of_mode(static_cast<size_t>(r), -1);
+  Eigen::Index assigned = 0;
+  for (const auto& [k, i] : pairs) {
+    if (assigned == r) break;
+    auto& pole = out.poles[static_cast<size_t>(k)];
+    if (pole.mode != 0 || of_mode[static_cast<size_t>(i)] >= 0) continue;
+    pole.mode = static_cast<int>(i) + 1;
+    of_mode[static_cast<size_t>(i)] = k;
+    ++assigned;
+  }
+  for (Eigen::Index i = 0; i < r; ++i) {
+    const Eigen::Index k = of_mode[static_cast<size_t>(i)];
+    if (k >= 0) out.modes.push_back(out.poles[static_cast<size_t>(k)]);
+  }
   std::string extras;
   if (options.pair_mass_kg > 0.0) extras += fmt::format(", pair mass {:g} kg", options.pair_mass_kg);
   if (lag) extras += fmt::format(", rate-sensor lag beta {:g} 1/s", options.sensor_lag_beta_per_s);

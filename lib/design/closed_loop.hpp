@@ -38,10 +38,17 @@ struct ClosedLoopPole {
   double damping_ratio = 0.0;  ///< -Re / |lambda| (1 for a stable real pole).
   double frequency_rad_s = 0.0;  ///< |lambda|, the natural frequency.
   bool real = false;
+  /// The structural mode (1-based) whose coordinates carry most of this pole's eigenvector
+  /// energy (omega_i^2 + |lambda|^2) |v_i|^2, assigned one pole per mode; 0 for the poles left
+  /// over (sensor-lag and actuator states, the second real pole of an overdamped or rigid mode).
+  int mode = 0;
 };
 
 struct ClosedLoop {
-  std::vector<ClosedLoopPole> poles;  ///< Ascending by frequency.
+  std::vector<ClosedLoopPole> poles;  ///< Every eigenvalue (pairs once), ascending by frequency.
+  /// One pole per structural mode 1..modes_used, in mode order (what tables per mode show, so a
+  /// rigid mode's double pole at 0 is one row, not two).
+  std::vector<ClosedLoopPole> modes;
   double max_real_part = 0.0;         ///< Largest Re(lambda); < 0 means asymptotically stable.
   Eigen::Index modes_used = 0;        ///< r structural modes in the model.
   Eigen::Index states = 0;            ///< State dimension.

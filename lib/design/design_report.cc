@@ -27,10 +27,11 @@ json Vector(const Eigen::VectorXd& v) {
   return out;
 }
 
-json Poles(const ClosedLoop& loop) {
+json Poles(const std::vector<ClosedLoopPole>& poles) {
   json out = json::array();
-  for (const auto& p : loop.poles) {
-    out.push_back({{"damping_ratio", p.damping_ratio},
+  for (const auto& p : poles) {
+    out.push_back({{"mode", p.mode > 0 ? json(p.mode) : json(nullptr)},
+                   {"damping_ratio", p.damping_ratio},
                    {"frequency", p.frequency_rad_s},
                    {"real_part", p.lambda.real()},
                    {"imag_part", p.lambda.imag()},
@@ -74,11 +75,10 @@ json SampledToJson(const SampledCertificate* c) {
           {"fixes", c->fixes}};
 }
 
-// Damping ratio and frequency of the first `count` oscillatory poles (ascending frequency).
+// Damping ratio and frequency of the first `count` structural modes' poles.
 std::vector<std::pair<double, double>> Oscillatory(const ClosedLoop& loop, size_t count) {
   std::vector<std::pair<double, double>> out;
-  for (const auto& pole : loop.poles) {
-    if (pole.real) continue;
+  for (const auto& pole : loop.modes) {
     if (out.size() == count) break;
     out.push_back({pole.damping_ratio, pole.frequency_rad_s});
   }
@@ -140,10 +140,14 @@ json DesignJson(const DesignProblem& p, const DesignResult& r) {
   j["displacement_gain"] = Matrix(r.gains.displacement);
   j["rate_diag"] = Vector(r.gains.rate_diag);
   j["displacement_diag"] = Vector(r.gains.displacement_diag);
-  j["closed_loop"] = Poles(r.closed_loop);
+  // One entry per structural mode in the loop model (as many as `frequencies` when every
+  // computed mode is in it); every eigenvalue, with the mode it belongs to, in *_poles.
+  j["closed_loop"] = Poles(r.closed_loop.modes);
+  j["closed_loop_poles"] = Poles(r.closed_loop.poles);
   j["closed_loop_model"] = r.closed_loop.model;
   j["closed_loop_max_real_part"] = r.closed_loop.max_real_part;
-  j["open_loop"] = Poles(r.open_loop);
+  j["open_loop"] = Poles(r.open_loop.modes);
+  j["open_loop_poles"] = Poles(r.open_loop.poles);
   j["controllability"] = Vector(r.controllability);
   j["location_index"] = r.location_index;
   j["stable"] = r.certificate.stable;
@@ -178,6 +182,25 @@ json DesignJson(const DesignProblem& p, const DesignResult& r) {
   j["placements"] = placements;
   j["communication"] = CommunicationJson(r);
   j["timing_s"] = {{"modal", r.elapsed_modal_s}, {"total", r.elapsed_total_s}};
+  // What the numbers are in (SI; modal coordinates refer to mass-normalised shapes).
+  j["units"] = {{"frequencies", "rad/s"},
+                {"frequency", "rad/s"},
+                {"pole_frequency", "rad/s"},
+                {"real_part", "1/s"},
+                {"imag_part", "1/s"},
+                {"damping_ratio", "1"},
+                {"rate_gain", "N s/m"},
+                {"displacement_gain", "N/m"},
+                {"rate_diag", "1/s"},
+                {"displacement_diag", "1/s^2"},
+                {"controllability", "1/sqrt(kg)"},
+                {"location_index", "1/sqrt(kg)"},
+                {"rate_hz", "Hz"},
+                {"delay_s", "s"},
+                {"delay_steps", "periods of 1/rate_hz"},
+                {"timing_s", "s"},
+                {"mode_shapes", "mass-normalised, Phi^T M Phi = I (1/sqrt(kg)); each shape's "
+                                "largest |entry| positive"}};
   return j;
 }
 
@@ -258,23 +281,29 @@ std::string DesignToText(const DesignProblem& p, const DesignResult& r,
 
   line(fmt::format("\nModes ({}):", r.closed_loop.model));
   line("  mode   open-loop omega   zeta      closed-loop omega   zeta       c_j (controllability)");
-  const size_t rows = std::min(r.open_loop.poles.size(), static_cast<size_t>(40));
-  for (size_t i = 0; i < rows; ++i) {
-    const auto& o = r.open_loop.poles[i];
-    std::string cl = "";
-    if (i < r.closed_loop.poles.size()) {
-      const auto& c = r.closed_loop.poles[i];
-      cl = fmt::format("{:>14.6g}   {:>9.5f}{}", c.frequency_rad_s, c.damping_ratio,
+  // One row per structural mode (a rigid mode's double pole at 0 is one row).
+  const size_t modes = std::max(r.open_loop.modes.size(), r.closed_loop.modes.size());
+  const size_t rows = std::min(modes, static_cast<size_t>(40));
+  auto cell = [](const std::vector<ClosedLoopPole>& v, size_t i, int width) {
+    if (i >= v.size()) return fmt::format("{:>{}}", "-", width);
+    const auto& c = v[i];
+    return fmt::format("{:>14.6g}   {:>9.5f}{}", c.frequency_rad_s, c.damping_ratio,
                        c.real ? " (real)" : "       ");
-    }
+  };
+  for (size_t i = 0; i < rows; ++i) {
     const double cj = i < static_cast<size_t>(r.controllability.size())
                           ? r.controllability(static_cast<Eigen::Index>(i))
                           : 0.0;
-    line(fmt::format("  {:>4}   {:>14.6g}   {:>8.5f}   {}   {:.4g}", i + 1, o.frequency_rad_s,
-                     o.damping_ratio, cl, cj));
+    line(fmt::format("  {:>4} {}   {}   {:.4g}", i + 1, cell(r.open_loop.modes, i, 33),
+                     cell(r.closed_loop.modes, i, 33), cj));
   }
-  if (r.closed_loop.poles.size() > rows) {
-    line(fmt::format("  ... {} more closed-loop poles (see --json)", r.closed_loop.poles.size() - rows));
+  if (modes > rows) line(fmt::format("  ... {} more modes (see --json)", modes - rows));
+  const size_t other = r.closed_loop.poles.size() - r.closed_loop.modes.size();
+  if (other > 0) {
+    line(fmt::format("  + {} closed-loop poles of no mode of their own (sensor-lag or actuator "
+                     "states, the second real pole of an overdamped mode): --json "
+                     "closed_loop_poles",
+                     other));
   }
   line(fmt::format("  max Re(lambda) closed loop: {:.6g}", r.closed_loop.max_real_part));
 
@@ -316,13 +345,33 @@ DelayMargin DelayMarginOf(const DesignProblem& p, const DesignResult& r, double 
                           int max_delay_steps) {
   const sim::DiscretePlant plant = SampledPlantOf(p, r, rate_hz);
   std::vector<sim::Pole> reference;
-  for (const auto& pole : r.closed_loop.poles) {
-    if (!pole.real && reference.size() < r.stations.size()) {
-      reference.push_back({pole.lambda, pole.damping_ratio, pole.frequency_rad_s});
-    }
+  for (const auto& pole : r.closed_loop.modes) {
+    if (reference.size() == r.stations.size()) break;
+    reference.push_back({pole.lambda, pole.damping_ratio, pole.frequency_rad_s});
   }
-  return ComputeDelayMargin(plant, r.gains, reference, max_delay_steps);
+  return ComputeDelayMargin(plant, r.gains, reference, max_delay_steps, r.basis.omega_rad_s);
 }
+
+namespace {
+
+json WorstModeJson(const DelayPoint& pt, double rate_hz) {
+  if (pt.spectral_radius < 1.0) return nullptr;
+  return {{"mode", pt.worst.mode > 0 ? json(pt.worst.mode) : json(nullptr)},
+          {"frequency", pt.worst.frequency_rad_s},
+          {"share", pt.worst.share},
+          {"pole_frequency", pt.worst_pole_frequency_rad_s},
+          {"delay_steps", pt.delay_steps},
+          {"delay_s", pt.delay_steps / rate_hz},
+          {"spectral_radius", std::isfinite(pt.spectral_radius) ? json(pt.spectral_radius)
+                                                               : json(nullptr)}};
+}
+
+std::string ModeName(const DominantMode& m) {
+  return m.mode > 0 ? fmt::format("mode {} ({:.4g} rad/s)", m.mode, m.frequency_rad_s)
+                    : std::string("no single mode");
+}
+
+}  // namespace
 
 json DelayMarginToJson(const DelayMargin& m) {
   json curve = json::array();
@@ -335,33 +384,62 @@ json DelayMarginToJson(const DelayMargin& m) {
     }
     curve.push_back({{"delay_steps", pt.delay_steps},
                      {"delay_s", pt.delay_steps / m.rate_hz},
-                     {"spectral_radius", pt.spectral_radius},
+                     {"spectral_radius", std::isfinite(pt.spectral_radius)
+                                             ? json(pt.spectral_radius)
+                                             : json(nullptr)},
                      {"stable", pt.spectral_radius < 1.0},
-                     {"modes", modes}});
+                     {"modes", modes},
+                     {"unstable_mode", WorstModeJson(pt, m.rate_hz)}});
   }
+  const DelayPoint* first = m.first_unstable();
   return {{"rate_hz", m.rate_hz},
           {"max_stable_delay_steps", m.max_stable_delay_steps},
           {"max_stable_delay_s", m.max_stable_delay_steps >= 0 ? json(m.max_stable_delay_s())
                                                                : json(nullptr)},
           {"beyond_search", m.beyond_search},
+          {"searched_delay_steps", m.curve.empty() ? 0 : m.curve.back().delay_steps},
+          // The mode that leaves the unit circle first (controlled or not), its frequency and
+          // the delay at which it does; null when every delay searched is stable.
+          {"first_unstable", first != nullptr ? WorstModeJson(*first, m.rate_hz) : json(nullptr)},
           {"curve", curve}};
 }
 
 std::string DelayMarginToText(const DelayMargin& m) {
   std::string out = fmt::format("\nDelay margin at {:g} Hz (sampled loop, ZOH, constant delay):\n",
                                 m.rate_hz);
+  const DelayPoint* first = m.first_unstable();
   if (m.max_stable_delay_steps < 0) {
-    out += "  unstable even without delay\n";
+    out += "  unstable even without delay";
   } else {
-    out += fmt::format("  stable up to {} periods = {:.6g} s{}\n", m.max_stable_delay_steps,
-                       m.max_stable_delay_s(), m.beyond_search ? " (and beyond the search)" : "");
+    out += fmt::format("  stable up to {} periods = {:.6g} s{}", m.max_stable_delay_steps,
+                       m.max_stable_delay_s(),
+                       m.beyond_search ? fmt::format(" (every delay searched, 0..{})",
+                                                     m.curve.empty() ? 0 : m.curve.back().delay_steps)
+                                       : "");
   }
-  out += "  delay [steps]   [s]        max|z|     damping of the controlled modes\n";
+  if (first != nullptr) {
+    out += fmt::format("; at {} periods = {:.6g} s {} leaves the unit circle first (|z| = {:.6g}, "
+                       "pole at {:.4g} rad/s)",
+                       first->delay_steps, first->delay_steps / m.rate_hz, ModeName(first->worst),
+                       first->spectral_radius, first->worst_pole_frequency_rad_s);
+  }
+  out += "\n";
+  std::string head;
+  if (!m.curve.empty()) {
+    for (size_t i = 0; i < m.curve.front().controlled.size(); ++i) {
+      head += fmt::format(" {:>9}", fmt::format("mode {}", i + 1));
+    }
+  }
+  out += fmt::format("  delay [steps]   [s]        max|z|     zeta of the controlled modes{}   "
+                     "unstable: mode of the largest |z|\n",
+                     head.empty() ? "" : ":");
+  out += fmt::format("  {:>8}   {:>10}   {:>8}  {}\n", "", "", "", head);
   for (const auto& pt : m.curve) {
     std::string z;
     for (const auto& c : pt.controlled) z += fmt::format(" {:>9.5f}", c.damping_ratio);
-    out += fmt::format("  {:>8}   {:>10.5g}   {:>8.5f}  {}\n", pt.delay_steps,
-                       pt.delay_steps / m.rate_hz, pt.spectral_radius, z);
+    const std::string worst = pt.spectral_radius >= 1.0 ? "   " + ModeName(pt.worst) : "";
+    out += fmt::format("  {:>8}   {:>10.5g}   {:>8.5f}  {}{}\n", pt.delay_steps,
+                       pt.delay_steps / m.rate_hz, pt.spectral_radius, z, worst);
   }
   return out;
 }

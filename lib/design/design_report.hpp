@@ -29,8 +29,10 @@ std::string DesignToText(const DesignProblem& problem, const DesignResult& resul
 DelayMargin DelayMarginOf(const DesignProblem& problem, const DesignResult& result,
                           double rate_hz, int max_delay_steps);
 /// `delay_margin` JSON: rate_hz, max_stable_delay_steps, max_stable_delay_s, beyond_search,
-/// curve [{delay_steps, delay_s, spectral_radius, stable, modes [{mode, damping_ratio,
-/// frequency}]}].
+/// searched_delay_steps, first_unstable {mode, frequency, share, pole_frequency, delay_steps,
+/// delay_s, spectral_radius} (null if none), curve [{delay_steps, delay_s, spectral_radius,
+/// stable, modes [{mode, damping_ratio, frequency}], unstable_mode (as first_unstable, null
+/// where stable)}].
 nlohmann::json DelayMarginToJson(const DelayMargin& margin);
 std::string DelayMarginToText(const DelayMargin& margin);
 

@@ -71,7 +71,8 @@ void ValidateProblem(const DesignProblem& p) {
   if (!p.added_damping.empty()) CheckTargets(p.added_damping, n, "added damping", true);
   if (!p.rate_diag.empty()) CheckTargets(p.rate_diag, n, "rate diagonal (Lambda*)", true);
   if (!p.displacement_diag.empty()) {
-    CheckTargets(p.displacement_diag, n, "displacement diagonal (Omega-bar)", true);
+    // Zero entries are allowed: no displacement feedback on that mode (C2 stays PSD).
+    CheckTargets(p.displacement_diag, n, "displacement diagonal (Omega-bar)", false);
   }
   const auto& cl = p.closed_loop;
   if (!(cl.pair_mass_kg >= 0.0) || !(cl.sensor_lag_beta_per_s >= 0.0) ||

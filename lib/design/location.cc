@@ -26,20 +26,39 @@ double LocationIndex(const Eigen::VectorXd& row_minima, const std::vector<int>& 
   return j;
 }
 
+std::vector<RankedStation> ThesisRanking(const Eigen::VectorXd& rm) {
+  std::vector<int> order(static_cast<size_t>(rm.size()));
+  std::iota(order.begin(), order.end(), 1);
+  // A strict order first (value descending, then station), then tie groups along it: a group
+  // holds the stations within the tolerance of its first (largest) value, by station number.
+  std::sort(order.begin(), order.end(), [&](int a, int b) {
+    const double da = rm(a - 1);
+    const double db = rm(b - 1);
+    return da != db ? da > db : a < b;
+  });
+  const double tie = kThesisTieTolerance * std::max(rm.size() > 0 ? rm.maxCoeff() : 0.0, 1e-300);
+  std::vector<RankedStation> out;
+  out.reserve(order.size());
+  size_t start = 0;
+  int group = 0;
+  while (start < order.size()) {
+    const double lead = rm(order[start] - 1);
+    size_t end = start;
+    while (end < order.size() && lead - rm(order[end] - 1) <= tie) ++end;
+    std::sort(order.begin() + static_cast<long>(start), order.begin() + static_cast<long>(end));
+    for (size_t i = start; i < end; ++i) out.push_back({order[i], rm(order[i] - 1), group});
+    ++group;
+    start = end;
+  }
+  return out;
+}
+
 namespace {
 
 std::vector<int> ThesisPlacement(const modal::ModalBasis& basis, Eigen::Index n) {
-  const Eigen::VectorXd rm = RowMinima(basis);
-  std::vector<int> order(static_cast<size_t>(rm.size()));
-  std::iota(order.begin(), order.end(), 1);
-  const double tie = 1e-9 * std::max(rm.maxCoeff(), 1e-300);
-  std::stable_sort(order.begin(), order.end(), [&](int a, int b) {
-    const double da = rm(a - 1);
-    const double db = rm(b - 1);
-    if (std::abs(da - db) <= tie) return false;  // equal: keep station order
-    return da > db;
-  });
-  std::vector<int> chosen(order.begin(), order.begin() + n);
+  const std::vector<RankedStation> ranking = ThesisRanking(RowMinima(basis));
+  std::vector<int> chosen;
+  for (Eigen::Index i = 0; i < n; ++i) chosen.push_back(ranking[static_cast<size_t>(i)].station);
   std::sort(chosen.begin(), chosen.end());
   return chosen;
 }

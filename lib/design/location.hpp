@@ -29,8 +29,24 @@ Eigen::VectorXd Controllability(const modal::ModalBasis& basis, const std::vecto
 /// Performance index J = sum of the stations' row minima (eq. 3.38).
 double LocationIndex(const Eigen::VectorXd& row_minima, const std::vector<int>& stations);
 
+/// Row minima closer than this times the largest are tied (thesis criterion).
+inline constexpr double kThesisTieTolerance = 1e-9;
+
+/// One place in the thesis criterion's ranking.
+struct RankedStation {
+  int station = 0;       ///< 1-based DOF index.
+  double row_min = 0.0;  ///< min_j |Phi_ij|.
+  int tie_group = 0;     ///< Stations with the same group have tied row minima (0, 1, ...).
+};
+
+/// The thesis criterion's ranking of every station: row minima descending; stations whose row
+/// minima are within kThesisTieTolerance x the largest of the first of their group are tied and
+/// ranked by station number, lower first. PlaceStations(kThesis) takes the first n of it, so the
+/// ranking and the choice are one algorithm.
+std::vector<RankedStation> ThesisRanking(const Eigen::VectorXd& row_minima);
+
 /// Chooses `n` stations (1-based, ascending) by `criterion`. Ties in the thesis criterion
-/// (equal to 1e-9 relative) go to the lower station number.
+/// (ThesisRanking) go to the lower station number.
 /// Preconditions: 1 <= n <= N, basis.count() >= n.
 std::vector<int> PlaceStations(const modal::ModalBasis& basis, Eigen::Index n,
                                Criterion criterion);

@@ -97,10 +97,12 @@ std::vector<sim::Pole> MatchPoles(const std::vector<sim::Pole>& reference,
 namespace dofc::design {
 
 DelayMargin ComputeDelayMargin(const sim::DiscretePlant& plant, const Gains& gains,
-                               const std::vector<sim::Pole>& reference, int max_delay_steps) {
+                               const std::vector<sim::Pole>& reference, int max_delay_steps,
+                               const Eigen::VectorXd& omega_rad_s) {
   DelayMargin m;
   m.rate_hz = 1.0 / plant.period_s();
   int unstable_seen = 0;
+  const auto n = static_cast<Eigen::Index>(gains.rate.rows());
   for (int d = 0; d <= max_delay_steps; ++d) {
     const SampledPrediction p = PredictSampledLoop(plant, gains, d);
     DelayPoint pt;
@@ -110,11 +112,19 @@ DelayMargin ComputeDelayMargin(const sim::DiscretePlant& plant, const Gains& gai
     const std::vector<sim::Pole>& from =
         m.curve.empty() ? reference : m.curve.back().controlled;
     pt.controlled = MatchPoles(from, p.poles, from.size());
+    if (!p.stable()) {
+      // Every term d periods old: the uniform-delay loop as DelayedLoopMatrix builds it.
+      pt.worst = DominantModeOf(plant, gains, Eigen::MatrixXi::Constant(n, n, d), d, p.worst_z,
+                                omega_rad_s);
+      if (std::isfinite(std::abs(p.worst_z)) && std::abs(p.worst_z) > 0.0) {
+        pt.worst_pole_frequency_rad_s = std::abs(std::log(p.worst_z) * m.rate_hz);
+      }
+    }
     m.curve.push_back(pt);
     if (p.stable()) {
       if (unstable_seen == 0) m.max_stable_delay_steps = d;
-    } else if (++unstable_seen >= 2) {
-      break;
+    } else {
+      ++unstable_seen;
     }
   }
   m.beyond_search = unstable_seen == 0;

@@ -61,19 +61,30 @@ struct DelayPoint {
   int delay_steps = 0;
   double spectral_radius = 0.0;
   std::vector<sim::Pole> controlled;  ///< The continuations of the n controlled modes' poles.
+  /// Where the loop is unstable (spectral radius >= 1): the mode that dominates the eigenvector
+  /// of the eigenvalue of largest modulus (controlled or not), and that pole's continuous
+  /// frequency |ln z| f [rad/s]; mode 0 where the loop is stable.
+  DominantMode worst;
+  double worst_pole_frequency_rad_s = 0.0;
 };
 struct DelayMargin {
   double rate_hz = 0.0;
   int max_stable_delay_steps = -1;  ///< Largest d with every delay 0..d stable; -1: none.
   bool beyond_search = false;       ///< Stable for every delay searched (max_delay_steps).
-  std::vector<DelayPoint> curve;    ///< d = 0 .. last searched.
+  std::vector<DelayPoint> curve;    ///< d = 0 .. max_delay_steps, every one.
   double max_stable_delay_s() const { return max_stable_delay_steps / rate_hz; }
+  /// The first unstable point of the curve (max_stable_delay_steps + 1), or nullptr.
+  const DelayPoint* first_unstable() const {
+    const auto at = static_cast<size_t>(max_stable_delay_steps + 1);
+    return !beyond_search && at < curve.size() ? &curve[at] : nullptr;
+  }
 };
 
-/// Sweeps d = 0 .. max_delay_steps for the loop on `plant` (already discretised at the rate)
-/// and stops two delays after the first unstable one.
-/// `reference`: the continuous closed-loop poles of the controlled modes (to follow them).
+/// Sweeps d = 0 .. max_delay_steps (every one) for the loop on `plant` (already discretised at
+/// the rate). `reference`: the continuous closed-loop poles of the controlled modes (to follow
+/// them); `omega_rad_s`: the plant's modal frequencies (to name the mode that goes unstable).
 DelayMargin ComputeDelayMargin(const sim::DiscretePlant& plant, const Gains& gains,
-                               const std::vector<sim::Pole>& reference, int max_delay_steps);
+                               const std::vector<sim::Pole>& reference, int max_delay_steps,
+                               const Eigen::VectorXd& omega_rad_s);
 
 }  // namespace dofc::design

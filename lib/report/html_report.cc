@@ -26,11 +26,16 @@ double Num(const json& j, const char* key, double fallback = 0.0) {
   return j.is_object() && j.contains(key) && j[key].is_number() ? j[key].get<double>() : fallback;
 }
 
+// A table; `head` empty: none (no blank header row).
 std::string Table(const std::vector<std::string>& head,
                   const std::vector<std::vector<std::string>>& rows, const std::string& id) {
-  std::string s = fmt::format("<table id=\"{}\"><tr>", id);
-  for (const auto& h : head) s += "<th>" + Escape(h) + "</th>";
-  s += "</tr>\n";
+  std::string s = fmt::format("<table id=\"{}\">", id);
+  if (!head.empty()) {
+    s += "<tr>";
+    for (const auto& h : head) s += "<th>" + Escape(h) + "</th>";
+    s += "</tr>";
+  }
+  s += "\n";
   for (const auto& r : rows) {
     s += "<tr>";
     for (const auto& c : r) s += "<td>" + Escape(c) + "</td>";
@@ -39,28 +44,62 @@ std::string Table(const std::vector<std::string>& head,
   return s + "</table>\n";
 }
 
+// A list of numbers as text: "0.05, 0.025".
+std::string List(const json& v) {
+  if (!v.is_array()) return Text(v);
+  std::string out;
+  for (const auto& x : v) out += (out.empty() ? "" : ", ") + Text(x);
+  return out;
+}
+
+// The design targets in words (report.json `design`), never raw JSON.
+std::string DesignTargets(const json& design) {
+  if (!design.is_object()) return Text(design);
+  std::vector<std::string> parts;
+  auto add = [&](const char* key, const char* what) {
+    const json v = design.value(key, json());
+    if (v.is_array() && !v.empty()) parts.push_back(fmt::format("{} {}", what, List(v)));
+  };
+  add("added_damping", "added damping ratios");
+  add("rate_diag", "Λ* [1/s]");
+  add("displacement_diag", "Ω̄ [1/s²]");
+  if (parts.empty()) return "—";
+  std::string out;
+  for (const auto& p : parts) out += (out.empty() ? "" : "; ") + p;
+  return out;
+}
+
+// p50 / p99 / max of report.json loop.latency_us, "n/a" for each without a sample.
+std::string LatencyCell(const json& lat) {
+  const bool none = !lat.is_object() ||
+                    (lat.contains("samples") && lat["samples"].is_number() &&
+                     lat["samples"].get<double>() <= 0.0);
+  auto one = [&](const char* key) {
+    if (none || !lat.contains(key) || !lat[key].is_number()) return std::string("n/a");
+    return fmt::format("{:.0f}", lat[key].get<double>());
+  };
+  return fmt::format("{} / {} / {}", one("p50"), one("p99"), one("max"));
+}
+
 std::string Summary(const RunData& d) {
   const json& r = d.report;
   const json& loop = r.value("loop", json::object());
   std::vector<std::vector<std::string>> rows = {
       {"scenario", Text(r.value("scenario", json()))},
-      {"stations", Text(r.value("stations", json()))},
-      {"design targets", Text(r.value("design", json()))},
+      {"stations", List(r.value("stations", json()))},
+      {"design targets", DesignTargets(r.value("design", json()))},
       {"certificate", Text(r.value("certificate", json::object()).value("basis", json()))},
       {"clock", Text(loop.value("mode", json())) + ", " + Text(loop.value("rate_hz", json())) +
                     " Hz, " + Text(loop.value("steps", json())) + " steps"},
-      {"energy", fmt::format("{:.6g} → {:.6g}", Num(r.value("energy", json()), "initial"),
-                             Num(r.value("energy", json()), "final"))},
-      {"latency p50 / p99 / max [µs]",
-       fmt::format("{:.0f} / {:.0f} / {:.0f}", Num(loop.value("latency_us", json()), "p50"),
-                   Num(loop.value("latency_us", json()), "p99"),
-                   Num(loop.value("latency_us", json()), "max"))},
+      {"energy [J]", fmt::format("{:.6g} → {:.6g}", Num(r.value("energy", json()), "initial"),
+                                 Num(r.value("energy", json()), "final"))},
+      {"latency p50 / p99 / max [µs]", LatencyCell(loop.value("latency_us", json()))},
       {"late / missing / held / too old",
        fmt::format("{} / {} / {} / {}", Text(loop.value("late", json())),
                    Text(loop.value("missing", json())), Text(loop.value("held", json())),
                    Text(loop.value("too_old", json())))},
       {"sampled spectral radius", Text(r.value("sampled_spectral_radius", json()))}};
-  return Table({"", ""}, rows, "summary");
+  return Table({}, rows, "summary");
 }
 
 // The run's verdict in words a reader cannot miss: what was predicted, what was observed, and
@@ -107,8 +146,23 @@ std::string Damping(const RunData& d) {
                     measured ? fmt::format("{:.5f}", Num(m, "measured_damping_ratio"))
                              : "n/a: " + Text(m.value("measured_note", json()))});
   }
-  return Table({"mode", "ω [rad/s]", "ζ continuous", "ζ predicted (sampled)", "ζ measured"},
-               rows, "damping");
+  std::string html = Table({"mode", "ω [rad/s]", "ζ continuous", "ζ predicted (sampled)",
+                            "ζ measured"},
+                           rows, "damping");
+  // A degraded run (a crash, a cut link: several gain epochs) is compared with the undegraded
+  // prediction; say so, and what the measurement is.
+  const json epochs = d.report.value("epochs", json::array());
+  const json faults = d.report.value("faults", json::array());
+  if ((epochs.is_array() && epochs.size() > 1) || (faults.is_array() && !faults.empty())) {
+    const std::string method = Text(d.report.value("measured_method", json("envelope")));
+    html += fmt::format(
+        "<p id=\"damping-note\">This run had {} fault event(s) and {} gain epoch(s): the "
+        "prediction is the undegraded design's loop; the measurement ({}) is taken over the whole "
+        "run, degraded epochs included, so the two are not expected to agree.</p>\n",
+        faults.is_array() ? faults.size() : 0, epochs.is_array() ? epochs.size() : 0,
+        Escape(method == "envelope" ? "each mode's energy envelope" : method));
+  }
+  return html;
 }
 
 std::string Nodes(const RunData& d) {
@@ -166,20 +220,34 @@ std::string Refusals(const RunData& d) {
                       writers, "refused-writers");
 }
 
+// Every mode on one scale; each of the first kOwnScale on its own scale, the caption saying
+// which are shown.
 std::string ModalFigures(const RunData& d) {
+  constexpr size_t kOwnScale = 10;
   std::vector<Series> all;
-  std::string own = "<div id=\"fig-modes-own\">\n";
-  const size_t shown = std::min<size_t>(d.modal.size(), 10);
-  for (size_t i = 0; i < shown; ++i) {
+  const size_t modes = d.modal.size();
+  for (size_t i = 0; i < modes; ++i) {
     all.push_back(Line(fmt::format("x{}", i + 1), d.time_s, d.modal[i]));
+  }
+  PlotOptions same = Plot("fig-modes-same", "Modal responses on one scale (thesis Fig. 2.3)",
+                          "time [s]", "modal displacement [m√kg]");
+  same.caption = fmt::format("all {} simulated modes", modes);
+  const size_t shown = std::min(modes, kOwnScale);
+  std::string own = fmt::format("<div id=\"fig-modes-own\" data-shown=\"{}\" data-modes=\"{}\">\n",
+                                shown, modes);
+  if (shown < modes) {
+    own += fmt::format("<p class=\"caption\">Modes 1–{} of {} on their own scale; modes {}–{} "
+                       "are drawn in the figure above and are in trajectory.csv.</p>\n",
+                       shown, modes, shown + 1, modes);
+  }
+  for (size_t i = 0; i < shown; ++i) {
     own += LinePlot(Plot(fmt::format("fig-mode-{}", i + 1),
                          fmt::format("Mode {} on its own scale", i + 1), "time [s]",
                          fmt::format("x{} [m√kg]", i + 1), 170),
                     {Line(fmt::format("x{}", i + 1), d.time_s, d.modal[i])});
   }
   own += "</div>\n";
-  const PlotOptions same = Plot("fig-modes-same", "Modal responses on one scale (thesis Fig. 2.3)",
-                                "time [s]", "modal displacement [m√kg]");
+  if (modes > 12) same.height = 300 + 16 * std::ceil(static_cast<double>(modes) / 12.0);
   return LinePlot(same, all) + "<h3>Each mode on its own scale (Fig. 2.4)</h3>\n" + own;
 }
 
@@ -187,9 +255,17 @@ std::string LatencyFigure(const RunData& d) {
   const json h = d.plant.value("latency_histogram_us", json::object());
   std::vector<double> edges = h.value("edges", std::vector<double>{0, 1});
   std::vector<double> counts = h.value("counts", std::vector<double>{0});
-  return Histogram(Plot("fig-latency", "Sample → command latency at the plant", "latency [µs]",
-                        "commands"),
-                   edges, counts);
+  // The last bin also holds everything beyond the last edge: labelled with the count and max.
+  const double beyond = h.value("beyond_last_edge", 0.0);
+  const json lat = d.report.value("loop", json::object()).value("latency_us", json::object());
+  const std::string note =
+      lat.is_object() && lat.contains("max") && lat["max"].is_number()
+          ? fmt::format("µs (max {:.0f} µs)", lat["max"].get<double>())
+          : "µs";
+  PlotOptions o = Plot("fig-latency", "Sample → command latency at the plant", "latency [µs]",
+                       "commands");
+  if (counts.size() == 1 && counts[0] == 0) o.caption = "no latency sample (n/a)";
+  return Histogram(o, edges, counts, "", beyond, note);
 }
 
 std::string AgeFigure(const RunData& d) {
@@ -216,40 +292,54 @@ std::string LossFigure(const RunData& d) {
     never.y.push_back(Num(l, "not_arrived"));
     delayed.y.push_back(Num(l, "delayed"));
   }
-  if (cats.empty()) {
-    cats.push_back("no fault injection");
-    injected.y.push_back(0);
-    never.y.push_back(0);
-    delayed.y.push_back(0);
+  double any = 0;
+  for (const auto* s : {&injected, &never, &delayed}) {
+    for (double v : s->y) any += v;
+  }
+  if (cats.empty() || any == 0) {
+    // An empty 0-1 chart says nothing: say it in words.
+    return fmt::format(
+        "<p id=\"fig-loss\" class=\"no-figure\" data-links=\"{}\">{}</p>\n", cats.size(),
+        cats.empty() ? "No link counters: no fault injection in this run (a crash or a cut link "
+                       "is in the timeline below)."
+                     : fmt::format("No injected drop, no delay and no sample that never arrived "
+                                   "on any of the {} links.",
+                                   cats.size()));
   }
   return BarChart(Plot("fig-loss", "Loss and delay per link and topic (injected ≠ lost in DDS)",
                        "", "samples", 340),
                   cats, {injected, never, delayed});
 }
 
+// Faults, epochs, watchdog events and fault windows on the run's time axis [s], as every other
+// figure.
 std::string TimelineFigure(const RunData& d) {
   std::vector<TimelineEvent> ev;
   const json& r = d.report;
+  const double rate = Num(r.value("loop", json()), "rate_hz", 0);
+  const double period = rate > 0 ? 1.0 / rate : 1.0;
   const double steps = Num(r.value("loop", json()), "steps", 1);
   for (const auto& e : r.value("epochs", json::array())) {
-    ev.push_back({Num(e, "first_step"), "epochs",
-                  fmt::format("epoch {} {}", Text(e["epoch"]), Text(e.value("stations", json())))});
+    ev.push_back({Num(e, "first_step") * period, "epochs",
+                  fmt::format("epoch {} {{{}}}", Text(e["epoch"]),
+                              List(e.value("stations", json())))});
   }
   for (const auto& f : r.value("faults", json::array())) {
-    ev.push_back({Num(f, "step"), "faults", Text(f["event"]) + " " + Text(f["node"])});
+    ev.push_back({Num(f, "step") * period, "faults", Text(f["event"]) + " " + Text(f["node"])});
   }
   for (const auto& e : r.value("loop", json()).value("events", json::array())) {
-    ev.push_back({Num(e, "step"), "watchdog", Text(e["event"]) + " " + Text(e["station"])});
+    ev.push_back({Num(e, "step") * period, "watchdog",
+                  Text(e["event"]) + " " + Text(e["station"])});
   }
-  const double period = 1.0 / Num(r.value("loop", json()), "rate_hz", 1);
   for (const auto& w : d.report.value("fault_windows", json::array())) {
-    ev.push_back({Num(w, "start_s") / period, "network", Text(w["what"]) + " from"});
+    ev.push_back({Num(w, "start_s"), "network", Text(w["what"]) + " from"});
     if (w.contains("end_s") && w["end_s"].is_number()) {
-      ev.push_back({Num(w, "end_s") / period, "network", Text(w["what"]) + " until"});
+      ev.push_back({Num(w, "end_s"), "network", Text(w["what"]) + " until"});
     }
   }
-  return Timeline(Plot("fig-timeline", "Faults, gain epochs and watchdog events", "step", "", 220),
-                  0, steps, ev);
+  return Timeline(Plot("fig-timeline", "Faults, gain epochs and watchdog events", "time [s]", "",
+                       220),
+                  0, steps * period, ev);
 }
 
 }  // namespace

@@ -27,7 +27,16 @@ inline Series Line(std::string name, std::vector<double> x, std::vector<double> 
   return s;
 }
 
-/// Looks of one figure. Every figure of a report uses the same fonts, palette and margins.
+/// A vertical line across the plot area at x, labelled (e.g. the predicted delay margin).
+struct VerticalMarker {
+  double x = 0.0;
+  std::string label;
+  std::string color = "#555";
+};
+
+/// Looks of one figure. Every figure of a report uses the same fonts, palette and margins; the
+/// left margin grows with the widest tick label and the top one with the legend's rows, so no
+/// text leaves the figure or overlaps another.
 struct PlotOptions {
   std::string id;          ///< Element id of the <svg> (tests find figures by it).
   std::string title;
@@ -39,6 +48,9 @@ struct PlotOptions {
   /// Longer series are decimated to this many points by keeping each bucket's minimum and
   /// maximum (in order), so envelopes and peaks survive. Default 1600.
   size_t max_points = 1600;
+  std::vector<VerticalMarker> markers;  ///< LinePlot only.
+  /// A line under the title (what is shown, e.g. "modes 1-10 of 30"); empty: none.
+  std::string caption;
 };
 
 /// Options with id, title and axis labels, the rest default.
@@ -61,9 +73,12 @@ inline PlotOptions Plot(std::string id, std::string title, std::string x_label,
 std::string LinePlot(const PlotOptions& options, const std::vector<Series>& series);
 
 /// A histogram: `counts[i]` over [edges[i], edges[i+1]) (edges.size() == counts.size() + 1),
-/// bars as <rect class="bar" data-count=…>.
+/// bars as <rect class="bar" data-count=…>. `overflow` > 0: the last bin also holds that many
+/// values beyond the last edge; the bar is marked (data-overflow) and labelled with a
+/// <text class="overflow-label"> naming the count and `overflow_note` (e.g. the maximum).
 std::string Histogram(const PlotOptions& options, const std::vector<double>& edges,
-                      const std::vector<double>& counts, const std::string& color = "");
+                      const std::vector<double>& counts, const std::string& color = "",
+                      double overflow = 0.0, const std::string& overflow_note = "");
 
 /// Grouped bars: one group per category, one bar per series (series[j].y[i] is the value of
 /// series j in category i; x is ignored), legend; <rect class="bar" data-value=…>.
@@ -84,6 +99,12 @@ std::string LinePlotColor(size_t i);
 
 /// Escapes &, <, >, " for HTML/SVG text and attributes.
 std::string Escape(const std::string& text);
+
+/// The width [px] a text of `chars` characters takes at `font_px` in DejaVu Sans, rounded up
+/// (the layout's estimate: 0.64 em a character, the width of DejaVu's digits and capitals).
+double TextWidth(size_t chars, double font_px = 12.0);
+/// Characters of a UTF-8 string (what TextWidth counts).
+size_t Utf8Length(const std::string& text);
 
 /// Tick positions for [lo, hi]: about `target` round numbers (1, 2, 5 x 10^k).
 std::vector<double> NiceTicks(double lo, double hi, int target = 6);

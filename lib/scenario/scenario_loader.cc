@@ -399,7 +399,7 @@ design::DesignProblem ToDesignProblem(const LoadedScenario& s, bool require_targ
   const Design& d = sc.design();
   const auto n = static_cast<int>(p.stations.empty() ? p.place : p.stations.size());
   auto take = [&](const google::protobuf::RepeatedField<double>& v, const char* field,
-                  std::vector<double>& out) {
+                  std::vector<double>& out, bool strict) {
     if (v.empty()) return;
     if (v.size() != n) {
       throw InputError(fmt::format("{}: design.{}: got {} entries, expected {} (one per pair)",
@@ -408,13 +408,14 @@ design::DesignProblem ToDesignProblem(const LoadedScenario& s, bool require_targ
     const std::string dotted = std::string("design.") + field;
     for (int i = 0; i < v.size(); ++i) {
       model::CheckNonNegative(v[i], {s.Where(dotted, i), fmt::format("{}[{}]", dotted, i + 1)},
-                              "", model::kMaxBandwidthPerS, /*strict=*/true);
+                              "", model::kMaxBandwidthPerS, strict);
     }
     out.assign(v.begin(), v.end());
   };
-  take(d.added_damping(), "added_damping", p.added_damping);
-  take(d.rate_diag(), "rate_diag", p.rate_diag);
-  take(d.displacement_diag(), "displacement_diag", p.displacement_diag);
+  take(d.added_damping(), "added_damping", p.added_damping, true);
+  take(d.rate_diag(), "rate_diag", p.rate_diag, true);
+  // A zero Omega-bar entry is meaningful: no displacement feedback on that mode.
+  take(d.displacement_diag(), "displacement_diag", p.displacement_diag, false);
   if (require_targets && p.added_damping.empty() == p.rate_diag.empty()) {
     throw InputError(fmt::format(
         "{}: design needs exactly one of added_damping (ratios) or rate_diag (Lambda*)",

@@ -2,8 +2,13 @@
 
 #include <unsupported/Eigen/MatrixFunctions>
 
+#include <fmt/format.h>
+
 #include <algorithm>
+#include <cmath>
 #include <stdexcept>
+
+#include "model/input_error.hpp"
 
 namespace dofc::sim {
 
@@ -84,6 +89,79 @@ Eigen::VectorXd InitialModalState(const PlantStateSpace& plant, const Eigen::Vec
     x.segment(plant.lag_offset, plant.pairs) = plant.theta * x.segment(r, r);
   }
   return x;
+}
+
+Eigen::VectorXd ModalCoordinatesOf(const model::Structure& structure,
+                                   const modal::ModalBasis& basis, const PlantStateSpace& plant,
+                                   const std::vector<int>& stations, double pair_mass_kg,
+                                   const std::vector<DofValue>& field) {
+  const Eigen::Index r = plant.modes;
+  const Eigen::Index big_n = structure.dof();
+  Eigen::VectorXd u = Eigen::VectorXd::Zero(big_n);
+  for (const auto& e : field) u(e.dof - 1) += e.value;
+  const Eigen::MatrixXd phi = basis.phi.leftCols(r);
+  // Phi_r^T M_p u and Phi_r^T M_p Phi_r = I + m Theta^T Theta (mass-normalised modes).
+  Eigen::VectorXd rhs = phi.transpose() * (structure.mass * u);
+  Eigen::MatrixXd mm = Eigen::MatrixXd::Identity(r, r);
+  if (pair_mass_kg > 0.0) {
+    Eigen::VectorXd su(static_cast<Eigen::Index>(stations.size()));
+    for (size_t i = 0; i < stations.size(); ++i) {
+      su(static_cast<Eigen::Index>(i)) = u(stations[i] - 1);
+    }
+    rhs += pair_mass_kg * plant.theta.transpose() * su;
+    mm += pair_mass_kg * plant.theta.transpose() * plant.theta;
+  }
+  return mm.llt().solve(rhs);
+}
+
+Eigen::VectorXd StaticDeflectionOf(const modal::ModalBasis& basis, const PlantStateSpace& plant,
+                                   const std::vector<DofValue>& loads) {
+  const Eigen::Index r = plant.modes;
+  Eigen::VectorXd q = Eigen::VectorXd::Zero(r);
+  double fmax = 0.0;
+  for (const auto& e : loads) fmax = std::max(fmax, std::abs(e.value));
+  for (Eigen::Index i = 0; i < r; ++i) {
+    double g = 0.0;  // phi_i^T f
+    for (const auto& e : loads) g += basis.phi(e.dof - 1, i) * e.value;
+    const double w = basis.omega_rad_s(i);
+    if (w > 0.0) {
+      q(i) = g / (w * w);
+    } else if (std::abs(g) > 1e-12 * std::max(fmax, 1e-300)) {
+      throw model::InputError(fmt::format(
+          "the load has a component phi_{}^T f = {:.6g} N on rigid-body mode {} (omega = 0): a "
+          "structure free to move has no static deflection under it; balance the loads (zero "
+          "resultant) or support the structure",
+          i + 1, g, i + 1));
+    }
+  }
+  return q;
+}
+
+Eigen::VectorXd InitialPlantState(const PlantStateSpace& plant, const model::Structure& structure,
+                                  const modal::ModalBasis& basis, const std::vector<int>& stations,
+                                  double pair_mass_kg, const std::vector<double>& modal_displacement,
+                                  const std::vector<double>& modal_velocity, bool thesis_step,
+                                  const PhysicalInitial& physical) {
+  Eigen::VectorXd x = InitialModalState(plant, basis.omega_rad_s, modal_displacement,
+                                        modal_velocity, thesis_step);
+  if (physical.empty()) return x;
+  const Eigen::Index r = plant.modes;
+  if (!physical.displacement.empty()) {
+    x.head(r) += ModalCoordinatesOf(structure, basis, plant, stations, pair_mass_kg,
+                                    physical.displacement);
+  }
+  if (!physical.static_load.empty()) x.head(r) += StaticDeflectionOf(basis, plant, physical.static_load);
+  if (!physical.velocity.empty()) {
+    x.segment(r, r) += ModalCoordinatesOf(structure, basis, plant, stations, pair_mass_kg,
+                                          physical.velocity);
+  }
+  if (plant.lag_offset >= 0) x.segment(plant.lag_offset, plant.pairs) = plant.theta * x.segment(r, r);
+  return x;
+}
+
+Eigen::VectorXd PhysicalDisplacement(const modal::ModalBasis& basis, const PlantStateSpace& plant,
+                                     const Eigen::VectorXd& x) {
+  return basis.phi.leftCols(plant.modes) * x.head(plant.modes);
 }
 
 void DofcCommand(const Eigen::MatrixXd& c1, const Eigen::MatrixXd& c2, const Eigen::VectorXd& rate,

@@ -67,6 +67,49 @@ Eigen::VectorXd InitialModalState(const PlantStateSpace& plant, const Eigen::Vec
                                   const std::vector<double>& displacement,
                                   const std::vector<double>& velocity, bool thesis_step);
 
+/// A value at one degree of freedom of the physical model (1-based DOF index, as stations are).
+struct DofValue {
+  int dof = 0;
+  double value = 0.0;
+};
+
+/// Initial conditions in physical coordinates (scenario `initial { displacement { dof: value: }
+/// velocity { ... } static_load { dof: force: } }`): the DOFs not named are 0.
+struct PhysicalInitial {
+  std::vector<DofValue> displacement;  ///< u(0) [m] (the model's length unit).
+  std::vector<DofValue> velocity;      ///< u'(0) [m/s].
+  std::vector<DofValue> static_load;   ///< f [N]: released at rest from K u = f.
+  bool empty() const { return displacement.empty() && velocity.empty() && static_load.empty(); }
+};
+
+/// The modal coordinates (r entries) of a physical field u at the DOFs given: the fit in the
+/// plant's mass metric, q = (Phi_r^T M_p Phi_r)^-1 Phi_r^T M_p u with M_p = M + m S^T S (the pair
+/// masses m at the stations); without pair masses q = Phi_r^T M u. Phi_r q = u exactly when the
+/// plant has every mode (r = N); with fewer, Phi_r q is u's part in those modes.
+Eigen::VectorXd ModalCoordinatesOf(const model::Structure& structure,
+                                   const modal::ModalBasis& basis, const PlantStateSpace& plant,
+                                   const std::vector<int>& stations, double pair_mass_kg,
+                                   const std::vector<DofValue>& field);
+
+/// The static deflection under the loads f in modal coordinates, q_i = phi_i^T f / omega_i^2
+/// (K q = Phi^T f in the plant's modes).
+/// @throws model::InputError if the load has a component on a rigid-body mode (omega_i = 0):
+///   a free structure has no static deflection under it.
+Eigen::VectorXd StaticDeflectionOf(const modal::ModalBasis& basis, const PlantStateSpace& plant,
+                                   const std::vector<DofValue>& loads);
+
+/// InitialModalState plus the physical conditions (added to the modal ones): displacement and
+/// static deflection into q, velocity into q'; a lagged rate sensor starts at the true rate.
+Eigen::VectorXd InitialPlantState(const PlantStateSpace& plant, const model::Structure& structure,
+                                  const modal::ModalBasis& basis, const std::vector<int>& stations,
+                                  double pair_mass_kg, const std::vector<double>& modal_displacement,
+                                  const std::vector<double>& modal_velocity, bool thesis_step,
+                                  const PhysicalInitial& physical);
+
+/// The physical displacement Phi_r q (N entries) of a plant state x = [q, q', ...].
+Eigen::VectorXd PhysicalDisplacement(const modal::ModalBasis& basis, const PlantStateSpace& plant,
+                                     const Eigen::VectorXd& x);
+
 /// The DOFC law u = -C1 z1 - C2 z2 with the pair nodes' arithmetic: for each row i,
 /// u_i = -(sum_j C1_ij z1_j + sum_j C2_ij z2_j), summed in station order, so an offline loop
 /// and a lockstep testbed run agree bit for bit. `u` must have n entries; does not allocate.

@@ -231,33 +231,52 @@ void CheckTargetCounts(const design::DesignProblem& p, const StructureFlags& f,
         !d.displacement_diag.empty());
 }
 
-// One line naming the Theorem 2.1 hypotheses that fail and what to do, for stderr.
+// One line naming the Theorem 2.1 hypotheses that fail and, for each, what fixes it, for stderr.
 std::string NotCertifiedReason(const design::DesignResult& r) {
   std::vector<std::string> failed;
+  std::vector<std::string> fixes;
+  auto fix = [&fixes](const std::string& s) {
+    if (std::find(fixes.begin(), fixes.end(), s) == fixes.end()) fixes.push_back(s);
+  };
   for (const auto& cond : r.certificate.conditions) {
-    if (!cond.holds) {
-      failed.push_back(std::isfinite(cond.value)
-                           ? fmt::format("{} fails: {} (value {:.6g})", cond.name,
-                                         cond.decided_by, cond.value)
-                           : fmt::format("{} fails: {}", cond.name, cond.decided_by));
+    if (cond.holds) continue;
+    failed.push_back(std::isfinite(cond.value)
+                         ? fmt::format("{} fails: {} (value {:.6g})", cond.name, cond.decided_by,
+                                       cond.value)
+                         : fmt::format("{} fails: {}", cond.name, cond.decided_by));
+    if (cond.name.rfind("K + B2", 0) == 0) {
+      // Stiffness, not damping, is missing: rigid-body modes need displacement feedback.
+      fix(r.basis.rigid_modes > 0
+              ? fmt::format("add displacement gain: --displacement-diag (scenario: design {{ "
+                            "displacement_diag }}) with an entry > 0 for each of the {} rigid-body "
+                            "mode{} (mode{} 1{}), or support the structure (a fixed boundary)",
+                            r.basis.rigid_modes, r.basis.rigid_modes == 1 ? "" : "s",
+                            r.basis.rigid_modes == 1 ? "" : "s",
+                            r.basis.rigid_modes == 1
+                                ? std::string()
+                                : fmt::format("..{}", r.basis.rigid_modes))
+              : std::string("add displacement gain (--displacement-diag, scenario: design { "
+                            "displacement_diag }) or stiffness so that K + B2 is positive "
+                            "definite"));
+    } else if (cond.name.rfind("D + B1", 0) == 0) {
+      fix(r.basis.complete
+              ? "add structural damping (--modal-damping, --rayleigh) or move or add S/A pairs so "
+                "that every mode is damped"
+              : "add structural damping (--modal-damping, --rayleigh), or drop --sparse (N <= "
+                "2000) so that all modes are computed and the closed-loop eigenvalues decide");
+    } else {
+      fix("give gains that are symmetric positive semidefinite (targets >= 0; a communication "
+          "graph whose best gains are PSD)");
     }
   }
   const std::string what = failed.empty() ? r.certificate.basis
                                           : fmt::format("{}", fmt::join(failed, "; "));
-  // With every mode in the model the closed-loop eigenvalues were the last word; otherwise
-  // solving densely lets them decide when only D + B1 > 0 fails.
-  std::string reason =
-      r.basis.complete
-          ? fmt::format("dofc: not certified: the stability certificate does not hold: {}; the "
-                        "full closed loop has max Re(lambda) = {:.3g}; add structural damping "
-                        "(--modal-damping, --rayleigh) or move or add S/A pairs so that every "
-                        "mode is damped",
-                        what, r.closed_loop.max_real_part)
-          : fmt::format("dofc: not certified: the stability certificate does not hold: {}; add "
-                        "structural damping (--modal-damping, --rayleigh), or drop --sparse "
-                        "(N <= 2000) so that all modes are computed and the closed-loop "
-                        "eigenvalues decide",
-                        what);
+  std::string reason = fmt::format(
+      "dofc: not certified: the stability certificate does not hold: {}{}; {}", what,
+      r.basis.complete ? fmt::format("; the full closed loop has max Re(lambda) = {:.3g}",
+                                     r.closed_loop.max_real_part)
+                       : "",
+      fixes.empty() ? "see the design text" : fmt::format("{}", fmt::join(fixes, "; ")));
   std::replace(reason.begin(), reason.end(), '\n', ' ');
   return reason;
 }
@@ -344,15 +363,16 @@ design::DesignProblem BuildProblem(const StructureFlags& f, const DesignFlags* d
   if (d != nullptr) {
     // The flags get the checks of the scenario's fields (model/input_checks.hpp).
     auto flag = [](const std::string& name) { return model::Origin{"Command line", name}; };
-    auto entries = [&flag](const std::vector<double>& v, const char* name) {
+    auto entries = [&flag](const std::vector<double>& v, const char* name, bool strict) {
       for (size_t i = 0; i < v.size(); ++i) {
         model::CheckNonNegative(v[i], flag(fmt::format("{}[{}]", name, i + 1)), "",
-                                model::kMaxBandwidthPerS, /*strict=*/true);
+                                model::kMaxBandwidthPerS, strict);
       }
     };
-    entries(d->added_damping, "--added-damping");
-    entries(d->rate_diag, "--rate-diag");
-    entries(d->displacement_diag, "--displacement-diag");
+    entries(d->added_damping, "--added-damping", true);
+    entries(d->rate_diag, "--rate-diag", true);
+    // A zero Omega-bar entry is meaningful: no displacement feedback on that mode (C2 stays PSD).
+    entries(d->displacement_diag, "--displacement-diag", false);
     if (!d->added_damping.empty() || !d->rate_diag.empty()) {
       p.added_damping = d->added_damping;
       p.rate_diag = d->rate_diag;
@@ -574,9 +594,17 @@ int RunPlaceCommand(const StructureFlags& f, Eigen::Index top) {
     throw model::NamingOrigin(e, p.structure.source);
   }
   const Eigen::VectorXd rm = design::RowMinima(basis);
-  std::vector<int> order(static_cast<size_t>(big_n));
-  std::iota(order.begin(), order.end(), 1);
-  std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return rm(a - 1) > rm(b - 1); });
+  // The same ranking the thesis criterion chooses from (its first `pairs` stations).
+  const std::vector<design::RankedStation> ranking = design::ThesisRanking(rm);
+  auto tied = [&ranking](size_t i) {
+    const int g = ranking[i].tie_group;
+    return (i > 0 && ranking[i - 1].tie_group == g) ||
+           (i + 1 < ranking.size() && ranking[i + 1].tie_group == g);
+  };
+  const std::string tie_rule = fmt::format(
+      "row minima within {:g} x the largest are tied and ranked by station number, lower first; "
+      "the thesis criterion takes the first {} of this ranking",
+      design::kThesisTieTolerance, pairs);
   std::vector<design::PlacementScore> scores;
   for (auto c : {design::Criterion::kThesis, design::Criterion::kConditioning}) {
     scores.push_back(design::ScorePlacement(basis, rm, c, design::PlaceStations(basis, pairs, c)));
@@ -586,12 +614,17 @@ int RunPlaceCommand(const StructureFlags& f, Eigen::Index top) {
     nlohmann::json j;
     j["modes_used"] = basis.count();
     j["complete"] = basis.complete;
-    nlohmann::json ranking = nlohmann::json::array();
+    nlohmann::json rows = nlohmann::json::array();
     for (Eigen::Index i = 0; i < shown; ++i) {
-      const int s = order[static_cast<size_t>(i)];
-      ranking.push_back({{"rank", i + 1}, {"station", s}, {"row_min", rm(s - 1)}});
+      const auto& s = ranking[static_cast<size_t>(i)];
+      rows.push_back({{"rank", i + 1},
+                      {"station", s.station},
+                      {"row_min", s.row_min},
+                      {"tie_group", s.tie_group},
+                      {"tied", tied(static_cast<size_t>(i))}});
     }
-    j["thesis_ranking"] = ranking;
+    j["thesis_ranking"] = rows;
+    j["thesis_tie_rule"] = tie_rule;
     nlohmann::json sets = nlohmann::json::array();
     for (const auto& s : scores) {
       sets.push_back({{"criterion", design::CriterionName(s.criterion)},
@@ -611,10 +644,15 @@ int RunPlaceCommand(const StructureFlags& f, Eigen::Index top) {
                            basis.complete ? "(all)" : "computed");
   std::cout << "Thesis criterion (Ch. 3, Steps 1-2): stations by row minimum min_j |Phi_ij|\n";
   std::cout << "  rank  station   row min\n";
+  bool any_tie = false;
   for (Eigen::Index i = 0; i < shown; ++i) {
-    const int s = order[static_cast<size_t>(i)];
-    std::cout << fmt::format("  {:>4}  {:>7}   {:.4g}\n", i + 1, s, rm(s - 1));
+    const auto& s = ranking[static_cast<size_t>(i)];
+    const bool t = tied(static_cast<size_t>(i));
+    any_tie = any_tie || t;
+    std::cout << fmt::format("  {:>4}  {:>7}   {:.4g}{}\n", i + 1, s.station, s.row_min,
+                             t ? fmt::format("   (tied, group {})", s.tie_group + 1) : "");
   }
+  if (any_tie) std::cout << fmt::format("  Ties: {}.\n", tie_rule);
   std::cout << "\nChosen sets (||C1|| <= max Lambda* / sigma_min^2):\n";
   std::cout << "  criterion      stations                J        sigma_min   condition   "
                "1/sigma_min^2\n";
@@ -660,6 +698,8 @@ void AddDesignCommands(CLI::App& app, std::function<int()>& run) {
   design->footer(
       "Exit status: 0 certified stable (continuous, and sampled when a rate is known), 1 other "
       "error, 2 bad input, 3 not certified (continuous or sampled loop).\n"
+      "Mode shapes: mass-normalised (Phi^T M Phi = I), ascending omega, each one's largest "
+      "|entry| positive.\n"
       "Example: dofc design deploy/scenarios/ex21.pbtxt\n"
       "         dofc design --mass M.mtx --stiffness K.mtx --modal-damping 0.005 --place 8 "
       "--added-damping 0.05,... --json");

@@ -27,7 +27,14 @@ int main(int argc, char** argv) {
       "  3    not certified: the continuous (Theorem 2.1) or the sampled loop at the rate is\n"
       "       unstable; the testbed starts nothing (--allow-unstable flies it anyway)\n"
       "  4    the plant interlock tripped or the plant diverged (report.json verdict)\n"
-      "  130  interrupted by SIGINT, 143 by SIGTERM (report.json written with what is known)");
+      "  130  interrupted by SIGINT, 143 by SIGTERM (report.json written with what is known)\n"
+      "Mode shapes (design output, scenario initial { modal_displacement modal_velocity }):\n"
+      "  mass-normalised (Phi^T M Phi = I), ascending omega, each shape's largest |entry|\n"
+      "  positive (the first such DOF on a tie). Physical initial conditions instead:\n"
+      "  initial { displacement { dof: 10 value: 0.01 } velocity { dof: 3 value: -0.1 }\n"
+      "            static_load { dof: 10 force: 5 } }  [m], [m/s], [N]; DOFs 1-based.\n"
+      "Units: SI (m, kg, s, N, J); frequencies rad/s; damping as ratios; modal\n"
+      "  coordinates m*sqrt(kg).");
   std::function<int()> run;
   dofc::nodes::AddDesignCommands(app, run);
   dofc::nodes::AddTestbedCommands(app, run);

@@ -4,6 +4,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
@@ -26,7 +27,7 @@ json Messages(const std::string& file, const std::string& topic, const fs::path&
               std::vector<std::string>& missing) {
   const fs::path out = scratch / (fs::path(topic).filename().string() + ".json");
   try {
-    recorder::RunBagExport(file, topic, /*json=*/true, out.string());
+    recorder::RunBagExport(file, topic, /*json=*/true, out.string(), /*quiet=*/true);
   } catch (const model::InputError& e) {
     missing.push_back(fmt::format("{}: {}", topic, e.what()));
     return json::array();
@@ -87,6 +88,14 @@ int RunPlot(const std::string& file, const std::string& out_dir) {
     }
   }
   const double rate = d.time_s.size() > 1 ? 1.0 / (d.time_s[1] - d.time_s[0]) : 0.0;
+  // p50 / p99 / max of the recorded latencies (null without a sample: the report says n/a).
+  std::vector<double> sorted = latency_us;
+  std::sort(sorted.begin(), sorted.end());
+  auto quantile = [&sorted](double q) -> json {
+    if (sorted.empty()) return nullptr;
+    const auto at = static_cast<size_t>(std::ceil(q * static_cast<double>(sorted.size())));
+    return sorted[std::min(sorted.size() - 1, at > 0 ? at - 1 : 0)];
+  };
   d.plant = {{"latency_histogram_us", latency}};
   d.report = {
       {"scenario", fs::path(file).filename().string()},
@@ -97,7 +106,10 @@ int RunPlot(const std::string& file, const std::string& out_dir) {
         {"rate_hz", rate},
         {"steps", states.size()},
         {"latency_us",
-         {{"p50", latency_us.empty() ? 0.0 : latency_us[latency_us.size() / 2]}}}}},
+         {{"p50", quantile(0.5)},
+          {"p99", quantile(0.99)},
+          {"max", sorted.empty() ? json(nullptr) : json(sorted.back())},
+          {"samples", sorted.size()}}}}},
       {"energy",
        {{"initial", d.energy.empty() ? 0.0 : d.energy.front()},
         {"final", d.energy.empty() ? 0.0 : d.energy.back()}}},

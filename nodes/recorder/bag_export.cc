@@ -144,7 +144,7 @@ std::string CsvCell(const std::string& s) {
 }  // namespace
 
 int RunBagExport(const std::string& file, const std::string& topic, bool as_json,
-                 const std::string& out) {
+                 const std::string& out, bool quiet) {
   const record::FileSource src(file);
   const record::McapReader reader(src);
   const record::RecordingInfo& info = reader.info();
@@ -233,7 +233,7 @@ int RunBagExport(const std::string& file, const std::string& topic, bool as_json
     });
   }
   os.flush();
-  if (!out.empty()) {
+  if (!out.empty() && !quiet) {
     std::cerr << fmt::format("dofc bag export: {} rows of {} to {}\n", rows, topic, out);
   }
   return 0;

@@ -12,8 +12,9 @@ namespace dofc::recorder {
 /// form that reads back to the same bits. protobuf channels are decoded with the file's own
 /// FileDescriptorSet; cdr channels with dofc's wire types.
 /// Returns 0. @throws model::InputError for an unknown topic (naming the file's topics) and
-/// record::RecordError for an unreadable file.
+/// record::RecordError for an unreadable file. With `out` a line on stderr says what was written,
+/// unless `quiet` (callers that export to a scratch file of their own, e.g. dofc plot).
 int RunBagExport(const std::string& file, const std::string& topic, bool json,
-                 const std::string& out);
+                 const std::string& out, bool quiet = false);
 
 }  // namespace dofc::recorder

@@ -400,24 +400,7 @@ int RunTestbed(const LauncherOptions& o) {
   // A node's unplanned death fails the run (1) unless the verdict already does (4, 130, 143).
   if (!deaths.empty() && exit_code == kExitOk) exit_code = kExitFailure;
   if (o.quiet) return exit_code;
-  std::cout << fmt::format("dofc testbed: {}: {} steps; energy {:.4g} -> {:.4g}; latency p50 "
-                           "{:.0f} us p99 {:.0f} us; report {}\n",
-                           verdict["observed"].get<std::string>(),
-                           report["loop"]["steps"].get<int64_t>(),
-                           report["energy"]["initial"].get<double>(),
-                           report["energy"]["final"].get<double>(),
-                           report["loop"]["latency_us"]["p50"].get<double>(),
-                           report["loop"]["latency_us"]["p99"].get<double>(),
-                           (out / "report.json").string());
-  for (const auto& m : report["modes"]) {
-    const auto& measured = m["measured_damping_ratio"];
-    std::cout << fmt::format("  mode {}: {:.4f} rad/s, damping predicted {:.5f} measured {}\n",
-                             m["mode"].get<int>(), m["frequency"].get<double>(),
-                             m["predicted_damping_ratio"].get<double>(),
-                             measured.is_number()
-                                 ? fmt::format("{:.5f}", measured.get<double>())
-                                 : "n/a (" + m["measured_note"].get<std::string>() + ")");
-  }
+  std::cout << RunSummaryText(report, out / "report.json");
   return exit_code;
 }
 

@@ -18,17 +18,39 @@ Progress::Progress(std::FILE* out, Verbosity verbosity, std::string label, int64
       last_print_(std::chrono::steady_clock::now() - std::chrono::seconds(10)),
       rate_since_(std::chrono::steady_clock::now()) {}
 
+namespace {
+
+// A latency [us] from the plant's live status, or "n/a" when there is no sample (no command
+// reached the plant for its own step yet, e.g. under a delay rule): never a made-up 0.
+std::string Latency(const nlohmann::json& live, const char* key) {
+  const nlohmann::json v = live.value(key, nlohmann::json());
+  const bool none = live.contains("lat_samples") && live["lat_samples"].is_number() &&
+                    live["lat_samples"].get<double>() <= 0.0;
+  if (none || !v.is_number() || !(v.get<double>() > 0.0)) return "n/a";
+  return fmt::format("{:.0f}", v.get<double>());
+}
+
+}  // namespace
+
 std::string Progress::Line() const {
   const double frac = std::clamp(static_cast<double>(step_) / static_cast<double>(steps_), 0.0, 1.0);
-  const int filled = static_cast<int>(frac * 20);
   const double e = live_.value("e", 0.0);
-  return fmt::format(
-      "[{}] t {:.2f}/{:.2f} s [{}{}] {:3.0f}%  {:.0f} Hz  latency p50 {:.0f} us p99 {:.0f} us  "
-      "late {} missing {}  epoch {}  E/E0 {:.3g}",
-      label_, static_cast<double>(step_) / rate_hz_, static_cast<double>(steps_) / rate_hz_,
-      std::string(static_cast<size_t>(filled), '#'), std::string(static_cast<size_t>(20 - filled), '.'),
-      100 * frac, achieved_hz_, live_.value("lat50", 0.0), live_.value("lat99", 0.0),
-      live_.value("late", 0), live_.value("missing", 0), epoch_, e0_ > 0 ? e / e0_ : 0.0);
+  const std::string p50 = Latency(live_, "lat50"), p99 = Latency(live_, "lat99");
+  // Fits 80 columns: the scenario label gets what the numbers leave (cut with '~').
+  const std::string body = fmt::format(
+      "t {:.2f}/{:.2f}s {:3.0f}% {}Hz lat {} late {} miss {} ep {} E/E0 {}",
+      static_cast<double>(step_) / rate_hz_, static_cast<double>(steps_) / rate_hz_, 100 * frac,
+      achieved_hz_ > 0.0 ? fmt::format("{:.0f}", achieved_hz_) : std::string("--"),
+      p50 == "n/a" && p99 == "n/a" ? std::string("n/a") : p50 + "/" + p99 + "us",
+      live_.value("late", 0), live_.value("missing", 0), epoch_,
+      e0_ > 0 ? fmt::format("{:.2g}", e / e0_) : std::string("n/a"));
+  constexpr size_t kColumns = 80;
+  std::string label = label_;
+  const size_t room = body.size() + 3 < kColumns ? kColumns - body.size() - 3 : 0;
+  if (label.size() > room) label = room >= 2 ? label.substr(0, room - 1) + "~" : "";
+  std::string line = label.empty() ? body : "[" + label + "] " + body;
+  if (line.size() > kColumns) line.resize(kColumns);
+  return line;
 }
 
 void Progress::Update(int64_t step, uint32_t epoch, const nlohmann::json& live) {

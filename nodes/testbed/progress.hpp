@@ -8,9 +8,11 @@
 
 namespace dofc::nodes {
 
-/// The live status line of one testbed run: simulated time and a progress bar, the loop rate
-/// achieved, latency p50/p99 so far, late/missing counts, the gain epoch in force and the
-/// energy relative to the start. On a terminal one line redrawn in place (at most 10 times a
+/// The live status line of one testbed run, at most 80 columns:
+///   [label] t 2.41/8.00s  30% 100Hz lat 868/2000us late 0 miss 3 ep 1 E/E0 0.41
+/// simulated time, percent done, the loop rate achieved ("--" until measured), latency p50/p99
+/// so far ("n/a" without a sample), late and missing counts, the gain epoch in force and the
+/// energy relative to the start; the label is cut (~) to keep the 80 columns. On a terminal one line redrawn in place (at most 10 times a
 /// second); otherwise (CI logs) a plain line at every 10 % of the run — or every second with
 /// `verbose` — so logs stay readable. Nothing at all when quiet.
 class Progress {
@@ -28,9 +30,10 @@ class Progress {
   /// quiet.
   void Note(const std::string& what) const;
   bool tty() const { return tty_; }
+  /// The line as it would be printed now.
+  std::string Line() const;
 
  private:
-  std::string Line() const;
   std::FILE* out_;
   Verbosity verbosity_;
   bool tty_;

@@ -125,11 +125,52 @@ RunModel LoadRunModel(const std::string& path, const std::string& mode, double r
   const auto& init = s.proto().initial();
   const sim::PlantStateSpace plant =
       sim::BuildPlant(m.problem.structure, m.design.basis, m.design.stations, m.plant_options);
-  m.initial_state = sim::InitialModalState(
-      plant, m.design.basis.omega_rad_s,
-      std::vector<double>(init.modal_displacement().begin(), init.modal_displacement().end()),
-      std::vector<double>(init.modal_velocity().begin(), init.modal_velocity().end()),
-      init.thesis_step() || (init.modal_displacement_size() == 0 && init.modal_velocity_size() == 0));
+  // Physical initial conditions at DOFs: checked here, where the structure's size is known.
+  const Eigen::Index big_n = m.problem.structure.dof();
+  auto dof_values = [&](const auto& entries, const char* field, const char* unit, auto value) {
+    std::vector<sim::DofValue> out;
+    const std::string dotted = std::string("initial.") + field;
+    for (int i = 0; i < entries.size(); ++i) {
+      const auto& e = entries.Get(i);
+      const double v = value(e);
+      if (e.dof() < 1 || e.dof() > big_n) {
+        throw model::InputError(fmt::format(
+            "{}: {}[{}].dof = {} is out of range 1..{} (DOFs are 1-based, as stations)",
+            s.Where(dotted, i), dotted, i + 1, e.dof(), big_n));
+      }
+      if (!std::isfinite(v) || std::abs(v) > 1e100) {
+        throw model::InputError(fmt::format("{}: {}[{}] = {}: expected a finite value [{}]",
+                                            s.Where(dotted, i), dotted, i + 1, v, unit));
+      }
+      for (const auto& seen : out) {
+        if (seen.dof == static_cast<int>(e.dof())) {
+          throw model::InputError(fmt::format(
+              "{}: {}[{}].dof = {} is given twice; give each DOF once", s.Where(dotted, i),
+              dotted, i + 1, e.dof()));
+        }
+      }
+      out.push_back({static_cast<int>(e.dof()), v});
+    }
+    return out;
+  };
+  auto value = [](const auto& e) { return e.value(); };
+  sim::PhysicalInitial physical;
+  physical.displacement = dof_values(init.displacement(), "displacement", "m", value);
+  physical.velocity = dof_values(init.velocity(), "velocity", "m/s", value);
+  physical.static_load =
+      dof_values(init.static_load(), "static_load", "N", [](const auto& e) { return e.force(); });
+  const bool modal_given = init.modal_displacement_size() > 0 || init.modal_velocity_size() > 0;
+  try {
+    m.initial_state = sim::InitialPlantState(
+        plant, m.problem.structure, m.design.basis, m.design.stations,
+        m.plant_options.pair_mass_kg,
+        std::vector<double>(init.modal_displacement().begin(), init.modal_displacement().end()),
+        std::vector<double>(init.modal_velocity().begin(), init.modal_velocity().end()),
+        init.thesis_step() || (!modal_given && physical.empty()), physical);
+  } catch (const model::InputError& e) {
+    throw model::InputError(
+        fmt::format("{}: initial.static_load: {}", s.Where("initial.static_load"), e.what()));
+  }
   if (m.newmark) {
     // Build it once here so a model it cannot integrate is refused before anything starts.
     try {

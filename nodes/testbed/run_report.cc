@@ -251,7 +251,61 @@ json RunReport(const RunModel& m, const fs::path& out, const ProcessGroup& group
     }
   }
   report["epochs"] = epochs;
+  report["units"] = {
+      {"time_s", "s"},
+      {"energy", "J (thesis eq. 2.66: sum of omega_i^2 x_i^2 + x_i'^2 over the modes)"},
+      {"frequency", "rad/s"},
+      {"damping_ratio", "1"},
+      {"latency_us", "microseconds"},
+      {"rate_hz", "Hz"},
+      {"steps", "periods of 1/rate_hz"},
+      {"force", "N"},
+      {"trajectory_csv", {{"step", "1"}, {"time_s", "s"}, {"energy", "J"},
+                          {"x<i>", "m sqrt(kg) (modal displacement, mass-normalised shapes)"},
+                          {"v<i>", "m sqrt(kg)/s"}, {"u<i>", "N (force at the i-th station)"}}}};
   return report;
+}
+
+std::string RunSummaryText(const json& report, const fs::path& report_path) {
+  const json loop = report.value("loop", json::object());
+  const json lat = loop.value("latency_us", json::object());
+  const bool has_latency = lat.is_object() && lat.value("samples", json(1)).is_number() &&
+                           lat.value("samples", json(1)).get<double>() > 0.0 &&
+                           lat.value("p50", json()).is_number();
+  auto count = [&loop](const char* key) {
+    const json v = loop.value(key, json());
+    return v.is_number() ? v.dump() : std::string("n/a");
+  };
+  std::string latency;
+  if (has_latency) {
+    latency = fmt::format("latency p50 {:.0f} us p99 {:.0f} us", lat["p50"].get<double>(),
+                          lat.value("p99", json(0.0)).get<double>());
+  } else {
+    // No command reached the plant for its own step (a delay rule): say so, with the age.
+    const json age = report.value("network", json::object()).value("command_age_steps", json());
+    latency = age.is_object() && age.contains("p50")
+                  ? fmt::format("latency n/a (commands {} steps old)", age["p50"].dump())
+                  : std::string("latency n/a");
+  }
+  const json verdict = report.value("verdict", json::object());
+  const json energy = report.value("energy", json::object());
+  std::string out = fmt::format(
+      "dofc testbed: {}: {} steps; energy {:.4g} -> {:.4g}\n  {}; late {} missing {}\n  report "
+      "{}\n",
+      verdict.value("observed", std::string("?")), count("steps"),
+      energy.value("initial", 0.0), energy.value("final", 0.0), latency, count("late"),
+      count("missing"), report_path.string());
+  for (const auto& m : report.value("modes", json::array())) {
+    const auto& measured = m.value("measured_damping_ratio", json());
+    out += fmt::format("  mode {}: {:.4f} rad/s, damping predicted {:.5f} measured {}\n",
+                       m.value("mode", 0), m.value("frequency", 0.0),
+                       m.value("predicted_damping_ratio", 0.0),
+                       measured.is_number()
+                           ? fmt::format("{:.5f}", measured.get<double>())
+                           : "n/a (" + m.value("measured_note", std::string("no measurement")) +
+                                 ")");
+  }
+  return out;
 }
 
 void WriteRunHtml(const json& report, const fs::path& out) {

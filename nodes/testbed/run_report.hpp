@@ -26,6 +26,12 @@ nlohmann::json RunReport(const RunModel& model, const std::filesystem::path& out
                          const Eigen::MatrixXi& delays, bool interrupted,
                          const Progress& progress, const std::atomic<int>& signal);
 
+/// The summary `dofc testbed run` prints at the end: verdict, steps, energy, latency p50/p99
+/// ("n/a" without a sample; the commands' age in steps then, if known), late / missing counts,
+/// the report's path, then one line per mode (predicted and measured damping, "n/a" with the
+/// reason). Every line fits 80 columns but the mode notes.
+std::string RunSummaryText(const nlohmann::json& report, const std::filesystem::path& report_path);
+
 /// report.html from `report`, plant.json and the trajectory in `out`.
 void WriteRunHtml(const nlohmann::json& report, const std::filesystem::path& out);
 

@@ -44,16 +44,33 @@ double ParseValue(std::string v, const std::string& flag, const std::string& tex
   return x * scale;
 }
 
-// sweep.html: damping versus delay (one figure per loss) and versus loss (one per delay, when
-// the grid has several losses): the predicted curve beside the measured points, per mode.
-void WriteSweepHtml(const json& sweep, const std::vector<double>& delays,
-                    const std::vector<double>& losses, const std::string& path) {
+// The links the swept rule acts on, in words (not JSON).
+std::string LinkText(const json& link) {
+  auto part = [&link](const char* key, const char* any) {
+    const std::string v = link.value(key, std::string());
+    return v.empty() ? std::string(any) : v;
+  };
+  return fmt::format("from {} to {}, topic {}", part("from", "any node"), part("to", "any node"),
+                     part("topic", "any loop topic"));
+}
+
+bool PredictedUnstable(const json& point) {
+  const json rho = point.value("sampled_spectral_radius", json());
+  return rho.is_number() && rho.get<double>() >= 1.0;
+}
+
+}  // namespace
+
+std::string SweepHtml(const json& sweep, const std::vector<double>& delays,
+                      const std::vector<double>& losses) {
   std::string body;
   auto figure = [&](const std::string& id, const std::string& title, const std::string& x_label,
                     bool by_delay, double fixed) {
     std::vector<report::Series> series;
     size_t modes = 0;
     for (const auto& p : sweep["points"]) modes = std::max(modes, p.value("modes", json::array()).size());
+    // The predicted delay margin: the first swept delay whose sampled loop is unstable.
+    double first_unstable = NAN, last_stable = NAN, rho_at = NAN;
     for (size_t m = 0; m < modes; ++m) {
       std::vector<double> x, predicted, x_measured, measured;
       for (const auto& p : sweep["points"]) {
@@ -61,6 +78,16 @@ void WriteSweepHtml(const json& sweep, const std::vector<double>& delays,
         if (!p.contains("modes") || p["modes"].size() <= m) continue;
         x.push_back(by_delay ? p["delay_ms"].get<double>() : p["loss"].get<double>());
         predicted.push_back(p["modes"][m]["predicted_damping_ratio"].get<double>());
+        if (m == 0 && by_delay) {
+          if (PredictedUnstable(p)) {
+            if (!(x.back() >= first_unstable)) {
+              first_unstable = x.back();
+              rho_at = p["sampled_spectral_radius"].get<double>();
+            }
+          } else if (!(x.back() <= last_stable)) {
+            last_stable = x.back();
+          }
+        }
         // A null measurement (not determinable) is no point of the measured series.
         const auto& got = p["modes"][m]["measured_damping_ratio"];
         if (got.is_number()) {
@@ -69,6 +96,7 @@ void WriteSweepHtml(const json& sweep, const std::vector<double>& delays,
         }
       }
       const std::string color = report::LinePlotColor(m);
+      // Predicted: a line; measured: open markers, no line (the same colour per mode).
       series.push_back(report::Line(fmt::format("mode {} predicted", m + 1), x, predicted, color));
       report::Series pts =
           report::Line(fmt::format("mode {} measured", m + 1), x_measured, measured, color);
@@ -76,7 +104,19 @@ void WriteSweepHtml(const json& sweep, const std::vector<double>& delays,
       pts.line = false;
       series.push_back(pts);
     }
-    body += report::LinePlot(report::Plot(id, title, x_label, "damping ratio"), series);
+    report::PlotOptions o = report::Plot(id, title, x_label, "damping ratio");
+    if (std::isfinite(first_unstable)) {
+      o.markers.push_back({first_unstable,
+                           fmt::format("predicted unstable from {:g} ms (|z| = {:.4g}){}",
+                                       first_unstable, rho_at,
+                                       std::isfinite(last_stable)
+                                           ? fmt::format("; stable at {:g} ms", last_stable)
+                                           : std::string()),
+                           "#b71c1c"});
+    } else if (by_delay && std::isfinite(last_stable)) {
+      o.caption = fmt::format("predicted stable at every swept delay (up to {:g} ms)", last_stable);
+    }
+    body += report::LinePlot(o, series);
   };
   for (double p : losses) {
     figure(fmt::format("fig-sweep-delay-loss{:g}", p),
@@ -88,13 +128,19 @@ void WriteSweepHtml(const json& sweep, const std::vector<double>& delays,
              fmt::format("Damping versus loss (delay {:g} ms)", d), "loss probability", false, d);
     }
   }
-  std::ofstream f(path);
-  f << "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>dofc sweep"
-       "</title><style>body{font-family:'DejaVu Sans',sans-serif;margin:24px}</style></head>"
-       "<body>\n<h1>dofc testbed sweep</h1>\n<p>"
-    << report::Escape(sweep["prediction"].get<std::string>()) << "; links: "
-    << report::Escape(sweep["link"].dump()) << "</p>\n"
-    << body << "</body></html>\n";
+  return "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>dofc sweep"
+         "</title><style>body{font-family:'DejaVu Sans',sans-serif;margin:24px}</style></head>"
+         "<body>\n<h1>dofc testbed sweep</h1>\n<p>" +
+         report::Escape(sweep.value("prediction", std::string())) +
+         "; swept rule on the links " + report::Escape(LinkText(sweep.value("link", json::object()))) +
+         ". Lines: predicted; open circles: measured.</p>\n" + body + "</body></html>\n";
+}
+
+namespace {
+
+void WriteSweepHtml(const json& sweep, const std::vector<double>& delays,
+                    const std::vector<double>& losses, const std::string& path) {
+  std::ofstream(path) << SweepHtml(sweep, delays, losses);
 }
 
 }  // namespace
@@ -149,8 +195,10 @@ int RunSweep(const SweepOptions& o) {
   fs::create_directories(root);
   json points = json::array();
   std::ofstream csv(root / "sweep.csv");
-  csv << "delay_ms,loss,mode,frequency,predicted_damping_ratio,measured_damping_ratio,"
-         "energy_initial,energy_final,status\n";
+  // Units in the column names; `predicted` says whether the sampled loop of the point (its
+  // constant delays) is stable, so a point past the delay margin is never just "ok".
+  csv << "delay_ms,loss,mode,frequency_rad_s,predicted_damping_ratio,measured_damping_ratio,"
+         "energy_initial_J,energy_final_J,sampled_spectral_radius,predicted,status\n";
   int failures = 0;
   std::cout << fmt::format("{:>9} {:>6} {:>5} {:>11} {:>10} {:>10} {:>11}\n", "delay_ms",
                            "loss", "mode", "freq_rad_s", "predicted", "measured",
@@ -176,7 +224,7 @@ int RunSweep(const SweepOptions& o) {
           !fs::exists(fs::path(lo.out_dir) / "report.json")) {
         ++failures;
         points.push_back(point);
-        csv << fmt::format("{},{},,,,,,,failed ({})\n", d, p, rc);
+        csv << fmt::format("{},{},,,,,,,,,failed ({})\n", d, p, rc);
         continue;
       }
       const json r = json::parse(std::ifstream(fs::path(lo.out_dir) / "report.json"));
@@ -187,16 +235,22 @@ int RunSweep(const SweepOptions& o) {
       point["injected"] = r["network"]["injected"];
       point["verdict"] = r["verdict"];
       points.push_back(point);
-      const std::string observed = r["verdict"]["observed"].get<std::string>();
+      const bool unstable = PredictedUnstable(point);
+      // The observed verdict, marked when the prediction says the loop is unstable.
+      const std::string observed = r["verdict"]["observed"].get<std::string>() +
+                                   (unstable ? " (predicted unstable)" : "");
+      const json rho = r["sampled_spectral_radius"];
       const double e0 = r["energy"]["initial"].get<double>();
       const double e1 = r["energy"]["final"].get<double>();
       for (const auto& m : r["modes"]) {
         const auto& measured = m["measured_damping_ratio"];
         const std::string got =
             measured.is_number() ? fmt::format("{}", measured.get<double>()) : "";
-        csv << fmt::format("{},{},{},{},{},{},{},{},{}\n", d, p, m["mode"].get<int>(),
+        csv << fmt::format("{},{},{},{},{},{},{},{},{},{},{}\n", d, p, m["mode"].get<int>(),
                            m["frequency"].get<double>(),
-                           m["predicted_damping_ratio"].get<double>(), got, e0, e1, observed);
+                           m["predicted_damping_ratio"].get<double>(), got, e0, e1,
+                           rho.is_number() ? fmt::format("{}", rho.get<double>()) : "",
+                           unstable ? "unstable" : "stable", observed);
         std::cout << fmt::format(
             "{:>9g} {:>6g} {:>5} {:>11.4f} {:>10.5f} {:>10} {:>11.3e} {}\n", d, p,
             m["mode"].get<int>(), m["frequency"].get<double>(),

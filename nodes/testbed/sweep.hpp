@@ -1,5 +1,6 @@
 #pragma once
 
+#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 
@@ -23,6 +24,12 @@ struct SweepOptions {
 /// @throws model::InputError "sweep: --delay '0:40:-5': step must be > 0".
 std::vector<double> ParseSweepRange(const std::string& text, const std::string& flag,
                                     bool unit_ms);
+
+/// sweep.html from sweep.json's content: damping versus delay per loss (and versus loss per
+/// delay with several losses), predicted lines and measured open markers per mode, the first
+/// swept delay whose sampled loop is unstable marked (the predicted delay margin).
+std::string SweepHtml(const nlohmann::json& sweep, const std::vector<double>& delays_ms,
+                      const std::vector<double>& losses);
 
 /// Runs every point, writes sweep.json and sweep.csv into base.out_dir and prints the table:
 /// per point and mode, predicted damping (constant delays; loss is not in the prediction)

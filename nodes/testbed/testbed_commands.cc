@@ -63,7 +63,9 @@ void AddTestbedCommands(CLI::App& app, std::function<int()>& run) {
              "loop over DDS, write report.json");
   trun->add_option("scenario", lo->scenario, "Scenario file (default: thesis Example 2.1)")
       ->check(CLI::ExistingFile);
-  trun->add_option("--out", lo->out_dir, "Output directory (report.json, logs, trajectory.csv)");
+  trun->add_option("--out", lo->out_dir,
+                   "Output directory (report.json, report.html, logs, trajectory.csv; default "
+                   "./testbed-<ns>, <ns> the start time in nanoseconds since 1970)");
   trun->add_option("--mode", lo->mode, "lockstep (deterministic) or realtime (wall clock)")
       ->check(CLI::IsMember({"lockstep", "realtime"}));
   RunFlags run_flags =
@@ -178,9 +180,12 @@ void AddTestbedCommands(CLI::App& app, std::function<int()>& run) {
   sap->add_option("--max-age", sa->max_age_steps,
                   "Data-age limit [steps]: older measurements are left out of u (default 100)")
       ->check(CLI::Range(0, 1000000));
+  // The flag stores a bool; the help shows the words a user types, not the mapping.
   sap->add_option("--mode", sa->lockstep, "lockstep or realtime (default lockstep)")
       ->transform(CLI::CheckedTransformer(
-          std::map<std::string, bool>{{"lockstep", true}, {"realtime", false}}));
+                      std::map<std::string, bool>{{"lockstep", true}, {"realtime", false}})
+                      .description(""))
+      ->type_name("lockstep|realtime");
   sap->add_option("--out", sa->out_dir, "Directory for sa-<station>.json (counters)");
   sap->callback([&run, sa, peer_deadline] {
     run = [sa, peer_deadline] {

@@ -617,7 +617,7 @@ TEST_F(CliTest, HundredThousandDofMatrixMarketChainWithEightPairs) {
 
 TEST_F(CliTest, DelayMarginJsonAndItsErrors) {
   const RunResult r = RunDofc({"design", Scenario("ex21.pbtxt"), "--delay-margin", "--rate",
-                               "100", "--max-delay-steps", "400", "--json"});
+                               "100", "--max-delay-steps", "60", "--json"});
   ASSERT_EQ(r.exit_code, 0) << r;
   const json m = json::parse(r.out)["delay_margin"];
   EXPECT_EQ(m["rate_hz"], 100.0);
@@ -978,6 +978,185 @@ TEST_F(CliTest, BadCommunicationSpecIsBadInput) {
                    {"--communication", "station 7 carries no pair"});
   EXPECT_BAD_INPUT(RunDofc(SixteenPairChain({"--communication", "ring"})),
                    {"'ring'", "neighbors:K"});
+}
+
+// ----------------------------------------------------------------------------------------------
+// Issue 18: the design output agrees with itself, text and JSON.
+
+// A 30-mass free-free chain (one rigid-body mode), 3 pairs placed.
+std::vector<std::string> FreeFree(std::vector<std::string> extra) {
+  std::vector<std::string> args = {"--chain", "30", "--boundary", "FREE_FREE", "--chain-springs",
+                                   "10", "--modal-damping", "0.005", "--place", "3"};
+  args.insert(args.end(), extra.begin(), extra.end());
+  return args;
+}
+
+// The rows of the text's "Modes" table (lines "  <mode> ..." after its header).
+std::vector<int> ModeRows(const std::string& text) {
+  std::vector<int> rows;
+  const auto at = text.find("\nModes (");
+  if (at == std::string::npos) return rows;
+  std::istringstream in(text.substr(at + 1));
+  std::string line;
+  std::getline(in, line);  // "Modes (...):"
+  std::getline(in, line);  // column header
+  while (std::getline(in, line)) {
+    std::smatch m;
+    if (!std::regex_match(line, m, std::regex(R"(\s+(\d+)\s+.*)"))) break;
+    rows.push_back(std::stoi(m[1].str()));
+  }
+  return rows;
+}
+
+TEST_F(CliTest, FreeFreeModesTableHasOneRowPerModeAsTheJson) {
+  std::vector<std::string> design = {"design"};
+  for (const auto& a : FreeFree({"--rate-diag", "0.1,0.1,0.1", "--displacement-diag",
+                                 "0.25,0.25,0.25"})) {
+    design.push_back(a);
+  }
+  auto json_args = design;
+  json_args.push_back("--json");
+  const RunResult r = RunDofc(json_args);
+  ASSERT_EQ(r.exit_code, 0) << r;
+  const json j = json::parse(r.out);
+  ASSERT_EQ(j["frequencies"].size(), 30u);
+  EXPECT_EQ(j["open_loop"].size(), 30u) << "one open-loop entry per mode";
+  EXPECT_EQ(j["closed_loop"].size(), 30u) << "one closed-loop entry per mode";
+  EXPECT_EQ(j["modal"]["rigid_modes"], 1);
+  for (size_t i = 0; i < 30; ++i) {
+    EXPECT_EQ(j["open_loop"][i]["mode"], i + 1);
+    EXPECT_EQ(j["closed_loop"][i]["mode"], i + 1);
+    // The open-loop entry of mode i is mode i: its frequency is the modal one.
+    EXPECT_NEAR(j["open_loop"][i]["frequency"].get<double>(), j["frequencies"][i].get<double>(),
+                1e-6 * (1.0 + j["frequencies"][i].get<double>()))
+        << "mode " << i + 1;
+  }
+  // Every eigenvalue is still there, with the mode it belongs to (the rigid mode's two).
+  EXPECT_EQ(j["open_loop_poles"].size(), 31u);
+  const RunResult text = RunDofc(design);
+  ASSERT_EQ(text.exit_code, 0) << text;
+  std::vector<int> expected(30);
+  for (int i = 0; i < 30; ++i) expected[static_cast<size_t>(i)] = i + 1;
+  EXPECT_EQ(ModeRows(text.out), expected) << text.out;
+}
+
+TEST_F(CliTest, PlaceRankingIsTheCriterionsChoiceWithTiesExplained) {
+  std::vector<std::string> place = {"place"};
+  for (const auto& a : FreeFree({"--json"})) place.push_back(a);
+  const RunResult r = RunDofc(place);
+  ASSERT_EQ(r.exit_code, 0) << r;
+  const json j = json::parse(r.out);
+  std::vector<int> top3;
+  for (size_t i = 0; i < 3; ++i) top3.push_back(j["thesis_ranking"][i]["station"]);
+  std::sort(top3.begin(), top3.end());
+  json thesis;
+  for (const auto& p : j["placements"]) {
+    if (p["criterion"] == "thesis") thesis = p["stations"];
+  }
+  EXPECT_EQ(json(top3), thesis) << "the ranking's first three are the thesis criterion's choice";
+  // Ties are ranked by station number, lower first, and flagged.
+  for (size_t i = 1; i < j["thesis_ranking"].size(); ++i) {
+    const auto& a = j["thesis_ranking"][i - 1];
+    const auto& b = j["thesis_ranking"][i];
+    if (a["tie_group"] == b["tie_group"]) {
+      EXPECT_LT(a["station"].get<int>(), b["station"].get<int>());
+      EXPECT_TRUE(a["tied"].get<bool>() && b["tied"].get<bool>());
+    } else {
+      EXPECT_GE(a["row_min"].get<double>(), b["row_min"].get<double>());
+    }
+  }
+  EXPECT_THAT(j["thesis_tie_rule"].get<std::string>(), HasSubstr("lower first"));
+  // The design's choice with the thesis criterion is the same set.
+  std::vector<std::string> design = {"design"};
+  for (const auto& a : FreeFree({"--criterion", "thesis", "--rate-diag", "0.1,0.1,0.1",
+                                 "--displacement-diag", "0.25,0.25,0.25", "--json"})) {
+    design.push_back(a);
+  }
+  const RunResult d = RunDofc(design);
+  ASSERT_EQ(d.exit_code, 0) << d;
+  EXPECT_EQ(json::parse(d.out)["stations"], thesis);
+}
+
+TEST_F(CliTest, StiffnessFailureSuggestsDisplacementGainNotDamping) {
+  std::vector<std::string> design = {"design"};
+  for (const auto& a : FreeFree({"--rate-diag", "0.1,0.1,0.1"})) design.push_back(a);
+  const RunResult r = RunDofc(design);
+  EXPECT_EQ(r.exit_code, 3) << r;
+  EXPECT_THAT(r.out, HasSubstr("[FAIL] K + B2 > 0"));
+  EXPECT_THAT(r.err, HasSubstr("K + B2 > 0 fails"));
+  EXPECT_THAT(r.err, HasSubstr("--displacement-diag"));
+  EXPECT_THAT(r.err, HasSubstr("rigid-body mode"));
+  EXPECT_THAT(r.err, Not(HasSubstr("structural damping"))) << "D + B1 holds: no damping advice";
+}
+
+TEST_F(CliTest, ZeroDisplacementEntryIsAccepted) {
+  const RunResult r = RunDofc({"design", "--chain", "10", "--chain-springs", "10", "--boundary",
+                               "FIXED_FIXED", "--modal-damping", "0.005", "--stations", "2,9",
+                               "--added-damping", "0.05,0.025", "--displacement-diag", "0.25,0",
+                               "--json"});
+  ASSERT_EQ(r.exit_code, 0) << r;
+  const json j = json::parse(r.out);
+  EXPECT_EQ(j["displacement_diag"], json({0.25, 0.0}));
+  EXPECT_EQ(j["stable"], true);
+  EXPECT_BAD_INPUT(RunDofc({"design", "--chain", "10", "--chain-springs", "10", "--boundary",
+                            "FIXED_FIXED", "--stations", "2,9", "--added-damping", "0.05,0.025",
+                            "--displacement-diag", "0.25,-1"}),
+                   {"--displacement-diag[2]"});
+}
+
+TEST_F(CliTest, RateAloneChecksTheSampledLoop) {
+  const RunResult r = RunDofc({"design", "--chain", "10", "--chain-springs", "10", "--boundary",
+                               "FIXED_FIXED", "--modal-damping", "0.005", "--stations", "2,9",
+                               "--added-damping", "0.05,0.025", "--rate", "100"});
+  ASSERT_EQ(r.exit_code, 0) << r;
+  EXPECT_THAT(r.out, HasSubstr("sampled loop at 100 Hz"));
+  EXPECT_THAT(r.out, Not(HasSubstr("not checked")));
+  const RunResult j = RunDofc({"design", "--chain", "10", "--chain-springs", "10", "--boundary",
+                               "FIXED_FIXED", "--modal-damping", "0.005", "--stations", "2,9",
+                               "--added-damping", "0.05,0.025", "--rate", "100", "--json"});
+  ASSERT_EQ(j.exit_code, 0) << j;
+  EXPECT_EQ(json::parse(j.out)["certificate"]["sampled"]["rate_hz"], 100.0);
+}
+
+TEST_F(CliTest, DelayMarginNamesTheModeThatLeavesTheUnitCircleFirst) {
+  const RunResult r = RunDofc({"design", Scenario("ex21.pbtxt"), "--delay-margin",
+                               "--max-delay-steps", "80", "--json"});
+  ASSERT_EQ(r.exit_code, 0) << r;
+  const json m = json::parse(r.out)["delay_margin"];
+  ASSERT_EQ(m["curve"].size(), 81u) << "--max-delay-steps 80 is honoured";
+  EXPECT_EQ(m["searched_delay_steps"], 80);
+  const int d = m["max_stable_delay_steps"];
+  const json first = m["first_unstable"];
+  ASSERT_TRUE(first.is_object()) << m.dump(1).substr(0, 2000);
+  EXPECT_EQ(first["delay_steps"], d + 1);
+  EXPECT_NEAR(first["delay_s"].get<double>(), (d + 1) / 100.0, 1e-12);
+  ASSERT_TRUE(first["mode"].is_number());
+  EXPECT_GT(first["frequency"].get<double>(), 0.0);
+  EXPECT_GE(first["spectral_radius"].get<double>(), 1.0);
+  // Every unstable point of the curve names its mode; stable ones none.
+  for (const auto& pt : m["curve"]) {
+    EXPECT_EQ(pt["unstable_mode"].is_object(), !pt["stable"].get<bool>()) << pt;
+  }
+  const RunResult text = RunDofc({"design", Scenario("ex21.pbtxt"), "--delay-margin",
+                                  "--max-delay-steps", "80"});
+  ASSERT_EQ(text.exit_code, 0) << text;
+  EXPECT_THAT(text.out, HasSubstr("at " + std::to_string(d + 1) + " periods"));
+  EXPECT_THAT(text.out, HasSubstr("mode " + std::to_string(first["mode"].get<int>()) + " ("));
+  EXPECT_THAT(text.out, HasSubstr("leaves the unit circle first"));
+  EXPECT_THAT(text.out, HasSubstr("\n        80 "));  // the last row of the curve
+}
+
+TEST_F(CliTest, SaHelpShowsTheModeWordsAndTestbedHelpTheDefaultDirectory) {
+  const RunResult sa = RunDofc({"sa", "--help"});
+  ASSERT_EQ(sa.exit_code, 0) << sa;
+  EXPECT_THAT(sa.out, HasSubstr("lockstep|realtime"));
+  EXPECT_THAT(sa.out, Not(HasSubstr("BOOLEAN")));
+  EXPECT_THAT(sa.out, Not(HasSubstr("->")));
+  const RunResult run = RunDofc({"testbed", "run", "--help"});
+  ASSERT_EQ(run.exit_code, 0) << run;
+  EXPECT_THAT(run.out, HasSubstr("./testbed-<ns>"));
+  const RunResult top = RunDofc({"--help"});
+  EXPECT_THAT(top.out, HasSubstr("largest |entry| positive"));
 }
 
 }  // namespace

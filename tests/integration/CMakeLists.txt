@@ -20,6 +20,8 @@ target_link_libraries(dofc_testbed_test PRIVATE dofc::sim)
 dofc_integration_test(dofc_network_test network 600 network_test.cc)
 # report.html in headless Chromium, the live status line.
 dofc_integration_test(dofc_report_test report 400 report_test.cc)
+target_compile_definitions(dofc_report_test PRIVATE
+                           DOFC_ARTEFACT_DIR="${PROJECT_BINARY_DIR}/test-artefacts")
 # DDS Security: security init, intruders without certificates, access control, capture.
 add_executable(dofc_intruder intruder_main.cc)
 target_link_libraries(dofc_intruder PRIVATE dofc::transport)
@@ -40,3 +42,14 @@ target_link_libraries(dofc_verdict_test PRIVATE fmt::fmt)
 dofc_integration_test(dofc_hostile_test hostile 300 hostile_test.cc)
 target_compile_definitions(dofc_hostile_test PRIVATE DOFC_INTRUDER="$<TARGET_FILE:dofc_intruder>")
 add_dependencies(dofc_hostile_test dofc_intruder)
+# Issue 18: report.html and sweep.html from worst-case data, rendered by headless Chromium:
+# no text leaves its figure or overlaps another, every series drawn, overflow bins labelled.
+add_executable(dofc_figures_test figures_test.cc)
+target_link_libraries(dofc_figures_test PRIVATE dofc::report dofc::testbed GTest::gtest_main
+                      GTest::gmock nlohmann_json::nlohmann_json fmt::fmt)
+target_include_directories(dofc_figures_test PRIVATE ${PROJECT_SOURCE_DIR}/tests/support
+                           ${PROJECT_SOURCE_DIR}/nodes)
+target_compile_definitions(dofc_figures_test PRIVATE
+                           DOFC_ARTEFACT_DIR="${PROJECT_BINARY_DIR}/test-artefacts")
+dofc_target_defaults(dofc_figures_test)
+gtest_discover_tests(dofc_figures_test TEST_PREFIX "figures." PROPERTIES TIMEOUT 300)

@@ -328,6 +328,17 @@ TEST_F(NetworkTest, SweepReportsMeasuredAgainstPredictedDampingOverTheGrid) {
   }
   EXPECT_THAT(html.str(), HasSubstr("data-name=\"mode 1 measured\" data-points=\"3\""));
   EXPECT_THAT(html.str(), HasSubstr("class=\"marker\""));
+  // sweep.csv names its units; every point of this grid is predicted stable.
+  std::ifstream csv_file(dir_ / "sweep" / "sweep.csv");
+  std::string header;
+  std::getline(csv_file, header);
+  EXPECT_EQ(header,
+            "delay_ms,loss,mode,frequency_rad_s,predicted_damping_ratio,measured_damping_ratio,"
+            "energy_initial_J,energy_final_J,sampled_spectral_radius,predicted,status");
+  for (std::string row; std::getline(csv_file, row);) {
+    EXPECT_THAT(row, HasSubstr(",stable,")) << row;
+    EXPECT_THAT(row, Not(HasSubstr("predicted unstable"))) << row;
+  }
   const auto bad = RunDofc({"testbed", "sweep", s, "--delay", "0:40ms:-5ms"});
   EXPECT_EQ(bad.exit_code, 2) << bad;
   EXPECT_THAT(bad.err, HasSubstr("sweep: --delay '0:40ms:-5ms': got from 0 to 40 step -5, "
@@ -387,6 +398,34 @@ TEST_F(NetworkTest, RealtimeJitteredCommandDelayShowsInTheAgeDistribution) {
   EXPECT_NEAR((*link)["delay_ms"]["mean"].get<double>(), 25.0, 1.0);
   EXPECT_LE((*link)["delay_ms"]["max"].get<double>(), 30.0);
   EXPECT_LT(report["energy"]["final"].get<double>(), 0.6 * report["energy"]["initial"].get<double>());
+}
+
+// Issue 18: a sweep point past the delay margin flies (its verdict is a result) and is marked
+// predicted unstable in sweep.csv, never a plain status.
+TEST_F(NetworkTest, SweepMarksPointsPastTheMarginPredictedUnstable) {
+  const std::string s = Scenario("past", "run { mode: LOCKSTEP rate_hz: 100 duration_s: 3 }", "");
+  const auto r = RunDofc({"testbed", "sweep", s, "--delay", "600ms", "--out", Dir("past")},
+                         std::chrono::seconds(300));
+  ASSERT_EQ(r.exit_code, 0) << r;
+  const json sweep = Read(dir_ / "past" / "sweep.json");
+  ASSERT_EQ(sweep["points"].size(), 1u);
+  EXPECT_GE(sweep["points"][0]["sampled_spectral_radius"].get<double>(), 1.0);
+  std::ifstream csv_file(dir_ / "past" / "sweep.csv");
+  std::string header, row;
+  std::getline(csv_file, header);
+  int rows = 0;
+  while (std::getline(csv_file, row)) {
+    ++rows;
+    EXPECT_THAT(row, HasSubstr(",unstable,")) << row;
+    EXPECT_THAT(row, HasSubstr("(predicted unstable)")) << row;
+  }
+  EXPECT_EQ(rows, 2);  // two controlled modes
+  EXPECT_THAT(r.out, HasSubstr("(predicted unstable)"));
+  std::ifstream html_file(dir_ / "past" / "sweep.html");
+  std::stringstream html;
+  html << html_file.rdbuf();
+  EXPECT_THAT(html.str(), HasSubstr("class=\"vmarker\""));
+  EXPECT_THAT(html.str(), HasSubstr("predicted unstable from 600 ms"));
 }
 
 }  // namespace

@@ -5,6 +5,7 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -12,6 +13,7 @@
 #include <sstream>
 #include <string>
 
+#include "chromium_layout.hpp"
 #include "process_runner.hpp"
 #include "testbed_fixture.hpp"
 
@@ -119,6 +121,27 @@ TEST_F(ReportTest, ChromiumRendersEveryFigureWithoutErrorsOrRequests) {
   const std::string png = Slurp(dir_ / "shot.png");
   ASSERT_GT(png.size(), 50'000u);
   EXPECT_EQ(png.substr(1, 3), "PNG");
+  // As a reader sees it: no text leaves its figure or overlaps another; every series of
+  // report.json drawn (issue 18). The screenshot stays in the artefact directory.
+  const json layout = dofc::testing::CheckLayout(html, dofc::testing::ArtefactDir() / "report.png",
+                                                 dir_ / "layout");
+  ASSERT_TRUE(layout.is_object());
+  EXPECT_TRUE(layout["problems"].empty()) << layout["problems"].dump(1);
+  const json report = Read(dir_ / "run" / "report.json");
+  const auto same = dofc::testing::DrawnSeries(dofc::testing::Figure(layout, "fig-modes-same"));
+  EXPECT_EQ(same.size(), 10u);  // every simulated mode of the 10-mass beam
+  for (const auto& m : report["modes"]) {
+    EXPECT_TRUE(dofc::testing::Figure(layout, "fig-mode-" + m["mode"].dump()).is_object()) << m;
+  }
+  const auto forces = dofc::testing::DrawnSeries(dofc::testing::Figure(layout, "fig-forces"));
+  for (const auto& s : report["stations"]) {
+    EXPECT_NE(std::find(forces.begin(), forces.end(), "u at " + s.dump()), forces.end()) << s;
+  }
+  const json plant = Read(dir_ / "run" / "plant.json");
+  const json latency = dofc::testing::Figure(layout, "fig-latency");
+  if (plant["latency_histogram_us"].value("beyond_last_edge", 0) > 0) {
+    EXPECT_EQ(latency["overflow_labels"].size(), 1u) << "the overflow bin carries a label";
+  }
 }
 
 TEST_F(ReportTest, PlottedEnergyCurveIsTheReportsEnergy) {
@@ -156,9 +179,9 @@ TEST_F(ReportTest, StatusLineRedrawsOnATerminalAndPrintsPlainLinesInALog) {
   const auto tty = RunBinary("/usr/bin/script", {"-qfec", cmd, "/dev/null"},
                              std::chrono::seconds(240));
   ASSERT_EQ(tty.exit_code, 0) << tty;
-  EXPECT_THAT(tty.out, HasSubstr("\r[ex21-test] t "));
+  EXPECT_THAT(tty.out, HasSubstr("\r[ex21"));
   EXPECT_THAT(tty.out, HasSubstr("\x1b[K"));
-  EXPECT_THAT(tty.out, HasSubstr("t 4.00/4.00 s [####################] 100%"));
+  EXPECT_THAT(tty.out, HasSubstr("] t 4.00/4.00s 100%"));
   // Not a terminal: plain lines, one per 10 % at most, no carriage returns.
   const auto plain = RunDofc({"testbed", "run", scenario.string(), "--out", Dir("plain"),
                               "--duration", "4"},
@@ -169,10 +192,12 @@ TEST_F(ReportTest, StatusLineRedrawsOnATerminalAndPrintsPlainLinesInALog) {
   int lines = 0;
   std::istringstream in(plain.err);
   for (std::string line; std::getline(in, line);) {
-    if (line.rfind("[ex21-test] t ", 0) == 0) {
+    if (line.rfind("[ex21", 0) == 0 && line.find("] t ") != std::string::npos) {
       ++lines;
-      EXPECT_THAT(line, HasSubstr("latency p50"));
-      EXPECT_THAT(line, HasSubstr("epoch 1"));
+      EXPECT_LE(line.size(), 80u) << line;  // an 80-column terminal does not wrap it
+      EXPECT_THAT(line, HasSubstr(" lat "));
+      EXPECT_THAT(line, HasSubstr(" late "));
+      EXPECT_THAT(line, HasSubstr(" ep 1 "));
     }
   }
   EXPECT_GE(lines, 2);
@@ -182,7 +207,7 @@ TEST_F(ReportTest, StatusLineRedrawsOnATerminalAndPrintsPlainLinesInALog) {
                               "--duration", "2", "--quiet"},
                              std::chrono::seconds(240));
   ASSERT_EQ(quiet.exit_code, 0) << quiet;
-  EXPECT_THAT(quiet.err, Not(HasSubstr("[ex21-test] t ")));
+  EXPECT_THAT(quiet.err, Not(HasSubstr("] t ")));
 }
 
 TEST_F(ReportTest, PlotDrawsTheSameFiguresFromTheRunsRecording) {
@@ -203,6 +228,18 @@ TEST_F(ReportTest, PlotDrawsTheSameFiguresFromTheRunsRecording) {
   EXPECT_TRUE(std::regex_search(Element(html, "fig-latency"), std::regex("data-count=\"[1-9]")));
   EXPECT_TRUE(std::regex_search(Element(html, "fig-age"), std::regex("data-count=\"[1-9]")));
   EXPECT_THAT(Element(html, "fig-timeline"), HasSubstr("epoch 1"));
+  // The plot's run table: latency from the recording (p50 / p99 / max), never "0" for none;
+  // and no internal temp-file path on the terminal.
+  EXPECT_THAT(plot.err, Not(HasSubstr("/tmp/dofc-plot-")));
+  EXPECT_THAT(plot.out, Not(HasSubstr("/tmp/dofc-plot-")));
+  EXPECT_THAT(html, Not(HasSubstr("<td>0 / 0 / 0</td>")));
+  const json layout = dofc::testing::CheckLayout(dir_ / "plots" / "plot.html",
+                                                 dofc::testing::ArtefactDir() / "plot.png",
+                                                 dir_ / "layout");
+  ASSERT_TRUE(layout.is_object());
+  EXPECT_TRUE(layout["problems"].empty()) << layout["problems"].dump(1);
+  EXPECT_EQ(dofc::testing::DrawnSeries(dofc::testing::Figure(layout, "fig-modes-same")).size(),
+            10u);
   // Not a recording: a clear error, nothing written.
   std::ofstream(dir_ / "not.mcap") << "hello";
   const auto bad = RunDofc({"plot", (dir_ / "not.mcap").string(), "--out", Dir("bad")});

@@ -26,7 +26,7 @@ TEST(SampledData, DelayMarginOfExample21AgreesWithSimulation) {
   const DesignProblem p = scenario::ToDesignProblem(
       scenario::LoadScenario(std::string(DOFC_SOURCE_DIR) + "/deploy/scenarios/ex21.pbtxt"));
   const DesignResult r = RunDesign(p);
-  const DelayMargin m = DelayMarginOf(p, r, 100.0, 400);
+  const DelayMargin m = DelayMarginOf(p, r, 100.0, 60);
   ASSERT_GE(m.max_stable_delay_steps, 1);
   ASSERT_FALSE(m.beyond_search);
   const int d = m.max_stable_delay_steps;
@@ -35,8 +35,10 @@ TEST(SampledData, DelayMarginOfExample21AgreesWithSimulation) {
   ASSERT_EQ(m.curve[0].controlled.size(), 2u);
   EXPECT_NEAR(m.curve[0].controlled[0].damping_ratio, 0.055, 1e-3);
   EXPECT_NEAR(m.curve[0].controlled[1].damping_ratio, 0.030, 1e-3);
-  // Delay erodes the added damping monotonically.
-  for (size_t i = 1; i < m.curve.size(); ++i) {
+  // Every delay searched is on the curve.
+  ASSERT_EQ(m.curve.size(), 61u);
+  // Delay erodes the added damping monotonically, up to the margin and a little past it.
+  for (size_t i = 1; i < m.curve.size() && i <= static_cast<size_t>(d) + 2; ++i) {
     EXPECT_LT(m.curve[i].controlled[1].damping_ratio, m.curve[i - 1].controlled[1].damping_ratio);
   }
   // Independent check: run the delayed loop. At the margin the energy decays; two periods past
@@ -45,6 +47,14 @@ TEST(SampledData, DelayMarginOfExample21AgreesWithSimulation) {
   const Eigen::Index steps = 40000;
   EXPECT_LT(EnergyAfter(p, r, 100.0, d, steps, &e0), e0) << "delay " << d;
   EXPECT_GT(EnergyAfter(p, r, 100.0, d + 2, steps, &e0), 10.0 * e0) << "delay " << d + 2;
+  // The first unstable delay names the mode whose pole leaves the unit circle.
+  const DelayPoint* first = m.first_unstable();
+  ASSERT_NE(first, nullptr);
+  EXPECT_EQ(first->delay_steps, d + 1);
+  EXPECT_GE(first->spectral_radius, 1.0);
+  EXPECT_GE(first->worst.mode, 1);
+  EXPECT_NEAR(first->worst.frequency_rad_s, r.basis.omega_rad_s(first->worst.mode - 1), 1e-12);
+  EXPECT_GT(first->worst.share, 0.5);
 }
 
 TEST(SampledData, ZeroDelayApproachesTheContinuousLoop) {

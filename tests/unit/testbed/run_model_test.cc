@@ -1,10 +1,13 @@
 // trajectory.csv round trip: what WriteCsv writes, ReadCsv reads back bit for bit.
 #include "testbed/run_model.hpp"
 
+#include "model/input_error.hpp"
+
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 #include <stdlib.h>
 
+#include <Eigen/Cholesky>
 #include <bit>
 #include <cstdint>
 #include <filesystem>
@@ -75,6 +78,74 @@ TEST_F(TrajectoryCsv, ACellThatIsNotANumberNamesTheFileAndLine) {
   }
   std::ofstream(Path("overflow.csv")) << "step,time_s,energy\n0,0,1e999\n";
   EXPECT_THROW(Trajectory::ReadCsv(Path("overflow.csv")), std::runtime_error);
+}
+
+// Physical initial conditions end to end (issue 18): scenario -> plant initial state; the
+// displacement at a DOF comes back from the modal state through the mode shapes.
+class PhysicalInitialScenario : public TrajectoryCsv {
+ protected:
+  std::string Write(const std::string& boundary, const std::string& initial) {
+    const std::string path = Path("s.pbtxt");
+    std::ofstream(path) << "name: \"phys\"\n"
+                           "structure {\n"
+                           "  chain { dof: 10 masses: [1, 1, 1, 1, 1, 2, 2, 2, 2, 2] springs: [10] "
+                           "boundary: " << boundary << " }\n"
+                           "  modal_damping: 0.005\n"
+                           "}\n"
+                           "pairs { stations: [2, 9] mass: 0.3 }\n"
+                           "design { rate_diag: [0.5, 0.5] displacement_diag: [0.2, 0.2] }\n"
+                        << initial << "\nrun { mode: LOCKSTEP rate_hz: 100 duration_s: 1 }\n";
+    return path;
+  }
+};
+
+TEST_F(PhysicalInitialScenario, TipDisplacementIsThePlantsInitialState) {
+  const RunModel m = LoadRunModel(
+      Write("FIXED_FREE", "initial { displacement { dof: 10 value: 0.01 } velocity { dof: 4 "
+                          "value: -0.2 } }"),
+      "", 0, 0);
+  ASSERT_EQ(m.design.basis.count(), 10);
+  const sim::PlantStateSpace plant = sim::BuildPlant(m.problem.structure, m.design.basis,
+                                                     m.design.stations, m.plant_options);
+  const Eigen::VectorXd u = sim::PhysicalDisplacement(m.design.basis, plant, m.initial_state);
+  const Eigen::VectorXd v = m.design.basis.phi * m.initial_state.segment(10, 10);
+  for (Eigen::Index i = 0; i < 10; ++i) {
+    EXPECT_NEAR(u(i), i == 9 ? 0.01 : 0.0, 1e-13) << "DOF " << i + 1;
+    EXPECT_NEAR(v(i), i == 3 ? -0.2 : 0.0, 1e-13) << "DOF " << i + 1;
+  }
+  // The plant the testbed flies starts there too.
+  const sim::DiscretePlant p = m.MakePlant();
+  EXPECT_LT((p.state() - m.initial_state).norm(), 1e-15);
+}
+
+TEST_F(PhysicalInitialScenario, ReleasedFromTheStaticDeflection) {
+  const RunModel m =
+      LoadRunModel(Write("FIXED_FIXED", "initial { static_load { dof: 5 force: 5 } }"), "", 0, 0);
+  const sim::PlantStateSpace plant = sim::BuildPlant(m.problem.structure, m.design.basis,
+                                                     m.design.stations, m.plant_options);
+  Eigen::VectorXd f = Eigen::VectorXd::Zero(10);
+  f(4) = 5.0;
+  const Eigen::VectorXd expected = Eigen::MatrixXd(m.problem.structure.stiffness).ldlt().solve(f);
+  const Eigen::VectorXd u = sim::PhysicalDisplacement(m.design.basis, plant, m.initial_state);
+  EXPECT_LT((u - expected).cwiseAbs().maxCoeff(), 1e-12);
+  EXPECT_EQ(m.initial_state.segment(10, 10).norm(), 0.0);
+}
+
+TEST_F(PhysicalInitialScenario, BadEntriesNameTheField) {
+  try {
+    LoadRunModel(Write("FIXED_FIXED", "initial { displacement { dof: 11 value: 0.01 } }"), "", 0,
+                 0);
+    ADD_FAILURE() << "no error";
+  } catch (const model::InputError& e) {
+    EXPECT_THAT(e.what(), HasSubstr("initial.displacement[1].dof = 11 is out of range 1..10"));
+  }
+  try {
+    LoadRunModel(Write("FREE_FREE", "initial { static_load { dof: 3 force: 5 } }"), "", 0, 0);
+    ADD_FAILURE() << "no error";
+  } catch (const model::InputError& e) {
+    EXPECT_THAT(e.what(), HasSubstr("initial.static_load"));
+    EXPECT_THAT(e.what(), HasSubstr("rigid-body mode 1"));
+  }
 }
 
 }  // namespace
