@@ -199,8 +199,9 @@ json DesignJson(const DesignProblem& p, const DesignResult& r) {
                 {"delay_s", "s"},
                 {"delay_steps", "periods of 1/rate_hz"},
                 {"timing_s", "s"},
-                {"mode_shapes", "mass-normalised, Phi^T M Phi = I (1/sqrt(kg)); each shape's "
-                                "largest |entry| positive"}};
+                {"mode_shapes",
+                 "mass-normalised, Phi^T M Phi = I (1/sqrt(kg)); each shape's "
+                 "largest |entry| positive"}};
   return j;
 }
 
@@ -300,10 +301,11 @@ std::string DesignToText(const DesignProblem& p, const DesignResult& r,
   if (modes > rows) line(fmt::format("  ... {} more modes (see --json)", modes - rows));
   const size_t other = r.closed_loop.poles.size() - r.closed_loop.modes.size();
   if (other > 0) {
-    line(fmt::format("  + {} closed-loop poles of no mode of their own (sensor-lag or actuator "
-                     "states, the second real pole of an overdamped mode): --json "
-                     "closed_loop_poles",
-                     other));
+    line(
+        fmt::format("  + {} closed-loop poles of no mode of their own (sensor-lag or actuator "
+                    "states, the second real pole of an overdamped mode): --json "
+                    "closed_loop_poles",
+                    other));
   }
   line(fmt::format("  max Re(lambda) closed loop: {:.6g}", r.closed_loop.max_real_part));
 
@@ -362,8 +364,8 @@ json WorstModeJson(const DelayPoint& pt, double rate_hz) {
           {"pole_frequency", pt.worst_pole_frequency_rad_s},
           {"delay_steps", pt.delay_steps},
           {"delay_s", pt.delay_steps / rate_hz},
-          {"spectral_radius", std::isfinite(pt.spectral_radius) ? json(pt.spectral_radius)
-                                                               : json(nullptr)}};
+          {"spectral_radius",
+           std::isfinite(pt.spectral_radius) ? json(pt.spectral_radius) : json(nullptr)}};
 }
 
 std::string ModeName(const DominantMode& m) {
@@ -384,9 +386,8 @@ json DelayMarginToJson(const DelayMargin& m) {
     }
     curve.push_back({{"delay_steps", pt.delay_steps},
                      {"delay_s", pt.delay_steps / m.rate_hz},
-                     {"spectral_radius", std::isfinite(pt.spectral_radius)
-                                             ? json(pt.spectral_radius)
-                                             : json(nullptr)},
+                     {"spectral_radius",
+                      std::isfinite(pt.spectral_radius) ? json(pt.spectral_radius) : json(nullptr)},
                      {"stable", pt.spectral_radius < 1.0},
                      {"modes", modes},
                      {"unstable_mode", WorstModeJson(pt, m.rate_hz)}});
@@ -394,8 +395,8 @@ json DelayMarginToJson(const DelayMargin& m) {
   const DelayPoint* first = m.first_unstable();
   return {{"rate_hz", m.rate_hz},
           {"max_stable_delay_steps", m.max_stable_delay_steps},
-          {"max_stable_delay_s", m.max_stable_delay_steps >= 0 ? json(m.max_stable_delay_s())
-                                                               : json(nullptr)},
+          {"max_stable_delay_s",
+           m.max_stable_delay_steps >= 0 ? json(m.max_stable_delay_s()) : json(nullptr)},
           {"beyond_search", m.beyond_search},
           {"searched_delay_steps", m.curve.empty() ? 0 : m.curve.back().delay_steps},
           // The mode that leaves the unit circle first (controlled or not), its frequency and
@@ -411,17 +412,18 @@ std::string DelayMarginToText(const DelayMargin& m) {
   if (m.max_stable_delay_steps < 0) {
     out += "  unstable even without delay";
   } else {
-    out += fmt::format("  stable up to {} periods = {:.6g} s{}", m.max_stable_delay_steps,
-                       m.max_stable_delay_s(),
-                       m.beyond_search ? fmt::format(" (every delay searched, 0..{})",
-                                                     m.curve.empty() ? 0 : m.curve.back().delay_steps)
-                                       : "");
+    out += fmt::format(
+        "  stable up to {} periods = {:.6g} s{}", m.max_stable_delay_steps, m.max_stable_delay_s(),
+        m.beyond_search ? fmt::format(" (every delay searched, 0..{})",
+                                      m.curve.empty() ? 0 : m.curve.back().delay_steps)
+                        : "");
   }
   if (first != nullptr) {
-    out += fmt::format("; at {} periods = {:.6g} s {} leaves the unit circle first (|z| = {:.6g}, "
-                       "pole at {:.4g} rad/s)",
-                       first->delay_steps, first->delay_steps / m.rate_hz, ModeName(first->worst),
-                       first->spectral_radius, first->worst_pole_frequency_rad_s);
+    out += fmt::format(
+        "; at {} periods = {:.6g} s {} leaves the unit circle first (|z| = {:.6g}, "
+        "pole at {:.4g} rad/s)",
+        first->delay_steps, first->delay_steps / m.rate_hz, ModeName(first->worst),
+        first->spectral_radius, first->worst_pole_frequency_rad_s);
   }
   out += "\n";
   std::string head;
@@ -430,9 +432,10 @@ std::string DelayMarginToText(const DelayMargin& m) {
       head += fmt::format(" {:>9}", fmt::format("mode {}", i + 1));
     }
   }
-  out += fmt::format("  delay [steps]   [s]        max|z|     zeta of the controlled modes{}   "
-                     "unstable: mode of the largest |z|\n",
-                     head.empty() ? "" : ":");
+  out += fmt::format(
+      "  delay [steps]   [s]        max|z|     zeta of the controlled modes{}   "
+      "unstable: mode of the largest |z|\n",
+      head.empty() ? "" : ":");
   out += fmt::format("  {:>8}   {:>10}   {:>8}  {}\n", "", "", "", head);
   for (const auto& pt : m.curve) {
     std::string z;

@@ -71,9 +71,8 @@ std::string DesignTargets(const json& design) {
 
 // p50 / p99 / max of report.json loop.latency_us, "n/a" for each without a sample.
 std::string LatencyCell(const json& lat) {
-  const bool none = !lat.is_object() ||
-                    (lat.contains("samples") && lat["samples"].is_number() &&
-                     lat["samples"].get<double>() <= 0.0);
+  const bool none = !lat.is_object() || (lat.contains("samples") && lat["samples"].is_number() &&
+                                         lat["samples"].get<double>() <= 0.0);
   auto one = [&](const char* key) {
     if (none || !lat.contains(key) || !lat[key].is_number()) return std::string("n/a");
     return fmt::format("{:.0f}", lat[key].get<double>());
@@ -146,9 +145,9 @@ std::string Damping(const RunData& d) {
                     measured ? fmt::format("{:.5f}", Num(m, "measured_damping_ratio"))
                              : "n/a: " + Text(m.value("measured_note", json()))});
   }
-  std::string html = Table({"mode", "ω [rad/s]", "ζ continuous", "ζ predicted (sampled)",
-                            "ζ measured"},
-                           rows, "damping");
+  std::string html =
+      Table({"mode", "ω [rad/s]", "ζ continuous", "ζ predicted (sampled)", "ζ measured"}, rows,
+            "damping");
   // A degraded run (a crash, a cut link: several gain epochs) is compared with the undegraded
   // prediction; say so, and what the measurement is.
   const json epochs = d.report.value("epochs", json::array());
@@ -233,12 +232,13 @@ std::string ModalFigures(const RunData& d) {
                           "time [s]", "modal displacement [m√kg]");
   same.caption = fmt::format("all {} simulated modes", modes);
   const size_t shown = std::min(modes, kOwnScale);
-  std::string own = fmt::format("<div id=\"fig-modes-own\" data-shown=\"{}\" data-modes=\"{}\">\n",
-                                shown, modes);
+  std::string own =
+      fmt::format("<div id=\"fig-modes-own\" data-shown=\"{}\" data-modes=\"{}\">\n", shown, modes);
   if (shown < modes) {
-    own += fmt::format("<p class=\"caption\">Modes 1–{} of {} on their own scale; modes {}–{} "
-                       "are drawn in the figure above and are in trajectory.csv.</p>\n",
-                       shown, modes, shown + 1, modes);
+    own += fmt::format(
+        "<p class=\"caption\">Modes 1–{} of {} on their own scale; modes {}–{} "
+        "are drawn in the figure above and are in trajectory.csv.</p>\n",
+        shown, modes, shown + 1, modes);
   }
   for (size_t i = 0; i < shown; ++i) {
     own += LinePlot(Plot(fmt::format("fig-mode-{}", i + 1),
@@ -258,12 +258,11 @@ std::string LatencyFigure(const RunData& d) {
   // The last bin also holds everything beyond the last edge: labelled with the count and max.
   const double beyond = h.value("beyond_last_edge", 0.0);
   const json lat = d.report.value("loop", json::object()).value("latency_us", json::object());
-  const std::string note =
-      lat.is_object() && lat.contains("max") && lat["max"].is_number()
-          ? fmt::format("µs (max {:.0f} µs)", lat["max"].get<double>())
-          : "µs";
-  PlotOptions o = Plot("fig-latency", "Sample → command latency at the plant", "latency [µs]",
-                       "commands");
+  const std::string note = lat.is_object() && lat.contains("max") && lat["max"].is_number()
+                               ? fmt::format("µs (max {:.0f} µs)", lat["max"].get<double>())
+                               : "µs";
+  PlotOptions o =
+      Plot("fig-latency", "Sample → command latency at the plant", "latency [µs]", "commands");
   if (counts.size() == 1 && counts[0] == 0) o.caption = "no latency sample (n/a)";
   return Histogram(o, edges, counts, "", beyond, note);
 }
@@ -320,16 +319,16 @@ std::string TimelineFigure(const RunData& d) {
   const double period = rate > 0 ? 1.0 / rate : 1.0;
   const double steps = Num(r.value("loop", json()), "steps", 1);
   for (const auto& e : r.value("epochs", json::array())) {
-    ev.push_back({Num(e, "first_step") * period, "epochs",
-                  fmt::format("epoch {} {{{}}}", Text(e["epoch"]),
-                              List(e.value("stations", json())))});
+    ev.push_back(
+        {Num(e, "first_step") * period, "epochs",
+         fmt::format("epoch {} {{{}}}", Text(e["epoch"]), List(e.value("stations", json())))});
   }
   for (const auto& f : r.value("faults", json::array())) {
     ev.push_back({Num(f, "step") * period, "faults", Text(f["event"]) + " " + Text(f["node"])});
   }
   for (const auto& e : r.value("loop", json()).value("events", json::array())) {
-    ev.push_back({Num(e, "step") * period, "watchdog",
-                  Text(e["event"]) + " " + Text(e["station"])});
+    ev.push_back(
+        {Num(e, "step") * period, "watchdog", Text(e["event"]) + " " + Text(e["station"])});
   }
   for (const auto& w : d.report.value("fault_windows", json::array())) {
     ev.push_back({Num(w, "start_s"), "network", Text(w["what"]) + " from"});
@@ -337,9 +336,9 @@ std::string TimelineFigure(const RunData& d) {
       ev.push_back({Num(w, "end_s"), "network", Text(w["what"]) + " until"});
     }
   }
-  return Timeline(Plot("fig-timeline", "Faults, gain epochs and watchdog events", "time [s]", "",
-                       220),
-                  0, steps * period, ev);
+  return Timeline(
+      Plot("fig-timeline", "Faults, gain epochs and watchdog events", "time [s]", "", 220), 0,
+      steps * period, ev);
 }
 
 }  // namespace

@@ -65,20 +65,23 @@ std::string LegendSvg(const LegendLayout& l, const std::vector<std::string>& nam
     const auto [x, y] = l.at[i];
     const std::string& style = i < styles.size() ? styles[i] : std::string("box");
     if (style == "line") {
-      s += fmt::format("<line x1=\"{:.1f}\" x2=\"{:.1f}\" y1=\"{:.1f}\" y2=\"{:.1f}\" "
-                       "stroke=\"{}\" stroke-width=\"2\"/>",
-                       x, x + 12, y + 6, y + 6, colors[i]);
+      s += fmt::format(
+          "<line x1=\"{:.1f}\" x2=\"{:.1f}\" y1=\"{:.1f}\" y2=\"{:.1f}\" "
+          "stroke=\"{}\" stroke-width=\"2\"/>",
+          x, x + 12, y + 6, y + 6, colors[i]);
     } else if (style == "marker") {
-      s += fmt::format("<circle cx=\"{:.1f}\" cy=\"{:.1f}\" r=\"3.5\" fill=\"white\" "
-                       "stroke=\"{}\" stroke-width=\"1.5\"/>",
-                       x + 6, y + 6, colors[i]);
+      s += fmt::format(
+          "<circle cx=\"{:.1f}\" cy=\"{:.1f}\" r=\"3.5\" fill=\"white\" "
+          "stroke=\"{}\" stroke-width=\"1.5\"/>",
+          x + 6, y + 6, colors[i]);
     } else {
-      s += fmt::format("<rect x=\"{:.1f}\" y=\"{:.1f}\" width=\"12\" height=\"12\" "
-                       "fill=\"{}\"/>",
-                       x, y, colors[i]);
+      s += fmt::format(
+          "<rect x=\"{:.1f}\" y=\"{:.1f}\" width=\"12\" height=\"12\" "
+          "fill=\"{}\"/>",
+          x, y, colors[i]);
     }
-    s += fmt::format("<text class=\"legend-entry\" x=\"{:.1f}\" y=\"{:.1f}\">{}</text>\n",
-                     x + 15, y + 10, Escape(names[i]));
+    s += fmt::format("<text class=\"legend-entry\" x=\"{:.1f}\" y=\"{:.1f}\">{}</text>\n", x + 15,
+                     y + 10, Escape(names[i]));
   }
   return s + "</g>\n";
 }
@@ -95,21 +98,24 @@ std::string Open(const PlotOptions& o, const Frame& f) {
       "<text class=\"title\" x=\"10\" y=\"20\" font-size=\"{}\" font-weight=\"bold\">{}</text>\n",
       Escape(o.id), f.width, f.height, f.width, f.height, title_px, Escape(o.title));
   if (!o.caption.empty()) {
-    s += fmt::format("<text class=\"caption\" x=\"10\" y=\"36\" font-size=\"11\" "
-                     "fill=\"#444\">{}</text>\n",
-                     Escape(o.caption));
+    s += fmt::format(
+        "<text class=\"caption\" x=\"10\" y=\"36\" font-size=\"11\" "
+        "fill=\"#444\">{}</text>\n",
+        Escape(o.caption));
   }
   if (!o.x_label.empty()) {
-    s += fmt::format("<text class=\"axis-label\" x=\"{}\" y=\"{}\" text-anchor=\"middle\">{}</text>\n",
-                     f.left + f.w() / 2, f.height - 8, Escape(o.x_label));
+    s += fmt::format(
+        "<text class=\"axis-label\" x=\"{}\" y=\"{}\" text-anchor=\"middle\">{}</text>\n",
+        f.left + f.w() / 2, f.height - 8, Escape(o.x_label));
   }
   if (!o.y_label.empty()) {
     // Rotated along the plot area's height; smaller when it would be longer than that.
     double px = 12;
     while (px > 8 && TextWidth(Utf8Length(o.y_label), px) > f.h() + f.top - 24) px -= 1;
-    s += fmt::format("<text class=\"axis-label\" transform=\"translate(16,{}) rotate(-90)\" "
-                     "text-anchor=\"middle\" font-size=\"{}\">{}</text>\n",
-                     f.top + f.h() / 2, px, Escape(o.y_label));
+    s += fmt::format(
+        "<text class=\"axis-label\" transform=\"translate(16,{}) rotate(-90)\" "
+        "text-anchor=\"middle\" font-size=\"{}\">{}</text>\n",
+        f.top + f.h() / 2, px, Escape(o.y_label));
   }
   return s;
 }
@@ -198,7 +204,9 @@ std::vector<Tick> FitXTicks(double x0, double x1, double w, int target) {
     bool ok = true;
     for (size_t i = 1; i < t.size(); ++i) {
       const double gap = (t[i].at - t[i - 1].at) / span * w;
-      ok = ok && gap >= (TextWidth(Utf8Length(t[i].label)) + TextWidth(Utf8Length(t[i - 1].label))) / 2 + 12;
+      ok = ok &&
+           gap >=
+               (TextWidth(Utf8Length(t[i].label)) + TextWidth(Utf8Length(t[i - 1].label))) / 2 + 12;
     }
     if (ok || n == 1) return t;
   }
@@ -222,17 +230,18 @@ std::string Grid(const Axes& a, const std::vector<Tick>& xt, const std::vector<T
     s += fmt::format("<line x1=\"{:.1f}\" x2=\"{:.1f}\" y1=\"{:.1f}\" y2=\"{:.1f}\"/>\n", a.left,
                      a.left + a.w, py, py);
   }
-  s += fmt::format("<rect x=\"{}\" y=\"{}\" width=\"{:.1f}\" height=\"{:.1f}\" fill=\"none\" "
-                   "stroke=\"#333\"/>\n</g>\n<g class=\"ticks\" fill=\"#333\">\n",
-                   a.left, a.top, a.w, a.h);
+  s += fmt::format(
+      "<rect x=\"{}\" y=\"{}\" width=\"{:.1f}\" height=\"{:.1f}\" fill=\"none\" "
+      "stroke=\"#333\"/>\n</g>\n<g class=\"ticks\" fill=\"#333\">\n",
+      a.left, a.top, a.w, a.h);
   for (const auto& x : xt) {
     s += fmt::format("<text x=\"{:.1f}\" y=\"{:.1f}\" text-anchor=\"middle\">{}</text>\n",
                      a.X(x.at), a.top + a.h + 16, Escape(x.label));
   }
   for (const auto& y : yt) {
     const double v = a.log_y ? std::pow(10.0, y.at) : y.at;
-    s += fmt::format("<text x=\"{:.1f}\" y=\"{:.1f}\" text-anchor=\"end\">{}</text>\n",
-                     a.left - 6, a.Y(v) + 4, Escape(y.label));
+    s += fmt::format("<text x=\"{:.1f}\" y=\"{:.1f}\" text-anchor=\"end\">{}</text>\n", a.left - 6,
+                     a.Y(v) + 4, Escape(y.label));
   }
   return s + "</g>\n";
 }
@@ -310,9 +319,13 @@ std::string LinePlot(const PlotOptions& o, const std::vector<Series>& series) {
   Frame f;
   f.width = o.width;
   f.height = o.height;
-  Axes a{std::numeric_limits<double>::infinity(), -std::numeric_limits<double>::infinity(),
-         std::numeric_limits<double>::infinity(), -std::numeric_limits<double>::infinity(),
-         o.log_y, 0, 0};
+  Axes a{std::numeric_limits<double>::infinity(),
+         -std::numeric_limits<double>::infinity(),
+         std::numeric_limits<double>::infinity(),
+         -std::numeric_limits<double>::infinity(),
+         o.log_y,
+         0,
+         0};
   for (const Series& s : series) {
     for (size_t i = 0; i < s.x.size() && i < s.y.size(); ++i) {
       if (!std::isfinite(s.x[i]) || !std::isfinite(s.y[i]) || (o.log_y && !(s.y[i] > 0))) continue;
@@ -373,10 +386,11 @@ std::string LinePlot(const PlotOptions& o, const std::vector<Series>& series) {
   std::string svg = Open(o, f);
   // The axes' mapping, so a reader can turn pixels back into data: x = x0 + (px - left) / w *
   // (x1 - x0); y (log10 of it on a log axis) = y0 + (top + h - py) / h * (y1 - y0).
-  svg += fmt::format("<desc class=\"axes-map\" data-left=\"{}\" data-top=\"{}\" data-w=\"{}\" "
-                     "data-h=\"{}\" data-x0=\"{}\" data-x1=\"{}\" data-y0=\"{}\" data-y1=\"{}\" "
-                     "data-log-y=\"{}\">axes</desc>\n",
-                     a.left, a.top, a.w, a.h, a.x0, a.x1, a.y0, a.y1, o.log_y ? 1 : 0);
+  svg += fmt::format(
+      "<desc class=\"axes-map\" data-left=\"{}\" data-top=\"{}\" data-w=\"{}\" "
+      "data-h=\"{}\" data-x0=\"{}\" data-x1=\"{}\" data-y0=\"{}\" data-y1=\"{}\" "
+      "data-log-y=\"{}\">axes</desc>\n",
+      a.left, a.top, a.w, a.h, a.x0, a.x1, a.y0, a.y1, o.log_y ? 1 : 0);
   svg += Grid(a, xt, yt);
   for (size_t k = 0; k < series.size(); ++k) {
     const Series& s = series[k];
@@ -410,10 +424,11 @@ std::string LinePlot(const PlotOptions& o, const std::vector<Series>& series) {
       // Open circles: a measured point stays distinct from a line of the same colour.
       for (size_t j : keep) {
         const size_t i = valid[j];
-        svg += fmt::format("<circle class=\"marker\" data-series=\"{}\" cx=\"{:.2f}\" "
-                           "cy=\"{:.2f}\" r=\"3.5\" fill=\"white\" stroke=\"{}\" "
-                           "stroke-width=\"1.5\"/>\n",
-                           Escape(s.name), a.X(s.x[i]), a.Y(s.y[i]), color);
+        svg += fmt::format(
+            "<circle class=\"marker\" data-series=\"{}\" cx=\"{:.2f}\" "
+            "cy=\"{:.2f}\" r=\"3.5\" fill=\"white\" stroke=\"{}\" "
+            "stroke-width=\"1.5\"/>\n",
+            Escape(s.name), a.X(s.x[i]), a.Y(s.y[i]), color);
       }
     }
   }
@@ -438,14 +453,14 @@ std::string LinePlot(const PlotOptions& o, const std::vector<Series>& series) {
 }
 
 std::string Histogram(const PlotOptions& o, const std::vector<double>& edges,
-                      const std::vector<double>& counts, const std::string& color,
-                      double overflow, const std::string& overflow_note) {
+                      const std::vector<double>& counts, const std::string& color, double overflow,
+                      const std::string& overflow_note) {
   Frame f;
   f.width = o.width;
   f.height = o.height;
   if (!o.caption.empty()) f.top = 52;
-  Axes a{edges.empty() ? 0 : edges.front(), edges.empty() ? 1 : edges.back(), 0, 1, false, 0,
-         f.h()};
+  Axes a{
+      edges.empty() ? 0 : edges.front(), edges.empty() ? 1 : edges.back(), 0, 1, false, 0, f.h()};
   double top = 0;
   for (double c : counts) top = std::max(top, c);
   // Room above the bars for the overflow label.
@@ -463,21 +478,24 @@ std::string Histogram(const PlotOptions& o, const std::vector<double>& edges,
     const double x0 = a.X(edges[i]), x1 = a.X(edges[i + 1]);
     const double y = a.Y(counts[i]);
     const bool last = i + 1 == counts.size() || i + 2 == edges.size();
-    svg += fmt::format("<rect class=\"bar\" data-count=\"{}\" data-from=\"{}\" data-to=\"{}\"{} "
-                       "x=\"{:.2f}\" y=\"{:.2f}\" width=\"{:.2f}\" height=\"{:.2f}\" "
-                       "fill=\"{}\"/>\n",
-                       counts[i], edges[i], edges[i + 1],
-                       last && overflow > 0 ? fmt::format(" data-overflow=\"{}\"", overflow) : "",
-                       x0 + 0.5, y, std::max(0.5, x1 - x0 - 1), a.top + a.h - y,
-                       last && overflow > 0 ? std::string("#c62828") : Color(color, 0));
+    svg += fmt::format(
+        "<rect class=\"bar\" data-count=\"{}\" data-from=\"{}\" data-to=\"{}\"{} "
+        "x=\"{:.2f}\" y=\"{:.2f}\" width=\"{:.2f}\" height=\"{:.2f}\" "
+        "fill=\"{}\"/>\n",
+        counts[i], edges[i], edges[i + 1],
+        last && overflow > 0 ? fmt::format(" data-overflow=\"{}\"", overflow) : "", x0 + 0.5, y,
+        std::max(0.5, x1 - x0 - 1), a.top + a.h - y,
+        last && overflow > 0 ? std::string("#c62828") : Color(color, 0));
   }
   if (overflow > 0 && edges.size() >= 2) {
-    const std::string text = fmt::format("last bin: + {:.0f} beyond {}{}", overflow,
-                                         Num(edges.back()), overflow_note.empty() ? "" : " " + overflow_note);
-    svg += fmt::format("<text class=\"overflow-label\" x=\"{:.1f}\" y=\"{:.1f}\" "
-                       "text-anchor=\"end\" font-size=\"11\" fill=\"#c62828\" "
-                       "data-overflow=\"{}\">{} ▸</text>\n",
-                       a.left + a.w - 4, a.top + 14, overflow, Escape(text));
+    const std::string text =
+        fmt::format("last bin: + {:.0f} beyond {}{}", overflow, Num(edges.back()),
+                    overflow_note.empty() ? "" : " " + overflow_note);
+    svg += fmt::format(
+        "<text class=\"overflow-label\" x=\"{:.1f}\" y=\"{:.1f}\" "
+        "text-anchor=\"end\" font-size=\"11\" fill=\"#c62828\" "
+        "data-overflow=\"{}\">{} ▸</text>\n",
+        a.left + a.w - 4, a.top + 14, overflow, Escape(text));
   }
   return svg + "</svg>\n";
 }
@@ -508,9 +526,11 @@ std::string BarChart(const PlotOptions& o, const std::vector<std::string>& categ
   const double ncat = std::max<double>(1, static_cast<double>(categories.size()));
   const double group0 = (f.width - kMinLeft - kMinRight) / ncat;
   const bool horizontal = TextWidth(longest, 10) + 6 <= group0;
-  const size_t every = horizontal ? 1 : static_cast<size_t>(std::ceil(16.0 / std::max(group0, 1e-9)));
-  f.bottom = horizontal ? kBottom
-                        : std::max(kBottom, TextWidth(longest, 10) + 24 + (o.x_label.empty() ? 0 : 16));
+  const size_t every =
+      horizontal ? 1 : static_cast<size_t>(std::ceil(16.0 / std::max(group0, 1e-9)));
+  f.bottom = horizontal
+                 ? kBottom
+                 : std::max(kBottom, TextWidth(longest, 10) + 24 + (o.x_label.empty() ? 0 : 16));
   if (f.h() < 100) f.height = f.top + 100 + f.bottom;
   Axes a{0, ncat, 0, 1, false, 0, f.h()};
   a.y1 = top > 0 ? top * 1.1 : 1;
@@ -527,23 +547,25 @@ std::string BarChart(const PlotOptions& o, const std::vector<std::string>& categ
     for (size_t j = 0; j < series.size(); ++j) {
       const double v = i < series[j].y.size() ? series[j].y[i] : 0.0;
       const double y = a.Y(v);
-      svg += fmt::format("<rect class=\"bar\" data-category=\"{}\" data-series=\"{}\" "
-                         "data-value=\"{}\" x=\"{:.2f}\" y=\"{:.2f}\" width=\"{:.2f}\" "
-                         "height=\"{:.2f}\" fill=\"{}\"/>\n",
-                         Escape(categories[i]), Escape(series[j].name), v,
-                         gx + 0.1 * group + static_cast<double>(j) * bar, y, bar,
-                         a.top + a.h - y, colors[j]);
+      svg += fmt::format(
+          "<rect class=\"bar\" data-category=\"{}\" data-series=\"{}\" "
+          "data-value=\"{}\" x=\"{:.2f}\" y=\"{:.2f}\" width=\"{:.2f}\" "
+          "height=\"{:.2f}\" fill=\"{}\"/>\n",
+          Escape(categories[i]), Escape(series[j].name), v,
+          gx + 0.1 * group + static_cast<double>(j) * bar, y, bar, a.top + a.h - y, colors[j]);
     }
     if (i % every != 0) continue;
     const double cx = gx + group / 2, cy = a.top + a.h + 14;
     if (horizontal) {
-      svg += fmt::format("<text x=\"{:.1f}\" y=\"{:.1f}\" font-size=\"10\" "
-                         "text-anchor=\"middle\">{}</text>\n",
-                         cx, cy, Escape(categories[i]));
+      svg += fmt::format(
+          "<text x=\"{:.1f}\" y=\"{:.1f}\" font-size=\"10\" "
+          "text-anchor=\"middle\">{}</text>\n",
+          cx, cy, Escape(categories[i]));
     } else {
-      svg += fmt::format("<text x=\"{:.1f}\" y=\"{:.1f}\" font-size=\"10\" text-anchor=\"end\" "
-                         "transform=\"rotate(-90 {:.1f} {:.1f})\">{}</text>\n",
-                         cx + 4, a.top + a.h + 6, cx + 4, a.top + a.h + 6, Escape(categories[i]));
+      svg += fmt::format(
+          "<text x=\"{:.1f}\" y=\"{:.1f}\" font-size=\"10\" text-anchor=\"end\" "
+          "transform=\"rotate(-90 {:.1f} {:.1f})\">{}</text>\n",
+          cx + 4, a.top + a.h + 6, cx + 4, a.top + a.h + 6, Escape(categories[i]));
     }
   }
   if (!series.empty()) svg += LegendSvg(l, names, colors, {});
@@ -585,7 +607,8 @@ std::string Timeline(const PlotOptions& o, double begin, double end,
                    [&](size_t p, size_t q) { return events[p].at < events[q].at; });
   for (size_t k : order) {
     const auto& e = events[k];
-    const size_t l = static_cast<size_t>(std::find(lanes.begin(), lanes.end(), e.lane) - lanes.begin());
+    const size_t l =
+        static_cast<size_t>(std::find(lanes.begin(), lanes.end(), e.lane) - lanes.begin());
     const double x = a.X(std::clamp(e.at, a.x0, a.x1));
     const double lw = TextWidth(Utf8Length(e.label), 10);
     const bool anchor_end = x + 5 + lw > f.width - 4;
@@ -612,24 +635,26 @@ std::string Timeline(const PlotOptions& o, double begin, double end,
   a.top = f.top;
   std::string svg = Open(o, f) + Grid(a, xt, {});
   for (size_t l = 0; l < lanes.size(); ++l) {
-    svg += fmt::format("<text x=\"{}\" y=\"{:.1f}\" text-anchor=\"end\" font-size=\"11\">{}"
-                       "</text>\n",
-                       a.left - 6, lane_top[l] + lane_h[l] - 8, Escape(lanes[l]));
+    svg += fmt::format(
+        "<text x=\"{}\" y=\"{:.1f}\" text-anchor=\"end\" font-size=\"11\">{}"
+        "</text>\n",
+        a.left - 6, lane_top[l] + lane_h[l] - 8, Escape(lanes[l]));
   }
   for (size_t k = 0; k < events.size(); ++k) {
     const auto& e = events[k];
-    const auto l = static_cast<size_t>(
-        std::find(lanes.begin(), lanes.end(), e.lane) - lanes.begin());
+    const auto l =
+        static_cast<size_t>(std::find(lanes.begin(), lanes.end(), e.lane) - lanes.begin());
     const double x = a.X(std::clamp(e.at, a.x0, a.x1));
     const double base = lane_top[l] + lane_h[l] - 8;  // the marker's line
     const double ty = base - 10 - 14.0 * static_cast<double>(placed[k].row);
-    svg += fmt::format("<g class=\"event\" data-at=\"{}\" data-lane=\"{}\"><line x1=\"{:.1f}\" "
-                       "x2=\"{:.1f}\" y1=\"{:.1f}\" y2=\"{:.1f}\" stroke=\"{}\"/>"
-                       "<circle cx=\"{:.1f}\" cy=\"{:.1f}\" r=\"4\" fill=\"{}\"/>"
-                       "<text x=\"{:.1f}\" y=\"{:.1f}\" font-size=\"10\" text-anchor=\"{}\">{}</text></g>\n",
-                       e.at, Escape(e.lane), x, x, lane_top[l] + 4, base + 4,
-                       Color("", l), x, base - 4, Color("", l), placed[k].x_text, ty,
-                       placed[k].anchor_end ? "end" : "start", Escape(e.label));
+    svg += fmt::format(
+        "<g class=\"event\" data-at=\"{}\" data-lane=\"{}\"><line x1=\"{:.1f}\" "
+        "x2=\"{:.1f}\" y1=\"{:.1f}\" y2=\"{:.1f}\" stroke=\"{}\"/>"
+        "<circle cx=\"{:.1f}\" cy=\"{:.1f}\" r=\"4\" fill=\"{}\"/>"
+        "<text x=\"{:.1f}\" y=\"{:.1f}\" font-size=\"10\" text-anchor=\"{}\">{}</text></g>\n",
+        e.at, Escape(e.lane), x, x, lane_top[l] + 4, base + 4, Color("", l), x, base - 4,
+        Color("", l), placed[k].x_text, ty, placed[k].anchor_end ? "end" : "start",
+        Escape(e.label));
   }
   return svg + "</svg>\n";
 }

@@ -407,8 +407,8 @@ design::DesignProblem ToDesignProblem(const LoadedScenario& s, bool require_targ
     }
     const std::string dotted = std::string("design.") + field;
     for (int i = 0; i < v.size(); ++i) {
-      model::CheckNonNegative(v[i], {s.Where(dotted, i), fmt::format("{}[{}]", dotted, i + 1)},
-                              "", model::kMaxBandwidthPerS, strict);
+      model::CheckNonNegative(v[i], {s.Where(dotted, i), fmt::format("{}[{}]", dotted, i + 1)}, "",
+                              model::kMaxBandwidthPerS, strict);
     }
     out.assign(v.begin(), v.end());
   };

@@ -1,12 +1,11 @@
 #include "sim/discrete_plant.hpp"
 
-#include <unsupported/Eigen/MatrixFunctions>
-
 #include <fmt/format.h>
 
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
+#include <unsupported/Eigen/MatrixFunctions>
 
 #include "model/input_error.hpp"
 
@@ -139,23 +138,26 @@ Eigen::VectorXd StaticDeflectionOf(const modal::ModalBasis& basis, const PlantSt
 
 Eigen::VectorXd InitialPlantState(const PlantStateSpace& plant, const model::Structure& structure,
                                   const modal::ModalBasis& basis, const std::vector<int>& stations,
-                                  double pair_mass_kg, const std::vector<double>& modal_displacement,
+                                  double pair_mass_kg,
+                                  const std::vector<double>& modal_displacement,
                                   const std::vector<double>& modal_velocity, bool thesis_step,
                                   const PhysicalInitial& physical) {
-  Eigen::VectorXd x = InitialModalState(plant, basis.omega_rad_s, modal_displacement,
-                                        modal_velocity, thesis_step);
+  Eigen::VectorXd x =
+      InitialModalState(plant, basis.omega_rad_s, modal_displacement, modal_velocity, thesis_step);
   if (physical.empty()) return x;
   const Eigen::Index r = plant.modes;
   if (!physical.displacement.empty()) {
-    x.head(r) += ModalCoordinatesOf(structure, basis, plant, stations, pair_mass_kg,
-                                    physical.displacement);
+    x.head(r) +=
+        ModalCoordinatesOf(structure, basis, plant, stations, pair_mass_kg, physical.displacement);
   }
-  if (!physical.static_load.empty()) x.head(r) += StaticDeflectionOf(basis, plant, physical.static_load);
+  if (!physical.static_load.empty())
+    x.head(r) += StaticDeflectionOf(basis, plant, physical.static_load);
   if (!physical.velocity.empty()) {
-    x.segment(r, r) += ModalCoordinatesOf(structure, basis, plant, stations, pair_mass_kg,
-                                          physical.velocity);
+    x.segment(r, r) +=
+        ModalCoordinatesOf(structure, basis, plant, stations, pair_mass_kg, physical.velocity);
   }
-  if (plant.lag_offset >= 0) x.segment(plant.lag_offset, plant.pairs) = plant.theta * x.segment(r, r);
+  if (plant.lag_offset >= 0)
+    x.segment(plant.lag_offset, plant.pairs) = plant.theta * x.segment(r, r);
   return x;
 }
 

@@ -102,7 +102,8 @@ Eigen::VectorXd StaticDeflectionOf(const modal::ModalBasis& basis, const PlantSt
 /// static deflection into q, velocity into q'; a lagged rate sensor starts at the true rate.
 Eigen::VectorXd InitialPlantState(const PlantStateSpace& plant, const model::Structure& structure,
                                   const modal::ModalBasis& basis, const std::vector<int>& stations,
-                                  double pair_mass_kg, const std::vector<double>& modal_displacement,
+                                  double pair_mass_kg,
+                                  const std::vector<double>& modal_displacement,
                                   const std::vector<double>& modal_velocity, bool thesis_step,
                                   const PhysicalInitial& physical);
 

@@ -240,21 +240,22 @@ std::string NotCertifiedReason(const design::DesignResult& r) {
   };
   for (const auto& cond : r.certificate.conditions) {
     if (cond.holds) continue;
-    failed.push_back(std::isfinite(cond.value)
-                         ? fmt::format("{} fails: {} (value {:.6g})", cond.name, cond.decided_by,
-                                       cond.value)
-                         : fmt::format("{} fails: {}", cond.name, cond.decided_by));
+    failed.push_back(
+        std::isfinite(cond.value)
+            ? fmt::format("{} fails: {} (value {:.6g})", cond.name, cond.decided_by, cond.value)
+            : fmt::format("{} fails: {}", cond.name, cond.decided_by));
     if (cond.name.rfind("K + B2", 0) == 0) {
       // Stiffness, not damping, is missing: rigid-body modes need displacement feedback.
-      fix(r.basis.rigid_modes > 0
+      fix(r.basis.rigid_modes == 1
+              ? std::string("add displacement gain: --displacement-diag (scenario: design { "
+                            "displacement_diag }) with an entry > 0 for the rigid-body mode "
+                            "(mode 1), or support the structure (a fixed boundary)")
+          : r.basis.rigid_modes > 1
               ? fmt::format("add displacement gain: --displacement-diag (scenario: design {{ "
-                            "displacement_diag }}) with an entry > 0 for each of the {} rigid-body "
-                            "mode{} (mode{} 1{}), or support the structure (a fixed boundary)",
-                            r.basis.rigid_modes, r.basis.rigid_modes == 1 ? "" : "s",
-                            r.basis.rigid_modes == 1 ? "" : "s",
-                            r.basis.rigid_modes == 1
-                                ? std::string()
-                                : fmt::format("..{}", r.basis.rigid_modes))
+                            "displacement_diag }}) with an entry > 0 for each of the {} "
+                            "rigid-body modes (modes 1..{}), or support the structure (a fixed "
+                            "boundary)",
+                            r.basis.rigid_modes, r.basis.rigid_modes)
               : std::string("add displacement gain (--displacement-diag, scenario: design { "
                             "displacement_diag }) or stiffness so that K + B2 is positive "
                             "definite"));

@@ -115,10 +115,9 @@ int RunPlot(const std::string& file, const std::string& out_dir) {
         {"final", d.energy.empty() ? 0.0 : d.energy.back()}}},
       {"network", {{"command_age_steps", {{"histogram", age}}}}},
       {"epochs", epochs},
-      {"modes_method",
-       missing.empty() ? std::string("figures from the recording ") + file
-                       : fmt::format("figures from the recording {}; not in it: {}", file,
-                                     fmt::join(missing, "; "))}};
+      {"modes_method", missing.empty() ? std::string("figures from the recording ") + file
+                                       : fmt::format("figures from the recording {}; not in it: {}",
+                                                     file, fmt::join(missing, "; "))}};
   const fs::path html = (dir.empty() ? fs::path(".") : dir) / "plot.html";
   report::WriteHtmlReport(d, html.string());
   std::cout << fmt::format("dofc plot: {} plant states, {} commands, {} epochs -> {}\n",

@@ -33,7 +33,8 @@ std::string Latency(const nlohmann::json& live, const char* key) {
 }  // namespace
 
 std::string Progress::Line() const {
-  const double frac = std::clamp(static_cast<double>(step_) / static_cast<double>(steps_), 0.0, 1.0);
+  const double frac =
+      std::clamp(static_cast<double>(step_) / static_cast<double>(steps_), 0.0, 1.0);
   const double e = live_.value("e", 0.0);
   const std::string p50 = Latency(live_, "lat50"), p99 = Latency(live_, "lat99");
   // Fits 80 columns: the scenario label gets what the numbers leave (cut with '~').

@@ -12,9 +12,10 @@ namespace dofc::nodes {
 ///   [label] t 2.41/8.00s  30% 100Hz lat 868/2000us late 0 miss 3 ep 1 E/E0 0.41
 /// simulated time, percent done, the loop rate achieved ("--" until measured), latency p50/p99
 /// so far ("n/a" without a sample), late and missing counts, the gain epoch in force and the
-/// energy relative to the start; the label is cut (~) to keep the 80 columns. On a terminal one line redrawn in place (at most 10 times a
-/// second); otherwise (CI logs) a plain line at every 10 % of the run — or every second with
-/// `verbose` — so logs stay readable. Nothing at all when quiet.
+/// energy relative to the start; the label is cut (~) to keep the 80 columns. On a terminal one
+/// line redrawn in place (at most 10 times a second); otherwise (CI logs) a plain line at every 10
+/// % of the run — or every second with `verbose` — so logs stay readable. Nothing at all when
+/// quiet.
 class Progress {
  public:
   enum class Verbosity { kQuiet, kNormal, kVerbose };

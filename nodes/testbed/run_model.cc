@@ -134,9 +134,9 @@ RunModel LoadRunModel(const std::string& path, const std::string& mode, double r
       const auto& e = entries.Get(i);
       const double v = value(e);
       if (e.dof() < 1 || e.dof() > big_n) {
-        throw model::InputError(fmt::format(
-            "{}: {}[{}].dof = {} is out of range 1..{} (DOFs are 1-based, as stations)",
-            s.Where(dotted, i), dotted, i + 1, e.dof(), big_n));
+        throw model::InputError(
+            fmt::format("{}: {}[{}].dof = {} is out of range 1..{} (DOFs are 1-based, as stations)",
+                        s.Where(dotted, i), dotted, i + 1, e.dof(), big_n));
       }
       if (!std::isfinite(v) || std::abs(v) > 1e100) {
         throw model::InputError(fmt::format("{}: {}[{}] = {}: expected a finite value [{}]",
@@ -144,9 +144,9 @@ RunModel LoadRunModel(const std::string& path, const std::string& mode, double r
       }
       for (const auto& seen : out) {
         if (seen.dof == static_cast<int>(e.dof())) {
-          throw model::InputError(fmt::format(
-              "{}: {}[{}].dof = {} is given twice; give each DOF once", s.Where(dotted, i),
-              dotted, i + 1, e.dof()));
+          throw model::InputError(
+              fmt::format("{}: {}[{}].dof = {} is given twice; give each DOF once",
+                          s.Where(dotted, i), dotted, i + 1, e.dof()));
         }
       }
       out.push_back({static_cast<int>(e.dof()), v});
@@ -162,8 +162,7 @@ RunModel LoadRunModel(const std::string& path, const std::string& mode, double r
   const bool modal_given = init.modal_displacement_size() > 0 || init.modal_velocity_size() > 0;
   try {
     m.initial_state = sim::InitialPlantState(
-        plant, m.problem.structure, m.design.basis, m.design.stations,
-        m.plant_options.pair_mass_kg,
+        plant, m.problem.structure, m.design.basis, m.design.stations, m.plant_options.pair_mass_kg,
         std::vector<double>(init.modal_displacement().begin(), init.modal_displacement().end()),
         std::vector<double>(init.modal_velocity().begin(), init.modal_velocity().end()),
         init.thesis_step() || (!modal_given && physical.empty()), physical);

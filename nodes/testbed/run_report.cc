@@ -260,9 +260,13 @@ json RunReport(const RunModel& m, const fs::path& out, const ProcessGroup& group
       {"rate_hz", "Hz"},
       {"steps", "periods of 1/rate_hz"},
       {"force", "N"},
-      {"trajectory_csv", {{"step", "1"}, {"time_s", "s"}, {"energy", "J"},
-                          {"x<i>", "m sqrt(kg) (modal displacement, mass-normalised shapes)"},
-                          {"v<i>", "m sqrt(kg)/s"}, {"u<i>", "N (force at the i-th station)"}}}};
+      {"trajectory_csv",
+       {{"step", "1"},
+        {"time_s", "s"},
+        {"energy", "J"},
+        {"x<i>", "m sqrt(kg) (modal displacement, mass-normalised shapes)"},
+        {"v<i>", "m sqrt(kg)/s"},
+        {"u<i>", "N (force at the i-th station)"}}}};
   return report;
 }
 
@@ -292,18 +296,16 @@ std::string RunSummaryText(const json& report, const fs::path& report_path) {
   std::string out = fmt::format(
       "dofc testbed: {}: {} steps; energy {:.4g} -> {:.4g}\n  {}; late {} missing {}\n  report "
       "{}\n",
-      verdict.value("observed", std::string("?")), count("steps"),
-      energy.value("initial", 0.0), energy.value("final", 0.0), latency, count("late"),
-      count("missing"), report_path.string());
+      verdict.value("observed", std::string("?")), count("steps"), energy.value("initial", 0.0),
+      energy.value("final", 0.0), latency, count("late"), count("missing"), report_path.string());
   for (const auto& m : report.value("modes", json::array())) {
     const auto& measured = m.value("measured_damping_ratio", json());
-    out += fmt::format("  mode {}: {:.4f} rad/s, damping predicted {:.5f} measured {}\n",
-                       m.value("mode", 0), m.value("frequency", 0.0),
-                       m.value("predicted_damping_ratio", 0.0),
-                       measured.is_number()
-                           ? fmt::format("{:.5f}", measured.get<double>())
-                           : "n/a (" + m.value("measured_note", std::string("no measurement")) +
-                                 ")");
+    out += fmt::format(
+        "  mode {}: {:.4f} rad/s, damping predicted {:.5f} measured {}\n", m.value("mode", 0),
+        m.value("frequency", 0.0), m.value("predicted_damping_ratio", 0.0),
+        measured.is_number()
+            ? fmt::format("{:.5f}", measured.get<double>())
+            : "n/a (" + m.value("measured_note", std::string("no measurement")) + ")");
   }
   return out;
 }

@@ -106,13 +106,12 @@ std::string SweepHtml(const json& sweep, const std::vector<double>& delays,
     }
     report::PlotOptions o = report::Plot(id, title, x_label, "damping ratio");
     if (std::isfinite(first_unstable)) {
-      o.markers.push_back({first_unstable,
-                           fmt::format("predicted unstable from {:g} ms (|z| = {:.4g}){}",
-                                       first_unstable, rho_at,
-                                       std::isfinite(last_stable)
-                                           ? fmt::format("; stable at {:g} ms", last_stable)
-                                           : std::string()),
-                           "#b71c1c"});
+      o.markers.push_back(
+          {first_unstable,
+           fmt::format("predicted unstable from {:g} ms (|z| = {:.4g}){}", first_unstable, rho_at,
+                       std::isfinite(last_stable) ? fmt::format("; stable at {:g} ms", last_stable)
+                                                  : std::string()),
+           "#b71c1c"});
     } else if (by_delay && std::isfinite(last_stable)) {
       o.caption = fmt::format("predicted stable at every swept delay (up to {:g} ms)", last_stable);
     }
@@ -131,8 +130,8 @@ std::string SweepHtml(const json& sweep, const std::vector<double>& delays,
   return "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>dofc sweep"
          "</title><style>body{font-family:'DejaVu Sans',sans-serif;margin:24px}</style></head>"
          "<body>\n<h1>dofc testbed sweep</h1>\n<p>" +
-         report::Escape(sweep.value("prediction", std::string())) +
-         "; swept rule on the links " + report::Escape(LinkText(sweep.value("link", json::object()))) +
+         report::Escape(sweep.value("prediction", std::string())) + "; swept rule on the links " +
+         report::Escape(LinkText(sweep.value("link", json::object()))) +
          ". Lines: predicted; open circles: measured.</p>\n" + body + "</body></html>\n";
 }
 
@@ -237,8 +236,8 @@ int RunSweep(const SweepOptions& o) {
       points.push_back(point);
       const bool unstable = PredictedUnstable(point);
       // The observed verdict, marked when the prediction says the loop is unstable.
-      const std::string observed = r["verdict"]["observed"].get<std::string>() +
-                                   (unstable ? " (predicted unstable)" : "");
+      const std::string observed =
+          r["verdict"]["observed"].get<std::string>() + (unstable ? " (predicted unstable)" : "");
       const json rho = r["sampled_spectral_radius"];
       const double e0 = r["energy"]["initial"].get<double>();
       const double e1 = r["energy"]["final"].get<double>();
@@ -247,9 +246,8 @@ int RunSweep(const SweepOptions& o) {
         const std::string got =
             measured.is_number() ? fmt::format("{}", measured.get<double>()) : "";
         csv << fmt::format("{},{},{},{},{},{},{},{},{},{},{}\n", d, p, m["mode"].get<int>(),
-                           m["frequency"].get<double>(),
-                           m["predicted_damping_ratio"].get<double>(), got, e0, e1,
-                           rho.is_number() ? fmt::format("{}", rho.get<double>()) : "",
+                           m["frequency"].get<double>(), m["predicted_damping_ratio"].get<double>(),
+                           got, e0, e1, rho.is_number() ? fmt::format("{}", rho.get<double>()) : "",
                            unstable ? "unstable" : "stable", observed);
         std::cout << fmt::format(
             "{:>9g} {:>6g} {:>5} {:>11.4f} {:>10.5f} {:>10} {:>11.3e} {}\n", d, p,

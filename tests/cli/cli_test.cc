@@ -616,8 +616,8 @@ TEST_F(CliTest, HundredThousandDofMatrixMarketChainWithEightPairs) {
 }
 
 TEST_F(CliTest, DelayMarginJsonAndItsErrors) {
-  const RunResult r = RunDofc({"design", Scenario("ex21.pbtxt"), "--delay-margin", "--rate",
-                               "100", "--max-delay-steps", "60", "--json"});
+  const RunResult r = RunDofc({"design", Scenario("ex21.pbtxt"), "--delay-margin", "--rate", "100",
+                               "--max-delay-steps", "60", "--json"});
   ASSERT_EQ(r.exit_code, 0) << r;
   const json m = json::parse(r.out)["delay_margin"];
   EXPECT_EQ(m["rate_hz"], 100.0);
@@ -985,8 +985,9 @@ TEST_F(CliTest, BadCommunicationSpecIsBadInput) {
 
 // A 30-mass free-free chain (one rigid-body mode), 3 pairs placed.
 std::vector<std::string> FreeFree(std::vector<std::string> extra) {
-  std::vector<std::string> args = {"--chain", "30", "--boundary", "FREE_FREE", "--chain-springs",
-                                   "10", "--modal-damping", "0.005", "--place", "3"};
+  std::vector<std::string> args = {"--chain",         "30", "--boundary",      "FREE_FREE",
+                                   "--chain-springs", "10", "--modal-damping", "0.005",
+                                   "--place",         "3"};
   args.insert(args.end(), extra.begin(), extra.end());
   return args;
 }
@@ -1010,8 +1011,8 @@ std::vector<int> ModeRows(const std::string& text) {
 
 TEST_F(CliTest, FreeFreeModesTableHasOneRowPerModeAsTheJson) {
   std::vector<std::string> design = {"design"};
-  for (const auto& a : FreeFree({"--rate-diag", "0.1,0.1,0.1", "--displacement-diag",
-                                 "0.25,0.25,0.25"})) {
+  for (const auto& a :
+       FreeFree({"--rate-diag", "0.1,0.1,0.1", "--displacement-diag", "0.25,0.25,0.25"})) {
     design.push_back(a);
   }
   auto json_args = design;
@@ -1090,10 +1091,10 @@ TEST_F(CliTest, StiffnessFailureSuggestsDisplacementGainNotDamping) {
 }
 
 TEST_F(CliTest, ZeroDisplacementEntryIsAccepted) {
-  const RunResult r = RunDofc({"design", "--chain", "10", "--chain-springs", "10", "--boundary",
-                               "FIXED_FIXED", "--modal-damping", "0.005", "--stations", "2,9",
-                               "--added-damping", "0.05,0.025", "--displacement-diag", "0.25,0",
-                               "--json"});
+  const RunResult r =
+      RunDofc({"design", "--chain", "10", "--chain-springs", "10", "--boundary", "FIXED_FIXED",
+               "--modal-damping", "0.005", "--stations", "2,9", "--added-damping", "0.05,0.025",
+               "--displacement-diag", "0.25,0", "--json"});
   ASSERT_EQ(r.exit_code, 0) << r;
   const json j = json::parse(r.out);
   EXPECT_EQ(j["displacement_diag"], json({0.25, 0.0}));
@@ -1119,8 +1120,8 @@ TEST_F(CliTest, RateAloneChecksTheSampledLoop) {
 }
 
 TEST_F(CliTest, DelayMarginNamesTheModeThatLeavesTheUnitCircleFirst) {
-  const RunResult r = RunDofc({"design", Scenario("ex21.pbtxt"), "--delay-margin",
-                               "--max-delay-steps", "80", "--json"});
+  const RunResult r = RunDofc(
+      {"design", Scenario("ex21.pbtxt"), "--delay-margin", "--max-delay-steps", "80", "--json"});
   ASSERT_EQ(r.exit_code, 0) << r;
   const json m = json::parse(r.out)["delay_margin"];
   ASSERT_EQ(m["curve"].size(), 81u) << "--max-delay-steps 80 is honoured";
@@ -1137,8 +1138,8 @@ TEST_F(CliTest, DelayMarginNamesTheModeThatLeavesTheUnitCircleFirst) {
   for (const auto& pt : m["curve"]) {
     EXPECT_EQ(pt["unstable_mode"].is_object(), !pt["stable"].get<bool>()) << pt;
   }
-  const RunResult text = RunDofc({"design", Scenario("ex21.pbtxt"), "--delay-margin",
-                                  "--max-delay-steps", "80"});
+  const RunResult text =
+      RunDofc({"design", Scenario("ex21.pbtxt"), "--delay-margin", "--max-delay-steps", "80"});
   ASSERT_EQ(text.exit_code, 0) << text;
   EXPECT_THAT(text.out, HasSubstr("at " + std::to_string(d + 1) + " periods"));
   EXPECT_THAT(text.out, HasSubstr("mode " + std::to_string(first["mode"].get<int>()) + " ("));
@@ -1156,7 +1157,8 @@ TEST_F(CliTest, SaHelpShowsTheModeWordsAndTestbedHelpTheDefaultDirectory) {
   ASSERT_EQ(run.exit_code, 0) << run;
   EXPECT_THAT(run.out, HasSubstr("./testbed-<ns>"));
   const RunResult top = RunDofc({"--help"});
-  EXPECT_THAT(top.out, HasSubstr("largest |entry| positive"));
+  EXPECT_THAT(top.out, HasSubstr("mass-normalised (Phi^T M Phi = I)"));
+  EXPECT_THAT(top.out, HasSubstr("largest |entry|"));
 }
 
 }  // namespace

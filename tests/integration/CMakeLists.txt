@@ -50,6 +50,7 @@ target_link_libraries(dofc_figures_test PRIVATE dofc::report dofc::testbed GTest
 target_include_directories(dofc_figures_test PRIVATE ${PROJECT_SOURCE_DIR}/tests/support
                            ${PROJECT_SOURCE_DIR}/nodes)
 target_compile_definitions(dofc_figures_test PRIVATE
-                           DOFC_ARTEFACT_DIR="${PROJECT_BINARY_DIR}/test-artefacts")
+                           DOFC_ARTEFACT_DIR="${PROJECT_BINARY_DIR}/test-artefacts"
+                           DOFC_BINARY="$<TARGET_FILE:dofc>" DOFC_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 dofc_target_defaults(dofc_figures_test)
 gtest_discover_tests(dofc_figures_test TEST_PREFIX "figures." PROPERTIES TIMEOUT 300)

@@ -17,6 +17,7 @@
 #include <vector>
 
 #include "chromium_layout.hpp"
+#include "testbed_fixture.hpp"
 #include "report/html_report.hpp"
 #include "testbed/sweep.hpp"
 
@@ -31,18 +32,8 @@ using ::testing::Contains;
 using ::testing::HasSubstr;
 using ::testing::Not;
 
-class FiguresTest : public ::testing::Test {
- protected:
-  void SetUp() override {
-    char tmpl[] = "/tmp/dofc-figures-XXXXXX";
-    ASSERT_NE(mkdtemp(tmpl), nullptr);
-    dir_ = tmpl;
-  }
-  void TearDown() override {
-    if (!HasFailure()) fs::remove_all(dir_);
-  }
-  fs::path dir_;
-};
+// A private temporary directory per test, kept when it fails.
+class FiguresTest : public dofc::testing::TestbedFixture {};
 
 // Every layout problem as one readable line each.
 std::string Problems(const json& layout) {
@@ -97,17 +88,27 @@ dofc::report::RunData WorstCaseRun() {
   d.report = {
       {"scenario", "worst-case-30-modes"},
       {"stations", {2, 9, 15}},
-      {"design", {{"added_damping", {0.05, 0.025, 0.01}}, {"rate_diag", json::array()},
-                  {"displacement_diag", json::array()}}},
+      {"design",
+       {{"added_damping", {0.05, 0.025, 0.01}},
+        {"rate_diag", json::array()},
+        {"displacement_diag", json::array()}}},
       {"certificate", {{"basis", "Theorem 2.1 on the physical 30x30 matrices"}}},
       {"loop",
-       {{"mode", "lockstep"}, {"rate_hz", rate}, {"steps", steps - 1},
+       {{"mode", "lockstep"},
+        {"rate_hz", rate},
+        {"steps", steps - 1},
         {"latency_us", {{"p50", 750.0}, {"p99", 3400.0}, {"max", 7010.0}, {"samples", 6040}}},
-        {"late", 4}, {"missing", 7}, {"held", 2}, {"too_old", 0},
+        {"late", 4},
+        {"missing", 7},
+        {"held", 2},
+        {"too_old", 0},
         {"events", json::array({{{"step", 1200}, {"event", "watchdog"}, {"station", 9}}})}}},
       {"energy", {{"initial", 2.0}, {"final", 0.2}}},
-      {"verdict", {{"observed", "decaying"}, {"predicted_stable", true}, {"agrees", true},
-                   {"reason", "energy decayed"}}},
+      {"verdict",
+       {{"observed", "decaying"},
+        {"predicted_stable", true},
+        {"agrees", true},
+        {"reason", "energy decayed"}}},
       {"modes", modes_json},
       {"measured_method", "envelope"},
       {"modes_method", "synthetic"},

@@ -233,9 +233,8 @@ TEST_F(ReportTest, PlotDrawsTheSameFiguresFromTheRunsRecording) {
   EXPECT_THAT(plot.err, Not(HasSubstr("/tmp/dofc-plot-")));
   EXPECT_THAT(plot.out, Not(HasSubstr("/tmp/dofc-plot-")));
   EXPECT_THAT(html, Not(HasSubstr("<td>0 / 0 / 0</td>")));
-  const json layout = dofc::testing::CheckLayout(dir_ / "plots" / "plot.html",
-                                                 dofc::testing::ArtefactDir() / "plot.png",
-                                                 dir_ / "layout");
+  const json layout = dofc::testing::CheckLayout(
+      dir_ / "plots" / "plot.html", dofc::testing::ArtefactDir() / "plot.png", dir_ / "layout");
   ASSERT_TRUE(layout.is_object());
   EXPECT_TRUE(layout["problems"].empty()) << layout["problems"].dump(1);
   EXPECT_EQ(dofc::testing::DrawnSeries(dofc::testing::Figure(layout, "fig-modes-same")).size(),

@@ -137,9 +137,9 @@ inline nlohmann::json CheckLayout(const std::filesystem::path& html,
   fs::create_directories(screenshot.parent_path());
   const int height = std::clamp(result.value("height", 2000), 600, 30000);
   auto shot_args = ChromiumFlags(work / "profile-shot");
-  shot_args.insert(shot_args.end(), {"--window-size=1200," + std::to_string(height),
-                                     "--screenshot=" + screenshot.string(),
-                                     "file://" + html.string()});
+  shot_args.insert(shot_args.end(),
+                   {"--window-size=1200," + std::to_string(height),
+                    "--screenshot=" + screenshot.string(), "file://" + html.string()});
   const RunResult shot = RunBinary("/usr/bin/chromium", shot_args, std::chrono::seconds(120));
   EXPECT_EQ(shot.exit_code, 0) << shot;
   EXPECT_TRUE(fs::exists(screenshot)) << screenshot;

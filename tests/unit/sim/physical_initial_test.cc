@@ -24,7 +24,7 @@ model::Structure Chain(ChainSpec::Boundary boundary) {
   for (int i = 0; i < 12; ++i) spec.masses.push_back(1.0 + 0.1 * i);
   const int springs = boundary == ChainSpec::Boundary::kFixedFixed  ? 13
                       : boundary == ChainSpec::Boundary::kFixedFree ? 12
-                                                                   : 11;
+                                                                    : 11;
   for (int i = 0; i < springs; ++i) spec.springs.push_back(10.0 + i);
   model::Structure s = model::MakeChain(spec);
   s.damping_model.kind = model::DampingModel::Kind::kModal;

@@ -23,8 +23,9 @@ class ProgressLine : public ::testing::Test {
 
 TEST_F(ProgressLine, FitsEightyColumnsAndShowsTheLateCount) {
   Progress p(out_, Progress::Verbosity::kNormal, "ex21-test", 3'000'000, 100.0);
-  p.Update(1'234'567, 12,
-           {{"lat50", 868.0}, {"lat99", 123456.0}, {"late", 98765}, {"missing", 43210}, {"e", 0.5}});
+  p.Update(
+      1'234'567, 12,
+      {{"lat50", 868.0}, {"lat99", 123456.0}, {"late", 98765}, {"missing", 43210}, {"e", 0.5}});
   const std::string line = p.Line();
   EXPECT_LE(line.size(), 80u) << line;
   EXPECT_THAT(line, HasSubstr("late 98765"));

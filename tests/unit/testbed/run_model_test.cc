@@ -1,8 +1,6 @@
 // trajectory.csv round trip: what WriteCsv writes, ReadCsv reads back bit for bit.
 #include "testbed/run_model.hpp"
 
-#include "model/input_error.hpp"
-
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 #include <stdlib.h>
@@ -15,6 +13,8 @@
 #include <limits>
 #include <stdexcept>
 #include <string>
+
+#include "model/input_error.hpp"
 
 namespace dofc::nodes {
 namespace {
@@ -89,7 +89,9 @@ class PhysicalInitialScenario : public TrajectoryCsv {
     std::ofstream(path) << "name: \"phys\"\n"
                            "structure {\n"
                            "  chain { dof: 10 masses: [1, 1, 1, 1, 1, 2, 2, 2, 2, 2] springs: [10] "
-                           "boundary: " << boundary << " }\n"
+                           "boundary: "
+                        << boundary
+                        << " }\n"
                            "  modal_damping: 0.005\n"
                            "}\n"
                            "pairs { stations: [2, 9] mass: 0.3 }\n"
@@ -100,13 +102,14 @@ class PhysicalInitialScenario : public TrajectoryCsv {
 };
 
 TEST_F(PhysicalInitialScenario, TipDisplacementIsThePlantsInitialState) {
-  const RunModel m = LoadRunModel(
-      Write("FIXED_FREE", "initial { displacement { dof: 10 value: 0.01 } velocity { dof: 4 "
-                          "value: -0.2 } }"),
-      "", 0, 0);
+  const RunModel m =
+      LoadRunModel(Write("FIXED_FREE",
+                         "initial { displacement { dof: 10 value: 0.01 } velocity { dof: 4 "
+                         "value: -0.2 } }"),
+                   "", 0, 0);
   ASSERT_EQ(m.design.basis.count(), 10);
-  const sim::PlantStateSpace plant = sim::BuildPlant(m.problem.structure, m.design.basis,
-                                                     m.design.stations, m.plant_options);
+  const sim::PlantStateSpace plant =
+      sim::BuildPlant(m.problem.structure, m.design.basis, m.design.stations, m.plant_options);
   const Eigen::VectorXd u = sim::PhysicalDisplacement(m.design.basis, plant, m.initial_state);
   const Eigen::VectorXd v = m.design.basis.phi * m.initial_state.segment(10, 10);
   for (Eigen::Index i = 0; i < 10; ++i) {
@@ -121,8 +124,8 @@ TEST_F(PhysicalInitialScenario, TipDisplacementIsThePlantsInitialState) {
 TEST_F(PhysicalInitialScenario, ReleasedFromTheStaticDeflection) {
   const RunModel m =
       LoadRunModel(Write("FIXED_FIXED", "initial { static_load { dof: 5 force: 5 } }"), "", 0, 0);
-  const sim::PlantStateSpace plant = sim::BuildPlant(m.problem.structure, m.design.basis,
-                                                     m.design.stations, m.plant_options);
+  const sim::PlantStateSpace plant =
+      sim::BuildPlant(m.problem.structure, m.design.basis, m.design.stations, m.plant_options);
   Eigen::VectorXd f = Eigen::VectorXd::Zero(10);
   f(4) = 5.0;
   const Eigen::VectorXd expected = Eigen::MatrixXd(m.problem.structure.stiffness).ldlt().solve(f);
