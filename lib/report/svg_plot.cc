@@ -235,8 +235,9 @@ std::string Grid(const Axes& a, const std::vector<Tick>& xt, const std::vector<T
       "stroke=\"#333\"/>\n</g>\n<g class=\"ticks\" fill=\"#333\">\n",
       a.left, a.top, a.w, a.h);
   for (const auto& x : xt) {
+    // Low enough that the first one clears the lowest y tick label at the corner.
     s += fmt::format("<text x=\"{:.1f}\" y=\"{:.1f}\" text-anchor=\"middle\">{}</text>\n",
-                     a.X(x.at), a.top + a.h + 16, Escape(x.label));
+                     a.X(x.at), a.top + a.h + 20, Escape(x.label));
   }
   for (const auto& y : yt) {
     const double v = a.log_y ? std::pow(10.0, y.at) : y.at;

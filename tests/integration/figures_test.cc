@@ -63,7 +63,8 @@ dofc::report::RunData WorstCaseRun() {
   }
   std::vector<double> latency;
   for (int i = 0; i < 6000; ++i) latency.push_back(600 + (i % 97) * 3.0);
-  for (int i = 0; i < 40; ++i) latency.push_back(3500 + 90.0 * i);  // the tail (max 7010 us)
+  // A tail beyond 1.2 x the 99.9th percentile: the histogram's last bin holds it.
+  for (double v : {3500.0, 5000.0, 6000.0, 7010.0}) latency.push_back(v);
   d.plant = {{"latency_histogram_us", dofc::report::HistogramJson(latency)}};
   json modes_json = json::array();
   for (int m = 1; m <= 3; ++m) {
