@@ -17,9 +17,9 @@
 #include <vector>
 
 #include "chromium_layout.hpp"
-#include "testbed_fixture.hpp"
 #include "report/html_report.hpp"
 #include "testbed/sweep.hpp"
+#include "testbed_fixture.hpp"
 
 namespace {
 
