@@ -13,10 +13,6 @@
 namespace dofc::design {
 namespace {
 
-Eigen::VectorXcd EigenEigenvalues(const Eigen::MatrixXd& a) {
-  Eigen::EigenSolver<Eigen::MatrixXd> eig(a, /*computeEigenvectors=*/false);
-  return eig.eigenvalues();
-}
 
 int Root(std::vector<int>& parent, int i) {
   while (parent[static_cast<size_t>(i)] != i) {
@@ -26,12 +22,17 @@ int Root(std::vector<int>& parent, int i) {
   return i;
 }
 
-// Eigenvalues of `a`: a symmetric permutation makes it block diagonal with one block per
-// connected part of its pattern (a_ij != 0 couples i and j), and the spectrum is the union of
-// the blocks' spectra; each block goes to LAPACK dgeev (Eigen if that fails). Open loops with
-// modal damping are 2 x 2 blocks, one per mode.
-Eigen::VectorXcd Eigenvalues(const Eigen::MatrixXd& a, bool reference) {
-  if (reference) return EigenEigenvalues(a);
+// Eigenvalues and eigenvectors (columns of `vectors`) of `a`: a symmetric permutation makes it
+// block diagonal with one block per connected part of its pattern (a_ij != 0 couples i and j);
+// the spectrum is the union of the blocks' spectra and each eigenvector is its block's, zero
+// elsewhere. Open loops with modal damping are 2 x 2 blocks, one per mode. `reference`: one
+// EigenSolver on the whole matrix.
+Eigen::VectorXcd Eigenvalues(const Eigen::MatrixXd& a, bool reference, Eigen::MatrixXcd& vectors) {
+  if (reference) {
+    Eigen::EigenSolver<Eigen::MatrixXd> eig(a, /*computeEigenvectors=*/true);
+    vectors = eig.eigenvectors();
+    return eig.eigenvalues();
+  }
   const auto dim = static_cast<int>(a.rows());
   std::vector<int> parent(static_cast<size_t>(dim));
   for (int i = 0; i < dim; ++i) parent[static_cast<size_t>(i)] = i;
@@ -55,10 +56,12 @@ Eigen::VectorXcd Eigenvalues(const Eigen::MatrixXd& a, bool reference) {
     blocks[static_cast<size_t>(block_of[static_cast<size_t>(r)])].push_back(i);
   }
   Eigen::VectorXcd out(dim);
+  vectors = Eigen::MatrixXcd::Zero(dim, dim);
   Eigen::Index at = 0;
   for (const std::vector<int>& b : blocks) {
     const auto m = static_cast<Eigen::Index>(b.size());
     if (m == 1) {
+      vectors(b[0], at) = 1.0;
       out(at++) = a(b[0], b[0]);
       continue;
     }
@@ -68,12 +71,13 @@ Eigen::VectorXcd Eigenvalues(const Eigen::MatrixXd& a, bool reference) {
         sub(p, q) = a(b[static_cast<size_t>(p)], b[static_cast<size_t>(q)]);
       }
     }
-    Eigen::VectorXcd values;
-    const Eigen::MatrixXd keep = sub;
-    if (!modal::NonsymmetricEigenvalues(sub, values) || !values.allFinite()) {
-      values = EigenEigenvalues(keep);
+    Eigen::EigenSolver<Eigen::MatrixXd> eig(sub, /*computeEigenvectors=*/true);
+    out.segment(at, m) = eig.eigenvalues();
+    for (Eigen::Index q = 0; q < m; ++q) {
+      for (Eigen::Index p = 0; p < m; ++p) {
+        vectors(b[static_cast<size_t>(p)], at + q) = eig.eigenvectors()(p, q);
+      }
     }
-    out.segment(at, m) = values;
     at += m;
   }
   return out;
@@ -123,12 +127,14 @@ ClosedLoop AnalyseClosedLoop(const model::Structure& structure, const modal::Mod
   }
   const Eigen::Index dim = a.rows();
 
-  const Eigen::VectorXcd eigenvalues = Eigenvalues(a, options.reference_solver);
+  Eigen::MatrixXcd eigenvectors;
+  const Eigen::VectorXcd eigenvalues = Eigenvalues(a, options.reference_solver, eigenvectors);
   ClosedLoop out;
   out.modes_used = r;
   out.states = dim;
   out.reduced = r < structure.dof();
   out.max_real_part = -INFINITY;
+  std::vector<Eigen::Index> column;  // eigenvector column of each listed pole
   for (Eigen::Index i = 0; i < dim; ++i) {
     const std::complex<double> l = eigenvalues(i);
     out.max_real_part = std::max(out.max_real_part, l.real());
@@ -141,9 +147,65 @@ ClosedLoop AnalyseClosedLoop(const model::Structure& structure, const modal::Mod
     p.frequency_rad_s = mag;
     p.damping_ratio = mag > 0.0 ? -l.real() / mag : 0.0;
     out.poles.push_back(p);
+    column.push_back(i);
   }
-  std::sort(out.poles.begin(), out.poles.end(),
-            [](const auto& x, const auto& y) { return x.frequency_rad_s < y.frequency_rad_s; });
+  {
+    std::vector<size_t> order(out.poles.size());
+    for (size_t i = 0; i < order.size(); ++i) order[i] = i;
+    std::stable_sort(order.begin(), order.end(), [&](size_t x, size_t y) {
+      return out.poles[x].frequency_rad_s < out.poles[y].frequency_rad_s;
+    });
+    std::vector<ClosedLoopPole> poles;
+    std::vector<Eigen::Index> cols;
+    for (size_t i : order) {
+      poles.push_back(out.poles[i]);
+      cols.push_back(column[i]);
+    }
+    out.poles = std::move(poles);
+    column = std::move(cols);
+  }
+  // One pole per structural mode: the share of each mode in each pole's eigenvector energy,
+  // e_i = (omega_i^2 + |lambda|^2) |v_i|^2 (q' = lambda q), then the largest shares first.
+  const Eigen::Index poles_n = static_cast<Eigen::Index>(out.poles.size());
+  Eigen::MatrixXd share = Eigen::MatrixXd::Zero(poles_n, r);
+  for (Eigen::Index k = 0; k < poles_n; ++k) {
+    const Eigen::VectorXcd v = eigenvectors.col(column[static_cast<size_t>(k)]);
+    const double l2 = std::norm(out.poles[static_cast<size_t>(k)].lambda);
+    double total = 0.0, plain = 0.0;
+    for (Eigen::Index i = 0; i < r; ++i) {
+      const double w = basis.omega_rad_s(i);
+      share(k, i) = (w * w + l2) * std::norm(v(i));
+      total += share(k, i);
+      plain += std::norm(v(i));
+    }
+    if (total > 0.0) {
+      share.row(k) /= total;
+    } else if (plain > 0.0) {  // a rigid mode's pole at 0: the displacements alone
+      for (Eigen::Index i = 0; i < r; ++i) share(k, i) = std::norm(v(i)) / plain;
+    }
+  }
+  std::vector<std::pair<Eigen::Index, Eigen::Index>> pairs;
+  pairs.reserve(static_cast<size_t>(poles_n * r));
+  for (Eigen::Index k = 0; k < poles_n; ++k) {
+    for (Eigen::Index i = 0; i < r; ++i) pairs.push_back({k, i});
+  }
+  std::stable_sort(pairs.begin(), pairs.end(), [&](const auto& x, const auto& y) {
+    return share(x.first, x.second) > share(y.first, y.second);
+  });
+  std::vector<Eigen::Index> of_mode(static_cast<size_t>(r), -1);
+  Eigen::Index assigned = 0;
+  for (const auto& [k, i] : pairs) {
+    if (assigned == r) break;
+    auto& pole = out.poles[static_cast<size_t>(k)];
+    if (pole.mode != 0 || of_mode[static_cast<size_t>(i)] >= 0) continue;
+    pole.mode = static_cast<int>(i) + 1;
+    of_mode[static_cast<size_t>(i)] = k;
+    ++assigned;
+  }
+  for (Eigen::Index i = 0; i < r; ++i) {
+    const Eigen::Index k = of_mode[static_cast<size_t>(i)];
+    if (k >= 0) out.modes.push_back(out.poles[static_cast<size_t>(k)]);
+  }
   std::string extras;
   if (options.pair_mass_kg > 0.0)
     extras += fmt::format(", pair mass {:g} kg", options.pair_mass_kg);
