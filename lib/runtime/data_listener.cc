@@ -35,12 +35,12 @@ void DataListener::Trampoline(dds_entity_t, void* arg) {
 
 DataListener::Reaction DataListener::FromEnvironment() {
   const char* v = std::getenv("DOFC_REACTION");
-  if (v == nullptr || std::string(v).empty() || std::string(v) == "listener") {
-    return Reaction::kListener;
+  if (v == nullptr || std::string(v).empty() || std::string(v) == "waitset") {
+    return Reaction::kWaitSet;
   }
-  if (std::string(v) == "waitset") return Reaction::kWaitSet;
+  if (std::string(v) == "listener") return Reaction::kListener;
   throw std::invalid_argument(fmt::format(
-      "DOFC_REACTION is '{}', expected 'listener' or 'waitset' (or unset: listener)", v));
+      "DOFC_REACTION is '{}', expected 'waitset' or 'listener' (or unset: waitset)", v));
 }
 
 }  // namespace dofc::runtime

@@ -25,9 +25,11 @@ class DataListener {
   DataListener(const DataListener&) = delete;
   DataListener& operator=(const DataListener&) = delete;
 
-  /// How the testbed nodes react to cycle data: kListener (default) or kWaitSet (the main
-  /// thread woken per sample, as before; for A/B measurements). Read once from the environment
-  /// variable DOFC_REACTION ("listener" | "waitset").
+  /// How the testbed nodes react to cycle data: kWaitSet (default: the node's thread woken by
+  /// a waitset, one pass per wake-up over everything that arrived) or kListener (opt-in: the
+  /// cycle runs in the receive thread per sample; faster up to 4 pairs, collapses from 8 on a
+  /// loaded 2-core machine: tests/bench/README.md). From the environment variable
+  /// DOFC_REACTION ("waitset" | "listener").
   /// @throws std::invalid_argument naming the variable and its value if it is anything else.
   enum class Reaction { kListener, kWaitSet };
   static Reaction FromEnvironment();

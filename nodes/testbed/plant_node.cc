@@ -119,8 +119,8 @@ int RunPlantNode(const PlantNodeOptions& o) {
   // left unread in the loop would keep a shared waitset triggered and spin the plant).
   DataWait wait(participant.handle());
   wait.Attach(status_reader.handle());
-  // The loop reacts to commands in Cyclone's receive thread (DataListener) unless
-  // DOFC_REACTION=waitset, which wakes this thread per sample as before (for A/B runs).
+  // The loop's thread is woken by a waitset on commands (default), or, DOFC_REACTION=listener,
+  // the commands are taken in Cyclone's receive thread (DataListener).
   const runtime::DataListener::Reaction reaction = runtime::DataListener::FromEnvironment();
   DataWait command_wait(participant.handle());
   if (reaction == runtime::DataListener::Reaction::kWaitSet) command_wait.Attach(commands.handle());
@@ -360,7 +360,7 @@ int RunPlantNode(const PlantNodeOptions& o) {
         std::lock_guard<std::mutex> stats_lock(mu);
         live = {{"lat50", collector.latency().QuantileNs(0.5) / 1e3},
                 {"lat99", collector.latency().QuantileNs(0.99) / 1e3},
-                {"samples", collector.latency().count()},
+                {"lat_samples", collector.latency().count()},
                 {"late", collector.late()},
                 {"missing", collector.missing()},
                 {"e", energy},

@@ -79,8 +79,9 @@ int RunSaNode(const SaNodeOptions& o) {
                  &refusals);
   GainEpochValidator gain_check(me, matched_by(gains.handle()));
   transport::StatusValidator status_check(matched_by(status_reader.handle()));
-  // The cycle reacts to sensor samples and peers' measurements in Cyclone's receive thread
-  // (DataListener, below) unless DOFC_REACTION=waitset, which wakes this thread per sample.
+  // The cycle runs in this thread, woken by a waitset on sensor samples and peers'
+  // measurements (default), or, DOFC_REACTION=listener, in Cyclone's receive thread
+  // (DataListener, below).
   const runtime::DataListener::Reaction reaction = runtime::DataListener::FromEnvironment();
   DataWait wait(participant.handle());
   for (dds_entity_t r : {gains.handle(), status_reader.handle()}) wait.Attach(r);

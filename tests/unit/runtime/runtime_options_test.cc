@@ -38,14 +38,14 @@ class ScopedEnv {
   bool had_ = false;
 };
 
-TEST(Reaction, DefaultsToTheListenerAndRefusesUnknownValues) {
+TEST(Reaction, DefaultsToTheWaitSetAndRefusesUnknownValues) {
   {
     ScopedEnv e("DOFC_REACTION", nullptr);
-    EXPECT_EQ(DataListener::FromEnvironment(), DataListener::Reaction::kListener);
+    EXPECT_EQ(DataListener::FromEnvironment(), DataListener::Reaction::kWaitSet);
   }
   {
-    ScopedEnv e("DOFC_REACTION", "waitset");
-    EXPECT_EQ(DataListener::FromEnvironment(), DataListener::Reaction::kWaitSet);
+    ScopedEnv e("DOFC_REACTION", "listener");
+    EXPECT_EQ(DataListener::FromEnvironment(), DataListener::Reaction::kListener);
   }
   ScopedEnv e("DOFC_REACTION", "spin");
   try {
@@ -53,7 +53,7 @@ TEST(Reaction, DefaultsToTheListenerAndRefusesUnknownValues) {
     FAIL();
   } catch (const std::invalid_argument& ex) {
     EXPECT_STREQ(ex.what(),
-                 "DOFC_REACTION is 'spin', expected 'listener' or 'waitset' (or unset: listener)");
+                 "DOFC_REACTION is 'spin', expected 'waitset' or 'listener' (or unset: waitset)");
   }
 }
 
