@@ -160,11 +160,11 @@ def line1(b: dict, a, work: Path) -> tuple[list[dict], dict]:
 def line2(b: dict, a, work: Path) -> tuple[list[dict], dict]:
     """The issue-15 grid: n = 2, 4, 8 at 1 kHz and n = 32 at 100 Hz, recorder on, each case
     right after a ddsperf listener run at the same rate on the same transport (its baseline),
-    once per reaction of the nodes (DOFC_REACTION: listener, the default, and waitset, the
-    pre-issue-15 hand-off), interleaved so both see the same machine."""
+    once per reaction of the nodes (DOFC_REACTION: waitset, the default, and listener, the
+    opt-in receive-thread reaction), interleaved so both see the same machine."""
     rows, raw = [], {"cases": [], "ddsperf": [], "load": a.load}
     grid = [(2, 1000.0)] if a.smoke else [(2, 1000.0), (4, 1000.0), (8, 1000.0), (32, 100.0)]
-    reactions = ["listener"] if a.smoke else ["listener", "waitset"]
+    reactions = ["waitset"] if a.smoke else ["waitset", "listener"]
     for n, rate in grid:
         steps = a.loop_steps if rate >= 1000 else max(200, a.loop_steps // 4)
         for reaction in reactions:
@@ -186,7 +186,7 @@ def line2(b: dict, a, work: Path) -> tuple[list[dict], dict]:
             miss = c["deadline_miss_fraction"]
             log(f"line 2 {label}: p50 {o} us p99 {lat['p99']} us p99.9 {lat['p999']} us, "
                 f"miss {100 * miss:.3f} %")
-            goal = reaction == "listener"  # the goals are the default's; waitset is the A/B
+            goal = reaction == "waitset"  # the goals are the default's; listener is the A/B
             rows.append(row(2, f"{label} p50", f"{us(o)} us",
                             f"{us(3 * one_way)} us (3 x ddsperf)", r,
                             "<= 1.3" if goal else "(info)",
