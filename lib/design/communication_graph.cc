@@ -121,4 +121,21 @@ CommunicationGraph MakeCommunicationGraph(const std::string& spec,
   return g;
 }
 
+std::string RestrictedSpec(const CommunicationGraph& graph, const std::vector<int>& stations,
+                           const std::vector<int>& live) {
+  if (graph.full()) return "full";
+  auto is_live = [&](int index) {
+    return std::find(live.begin(), live.end(), stations[static_cast<size_t>(index)]) != live.end();
+  };
+  std::vector<std::string> kept;
+  for (const auto& [i, j] : graph.edges) {
+    if (is_live(i) && is_live(j)) {
+      kept.push_back(
+          fmt::format("{}-{}", stations[static_cast<size_t>(i)], stations[static_cast<size_t>(j)]));
+    }
+  }
+  if (kept.empty()) return "decentralized";
+  return fmt::format("edges:{}", fmt::join(kept, ","));
+}
+
 }  // namespace dofc::design

@@ -18,9 +18,7 @@ struct CommunicationGraph {
   int pairs = 0;
   /// n x n pattern: diagonal and both entries of every edge.
   bool Allowed(int i, int j) const;
-  bool full() const {
-    return static_cast<int>(edges.size()) == pairs * (pairs - 1) / 2;
-  }
+  bool full() const { return static_cast<int>(edges.size()) == pairs * (pairs - 1) / 2; }
   /// Measurement deliveries per step: one each way per edge.
   int messages_per_step() const { return 2 * static_cast<int>(edges.size()); }
 };
@@ -39,5 +37,12 @@ CommunicationGraph MakeCommunicationGraph(const std::string& spec,
                                           const model::Structure& structure,
                                           const std::vector<int>& stations,
                                           const std::string& origin);
+
+/// The spec of `graph` (built over `stations`) restricted to `live`, a subset of `stations`:
+/// "full" if the graph is full, "decentralized" if no edge joins two live stations, else
+/// "edges:I-J,..." of the edges that do (1-based DOFs, in graph order). Degraded mode redesigns
+/// the survivors on it, so they keep the graph the run was designed and subscribed for.
+std::string RestrictedSpec(const CommunicationGraph& graph, const std::vector<int>& stations,
+                           const std::vector<int>& live);
 
 }  // namespace dofc::design

@@ -11,16 +11,16 @@ dds_entity_t CreateTopic(const Participant& participant, const std::string& name
   if (descriptor == nullptr) {
     throw TransportError("dds_create_topic(" + name + "): null type descriptor");
   }
-  return CheckDds(dds_create_topic(participant.handle(), descriptor, name.c_str(), qos.get(),
-                                   nullptr),
-                  "dds_create_topic", name,
-                  "is the participant alive, and is this name used with another type?");
+  return CheckDds(
+      dds_create_topic(participant.handle(), descriptor, name.c_str(), qos.get(), nullptr),
+      "dds_create_topic", name,
+      "is the participant alive, and is this name used with another type?");
 }
 
 dds_entity_t CreateWriter(Participant& participant, dds_entity_t topic, const std::string& name,
                           const Qos& qos, const std::string& partition) {
   std::string where = partition;
-  if (where.empty() && name == kCommandTopic) where = AnyStationPartition(participant.partition());
+  if (where.empty() && PerStationTopic(name)) where = AnyStationPartition(participant.partition());
   const dds_entity_t publisher =
       where.empty() ? participant.publisher() : participant.PublisherIn(where);
   const dds_entity_t writer = dds_create_writer(publisher, topic, qos.get(), nullptr);
@@ -33,10 +33,15 @@ dds_entity_t CreateWriter(Participant& participant, dds_entity_t topic, const st
   return CheckDds(writer, "dds_create_writer", name);
 }
 
+bool PerStationTopic(const std::string& name) {
+  return name == kCommandTopic || name == kMeasurementTopic;
+}
+
 dds_entity_t CreateReader(Participant& participant, dds_entity_t topic, const std::string& name,
-                          const Qos& qos) {
+                          const Qos& qos, const std::vector<std::string>& partitions) {
   const dds_entity_t subscriber =
-      name == kCommandTopic
+      !partitions.empty() ? participant.SubscriberIn(partitions)
+      : PerStationTopic(name)
           ? participant.SubscriberIn(StationPartitionPattern(participant.partition()))
           : participant.subscriber();
   const dds_entity_t reader = dds_create_reader(subscriber, topic, qos.get(), nullptr);
@@ -83,8 +88,8 @@ uint32_t RequestedIncompatibleQos(dds_entity_t reader, const std::string& name) 
 
 dds_liveliness_changed_status_t LivelinessChanged(dds_entity_t reader, const std::string& name) {
   dds_liveliness_changed_status_t status{};
-  CheckDds(dds_get_liveliness_changed_status(reader, &status),
-           "dds_get_liveliness_changed_status", name);
+  CheckDds(dds_get_liveliness_changed_status(reader, &status), "dds_get_liveliness_changed_status",
+           name);
   return status;
 }
 
@@ -96,8 +101,7 @@ dds_sample_lost_status_t SampleLost(dds_entity_t reader, const std::string& name
 
 dds_sample_rejected_status_t SampleRejected(dds_entity_t reader, const std::string& name) {
   dds_sample_rejected_status_t status{};
-  CheckDds(dds_get_sample_rejected_status(reader, &status), "dds_get_sample_rejected_status",
-           name);
+  CheckDds(dds_get_sample_rejected_status(reader, &status), "dds_get_sample_rejected_status", name);
   return status;
 }
 

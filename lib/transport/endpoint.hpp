@@ -1,5 +1,7 @@
 #pragma once
 
+#include <dds/dds.h>
+
 #include <algorithm>
 #include <array>
 #include <chrono>
@@ -9,8 +11,6 @@
 #include <type_traits>
 #include <utility>
 #include <vector>
-
-#include <dds/dds.h>
 
 #include "transport/participant.hpp"
 #include "transport/qos.hpp"
@@ -24,12 +24,15 @@ namespace detail {
 // Non-template halves of Writer/Reader (endpoint.cc). All throw TransportError naming the call.
 dds_entity_t CreateTopic(const Participant& participant, const std::string& name,
                          const dds_topic_descriptor_t* descriptor, const Qos& qos);
-// In `partition` if not empty, else the run's partition, except for the command topic: its
-// writers go to AnyStationPartition and its readers to StationPartitionPattern (topics.hpp).
+// In `partition` if not empty, else the run's partition, except for the per-station topics
+// (command, measurement): their writers go to AnyStationPartition and their readers to
+// StationPartitionPattern (topics.hpp). A reader given `partitions` subscribes to those only.
 dds_entity_t CreateWriter(Participant& participant, dds_entity_t topic, const std::string& name,
                           const Qos& qos, const std::string& partition = "");
 dds_entity_t CreateReader(Participant& participant, dds_entity_t topic, const std::string& name,
-                          const Qos& qos);
+                          const Qos& qos, const std::vector<std::string>& partitions = {});
+// Whether `name` is published per station (StationPartition): command and measurement.
+bool PerStationTopic(const std::string& name);
 // Deletes the entity if it is a live handle; ignores errors (the participant may be gone).
 void DeleteQuietly(dds_entity_t entity) noexcept;
 uint32_t PublicationMatched(dds_entity_t writer, const std::string& name);
@@ -71,10 +74,11 @@ class Writer {
     }
   }
   /// A writer on WireTopic<T>::kName with WireTopic<T>'s default QoS.
-  explicit Writer(Participant& participant)
-    requires requires { WireTopic<T>::kName; }
-      : Writer(participant, WireTopic<T>::kName, WireTopic<T>::descriptor(),
-               WireTopic<T>::DefaultQos()) {}
+  explicit Writer(Participant& participant) requires requires {
+    WireTopic<T>::kName;
+  } : Writer(participant, WireTopic<T>::kName, WireTopic<T>::descriptor(),
+             WireTopic<T>::DefaultQos()) {
+  }
   /// A writer on WireTopic<T>::kName in `partition` (e.g. StationPartition for commands).
   Writer(Participant& participant, const std::string& partition) requires requires {
     WireTopic<T>::kName;
@@ -140,27 +144,31 @@ template <class T>
 class Reader {
  public:
   /// @throws TransportError if dds_create_topic / dds_create_reader fails.
-  Reader(Participant& participant, std::string topic_name,
-         const dds_topic_descriptor_t* descriptor, const Qos& qos)
+  Reader(Participant& participant, std::string topic_name, const dds_topic_descriptor_t* descriptor,
+         const Qos& qos)
       : Reader(participant, std::move(topic_name), descriptor, qos, qos) {}
   /// As above with a reader QoS of its own (e.g. a deeper history); the topic gets `topic_qos`,
   /// which must equal the other endpoints' of the topic in this participant.
-  Reader(Participant& participant, std::string topic_name,
-         const dds_topic_descriptor_t* descriptor, const Qos& topic_qos, const Qos& reader_qos)
+  /// @param partitions subscribe in these partitions only (e.g. StationPartition of the
+  ///   stations a pair listens to); empty: the run's (per-station topics: every station's).
+  Reader(Participant& participant, std::string topic_name, const dds_topic_descriptor_t* descriptor,
+         const Qos& topic_qos, const Qos& reader_qos,
+         const std::vector<std::string>& partitions = {})
       : name_(std::move(topic_name)), descriptor_(descriptor) {
     topic_ = detail::CreateTopic(participant, name_, descriptor, topic_qos);
     try {
-      reader_ = detail::CreateReader(participant, topic_, name_, reader_qos);
+      reader_ = detail::CreateReader(participant, topic_, name_, reader_qos, partitions);
     } catch (...) {
       detail::DeleteQuietly(topic_);
       throw;
     }
   }
   /// A reader on WireTopic<T>::kName with WireTopic<T>'s default QoS.
-  explicit Reader(Participant& participant)
-    requires requires { WireTopic<T>::kName; }
-      : Reader(participant, WireTopic<T>::kName, WireTopic<T>::descriptor(),
-               WireTopic<T>::DefaultQos()) {}
+  explicit Reader(Participant& participant) requires requires {
+    WireTopic<T>::kName;
+  } : Reader(participant, WireTopic<T>::kName, WireTopic<T>::descriptor(),
+             WireTopic<T>::DefaultQos()) {
+  }
 
   ~Reader() { Reset(); }
   Reader(const Reader&) = delete;
@@ -192,9 +200,7 @@ class Reader {
   /// (reserve `out` to avoid allocating in the cycle): on a Cyclone error it stops, keeps what
   /// it has, and records the code in last_error(). Invalid samples (instance disposed or without
   /// writers) are consumed and counted in invalid_taken().
-  size_t Take(std::vector<T>& out, size_t max)
-    requires FlatWireType<T>
-  {
+  size_t Take(std::vector<T>& out, size_t max) requires FlatWireType<T> {
     out.clear();
     TakeLoaned(max, [&](const T& sample, const dds_sample_info_t& info) {
       if (!info.valid_data) return false;
@@ -207,9 +213,8 @@ class Reader {
   /// As Take for flat types, but keeps the invalid samples too, each with its sample info:
   /// for those (instance disposed, or no live writer left: e.g. the writer's process died and
   /// its liveliness lease expired) only the key fields of the sample are valid. Replaces `out`.
-  size_t TakeWithInfo(std::vector<std::pair<T, dds_sample_info_t>>& out, size_t max)
-    requires FlatWireType<T>
-  {
+  size_t TakeWithInfo(std::vector<std::pair<T, dds_sample_info_t>>& out,
+                      size_t max) requires FlatWireType<T> {
     out.clear();
     TakeLoaned(max, [&](const T& sample, const dds_sample_info_t& info) {
       out.emplace_back(sample, info);
@@ -284,9 +289,7 @@ class Reader {
   // and returns whether it counted against `max`. Invalid samples are counted in
   // invalid_taken_; Cyclone errors end the take and go to last_error_.
   template <class Keep>
-  void TakeLoaned(size_t max, Keep&& keep)
-    requires FlatWireType<T>
-  {
+  void TakeLoaned(size_t max, Keep&& keep) requires FlatWireType<T> {
     std::array<void*, detail::kTakeBatch> ptrs{};
     std::array<dds_sample_info_t, detail::kTakeBatch> infos;
     size_t kept = 0;
@@ -337,8 +340,8 @@ bool WaitForMatched(const Endpoint& endpoint, uint32_t n,
   while (endpoint.Matched() < n) {
     const auto now = std::chrono::steady_clock::now();
     if (now >= deadline) return endpoint.Matched() >= n;
-    std::this_thread::sleep_for(std::min<std::chrono::steady_clock::duration>(interval,
-                                                                              deadline - now));
+    std::this_thread::sleep_for(
+        std::min<std::chrono::steady_clock::duration>(interval, deadline - now));
     interval = std::min(interval * 2, std::chrono::milliseconds(10));
   }
   return true;

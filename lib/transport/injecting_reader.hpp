@@ -14,19 +14,17 @@
 #include "transport/clock.hpp"
 #include "transport/endpoint.hpp"
 #include "transport/fault_injector.hpp"
+#include "transport/node_names.hpp"
 #include "transport/refusal_log.hpp"
 #include "transport/refusal_reason.hpp"
 #include "transport/station_authority.hpp"
-#include "transport/node_names.hpp"
 
 namespace dofc::transport {
 
 /// The publishing node of a cycle-topic sample: the plant for sensor samples, the pair of the
 /// sample's station for measurements and commands.
 inline std::string SenderOf(const dofc_wire_SensorSample&) { return kPlantNode; }
-inline std::string SenderOf(const dofc_wire_Measurement& m) {
-  return PairNodeName(m.station);
-}
+inline std::string SenderOf(const dofc_wire_Measurement& m) { return PairNodeName(m.station); }
 inline std::string SenderOf(const dofc_wire_Command& c) { return PairNodeName(c.station); }
 
 /// A Reader<T> of a cycle topic (SensorSample, Measurement, Command) with the fault injector
@@ -50,13 +48,16 @@ class InjectingReader {
   };
 
   /// @param injector may be null (no faults); must outlive the reader.
+  /// @param reliability what the reader asks of the (reliable) writers (topics.hpp).
+  /// @param partitions subscribe only there (Reader<T>); empty: the topic's default.
   /// @throws TransportError as Reader<T>.
-  InjectingReader(Participant& participant, FaultInjector* injector)
+  InjectingReader(Participant& participant, FaultInjector* injector,
+                  CycleReliability reliability = CycleReliability::kReliable,
+                  const std::vector<std::string>& partitions = {})
       : reader_(participant, WireTopic<T>::kName, WireTopic<T>::descriptor(),
-                WireTopic<T>::DefaultQos(), ReaderQos()),
+                WireTopic<T>::DefaultQos(), ReaderQos(reliability), partitions),
         injector_(injector != nullptr && !injector->empty() ? injector : nullptr),
-        lockstep_(injector == nullptr ||
-                  injector->plan().clock == FaultPlan::Clock::kLockstep) {
+        lockstep_(injector == nullptr || injector->plan().clock == FaultPlan::Clock::kLockstep) {
     raw_.reserve(detail::kTakeBatch);
     held_.reserve(256);
   }
@@ -194,9 +195,12 @@ class InjectingReader {
   };
 
   // WireTopic<T>'s QoS with kCycleReaderHistoryDepth per key.
-  static Qos ReaderQos() {
+  static Qos ReaderQos(CycleReliability reliability) {
     Qos q = WireTopic<T>::DefaultQos();
     dds_qset_history(q.get(), DDS_HISTORY_KEEP_LAST, kCycleReaderHistoryDepth);
+    if (reliability == CycleReliability::kBestEffort) {
+      dds_qset_reliability(q.get(), DDS_RELIABILITY_BEST_EFFORT, 0);
+    }
     return q;
   }
 

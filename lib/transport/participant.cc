@@ -1,10 +1,11 @@
 #include "transport/participant.hpp"
 
+#include <fmt/format.h>
+#include <fmt/ranges.h>
+
 #include <map>
 #include <mutex>
 #include <utility>
-
-#include <fmt/format.h>
 
 #include "transport/qos.hpp"
 #include "transport/transport_error.hpp"
@@ -110,28 +111,41 @@ Participant::~Participant() { Reset(); }
 namespace {
 
 // The publisher or subscriber of `participant` in `partition` from `cache`, created on first use.
-dds_entity_t InPartition(std::map<std::string, dds_entity_t>& cache, const std::string& partition,
+// Several partitions share one cache entry keyed by their names joined with '\n' (a character
+// no partition name of ours holds).
+dds_entity_t InPartition(std::map<std::string, dds_entity_t>& cache,
+                         const std::vector<std::string>& partitions,
                          dds_entity_t (*create)(dds_entity_t, const dds_qos_t*,
                                                 const dds_listener_t*),
                          dds_entity_t participant, const char* call, uint32_t domain_id) {
-  if (auto it = cache.find(partition); it != cache.end()) return it->second;
+  const std::string key = fmt::format("{}", fmt::join(partitions, "\n"));
+  if (auto it = cache.find(key); it != cache.end()) return it->second;
+  std::vector<const char*> names;
+  names.reserve(partitions.size());
+  for (const auto& p : partitions) names.push_back(p.c_str());
   Qos qos;
-  dds_qset_partition1(qos.get(), partition.c_str());
-  const dds_entity_t e = CheckDds(create(participant, qos.get(), nullptr), call,
-                                  fmt::format("domain {}, partition '{}'", domain_id, partition));
-  cache.emplace(partition, e);
+  dds_qset_partition(qos.get(), static_cast<uint32_t>(names.size()), names.data());
+  const dds_entity_t e =
+      CheckDds(create(participant, qos.get(), nullptr), call,
+               fmt::format("domain {}, partition '{}'", domain_id, fmt::join(partitions, "', '")));
+  cache.emplace(key, e);
   return e;
 }
 
 }  // namespace
 
 dds_entity_t Participant::PublisherIn(const std::string& partition) {
-  return InPartition(extra_publishers_, partition, &dds_create_publisher, participant_,
+  return InPartition(extra_publishers_, {partition}, &dds_create_publisher, participant_,
                      "dds_create_publisher", domain_id_);
 }
 
 dds_entity_t Participant::SubscriberIn(const std::string& partition) {
-  return InPartition(extra_subscribers_, partition, &dds_create_subscriber, participant_,
+  return InPartition(extra_subscribers_, {partition}, &dds_create_subscriber, participant_,
+                     "dds_create_subscriber", domain_id_);
+}
+
+dds_entity_t Participant::SubscriberIn(const std::vector<std::string>& partitions) {
+  return InPartition(extra_subscribers_, partitions, &dds_create_subscriber, participant_,
                      "dds_create_subscriber", domain_id_);
 }
 

@@ -5,6 +5,7 @@
 #include <cstdint>
 #include <map>
 #include <string>
+#include <vector>
 
 #include "transport/transport_options.hpp"
 
@@ -50,6 +51,10 @@ class Participant {
   /// A subscriber in `partition` (may hold DDS wildcards '*' and '?'), as PublisherIn.
   /// @throws TransportError if dds_create_subscriber fails.
   dds_entity_t SubscriberIn(const std::string& partition);
+  /// A subscriber in every partition of `partitions` (a reader there matches writers in any
+  /// of them), as PublisherIn. Precondition: not empty.
+  /// @throws TransportError if dds_create_subscriber fails.
+  dds_entity_t SubscriberIn(const std::vector<std::string>& partitions);
   /// Whether this participant was created with DDS Security (TransportOptions::security).
   bool secure() const { return secure_; }
 

@@ -19,16 +19,31 @@ inline constexpr char kGainTopic[] = "dofc/gain";
 inline constexpr char kStatusTopic[] = "dofc/status";
 inline constexpr char kPlantStateTopic[] = "dofc/plant_state";
 
-/// Commands are published per station, in the partition "<run partition>/station-<i>", so DDS
+/// Commands and measurements are published per station, in the partition
+/// "<run partition>/station-<i>": a pair subscribes to the stations its gain row needs (its
+/// neighbours in the communication graph), so a step costs deliveries per edge, not n(n - 1);
+/// and DDS
 /// Security's access control (which grants topics and partitions, not keys) can allow only
 /// pair i to command station i. Every command reader subscribes to all of them through the
 /// pattern "<run partition>/station-*". Precondition: station >= 1.
 std::string StationPartition(const std::string& run_partition, int station);
-/// "<run partition>/station-*": where command readers subscribe.
+/// "<run partition>/station-*": where command readers subscribe, and measurement readers that
+/// listen to every station (the recorder; a pair without --listen-to).
 std::string StationPartitionPattern(const std::string& run_partition);
 /// "<run partition>/station-any": where a command writer not bound to one station publishes
 /// (bag play, tools); no secure run grants it.
 std::string AnyStationPartition(const std::string& run_partition);
+
+/// How a cycle topic's reader on the loop's critical path (a pair's sensor and peers readers,
+/// the plant's command reader) asks for its data. The writers are always reliable, so readers
+/// that need repair (the recorder, lockstep) get it from the same writers.
+/// - kReliable: lost packets are repaired. Lockstep needs it: a lost sample stalls the loop.
+/// - kBestEffort: no repair, and no acknowledgement traffic. Realtime uses it: a repaired sample
+///   arrives a heartbeat round (milliseconds) after its step's deadline, when the data-age
+///   rule already holds the previous value, while the acknowledgements of a reliable reader
+///   double the datagrams per step (each wakes the writer's receive thread). A packet that the
+///   network loses shows as a missing or held term, as injected loss does.
+enum class CycleReliability { kReliable, kBestEffort };
 
 /// Per-key history of the cycle topics (sensor, measurement, command): the newest sample of a
 /// station is the only one worth acting on.
@@ -141,6 +156,9 @@ struct WireTopic<dofc_wire_PlantState> {
 
 /// True for wire types whose samples may be copied as plain structs (see WireTopic::kFlat).
 template <class T>
-concept FlatWireType = requires { WireTopic<T>::kFlat; } && WireTopic<T>::kFlat;
+concept FlatWireType = requires {
+  WireTopic<T>::kFlat;
+}
+&&WireTopic<T>::kFlat;
 
 }  // namespace dofc::transport

@@ -57,9 +57,10 @@ std::vector<Grant> RunGrants(const std::vector<int>& stations) {
   g.push_back({"launcher", {}, {"dofc/status"}, {}});
   for (int s : stations) {
     g.push_back({transport::PairNodeName(s),
-                 {"dofc/measurement", "dofc/status"},
+                 {"dofc/status"},
                  {"dofc/sensor", "dofc/measurement", "dofc/gain", "dofc/status"},
-                 {{"dofc/command", fmt::format("*/station-{}", s)}}});
+                 {{"dofc/command", fmt::format("*/station-{}", s)},
+                  {"dofc/measurement", fmt::format("*/station-{}", s)}}});
   }
   return g;
 }

@@ -17,7 +17,7 @@ struct Grant {
 
 /// The identities of a run with pairs at `stations` and what each may do:
 /// - plant: publishes dofc/sensor, dofc/plant_state; subscribes dofc/command;
-/// - sa-<i>: publishes dofc/measurement, and dofc/command only in "*/station-<i>";
+/// - sa-<i>: publishes dofc/measurement and dofc/command only in "*/station-<i>";
 ///   subscribes dofc/sensor, dofc/measurement, dofc/gain;
 /// - coordinator: publishes dofc/gain;
 /// - recorder and observer: subscribe to every dofc topic (observer: a read-only tool);

@@ -55,6 +55,10 @@ GainSet DesignFor(const RunModel& m, const std::vector<int>& live) {
     design::DesignProblem p = m.problem;
     p.stations = live;
     p.place = 0;
+    // The same graph: the pairs subscribed for it (RunModel::ListenTo).
+    p.communication = design::RestrictedSpec(m.design.communication, all, live);
+    p.communication_origin = "degraded mode: the run's communication graph restricted to "
+                             "the live stations";
     auto head = [&](std::vector<double>& v) {
       if (!v.empty()) v.resize(std::min(v.size(), live.size()));
     };

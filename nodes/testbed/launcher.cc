@@ -223,11 +223,16 @@ int RunTestbed(const LauncherOptions& o) {
   // Realtime pairs wait for peers at most 40 % of a period; lockstep ones wait on arrivals.
   const double peer_deadline_s =
       model.mode == ClockMode::kRealtime ? std::max(0.4 / model.rate_hz, 0.0005) : 0.2;
+  // Each pair subscribes to its neighbours in the design's communication graph only.
   for (int s : model.design.stations) {
     const std::string name = transport::PairNodeName(s);
+    const std::vector<int> listen = model.ListenTo(s);
     spawn(name,
           args(name, with({"sa", "--station", std::to_string(s), "--mode", mode, "--out",
-                           out.string(), "--peer-deadline", fmt::format("{}", peer_deadline_s)},
+                           out.string(), "--peer-deadline", fmt::format("{}", peer_deadline_s),
+                           "--listen-to",
+                           listen.empty() ? std::string("none")
+                                          : fmt::format("{}", fmt::join(listen, ","))},
                           loop_flags)));
   }
   spawn(transport::kPlantNode, args(transport::kPlantNode, with({"plant", "--scenario", scenario_arg, "--mode", mode, "--rate",

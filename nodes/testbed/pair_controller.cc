@@ -85,6 +85,7 @@ dofc_wire_Command PairController::Answer() noexcept {
   uint32_t used = 0;
   int64_t oldest = -1;
   for (size_t j = 0; j < row_.stations.size(); ++j) {
+    if (!Needed(j)) continue;
     const Latest& l = Of(row_.stations[j]);
     if (l.data_step < 0 || cycle_ - l.data_step > max_age_steps_) {
       ++dropped_;
@@ -115,6 +116,14 @@ dofc_wire_Command PairController::Answer() noexcept {
   last_cycle_ = cycle_;
   cycle_ = -1;
   return c;
+}
+
+std::vector<uint32_t> PairController::NeededPeers() const {
+  std::vector<uint32_t> peers;
+  for (size_t t = 0; t < row_.stations.size(); ++t) {
+    if (row_.stations[t] != me_ && Needed(t)) peers.push_back(row_.stations[t]);
+  }
+  return peers;
 }
 
 nlohmann::json PairController::Json() const {

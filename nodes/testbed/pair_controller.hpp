@@ -51,21 +51,28 @@ class PairController {
   int64_t last_cycle() const { return last_cycle_; }
   bool pending() const { return cycle_ >= 0; }
 
-  /// Every peer of the row has delivered (realtime) or, lockstep, sent (`arrived(j)`: the
+  /// Every peer the row needs has delivered (realtime) or, lockstep, sent (`arrived(j)`: the
   /// newest step that arrived for station j, whatever the fault injector then did) the cycle.
+  /// A peer whose rate and displacement gains in this row are both exactly zero (outside the
+  /// communication graph) is not needed: its term is zero whatever it measured.
   template <class Arrived>
   bool PeersComplete(Arrived&& arrived) const {
-    for (uint32_t j : row_.stations) {
-      if (j == me_) continue;
+    for (size_t t = 0; t < row_.stations.size(); ++t) {
+      const uint32_t j = row_.stations[t];
+      if (j == me_ || !Needed(t)) continue;
       if (lockstep_ ? arrived(j) < cycle_ : Of(j).cycle < cycle_) return false;
     }
     return true;
   }
+  /// The peers this row needs (nonzero rate or displacement gain), in row order.
+  std::vector<uint32_t> NeededPeers() const;
 
   /// Answers the pending cycle (precondition: pending()): the command with station, step,
   /// sample_step (the oldest sample used, -1 if none), epoch, terms_used and force; the caller
   /// stamps the times. Summed in station order, rate terms then displacement terms, as
-  /// sim::DofcCommand does, so a lockstep run reproduces the offline loop bit for bit.
+  /// sim::DofcCommand does, so a lockstep run reproduces the offline loop bit for bit: the
+  /// terms left out are those of zero gains, and adding +-0 to the running sum (which starts
+  /// at +0) never changes it. terms_used counts the needed terms that entered u.
   dofc_wire_Command Answer() noexcept;
 
   int64_t commands() const { return commands_; }
@@ -86,6 +93,10 @@ class PairController {
     double rate = 0.0, disp = 0.0;
   };
   Latest& Slot(uint32_t station);
+  // Whether the row's term t has a nonzero gain (the own term always counts).
+  bool Needed(size_t t) const noexcept {
+    return row_.stations[t] == me_ || row_.rate[t] != 0.0 || row_.disp[t] != 0.0;
+  }
   const Latest& Of(uint32_t station) const noexcept;
 
   uint32_t me_;

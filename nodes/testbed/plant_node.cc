@@ -82,7 +82,10 @@ int RunPlantNode(const PlantNodeOptions& o) {
   transport::Participant participant(o.join.transport(transport::kPlantNode));
   transport::Writer<dofc_wire_SensorSample> sensor = MakeBatchingSensorWriter(participant);
   transport::Writer<dofc_wire_PlantState> state_writer(participant);
-  transport::InjectingReader<dofc_wire_Command> commands(participant, injector.get());
+  // Realtime: no repair on the critical path (topics.hpp, CycleReliability).
+  transport::InjectingReader<dofc_wire_Command> commands(
+      participant, injector.get(),
+      realtime ? transport::CycleReliability::kBestEffort : transport::CycleReliability::kReliable);
   // A command counts only from its station's partition (with DDS Security: its pair's
   // certificate); tools' station-less commands only in a run without security.
   commands.RequireStationAuthority(participant.partition(), !participant.secure());

@@ -4,8 +4,8 @@
 
 #include <algorithm>
 #include <cerrno>
-#include <cstdlib>
 #include <cmath>
+#include <cstdlib>
 #include <fstream>
 #include <sstream>
 #include <stdexcept>
@@ -16,6 +16,16 @@
 namespace dofc::nodes {
 
 int64_t RunModel::steps() const { return static_cast<int64_t>(std::llround(duration_s * rate_hz)); }
+
+std::vector<int> RunModel::ListenTo(int station) const {
+  const auto& st = design.stations;
+  const auto me = static_cast<int>(std::find(st.begin(), st.end(), station) - st.begin());
+  std::vector<int> peers;
+  for (int j = 0; j < static_cast<int>(st.size()); ++j) {
+    if (j != me && design.communication.Allowed(me, j)) peers.push_back(st[static_cast<size_t>(j)]);
+  }
+  return peers;
+}
 
 int RunModel::max_age_steps() const {
   return static_cast<int>(std::min(1e6, std::floor(network.max_data_age_s * rate_hz + 1e-9)));
@@ -35,16 +45,17 @@ std::unique_ptr<LivePlant> RunModel::MakeLivePlant() const {
   o.pair_mass_kg = plant_options.pair_mass_kg;
   o.cubic_ratio = cubic_ratio;
   o.saturation_n = saturation_n;
-  auto p = std::make_unique<sim::NewmarkPlant>(problem.structure, design.stations, o,
-                                               1.0 / rate_hz);
+  auto p =
+      std::make_unique<sim::NewmarkPlant>(problem.structure, design.stations, o, 1.0 / rate_hz);
   return MakeNewmarkPlant(std::move(p), design.basis.phi, initial_state);
 }
 
 RunModel LoadRunModel(const std::string& path, const std::string& mode, double rate_hz,
                       double duration_s) {
   const scenario::LoadedScenario s =
-      path.empty() ? scenario::ParseScenario(scenario::DefaultScenarioText(), "<embedded ex21>", ".")
-                   : scenario::LoadScenario(path);
+      path.empty()
+          ? scenario::ParseScenario(scenario::DefaultScenarioText(), "<embedded ex21>", ".")
+          : scenario::LoadScenario(path);
   RunModel m;
   m.problem = scenario::ToDesignProblem(s);
   const auto& run = s.proto().run();
@@ -69,18 +80,18 @@ RunModel LoadRunModel(const std::string& path, const std::string& mode, double r
                       : rate_hz != 0.0                    ? "--rate"
                       : duration_s != 0.0                 ? "--duration"
                                                           : nullptr;
-  model::CheckRunSteps(
-      m.rate_hz, m.duration_s,
-      flags == nullptr ? model::Origin{s.Where("run"), "run"}
-                       : model::Origin{"Command line",
-                                       fmt::format("{} with run {{ }} at {}", flags, s.Where("run"))});
+  model::CheckRunSteps(m.rate_hz, m.duration_s,
+                       flags == nullptr
+                           ? model::Origin{s.Where("run"), "run"}
+                           : model::Origin{"Command line", fmt::format("{} with run {{ }} at {}",
+                                                                       flags, s.Where("run"))});
   try {
     m.design = design::RunDesign(m.problem);
   } catch (const model::InputError& e) {
     throw model::NamingOrigin(e, m.problem.structure.source);
   }
-  m.network = scenario::LoadNetwork(s, m.design.stations, m.mode == ClockMode::kRealtime,
-                                    m.rate_hz, m.duration_s);
+  m.network = scenario::LoadNetwork(s, m.design.stations, m.mode == ClockMode::kRealtime, m.rate_hz,
+                                    m.duration_s);
   m.plant_options.pair_mass_kg = m.problem.closed_loop.pair_mass_kg;
   m.plant_options.sensor_lag_beta_per_s = m.problem.closed_loop.sensor_lag_beta_per_s;
   if (!m.problem.closed_loop.actuator.compensated) {
@@ -100,9 +111,9 @@ RunModel LoadRunModel(const std::string& path, const std::string& mode, double r
   }
   m.safety.max_force_n = safety.max_force();
   if (!(std::isfinite(m.safety.max_force_n) && m.safety.max_force_n >= 0.0)) {
-    throw model::InputError(fmt::format(
-        "{}: safety.max_force = {}: expected a finite force >= 0 [N] (0: no limit)",
-        s.Where("safety.max_force"), m.safety.max_force_n));
+    throw model::InputError(
+        fmt::format("{}: safety.max_force = {}: expected a finite force >= 0 [N] (0: no limit)",
+                    s.Where("safety.max_force"), m.safety.max_force_n));
   }
   m.cubic_ratio = model::CheckNonNegative(
       s.proto().structure().cubic_ratio(),
@@ -175,8 +186,8 @@ RunModel LoadRunModel(const std::string& path, const std::string& mode, double r
     try {
       m.MakeLivePlant();
     } catch (const std::invalid_argument& e) {
-      throw model::InputError(fmt::format("{}: run.integrator NEWMARK: {}", s.Where("run"),
-                                          e.what()));
+      throw model::InputError(
+          fmt::format("{}: run.integrator NEWMARK: {}", s.Where("run"), e.what()));
     }
   }
   return m;
@@ -240,8 +251,8 @@ Trajectory Trajectory::ReadCsv(const std::string& path) {
       const double value = std::strtod(cell.c_str(), &end);
       if (cell.empty() || end != cell.c_str() + cell.size() ||
           (errno == ERANGE && std::isinf(value))) {
-        throw std::runtime_error(fmt::format("Trajectory: {}:{}: '{}' is not a number", path,
-                                             line_number, cell));
+        throw std::runtime_error(
+            fmt::format("Trajectory: {}:{}: '{}' is not a number", path, line_number, cell));
       }
       t.rows.push_back(value);
     }

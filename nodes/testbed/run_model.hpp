@@ -9,8 +9,8 @@
 #include "scenario/scenario_loader.hpp"
 #include "sim/discrete_plant.hpp"
 #include "sim/interlock.hpp"
-#include "transport/fault_plan.hpp"
 #include "testbed/live_plant.hpp"
+#include "transport/fault_plan.hpp"
 
 namespace dofc::nodes {
 
@@ -27,14 +27,19 @@ struct RunModel {
   double duration_s = 10.0;
   double saturation_n = 0.0;
   sim::PlantOptions plant_options;
-  Eigen::VectorXd initial_state;  ///< Of the exact plant below ([q, q', extra states]).
-  bool newmark = false;           ///< Integrate with Newmark on the physical model.
-  double cubic_ratio = 0.0;       ///< Cubic hardening springs (Thm 2.2), Newmark only.
+  Eigen::VectorXd initial_state;      ///< Of the exact plant below ([q, q', extra states]).
+  bool newmark = false;               ///< Integrate with Newmark on the physical model.
+  double cubic_ratio = 0.0;           ///< Cubic hardening springs (Thm 2.2), Newmark only.
   scenario::NetworkScenario network;  ///< Fault injection, crashes, data-age limit.
   sim::InterlockLimits safety;        ///< The plant interlock (scenario `safety`).
   /// The data-age limit in whole steps at rate_hz.
   int max_age_steps() const;
   int64_t steps() const;
+  /// The stations whose measurements the pair at `station` subscribes to: its neighbours in
+  /// the design's communication graph (every other pair for "full"), in station order. Every
+  /// epoch of the run (degraded ones are redesigned on the same graph) needs no others.
+  /// Precondition: `station` carries a pair.
+  std::vector<int> ListenTo(int station) const;
   /// The linear plant discretised exactly at rate_hz, in the initial state (the prediction's
   /// model, and the testbed's plant unless `newmark`).
   sim::DiscretePlant MakePlant() const;

@@ -90,6 +90,9 @@ json NetworkReport(const RunModel& m, const fs::path& out, const json& plant) {
                        {"commands", sa["commands"]},
                        {"terms", sa["terms"]},
                        {"write_failures", sa.value("write_failures", json())},
+                       {"listens_to", sa.value("listens_to", json())},
+                       {"peer_writers_matched", sa.value("peer_writers_matched", json())},
+                       {"measurement_samples", sa.value("measurement_samples", json())},
                        {"term_age_steps", HistogramSummary(sa["term_age_steps_histogram"])}});
     } catch (const json::exception& e) {
       pairs.push_back({{"name", transport::PairNodeName(st)}, {"error", e.what()}});
@@ -97,7 +100,8 @@ json NetworkReport(const RunModel& m, const fs::path& out, const json& plant) {
   }
   if (fs::exists(out / "coordinator.json")) {
     try {
-      validated.emplace_back(transport::kCoordinatorNode, json::parse(std::ifstream(out / "coordinator.json")));
+      validated.emplace_back(transport::kCoordinatorNode,
+                             json::parse(std::ifstream(out / "coordinator.json")));
     } catch (const json::exception&) {
     }
   }
@@ -114,9 +118,40 @@ json NetworkReport(const RunModel& m, const fs::path& out, const json& plant) {
            "node's validator refused, {topic: {reason: count}}, each writer in refused_writers"},
           {"max_data_age_steps", m.max_age_steps()},
           {"xmit_loss", m.network.xmit_loss},
-          {"command_age_steps", HistogramSummary(plant.value("command_age_steps_histogram",
-                                                             json::array()))},
+          {"command_age_steps",
+           HistogramSummary(plant.value("command_age_steps_histogram", json::array()))},
           {"pairs", pairs}};
+}
+
+// The graph the gains were designed for and what flowed on it: measurement samples the pairs
+// took per plant step (2 |E| in a clean lockstep run), null with a reason when unknown.
+json CommunicationReport(const RunModel& m, const json& pairs, int64_t steps) {
+  const auto& g = m.design.communication;
+  json edges = json::array();
+  for (const auto& [i, j] : g.edges) {
+    edges.push_back(
+        {m.design.stations[static_cast<size_t>(i)], m.design.stations[static_cast<size_t>(j)]});
+  }
+  json c = {{"spec", g.spec}, {"edges", edges}, {"messages_per_step", g.messages_per_step()}};
+  uint64_t samples = 0;
+  std::string why;
+  for (const auto& p : pairs) {
+    if (!p.contains("measurement_samples") || !p["measurement_samples"].is_number()) {
+      why = fmt::format("{} reported no measurement count", p.value("name", std::string("a pair")));
+      break;
+    }
+    samples += p["measurement_samples"].get<uint64_t>();
+  }
+  if (why.empty() && pairs.size() != m.design.stations.size()) why = "a pair's output is missing";
+  if (why.empty() && steps <= 0) why = "the plant ran no step";
+  c["measurement_messages_per_step"] =
+      why.empty() ? json(static_cast<double>(samples) / static_cast<double>(steps)) : json(nullptr);
+  if (!why.empty()) c["measurement_messages_note"] = why;
+  c["definition"] =
+      "spec/edges: the design's communication graph (station pairs); messages_per_step: one "
+      "measurement each way per edge; measurement_messages_per_step: the measurement samples "
+      "the pairs took from DDS, summed over pairs, per plant step";
+  return c;
 }
 
 // A loop with random faults, outages or crashes is time-varying: no fixed map to identify.
@@ -171,10 +206,9 @@ json RunReport(const RunModel& m, const fs::path& out, const ProcessGroup& group
   RecordOf(t, states, forces);
   if (signal.load() != 0) interrupted = true;
   progress.Note("report: identifying the loop from the record");
-  const ModesReport measured = signal.load() == 0
-                                   ? MeasureModes(m, dp, predicted, delays, states, forces,
-                                                  TimeVarying(m, plan))
-                                   : ModesReport{};
+  const ModesReport measured = signal.load() == 0 ? MeasureModes(m, dp, predicted, delays, states,
+                                                                 forces, TimeVarying(m, plan))
+                                                  : ModesReport{};
   json modes = json::array();
   for (const auto& mm : measured.modes) modes.push_back(ModeToJson(mm));
   report["modes"] = modes;
@@ -194,8 +228,7 @@ json RunReport(const RunModel& m, const fs::path& out, const ProcessGroup& group
   const bool predicted_stable = m.design.certificate.stable && predicted.stable();
   report["verdict"] =
       JudgeRun(predicted_stable, energy, plant.value("interlock", json()), interrupted).ToJson();
-  report["loop_delay_steps"] = {{"max", delays.size() > 0 ? delays.maxCoeff() : 0},
-                                {"lags", lags}};
+  report["loop_delay_steps"] = {{"max", delays.size() > 0 ? delays.maxCoeff() : 0}, {"lags", lags}};
   const size_t w = t.width();
   report["energy"] = {{"initial", t.count() > 0 ? t.rows[2] : 0.0},
                       {"final", t.count() > 0 ? t.rows[(t.count() - 1) * w + 2] : 0.0},
@@ -222,22 +255,27 @@ json RunReport(const RunModel& m, const fs::path& out, const ProcessGroup& group
     nodes.push_back({{"name", c.name}, {"pid", c.pid}, {"exit_code", c.exit_code}});
   }
   report["nodes"] = nodes;
-  report["certificate"] = {
-      {"stable", m.design.certificate.stable},
-      {"theorem_2_1", m.design.certificate.theorem_2_1},
-      {"basis", m.design.certificate.basis},
-      {"sampled",
-       {{"rate_hz", m.rate_hz},
-        {"spectral_radius", std::isfinite(predicted.spectral_radius)
-                                ? json(predicted.spectral_radius)
-                                : json(nullptr)},
-        {"stable", predicted.stable()},
-        {"delay_steps", predicted.delay_steps},
-        {"definition", "the exact ZOH loop at the run's rate with pair masses, sensor lag, "
-                       "actuators and the fault plan's constant per-term delays"}}}};
+  report["certificate"] = {{"stable", m.design.certificate.stable},
+                           {"theorem_2_1", m.design.certificate.theorem_2_1},
+                           {"basis", m.design.certificate.basis},
+                           {"sampled",
+                            {{"rate_hz", m.rate_hz},
+                             {"spectral_radius", std::isfinite(predicted.spectral_radius)
+                                                     ? json(predicted.spectral_radius)
+                                                     : json(nullptr)},
+                             {"stable", predicted.stable()},
+                             {"delay_steps", predicted.delay_steps},
+                             {"definition",
+                              "the exact ZOH loop at the run's rate with pair masses, sensor lag, "
+                              "actuators and the fault plan's constant per-term delays"}}}};
   report["sampled_spectral_radius"] =
       std::isfinite(predicted.spectral_radius) ? json(predicted.spectral_radius) : json(nullptr);
   report["network"] = NetworkReport(m, out, plant);
+  json communication =
+      CommunicationReport(m, report["network"]["pairs"], plant.value("steps", int64_t{0}));
+  report["loop"]["measurement_messages_per_step"] = communication["measurement_messages_per_step"];
+  communication.erase("measurement_messages_per_step");
+  report["loop"]["communication"] = communication;
   report["loop"]["too_old"] = plant.value("too_old", 0);
   // Epochs: what the coordinator published, and when the plant saw them take effect.
   json epochs = plant.value("epochs", json::array());

@@ -1,25 +1,28 @@
 #include "testbed/sa_node.hpp"
 
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 
 #include <algorithm>
+#include <charconv>
 #include <fstream>
 #include <iostream>
-#include <nlohmann/json.hpp>
 #include <mutex>
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <vector>
 
+#include "model/input_error.hpp"
 #include "runtime/data_listener.hpp"
 #include "testbed/gain_epoch_validator.hpp"
 #include "testbed/pair_controller.hpp"
 #include "transport/injecting_reader.hpp"
 #include "transport/measurement_validator.hpp"
+#include "transport/node_names.hpp"
 #include "transport/refusal_log.hpp"
 #include "transport/sensor_validator.hpp"
 #include "transport/status_validator.hpp"
 #include "transport/topics.hpp"
-#include "transport/node_names.hpp"
 
 namespace dofc::nodes {
 namespace {
@@ -45,7 +48,46 @@ class CycleLock {
   std::lock_guard<std::mutex> lock_;
 };
 
+// Where the peers reader subscribes: the listened stations' partitions; a pair that listens to
+// nobody subscribes to a partition no pair publishes in; nullopt: every station's (pattern).
+std::vector<std::string> PeerPartitions(const std::string& run,
+                                        const std::optional<std::vector<int>>& listen_to) {
+  if (!listen_to) return {};
+  if (listen_to->empty()) return {run + "/station-none"};
+  std::vector<std::string> p;
+  for (int j : *listen_to) p.push_back(transport::StationPartition(run, j));
+  return p;
+}
+
 }  // namespace
+
+std::optional<std::vector<int>> ParseListenTo(const std::string& text, int own_station) {
+  if (text == "all") return std::nullopt;
+  std::vector<int> st;
+  if (text == "none") return st;
+  auto fail = [&](const std::string& item, const std::string& why) {
+    throw model::InputError(fmt::format(
+        "dofc sa --listen-to '{}': {}: got '{}', expected 'all', 'none' or comma-separated "
+        "station numbers of the other pairs (e.g. 3,9)",
+        text, why, item));
+  };
+  size_t at = 0;
+  while (at <= text.size()) {
+    const size_t comma = std::min(text.find(',', at), text.size());
+    const std::string item = text.substr(at, comma - at);
+    int v = 0;
+    const auto [end, ec] = std::from_chars(item.data(), item.data() + item.size(), v);
+    if (item.empty() || ec != std::errc() || end != item.data() + item.size() || v < 1) {
+      fail(item, "not a station number");
+    }
+    if (v == own_station) fail(item, "a pair does not listen to its own station");
+    if (std::find(st.begin(), st.end(), v) != st.end()) fail(item, "listed twice");
+    st.push_back(v);
+    at = comma + 1;
+  }
+  std::sort(st.begin(), st.end());
+  return st;
+}
 
 int RunSaNode(const SaNodeOptions& o) {
   InstallStopHandlers();
@@ -53,12 +95,23 @@ int RunSaNode(const SaNodeOptions& o) {
   const auto me = static_cast<uint32_t>(o.station);
   std::unique_ptr<transport::FaultInjector> injector = o.join.MakeInjector(name);
   transport::Participant participant(o.join.transport(name));
-  transport::InjectingReader<dofc_wire_SensorSample> sensors(participant, injector.get());
+  // Realtime: no repair on the critical path (topics.hpp, CycleReliability).
+  const transport::CycleReliability reliability = o.lockstep
+                                                      ? transport::CycleReliability::kReliable
+                                                      : transport::CycleReliability::kBestEffort;
+  transport::InjectingReader<dofc_wire_SensorSample> sensors(participant, injector.get(),
+                                                             reliability);
   sensors.OnlyStation(me);
-  transport::InjectingReader<dofc_wire_Measurement> peers(participant, injector.get());
+  // Only the listened stations' measurements reach this pair (their partitions), and each
+  // counts only from its station's partition (with DDS Security: its pair's certificate).
+  transport::InjectingReader<dofc_wire_Measurement> peers(
+      participant, injector.get(), reliability,
+      PeerPartitions(participant.partition(), o.listen_to));
+  peers.RequireStationAuthority(participant.partition(), /*allow_any_station=*/false);
   transport::Reader<dofc_wire_GainRow> gains(participant);
   transport::Reader<dofc_wire_NodeStatus> status_reader(participant);
-  transport::Writer<dofc_wire_Measurement> measurement(participant);
+  transport::Writer<dofc_wire_Measurement> measurement(
+      participant, transport::StationPartition(participant.partition(), o.station));
   transport::Writer<dofc_wire_Command> command(
       participant, transport::StationPartition(participant.partition(), o.station));
   StatusPublisher status(participant, name);
@@ -74,9 +127,11 @@ int RunSaNode(const SaNodeOptions& o) {
                    &refusals);
   transport::MeasurementValidator peer_check(o.max_age_steps, matched_by(peers.handle()));
   // The receiver's step for peers' data: the newest plant step that arrived on the own link.
-  peers.Validate([&](const dofc_wire_Measurement& m,
-                     dds_instance_handle_t w) { return peer_check.Check(m, w, sensors.ArrivedStep(me)); },
-                 &refusals);
+  peers.Validate(
+      [&](const dofc_wire_Measurement& m, dds_instance_handle_t w) {
+        return peer_check.Check(m, w, sensors.ArrivedStep(me));
+      },
+      &refusals);
   GainEpochValidator gain_check(me, matched_by(gains.handle()));
   transport::StatusValidator status_check(matched_by(status_reader.handle()));
   // The cycle runs in this thread, woken by a waitset on sensor samples and peers'
@@ -134,7 +189,7 @@ int RunSaNode(const SaNodeOptions& o) {
     }
   };
   const auto gain_deadline = Clock::now() + std::chrono::duration_cast<Clock::duration>(
-                                                 std::chrono::duration<double>(o.gain_timeout_s));
+                                                std::chrono::duration<double>(o.gain_timeout_s));
   while (!have_next) {
     if (StopRequested() || Clock::now() > gain_deadline) {
       std::cerr << "dofc sa: error: " << name << ": no gain row for station " << o.station
@@ -151,13 +206,16 @@ int RunSaNode(const SaNodeOptions& o) {
   // Before saying READY (the plant starts on it): the peers of the row matched both ways, so
   // their measurements of step 0 are not lost to discovery still in progress.
   if (!row.stations.empty()) {
-    const auto peers_n = static_cast<uint32_t>(row.stations.size() - 1);
+    // Symmetric graphs: the pairs this one listens to listen to it.
+    const auto peers_n =
+        static_cast<uint32_t>(o.listen_to ? o.listen_to->size() : row.stations.size() - 1);
     const auto match_deadline = Clock::now() + std::chrono::seconds(20);
     if (!transport::WaitForMatched(measurement, peers_n, match_deadline) ||
         !transport::WaitForMatched(peers.reader(), peers_n, match_deadline)) {
-      std::cerr << fmt::format("dofc sa: {}: only {} of {} peers matched after 20 s; "
-                               "starting anyway\n",
-                               name, peers.reader().Matched(), peers_n);
+      std::cerr << fmt::format(
+          "dofc sa: {}: only {} of {} peers matched after 20 s; "
+          "starting anyway\n",
+          name, peers.reader().Matched(), peers_n);
     }
   }
   status.Publish(dofc_wire_NODE_READY, 0, row.epoch,
@@ -169,7 +227,27 @@ int RunSaNode(const SaNodeOptions& o) {
   // The step logic (data table, cycle, command law, counters) is in PairController; here
   // only I/O: what is taken from DDS goes in, what it returns goes out.
   PairController pair(me, o.max_age_steps, o.lockstep);
+  // Peers a row needs that this pair does not listen to: their terms can only be held or left
+  // out. Never the case for the launcher's rows (same graph); said when it happens.
+  uint64_t unheard_rows = 0;
+  auto check_heard = [&] {
+    if (!o.listen_to) return;
+    std::vector<uint32_t> unheard;
+    for (uint32_t j : pair.NeededPeers()) {
+      if (!std::binary_search(o.listen_to->begin(), o.listen_to->end(), static_cast<int>(j))) {
+        unheard.push_back(j);
+      }
+    }
+    if (unheard.empty()) return;
+    ++unheard_rows;
+    std::cerr << fmt::format(
+        "dofc sa: {}: error: epoch {} needs stations {} that this pair does "
+        "not listen to (--listen-to {}); their terms will be left out\n",
+        name, row.epoch, fmt::join(unheard, ","), fmt::join(*o.listen_to, ","));
+  };
   pair.SetRow(row);
+  check_heard();
+  const uint32_t peers_matched_at_start = peers.reader().Matched();
   std::vector<dofc_wire_SensorSample> own;
   std::vector<dofc_wire_Measurement> got;
   std::vector<std::pair<dofc_wire_NodeStatus, dds_sample_info_t>> st;
@@ -177,8 +255,8 @@ int RunSaNode(const SaNodeOptions& o) {
   got.reserve(64);
   int64_t cycle_sample_ns = 0;
   auto cycle_since = Clock::now();
-  const auto peer_deadline = std::chrono::duration_cast<Clock::duration>(
-      std::chrono::duration<double>(o.peer_deadline_s));
+  const auto peer_deadline =
+      std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(o.peer_deadline_s));
   uint64_t write_failures = 0;
   bool done = false;
 
@@ -188,8 +266,9 @@ int RunSaNode(const SaNodeOptions& o) {
     c.sample_time_ns = cycle_sample_ns;
     if (command.Write(c) != DDS_RETCODE_OK) ++write_failures;
   };
+  uint64_t measurement_samples = 0;  // taken from DDS: what flowed to this pair
   auto take_peers = [&](int64_t now_cycle) {
-    peers.Pull(64);
+    measurement_samples += peers.Pull(64);
     peers.Release(got, {now_cycle, transport::NowMonotonicNs()});
     for (const auto& m : got) pair.PeerMeasurement(m);
   };
@@ -204,8 +283,8 @@ int RunSaNode(const SaNodeOptions& o) {
     // A new cycle: lockstep, the plant's step k arrived (the sample itself may be delayed or
     // dropped); realtime, a sample was delivered.
     const int64_t arrived_own = sensors.ArrivedStep(me);
-    const transport::InjectingReader<dofc_wire_SensorSample>::Now now{
-        arrived_own, transport::NowMonotonicNs()};
+    const transport::InjectingReader<dofc_wire_SensorSample>::Now now{arrived_own,
+                                                                      transport::NowMonotonicNs()};
     sensors.Release(own, now);
     int64_t new_cycle = -1;
     for (const auto& s : own) {
@@ -223,9 +302,10 @@ int RunSaNode(const SaNodeOptions& o) {
         row = next;
         have_next = false;
         pair.SetRow(row);
+        check_heard();
         epoch_stations();
-        std::cerr << fmt::format("dofc sa: {}: epoch {} from step {} ({} terms)\n", name,
-                                 row.epoch, new_cycle, row.stations.size());
+        std::cerr << fmt::format("dofc sa: {}: epoch {} from step {} ({} terms)\n", name, row.epoch,
+                                 new_cycle, row.stations.size());
         status.Publish(dofc_wire_NODE_RUNNING, new_cycle, row.epoch,
                        row.stations.empty() ? "inactive in this epoch" : "epoch switched");
       }
@@ -266,15 +346,14 @@ int RunSaNode(const SaNodeOptions& o) {
     {
       std::lock_guard<std::mutex> lock(mu);
       const int64_t now_ns = transport::NowMonotonicNs();
-      timeout_ns = std::min(timeout_ns,
-                            std::min(sensors.NextReleaseNs(), peers.NextReleaseNs()) - now_ns);
+      timeout_ns =
+          std::min(timeout_ns, std::min(sensors.NextReleaseNs(), peers.NextReleaseNs()) - now_ns);
       if (pair.pending()) {
-        timeout_ns = std::min<int64_t>(
-            timeout_ns,
-            std::chrono::duration_cast<std::chrono::nanoseconds>(cycle_since + peer_deadline -
-                                                                 Clock::now())
-                    .count() +
-                1000);
+        timeout_ns =
+            std::min<int64_t>(timeout_ns, std::chrono::duration_cast<std::chrono::nanoseconds>(
+                                              cycle_since + peer_deadline - Clock::now())
+                                                  .count() +
+                                              1000);
       }
     }
     if (timeout_ns > 0) wait.Wait(std::chrono::nanoseconds(timeout_ns));
@@ -297,16 +376,20 @@ int RunSaNode(const SaNodeOptions& o) {
   }
   listeners.clear();  // no callback runs from here on
   status.Publish(dofc_wire_NODE_DONE, 0, row.epoch,
-                 fmt::format("commands {} held {} dropped {}", pair.commands(),
-                             pair.held_terms(), pair.dropped_terms()));
+                 fmt::format("commands {} held {} dropped {}", pair.commands(), pair.held_terms(),
+                             pair.dropped_terms()));
   status.Flush(std::chrono::seconds(1));
-  std::cerr << fmt::format("dofc sa: {}: {} commands, {} fresh terms, {} held, {} left out\n",
-                           name, pair.commands(), pair.fresh_terms(), pair.held_terms(),
+  std::cerr << fmt::format("dofc sa: {}: {} commands, {} fresh terms, {} held, {} left out\n", name,
+                           pair.commands(), pair.fresh_terms(), pair.held_terms(),
                            pair.dropped_terms());
   if (!o.out_dir.empty()) {
     nlohmann::json j = pair.Json();
     j["name"] = name;
     j["write_failures"] = write_failures + status.failures();
+    j["listens_to"] = o.listen_to ? nlohmann::json(*o.listen_to) : nlohmann::json("all");
+    j["peer_writers_matched"] = peers_matched_at_start;
+    j["measurement_samples"] = measurement_samples;
+    j["rows_needing_unheard_stations"] = unheard_rows;
     j["dds_sample_lost"] = peers.reader().SampleLost().total_count;
     j["refused"] = refusals.Json();
     j["refused_writers"] = refusals.WritersJson();

@@ -1,5 +1,9 @@
 #pragma once
 
+#include <optional>
+#include <string>
+#include <vector>
+
 #include "testbed/node_common.hpp"
 
 namespace dofc::nodes {
@@ -17,8 +21,19 @@ struct SaNodeOptions {
   /// measurement of the step (the fault injector may then delay or drop it). Default true.
   bool lockstep = true;
   std::string out_dir;  ///< sa-<station>.json goes here; empty: none.
+  /// The stations whose measurements this pair subscribes to (their StationPartition only),
+  /// e.g. its neighbours in the communication graph (the launcher passes
+  /// RunModel::ListenTo). nullopt (default): every station (StationPartitionPattern). Rows that
+  /// need a station outside this set are reported (status detail, stderr, sa-<i>.json).
+  std::optional<std::vector<int>> listen_to;
   double gain_timeout_s = 60.0;  ///< Wait this long for the gain row.
 };
+
+/// Parses `--listen-to`: "all" (nullopt: every station), "none" (an empty set: a
+/// decentralised pair), or comma-separated station numbers (sorted on return).
+/// @throws model::InputError "dofc sa --listen-to 'TEXT': ...: got X, expected ..." for an
+///   entry that is not a positive integer, a duplicate, or `own_station` itself.
+std::optional<std::vector<int>> ParseListenTo(const std::string& text, int own_station);
 
 /// One collocated S/A pair: forwards its sensor sample to the peers, assembles everyone's
 /// measurements of step k, applies u_i = -C1_row z1 - C2_row z2 and commands the plant.

@@ -191,8 +191,14 @@ void AddTestbedCommands(CLI::App& app, std::function<int()>& run) {
                       .description(""))
       ->type_name("lockstep|realtime");
   sap->add_option("--out", sa->out_dir, "Directory for sa-<station>.json (counters)");
-  sap->callback([&run, sa, peer_deadline] {
-    run = [sa, peer_deadline] {
+  auto listen_text = std::make_shared<std::string>("all");
+  sap->add_option("--listen-to", *listen_text,
+                  "Stations whose measurements this pair subscribes to: comma-separated "
+                  "(its neighbours in the communication graph), none, or all (default all)")
+      ->type_name("STATIONS|none|all");
+  sap->callback([&run, sa, peer_deadline, listen_text] {
+    run = [sa, peer_deadline, listen_text] {
+      sa->listen_to = ParseListenTo(*listen_text, sa->station);
       if (peer_deadline->count() > 0) {
         model::CheckNonNegative(sa->peer_deadline_s, {"Command line", "--peer-deadline"}, "s",
                                 3600.0, /*strict=*/true);

@@ -157,6 +157,17 @@ def line1(b: dict, a, work: Path) -> tuple[list[dict], dict]:
 # ----------------------------------------------------------------------------- line 2
 
 
+def testbed_case(b: dict, a, work: Path, raw: dict, rows: list, n: int, rate: float,
+                 steps: int, label: str, goal: str, **kw) -> dict | None:
+    """One line-2 testbed run, kept in raw["cases"]; None (and an error row) if it failed."""
+    c = loop_bench.run_testbed(b["dofc"], n, rate, steps, work, None, a.wait_idle, **kw)
+    raw["cases"].append(c)
+    if "error" in c:
+        rows.append(row(2, label, "error", "", None, goal, f"not measured: {c['error']}"))
+        return None
+    return c
+
+
 def line2(b: dict, a, work: Path) -> tuple[list[dict], dict]:
     """The issue-15 grid: n = 2, 4, 8 at 1 kHz and n = 32 at 100 Hz, recorder on, each case
     right after a ddsperf listener run at the same rate on the same transport (its baseline),
@@ -170,15 +181,12 @@ def line2(b: dict, a, work: Path) -> tuple[list[dict], dict]:
         for reaction in reactions:
             d = loop_bench.run_ddsperf(f"{rate:g}Hz", "listener", a.ddsperf_seconds, work)
             raw["ddsperf"].append(d)
-            c = loop_bench.run_testbed(b["dofc"], n, rate, steps, work, None, a.wait_idle,
-                                       tag=reaction, env={"DOFC_REACTION": reaction})
-            c["reaction"] = reaction
-            raw["cases"].append(c)
             label = f"loop n={n} {rate:g} Hz {reaction}"
-            if "error" in c:
-                rows.append(row(2, label, "error", "", None, "<= 1.3 at p50",
-                                f"not measured: {c['error']}"))
+            c = testbed_case(b, a, work, raw, rows, n, rate, steps, label, "<= 1.3 at p50",
+                             tag=reaction, env={"DOFC_REACTION": reaction})
+            if c is None:
                 continue
+            c["reaction"] = reaction
             one_way = d["rtt_us"]["p50"] / 2
             lat = c["latency_us"]
             o = lat["p50"]
@@ -204,9 +212,40 @@ def line2(b: dict, a, work: Path) -> tuple[list[dict], dict]:
                             "< 0.1 %" if goal else "(info)",
                             ("met" if miss < 0.001 else f"missed by {miss / 0.001:.1f}x")
                             if goal else "", miss=miss))
+    if not a.smoke:
+        rows += loop_communication(b, a, work, raw)
     if not a.smoke and not a.no_variants:
         rows += loop_variants(b, a, work, raw)
     return rows, raw
+
+
+def loop_communication(b: dict, a, work: Path, raw: dict) -> list[dict]:
+    """Issue 16: the same n = 8 (1 kHz) and n = 32 (100 Hz) cases with sparse gains
+    (neighbors:1, neighbors:2) against the full law, each right after its own full case, so
+    the pair sees the same machine: measurement messages per step that actually flowed, loop
+    latency, deadline misses, and the least damped mode's measured damping."""
+    rows = []
+    for n, rate in [(8, 1000.0), (32, 100.0)]:
+        steps = a.loop_steps if rate >= 1000 else max(200, a.loop_steps // 4)
+        for comm in ["", "neighbors:1", "neighbors:2"]:
+            label = f"loop n={n} {rate:g} Hz {comm or 'full'}"
+            c = testbed_case(b, a, work, raw, rows, n, rate, steps, label, "(info)",
+                             tag=f"comm-{comm.replace(':', '') or 'full'}", communication=comm)
+            if c is None:
+                continue
+            c["line2_part"] = "communication"
+            lat, miss = c["latency_us"], c["deadline_miss_fraction"]
+            damp = [d["measured"] for d in c["damping"] if d["measured"] is not None]
+            log(f"line 2 {label}: {c['measurement_messages_per_step']} messages/step, p50 "
+                f"{lat['p50']} us, miss {100 * miss:.2f} %")
+            rows.append(row(2, f"{label}: measurement messages per step / p50 / p99 / misses / "
+                               f"least measured damping",
+                            f"{c['measurement_messages_per_step']} / {us(lat['p50'])} us / "
+                            f"{us(lat['p99'])} us / {100 * miss:.2f} % / "
+                            + (f"{100 * min(damp):.2f} %" if damp else "n/a"),
+                            "the full law's case above it", None, "(info)", "",
+                            ours_us=lat["p50"], miss=miss))
+    return rows
 
 
 def loop_variants(b: dict, a, work: Path, raw: dict) -> list[dict]:

@@ -16,6 +16,8 @@ endfunction()
 
 dofc_integration_test(dofc_testbed_test testbed 300 testbed_test.cc)
 target_link_libraries(dofc_testbed_test PRIVATE dofc::sim)
+# Communication graphs on the testbed: subscriptions per graph, messages per edge.
+dofc_integration_test(dofc_communication_test communication 400 communication_test.cc)
 # Fault injection, delay margin, degraded mode.
 dofc_integration_test(dofc_network_test network 600 network_test.cc)
 # report.html in headless Chromium, the live status line.

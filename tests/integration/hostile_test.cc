@@ -128,17 +128,18 @@ const Attack kRows[] = {
      "unknown_station",
      1},
     {"CommandFromASecondWriter", {"--topic", "command"}, "dofc/command", "second_writer", 1},
-    // Both pairs read station 9's measurements (sa-9 its own too).
+    // Station 9's measurements reach only the pair that listens to it, sa-2 (sa-9 does not
+    // subscribe to its own station).
     {"MeasurementNan",
      {"--topic", "measurement", "--field", "rate", "--value", "nan"},
      "dofc/measurement",
      "not_finite",
-     2},
+     1},
     {"MeasurementStep1e18",
      {"--topic", "measurement", "--field", "step", "--value", "1e18"},
      "dofc/measurement",
      "step_out_of_window",
-     2},
+     1},
     {"SensorNan",
      {"--topic", "sensor", "--field", "rate", "--value", "nan"},
      "dofc/sensor",

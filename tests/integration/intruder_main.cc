@@ -80,10 +80,13 @@ class OneSample {
       });
     }
     if (topic == "measurement") {
-      dofc::transport::Writer<dofc_wire_Measurement> w(p);
+      // In the station's partition, where the pairs that listen to it subscribe.
+      const uint32_t station = Station(9);
+      dofc::transport::Writer<dofc_wire_Measurement> w(
+          p, dofc::transport::StationPartition(p.partition(), static_cast<int>(station)));
       return Attack(w, sensors, at_step, timeout_s, [&](int64_t k) {
         dofc_wire_Measurement m{};
-        m.station = Station(9);
+        m.station = station;
         m.step = k;
         m.sample_step = k;
         Apply("rate", &m.rate);

@@ -68,6 +68,20 @@ TEST(CommunicationGraph, NeighborsFollowTheStiffnessGraph) {
   EXPECT_EQ(e.edges, (std::vector<std::pair<int, int>>{{0, 4}, {1, 2}}));
 }
 
+// Degraded mode keeps the graph: the survivors' spec holds exactly the edges between them,
+// and building it again gives the same edges over the survivors.
+TEST(CommunicationGraph, RestrictedSpecKeepsTheEdgesBetweenSurvivors) {
+  const Beam b(30);
+  const std::vector<int> st{3, 8, 14, 20, 27};
+  const auto g1 = MakeCommunicationGraph("neighbors:1", b.s, st, "x");
+  EXPECT_EQ(RestrictedSpec(g1, st, {3, 8, 20, 27}), "edges:3-8,20-27");
+  const std::vector<int> live{3, 8, 20, 27};
+  const auto again = MakeCommunicationGraph(RestrictedSpec(g1, st, live), b.s, live, "x");
+  EXPECT_EQ(again.edges, (std::vector<std::pair<int, int>>{{0, 1}, {2, 3}}));
+  EXPECT_EQ(RestrictedSpec(g1, st, {3, 14, 27}), "decentralized");
+  EXPECT_EQ(RestrictedSpec(MakeCommunicationGraph("full", b.s, st, "x"), st, {8, 14}), "full");
+}
+
 TEST(CommunicationGraph, BadSpecsNameTheOriginAndTheStations) {
   const Beam b(10);
   try {

@@ -21,15 +21,20 @@ const Grant& Find(const std::vector<Grant>& grants, const std::string& id) {
   throw std::out_of_range(id);
 }
 
+// Commands and measurements of station i go in its partition, and only pair i may publish
+// there (so a pair's peers can trust the station a measurement names).
 TEST(SecurityDocuments, OnlyPairIMayCommandStationI) {
   const auto grants = RunGrants({2, 9});
   ASSERT_EQ(grants.size(), 7u);
   const Grant& sa2 = Find(grants, "sa-2");
-  ASSERT_EQ(sa2.publish_in.size(), 1u);
+  ASSERT_EQ(sa2.publish_in.size(), 2u);
   EXPECT_EQ(sa2.publish_in[0].first, "dofc/command");
   EXPECT_EQ(sa2.publish_in[0].second, "*/station-2");
+  EXPECT_EQ(sa2.publish_in[1].first, "dofc/measurement");
+  EXPECT_EQ(sa2.publish_in[1].second, "*/station-2");
   for (const auto& g : grants) {
     for (const auto& t : g.publish) EXPECT_NE(t, "dofc/command") << g.identity;
+    for (const auto& t : g.publish) EXPECT_NE(t, "dofc/measurement") << g.identity;
     const bool plant = g.identity == "plant";
     for (const char* t : {"dofc/sensor", "dofc/plant_state"}) {
       EXPECT_EQ(std::count(g.publish.begin(), g.publish.end(), t), plant ? 1 : 0) << g.identity;
@@ -41,6 +46,8 @@ TEST(SecurityDocuments, OnlyPairIMayCommandStationI) {
   const std::string xml = PermissionsXml(sa2, 0, 230, "2026-01-01T00:00:00", "2027-01-01T00:00:00");
   EXPECT_THAT(xml, HasSubstr("<subject_name>CN=sa-2,O=dofc</subject_name>"));
   EXPECT_THAT(xml, HasSubstr("<topic>dofc/command</topic>\n          </topics>\n          "
+                             "<partitions><partition>*/station-2</partition>"));
+  EXPECT_THAT(xml, HasSubstr("<topic>dofc/measurement</topic>\n          </topics>\n          "
                              "<partitions><partition>*/station-2</partition>"));
   EXPECT_THAT(xml, HasSubstr("<min>0</min><max>230</max>"));
   EXPECT_THAT(xml, HasSubstr("<not_after>2027-01-01T00:00:00</not_after>"));

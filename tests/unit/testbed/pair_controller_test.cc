@@ -76,7 +76,7 @@ TEST(PairController, CommandIsTheDofcLawBitForBitWithTheOfflineLoop) {
 TEST(PairController, HeldAndTooOldTermsAreCountedAndTheOldestSampleReported) {
   PairController p(2, /*max_age_steps=*/3, false);
   p.SetRow(RowOf(1, {2, 9, 11}, {1.0, 1.0, 1.0}, {0.0, 0.0, 0.0}));
-  p.PeerMeasurement(Meas(9, 8, 10.0, 0.0));   // a step old: held
+  p.PeerMeasurement(Meas(9, 8, 10.0, 0.0));    // a step old: held
   p.PeerMeasurement(Meas(11, 5, 100.0, 0.0));  // 4 steps old: left out
   p.OwnSample(9, 1.0, 0.0);
   p.BeginCycle(9);
@@ -142,6 +142,44 @@ TEST(PairController, DataOfAStationOutsideTheRowIsKeptForTheNextEpoch) {
   p.BeginCycle(6);
   p.Measurement();
   EXPECT_EQ(p.Answer().force, -4.0);
+}
+
+// Outside the communication graph a row's gains are exactly zero: the pair neither waits for
+// that peer nor counts its term, and the command still equals the offline law bit for bit.
+TEST(PairController, ZeroGainPeersAreNotWaitedForAndTheLawIsUnchanged) {
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> d(-2.0, 2.0);
+  Eigen::MatrixXd c1 = Eigen::MatrixXd::Zero(4, 4), c2 = Eigen::MatrixXd::Zero(4, 4);
+  // A chain graph 0-1-2-3: station 5 (index 1) talks to 2 and 9 (indices 0 and 2) only.
+  for (Eigen::Index i = 0; i < 4; ++i) {
+    for (Eigen::Index j = std::max<Eigen::Index>(0, i - 1); j <= std::min<Eigen::Index>(3, i + 1);
+         ++j) {
+      c1(i, j) = d(rng);
+      c2(i, j) = d(rng);
+    }
+  }
+  const Eigen::Vector4d rate(d(rng), d(rng), d(rng), d(rng));
+  const Eigen::Vector4d disp(d(rng), d(rng), d(rng), d(rng));
+  Eigen::VectorXd u(4);
+  sim::DofcCommand(c1, c2, rate, disp, u);
+
+  PairController p(5, 100, /*lockstep=*/true);
+  p.SetRow(RowOf(1, {2, 5, 9, 14}, {c1(1, 0), c1(1, 1), c1(1, 2), c1(1, 3)},
+                 {c2(1, 0), c2(1, 1), c2(1, 2), c2(1, 3)}));
+  EXPECT_EQ(p.NeededPeers(), (std::vector<uint32_t>{2, 9}));
+  p.OwnSample(3, rate(1), disp(1));
+  p.BeginCycle(3);
+  p.Measurement();
+  // Station 14 never sends anything: not needed.
+  auto arrived = [](uint32_t j) { return j == 14 ? int64_t{-1} : int64_t{3}; };
+  p.PeerMeasurement(Meas(2, 3, rate(0), disp(0)));
+  p.PeerMeasurement(Meas(9, 3, rate(2), disp(2)));
+  EXPECT_TRUE(p.PeersComplete(arrived));
+  const dofc_wire_Command c = p.Answer();
+  EXPECT_EQ(c.force, u(1));
+  EXPECT_EQ(c.terms_used, 3u);
+  EXPECT_EQ(p.fresh_terms(), 3);
+  EXPECT_EQ(p.dropped_terms(), 0) << "the zero term is not a term left out";
 }
 
 }  // namespace

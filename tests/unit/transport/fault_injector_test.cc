@@ -405,5 +405,36 @@ TEST(InjectingReaderTest, WithoutInjectorSamplesPassStraightThrough) {
   EXPECT_EQ(reader.NextReleaseNs(), std::numeric_limits<int64_t>::max());
 }
 
+// Realtime's critical-path readers ask for best effort from the (always reliable) writers:
+// they match them, get their samples, and the QoS Cyclone holds says best effort.
+TEST(InjectingReaderTest, BestEffortReaderMatchesTheReliableWriterAndGetsItsSamples) {
+  Participant participant(test_support::UniqueOptions("InjectingReaderBestEffort"));
+  InjectingReader<dofc_wire_Command> reader(participant, nullptr, CycleReliability::kBestEffort);
+  Writer<dofc_wire_Command> writer(participant, StationPartition(participant.partition(), 4));
+  ASSERT_TRUE(WaitForMatched(writer, 1, test_support::After(std::chrono::seconds(10))));
+  Qos got;
+  ASSERT_EQ(dds_get_qos(reader.handle(), got.get()), DDS_RETCODE_OK);
+  dds_reliability_kind_t kind{};
+  dds_duration_t blocking = 0;
+  ASSERT_TRUE(dds_qget_reliability(got.get(), &kind, &blocking));
+  EXPECT_EQ(kind, DDS_RELIABILITY_BEST_EFFORT);
+  ASSERT_EQ(dds_get_qos(writer.handle(), got.get()), DDS_RETCODE_OK);
+  ASSERT_TRUE(dds_qget_reliability(got.get(), &kind, &blocking));
+  EXPECT_EQ(kind, DDS_RELIABILITY_RELIABLE);
+  dofc_wire_Command c{};
+  c.station = 4;
+  c.step = 9;
+  ASSERT_EQ(writer.Write(c), DDS_RETCODE_OK);
+  std::vector<dofc_wire_Command> out, all;
+  const auto end = test_support::After(std::chrono::seconds(10));
+  while (all.empty() && std::chrono::steady_clock::now() < end) {
+    reader.Take(out, 8, {0, 0});
+    all.insert(all.end(), out.begin(), out.end());
+  }
+  ASSERT_EQ(all.size(), 1u);
+  EXPECT_EQ(all[0].step, 9);
+  EXPECT_EQ(reader.ArrivedStep(4), 9);
+}
+
 }  // namespace
 }  // namespace dofc::transport
