@@ -4,5 +4,9 @@ add_library(dofc::sim ALIAS dofc_sim)
 target_include_directories(dofc_sim PUBLIC ${PROJECT_SOURCE_DIR}/lib)
 target_link_libraries(dofc_sim PUBLIC dofc::modal PRIVATE ${CHOLMOD_LIBRARY} ${SUITESPARSECONFIG_LIBRARY})
 dofc_target_defaults(dofc_sim)
-# The Jacobi path's loops (newmark_plant.cc) are written to be vectorised, which GCC does at -O3.
-set_source_files_properties(newmark_plant.cc PROPERTIES COMPILE_OPTIONS "-O3")
+# The Jacobi path's loops (newmark_plant.cc) are written to be vectorised, which GCC does at -O3;
+# -fopenmp-simd lets its `omp simd` reductions (the Newton criterion's sums) vectorise too (no OpenMP
+# runtime).
+# Never batched into a unity source (DOFC_BUILD_PROFILE main), which would drop these options.
+set_source_files_properties(newmark_plant.cc PROPERTIES COMPILE_OPTIONS "-O3;-fopenmp-simd"
+                                                        SKIP_UNITY_BUILD_INCLUSION ON)

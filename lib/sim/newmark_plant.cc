@@ -263,6 +263,8 @@ struct NewmarkPlant::Cholmod {
 struct NewmarkPlant::Tridiagonal {
   static constexpr int kChunk = 512;
   static constexpr int kMaxCubicSweeps = 16;
+  // Converged steps after a failed pass before the sweep count may drop again.
+  static constexpr int kSteadySteps = 32;
   int n = 0;
   int sweeps = 0;        // Linear: a priori count, rho^sweeps <= 2^-52.
   int cubic_sweeps = 0;  // Cubic: sweeps before the residual check (grows after a fallback).
@@ -278,7 +280,13 @@ struct NewmarkPlant::Tridiagonal {
   // Chunk buffers with one padding entry before and after (index -1 and `rows`).
   std::vector<double> y_buf, v_buf, work_buf, rhs_buf, w_buf, w_next_buf, force_buf, g_buf,
       tangent_buf, t_buf, work_spring_buf;
-  Eigen::VectorXd last;  // The last iterate on all N rows, for a Newton fallback.
+  // Cubic: the increments w of the last two steps (the predictor 2 w_k-1 - w_k-2) and the
+  // current pass's iterate, all N rows, in three buffers: history[h1] = w_k-1, history[h2] =
+  // w_k-2 (valid: how many of the two are known), history[out] written by the pass.
+  Eigen::VectorXd history[3];
+  int h1 = 0, h2 = 1, out = 2;
+  int valid = 0;
+  int steady_steps = kSteadySteps;  // Converged steps since the last failed pass.
 
   void Allocate(int halo) {
     const auto size = static_cast<size_t>(kChunk + 2 * halo + 3);
@@ -286,93 +294,110 @@ struct NewmarkPlant::Tridiagonal {
                     &tangent_buf, &t_buf, &work_spring_buf}) {
       b->assign(size, 0.0);
     }
-    last = Eigen::VectorXd::Zero(n);
+    for (auto& h : history) h = Eigen::VectorXd::Zero(cubic ? n : 0);
   }
 
-  // 2 G: the cubic force of the step y -> y + delta, delta = h v + w (NewmarkPlant::CubicForceOf
-  // spring by spring), over local rows [0, rows) into g; with kTangent also the diagonal of the
-  // Newton tangent A + 2 dG/dw (NewmarkPlant::AssembleTangent) into t, from a_diag (local).
-  template <bool kGradient, bool kTangent>
-  void CubicForce(int lo, int rows, double h, const double* __restrict y,
-                  const double* __restrict v, const double* __restrict w, double* __restrict g,
-                  const double* __restrict a_diag_local, double* __restrict t) {
-    double* __restrict f = force_buf.data() + 1;
-    double* __restrict ts = tangent_buf.data() + 1;
-    const double* __restrict k3s = k3_spring.data() + lo;
-    // Spring joining local rows l - 1 and l (elongation y_l - y_l-1), l = 0..rows.
+  // Forces 2 G of the internal springs l = 0..rows (joining local rows l - 1 and l) at iterate
+  // x: elongation e0 at the start of the step, e1 = (e0 + h (v_l - v_l-1)) + (x_l - x_l-1).
+  template <bool kGradient>
+  static void SpringForces(int rows, const double* __restrict e0s, const double* __restrict e0h,
+                           const double* __restrict k3s, const double* __restrict x,
+                           double* __restrict f) {
+    for (int l = 0; l <= rows; ++l) {
+      const double e0 = e0s[l];
+      const double e1 = e0h[l] + (x[l] - x[l - 1]);
+      f[l] = kGradient ? 0.5 * k3s[l] * (e0 + e1) * (e0 * e0 + e1 * e1)
+                       : k3s[l] * (e0 * e0 * e0 + e1 * e1 * e1);
+    }
+  }
+
+  // y_out = y + (h v + w), a_out = acceleration w, v_out = v + velocity w over `rows` rows.
+  static void Update(int rows, double h, double acceleration, double velocity,
+                     const double* __restrict y, const double* __restrict v,
+                     const double* __restrict w, double* __restrict y_out, double* __restrict a_out,
+                     double* __restrict v_out) {
+    for (int l = 0; l < rows; ++l) {
+      const double wi = w[l];
+      y_out[l] = y[l] + (h * v[l] + wi);
+      a_out[l] = acceleration * wi;
+      v_out[l] = v[l] + velocity * wi;
+    }
+  }
+
+  // Per internal spring l = 0..rows: e0 = y_l - y_l-1, e0 + h (v_l - v_l-1) and the tangent
+  // 2 dG/de at the iterate x.
+  template <bool kGradient>
+  static void SpringStart(int rows, double h, const double* __restrict y,
+                          const double* __restrict v, const double* __restrict x,
+                          const double* __restrict k3s, double* __restrict e0s,
+                          double* __restrict e0h, double* __restrict ts) {
     for (int l = 0; l <= rows; ++l) {
       const double e0 = y[l] - y[l - 1];
-      const double e1 = e0 + ((h * v[l] + w[l]) - (h * v[l - 1] + w[l - 1]));
-      if constexpr (kGradient) {
-        f[l] = 0.5 * k3s[l] * (e0 + e1) * (e0 * e0 + e1 * e1);
-        if constexpr (kTangent) ts[l] = 0.5 * k3s[l] * (3.0 * e1 * e1 + 2.0 * e0 * e1 + e0 * e0);
-      } else {
-        f[l] = k3s[l] * (e0 * e0 * e0 + e1 * e1 * e1);
-        if constexpr (kTangent) ts[l] = 3.0 * k3s[l] * e1 * e1;
-      }
+      const double eh = e0 + (h * v[l] - h * v[l - 1]);
+      const double e1 = eh + (x[l] - x[l - 1]);
+      e0s[l] = e0;
+      e0h[l] = eh;
+      ts[l] = kGradient ? 0.5 * k3s[l] * (3.0 * e1 * e1 + 2.0 * e0 * e1 + e0 * e0)
+                        : 3.0 * k3s[l] * e1 * e1;
     }
-    for (int l = 0; l < rows; ++l) {
-      g[l] = f[l] - f[l + 1];
-      if constexpr (kTangent) t[l] = a_diag_local[l] + ts[l] + ts[l + 1];
+  }
+
+  // Cubic: `count` Jacobi-Newton sweeps from the predictor over local rows [0, rows) and the
+  // Newton criterion of the final iterate on the own rows [own0, own1), whose sums
+  // |R|^2, |b|^2, |A w|^2, |2 G|^2 are added to sums[0..3]; sums[4] gets |R|^2 of the iterate
+  // before the last (count > 1), which tells whether one sweep fewer would have done. The
+  // predictor is 2 p1 - p2 (p2 != nullptr), p1, or 0 (p1 == nullptr), p1 and p2 global rows.
+  // Returns the final iterate (w_buf or w_next_buf).
+  template <bool kGradient>
+  double* CubicSweeps(int lo, int rows, int own0, int own1, int count, double h, const double* rhs,
+                      const double* p1, const double* p2, double sums[5]) {
+    const double* __restrict yl = y_buf.data() + 1;
+    const double* __restrict vl = v_buf.data() + 1;
+    double* w = w_buf.data() + 1;
+    double* wn = w_next_buf.data() + 1;
+    const double* __restrict ad = a_diag.data() + lo;
+    const double* __restrict as = a_sub.data() + lo;
+    const double* __restrict k3s = k3_spring.data() + lo;
+    double* __restrict f = force_buf.data() + 1;
+    double* __restrict e0s = tangent_buf.data() + 1;      // per spring: e0
+    double* __restrict e0h = work_spring_buf.data() + 1;  // per spring: e0 + h (v_l - v_l-1)
+    double* __restrict ts = g_buf.data() + 1;             // per spring: its tangent
+    double* __restrict tinv = t_buf.data() + 1;
+    if (p2 != nullptr) {
+      for (int l = 0; l < rows; ++l) w[l] = 2.0 * p1[lo + l] - p2[lo + l];
+    } else if (p1 != nullptr) {
+      for (int l = 0; l < rows; ++l) w[l] = p1[lo + l];
+    } else {
+      for (int l = 0; l < rows; ++l) w[l] = 0.0;
     }
-    // Ground springs (a fixed end of a chain): few, listed.
+    w[-1] = w[rows] = wn[-1] = wn[rows] = 0.0;
+    // Jacobi-Newton: w <- w - R(w) / T_ii, T_ii the diagonal of the Newton tangent
+    // A + 2 dG/dw at the predictor. Its diagonal takes a strongly stretched spring's
+    // stiffening, where A_ii alone would converge slowly; which T_ii is used only changes how
+    // fast the sweeps converge, not what they converge to (R = 0).
+    SpringStart<kGradient>(rows, h, yl, vl, w, k3s, e0s, e0h, ts);
+    for (int l = 0; l < rows; ++l) tinv[l] = ad[l] + ts[l] + ts[l + 1];
     for (const int i : ground_rows) {
       if (i < lo || i >= lo + rows) continue;
       const int l = i - lo;
       const double k3 = k3_ground[static_cast<size_t>(i)];
-      const double e0 = y[l];
-      const double e1 = e0 + (h * v[l] + w[l]);
-      if constexpr (kGradient) {
-        g[l] += 0.5 * k3 * (e0 + e1) * (e0 * e0 + e1 * e1);
-        if constexpr (kTangent) t[l] += 0.5 * k3 * (3.0 * e1 * e1 + 2.0 * e0 * e1 + e0 * e0);
-      } else {
-        g[l] += k3 * (e0 * e0 * e0 + e1 * e1 * e1);
-        if constexpr (kTangent) t[l] += 3.0 * k3 * e1 * e1;
-      }
+      const double e0 = yl[l];
+      const double e1 = e0 + (h * vl[l] + w[l]);
+      tinv[l] +=
+          kGradient ? 0.5 * k3 * (3.0 * e1 * e1 + 2.0 * e0 * e1 + e0 * e0) : 3.0 * k3 * e1 * e1;
     }
-  }
-
-  // Cubic sweeps from w = 0 and the residual of the last iterate on the own rows [own0, own1);
-  // returns the final iterate (w_buf or w_next_buf).
-  template <bool kGradient>
-  double* CubicSweeps(int lo, int rows, int own0, int own1, int count, double h, const double* rhs,
-                      double sums[4]) {
-    double* __restrict yl = y_buf.data() + 1;
-    double* __restrict vl = v_buf.data() + 1;
-    double* w = w_buf.data() + 1;
-    double* wn = w_next_buf.data() + 1;
-    double* __restrict g = g_buf.data() + 1;
-    double* __restrict td = t_buf.data() + 1;
-    const double* __restrict ad = a_diag.data() + lo;
-    const double* __restrict as = a_sub.data() + lo;
-    for (int l = -1; l <= rows; ++l) w[l] = 0.0;
-    wn[-1] = wn[rows] = 0.0;
-    // Jacobi-Newton: w <- w - R(w) / T_ii, T_ii the diagonal of the Newton tangent
-    // A + 2 dG/dw at the first iterate (w = 0). Its diagonal takes a strongly stretched spring's
-    // stiffening, where A_ii alone would converge slowly; which T_ii is used only changes how
-    // fast the sweeps converge, not what they converge to (R = 0).
-    double* __restrict f = force_buf.data() + 1;
-    double* __restrict e0s = tangent_buf.data() + 1;      // per spring: e0
-    double* __restrict e0h = work_spring_buf.data() + 1;  // per spring: e0 + h (v_l - v_l-1)
-    double* __restrict tinv = t_buf.data() + 1;
-    {
-      CubicForce<kGradient, true>(lo, rows, h, yl, vl, w, g, ad, td);
-      for (int l = 0; l < rows; ++l) tinv[l] = 1.0 / td[l];
-      for (int l = 0; l <= rows; ++l) {
-        e0s[l] = yl[l] - yl[l - 1];
-        e0h[l] = e0s[l] + (h * vl[l] - h * vl[l - 1]);
-      }
-    }
-    const double* __restrict k3s = k3_spring.data() + lo;
+    for (int l = 0; l < rows; ++l) tinv[l] = 1.0 / tinv[l];
+    auto ground_force = [&](int l, int i, const double* x) {
+      const double k3 = k3_ground[static_cast<size_t>(i)];
+      const double e0 = yl[l];
+      const double e1 = e0 + (h * vl[l] + x[l]);
+      return kGradient ? 0.5 * k3 * (e0 + e1) * (e0 * e0 + e1 * e1)
+                       : k3 * (e0 * e0 * e0 + e1 * e1 * e1);
+    };
     for (int k = 0; k < count; ++k) {
       const double* __restrict wc = w;
       double* __restrict wo = wn;
-      for (int l = 0; l <= rows; ++l) {
-        const double e0 = e0s[l];
-        const double e1 = e0h[l] + (wc[l] - wc[l - 1]);
-        f[l] = kGradient ? 0.5 * k3s[l] * (e0 + e1) * (e0 * e0 + e1 * e1)
-                         : k3s[l] * (e0 * e0 * e0 + e1 * e1 * e1);
-      }
+      SpringForces<kGradient>(rows, e0s, e0h, k3s, wc, f);
       for (int l = 0; l < rows; ++l) {
         const double r = (as[l] * wc[l - 1] + ad[l] * wc[l] + as[l + 1] * wc[l + 1]) +
                          (f[l] - f[l + 1]) - rhs[l];
@@ -382,25 +407,43 @@ struct NewmarkPlant::Tridiagonal {
       for (const int i : ground_rows) {
         if (i < lo || i >= lo + rows) continue;
         const int l = i - lo;
-        const double k3 = k3_ground[static_cast<size_t>(i)];
-        const double e0 = yl[l];
-        const double e1 = e0 + (h * vl[l] + wc[l]);
-        const double fg = kGradient ? 0.5 * k3 * (e0 + e1) * (e0 * e0 + e1 * e1)
-                                    : k3 * (e0 * e0 * e0 + e1 * e1 * e1);
-        wo[l] -= fg * tinv[l];
+        wo[l] -= ground_force(l, i, wc) * tinv[l];
+      }
+      if (k == count - 1 && count > 1) {
+        // |R|^2 of this sweep's input on the own rows: (w - w_next) T_ii = R.
+        double r2 = 0.0;
+#pragma omp simd reduction(+ : r2)
+        for (int l = own0; l < own1; ++l) {
+          const double r = (wc[l] - wo[l]) / tinv[l];
+          r2 += r * r;
+        }
+        sums[4] += r2;
       }
       std::swap(w, wn);
     }
     // The Newton criterion on the own rows: R = A w + 2 G(h v + w) - b.
-    CubicForce<kGradient, false>(lo, rows, h, yl, vl, w, g, ad, td);
+    SpringForces<kGradient>(rows, e0s, e0h, k3s, w, f);
+    double* __restrict g = wn;  // The other iterate's buffer is free now.
+    for (int l = own0; l < own1; ++l) g[l] = f[l] - f[l + 1];
+    for (const int i : ground_rows) {
+      if (i < lo + own0 || i >= lo + own1) continue;
+      const int l = i - lo;
+      g[l] += ground_force(l, i, w);
+    }
+    double r2 = 0.0, b2 = 0.0, aw2 = 0.0, g2 = 0.0;
+#pragma omp simd reduction(+ : r2, b2, aw2, g2)
     for (int l = own0; l < own1; ++l) {
       const double aw = as[l] * w[l - 1] + ad[l] * w[l] + as[l + 1] * w[l + 1];
       const double r = aw + g[l] - rhs[l];
-      sums[0] += r * r;
-      sums[1] += rhs[l] * rhs[l];
-      sums[2] += aw * aw;
-      sums[3] += g[l] * g[l];
+      r2 += r * r;
+      b2 += rhs[l] * rhs[l];
+      aw2 += aw * aw;
+      g2 += g[l] * g[l];
     }
+    sums[0] += r2;
+    sums[1] += b2;
+    sums[2] += aw2;
+    sums[3] += g2;
     return w;
   }
 };
@@ -578,6 +621,7 @@ void NewmarkPlant::Reset(const Eigen::VectorXd& y0, const Eigen::VectorXd& v0, i
   v_ = v0;
   a_.setZero();
   step_ = step;
+  if (tri_ != nullptr) tri_->valid = 0;  // The predictor's history is of another trajectory.
 }
 
 void NewmarkPlant::Outputs(Eigen::VectorXd& rate, Eigen::VectorXd& displacement) const {
@@ -778,17 +822,15 @@ void NewmarkPlant::SetUpJacobi(bool damping) {
   tri_ = std::move(t);
 }
 
-StepStatus NewmarkPlant::StepJacobi() {
+void NewmarkPlant::JacobiPass(int sweeps, const double* p1, const double* p2, double* out,
+                              double sums[5]) {
   Tridiagonal& t = *tri_;
-  StepStatus status;
   const int n = t.n;
   const double h = period_s_;
   const double c = rhs_velocity_factor_;
   const double acceleration = 2.0 / (h * h);
   const double velocity = 2.0 / h;
-  const int sweeps = t.cubic ? t.cubic_sweeps : t.sweeps;
-  const int halo = sweeps + 3;  // rhs, `sweeps` sweeps and the residual: one row each
-  double r2 = 0.0, b2 = 0.0, aw2 = 0.0, g2 = 0.0;
+  const int halo = sweeps + 3;  // rhs, the tangent, `sweeps` sweeps and the residual
   const double* y = y_.data();
   const double* v = v_.data();
   double* y_out = y_next_.data();
@@ -840,59 +882,90 @@ StepStatus NewmarkPlant::StepJacobi() {
         std::swap(w, wn);
       }
     } else {
-      double sums[4] = {r2, b2, aw2, g2};
-      w = t.gradient ? t.CubicSweeps<true>(lo, rows, b - lo, e - lo, sweeps, h, rhs, sums)
-                     : t.CubicSweeps<false>(lo, rows, b - lo, e - lo, sweeps, h, rhs, sums);
-      r2 = sums[0];
-      b2 = sums[1];
-      aw2 = sums[2];
-      g2 = sums[3];
-      for (int l = b - lo; l < e - lo; ++l) t.last(lo + l) = w[l];
+      w = t.gradient ? t.CubicSweeps<true>(lo, rows, b - lo, e - lo, sweeps, h, rhs, p1, p2, sums)
+                     : t.CubicSweeps<false>(lo, rows, b - lo, e - lo, sweeps, h, rhs, p1, p2, sums);
+      for (int l = b - lo; l < e - lo; ++l) out[lo + l] = w[l];
     }
     // y += h v + w, a = 2/h^2 w, v += 2/h w (Advance), into the next state.
-    for (int l = b - lo; l < e - lo; ++l) {
-      const int i = lo + l;
-      const double wi = w[l];
-      y_out[i] = y[i] + (h * v[i] + wi);
-      a_out[i] = acceleration * wi;
-      v_out[i] = v[i] + velocity * wi;
-    }
+    Tridiagonal::Update(e - b, h, acceleration, velocity, y + b, v + b, w + (b - lo), y_out + b,
+                        a_out + b, v_out + b);
   }
-  if (t.cubic) {
-    const double scale = std::sqrt(std::max({b2, aw2, g2}));
-    status.iterations = sweeps;
-    status.residual = scale > 0.0 ? std::sqrt(r2) / scale : 0.0;
-    status.converged = status.residual <= options_.newton_tolerance;
-    if (!status.converged && sweeps < Tridiagonal::kMaxCubicSweeps) {
-      // Again with more sweeps (kept for the next steps), from w = 0: the pass is cheap.
-      t.cubic_sweeps = std::min(2 * sweeps, Tridiagonal::kMaxCubicSweeps);
-      const StepStatus again = StepJacobi();
-      status.converged = again.converged;
-      status.iterations = sweeps + again.iterations;
-      status.residual = again.residual;
-      return status;
-    }
-    if (!status.converged) {
-      // Newton (CHOLMOD) from the last sweep, on the old state.
-      work_ = 2.0 * y_ + rhs_velocity_factor_ * v_;
-      rhs_.noalias() = rhs_stiffness_.transpose() * work_;
-      if (rhs_damping_.nonZeros() > 0) rhs_.noalias() -= rhs_damping_.transpose() * v_;
-      for (Eigen::Index i = 0; i < held_.size(); ++i) {
-        rhs_(stations_[static_cast<size_t>(i)]) += 2.0 * held_(i);
-      }
-      increment_ = t.last;
-      const StepStatus newton = SolveNonlinear(/*from_increment=*/true);
-      status.converged = newton.converged;
-      status.iterations = sweeps + newton.iterations;
-      status.residual = newton.residual;
-      Advance(increment_);
-      return status;
-    }
-  } else {
+}
+
+StepStatus NewmarkPlant::StepJacobi() {
+  Tridiagonal& t = *tri_;
+  StepStatus status;
+  if (!t.cubic) {
+    JacobiPass(t.sweeps, nullptr, nullptr, nullptr, nullptr);
     status.iterations = 1;
+    y_.swap(y_next_);
+    v_.swap(v_next_);
+    return status;
   }
-  y_.swap(y_next_);
-  v_.swap(v_next_);
+  // Cubic: passes of t.cubic_sweeps sweeps, the first from the predictor 2 w_k-1 - w_k-2 (or
+  // w_k-1, or 0, as far as the last steps are known), each further one from the previous pass's
+  // iterate, until the Newton criterion holds; Newton (CHOLMOD) when kMaxCubicSweeps do not do.
+  const double tolerance = options_.newton_tolerance;
+  const double* p1 = t.valid >= 1 ? t.history[t.h1].data() : nullptr;
+  const double* p2 = t.valid >= 2 ? t.history[t.h2].data() : nullptr;
+  int out = t.out;
+  int spare = t.h2;  // w_k-2 is not needed after the first pass.
+  int total = 0;
+  bool newton = false;
+  for (;;) {
+    const int sweeps = t.cubic_sweeps;
+    double sums[5] = {0.0, 0.0, 0.0, 0.0, 0.0};
+    JacobiPass(sweeps, p1, p2, t.history[out].data(), sums);
+    total += sweeps;
+    const double scale2 = std::max({sums[1], sums[2], sums[3]});
+    status.iterations = total;
+    status.residual = scale2 > 0.0 ? std::sqrt(sums[0] / scale2) : 0.0;
+    status.converged = status.residual <= tolerance;
+    if (status.converged) {
+      // One sweep fewer would have done (the iterate before the last met the criterion): take
+      // one fewer from the next step on, unless a pass failed in the last kSteadySteps steps.
+      if (t.steady_steps < Tridiagonal::kSteadySteps) ++t.steady_steps;
+      if (sweeps > 1 && t.steady_steps >= Tridiagonal::kSteadySteps &&
+          sums[4] <= tolerance * tolerance * scale2) {
+        --t.cubic_sweeps;
+      }
+      break;
+    }
+    t.steady_steps = 0;
+    t.cubic_sweeps = std::min(sweeps + 1, Tridiagonal::kMaxCubicSweeps);
+    if (!std::isfinite(status.residual) || total >= Tridiagonal::kMaxCubicSweeps) {
+      newton = true;
+      break;
+    }
+    p1 = t.history[out].data();
+    p2 = nullptr;
+    std::swap(out, spare);
+  }
+  if (newton) {
+    // Newton (CHOLMOD) from the last sweep, on the old state.
+    work_ = 2.0 * y_ + rhs_velocity_factor_ * v_;
+    rhs_.noalias() = rhs_stiffness_.transpose() * work_;
+    if (rhs_damping_.nonZeros() > 0) rhs_.noalias() -= rhs_damping_.transpose() * v_;
+    for (Eigen::Index i = 0; i < held_.size(); ++i) {
+      rhs_(stations_[static_cast<size_t>(i)]) += 2.0 * held_(i);
+    }
+    increment_ = t.history[out];
+    const StepStatus solved = SolveNonlinear(/*from_increment=*/true);
+    status.converged = solved.converged;
+    status.iterations = total + solved.iterations;
+    status.residual = solved.residual;
+    Advance(increment_);
+    t.history[out] = increment_;
+  } else {
+    y_.swap(y_next_);
+    v_.swap(v_next_);
+  }
+  // w_k is history[out]; w_k-1 becomes w_k-2; the third buffer is the next pass's output.
+  const int old_h1 = t.h1;
+  t.h2 = old_h1;
+  t.h1 = out;
+  t.out = 3 - old_h1 - out;
+  t.valid = std::min(t.valid + 1, 2);
   return status;
 }
 

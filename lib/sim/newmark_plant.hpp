@@ -41,8 +41,12 @@ struct NewmarkOptions {
     /// the structure's highest mode, omega_max h << 2). Then a step is a few Jacobi sweeps
     /// w <- w - R(w) / A_ii, fused with the right-hand side and the update into one cache-blocked
     /// pass: linear, ceil(log(2^-52) / log(rho)) sweeps from w = 0 (the error is below
-    /// rho^sweeps |w|, i.e. rounding); cubic, sweeps on the full residual until the Newton
-    /// criterion holds, with Newton (below) from the last sweep if they do not converge.
+    /// rho^sweeps |w|, i.e. rounding); cubic, sweeps on the full residual from the predictor
+    /// 2 w_k-1 - w_k-2 (the increments of the last two steps; w_k-1 or 0 after a Reset) until
+    /// the Newton criterion holds, checked after every pass (a pass's sweep count drops by one
+    /// when the iterate before its last already met the criterion, and grows by one when a
+    /// pass fails, which the next pass then continues), with Newton (below) from the last
+    /// sweep when kMaxCubicSweeps (16) do not converge.
     kAuto,
     /// Always the direct path: CHOLMOD's factor of A (linear), Newton with CHOLMOD (cubic).
     kDirect,
@@ -184,6 +188,10 @@ class NewmarkPlant {
   void SetUpJacobi(bool damping);
   // One step on the Jacobi path (tri_); the command is in held_.
   StepStatus StepJacobi();
+  // One cache-blocked pass over the chain: right-hand side, `sweeps` sweeps (cubic: from the
+  // predictor 2 p1 - p2, p1 or 0; the final iterate into `out` and the criterion's sums into
+  // sums[0..4], see Tridiagonal::CubicSweeps) and the update into y_next_, v_next_, a_.
+  void JacobiPass(int sweeps, const double* p1, const double* p2, double* out, double sums[5]);
   // y += h v + w, a = 2/h^2 w, v += 2/h w.
   void Advance(const Eigen::Ref<const Eigen::VectorXd>& w);
 

@@ -3,6 +3,7 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <atomic>
 #include <cerrno>
 #include <cmath>
@@ -546,6 +547,83 @@ TEST(NewmarkPlant, JacobiPathMatchesTheDirectPath) {
     if (DOFC_COUNT_MALLOC) {
       EXPECT_EQ(g_allocations.load(), 0);  // No Newton fallback either.
     }
+  }
+}
+
+// 4c. The cubic Jacobi path starts each step from the predictor 2 w_k-1 - w_k-2 and takes as
+// many sweeps as the Newton criterion needs (fewer once the last steps predict well, more after
+// a jump of the command, or a Reset that makes the history another trajectory's): the states
+// stay those of the direct path (Newton with CHOLMOD, an independent solver) to 1e-10, through
+// a command that jumps, a Reset to a new start, and a start that stretches the end spring far.
+TEST(NewmarkPlant, CubicJacobiPredictorKeepsTheDirectPathsStates) {
+  const Eigen::Index n = 4096;
+  const std::vector<int> stations{2, 1000, 4095};
+  for (const auto form :
+       {NewmarkOptions::CubicForce::kDiscreteGradient, NewmarkOptions::CubicForce::kTrapezoidal}) {
+    SCOPED_TRACE(form == NewmarkOptions::CubicForce::kTrapezoidal ? "trapezoidal" : "gradient");
+    model::Structure s = RandomChain(n, 7);
+    s.damping_model.kind = model::DampingModel::Kind::kRayleigh;
+    s.damping_model.alpha_per_s = 0.05;
+    NewmarkOptions fast_options;
+    fast_options.cubic_ratio = 5.0;
+    fast_options.cubic_force = form;
+    NewmarkOptions direct_options = fast_options;
+    direct_options.solver = NewmarkOptions::Solver::kDirect;
+    NewmarkPlant fast(s, stations, fast_options, 0.001);
+    NewmarkPlant direct(s, stations, direct_options, 0.001);
+    ASSERT_TRUE(fast.jacobi());
+    const Eigen::VectorXd y0 = Pattern(n, 0.002, 0.0007), v0 = 0.1 * Pattern(n, 0.001, 0.003);
+    // The second start: the last mass displaced by 0.3 m next to the fixed end (its spring far
+    // into the cubic range), the rest at rest.
+    Eigen::VectorXd y1 = Eigen::VectorXd::Zero(n);
+    y1(n - 1) = 0.3;
+    const Eigen::VectorXd v1 = Eigen::VectorXd::Zero(n);
+    fast.Reset(y0, v0);
+    direct.Reset(y0, v0);
+    Eigen::VectorXd rate(3), disp(3), u(3);
+    std::vector<int> sweeps;
+    for (int k = 0; k < 400; ++k) {
+      if (k == 250) {
+        fast.Reset(y1, v1, k);
+        direct.Reset(y1, v1, k);
+      }
+      auto command = [&](NewmarkPlant& p) {
+        p.Outputs(rate, disp);
+        u = -1.5 * rate;
+        if (k >= 120) u(1) += 40.0;  // A step of the command: the predictor misses once.
+        return p.Step(u);
+      };
+      const StepStatus a = command(fast);
+      const StepStatus b = command(direct);
+      ASSERT_TRUE(a.converged && b.converged) << "step " << k;
+      EXPECT_LE(a.residual, fast_options.newton_tolerance) << "step " << k;
+      sweeps.push_back(a.iterations);
+      if (k == 119 || k == 120 || k == 249 || k == 399) {
+        SCOPED_TRACE(k);
+        EXPECT_LT(RelativeDifference(fast.y(), direct.y()), 1e-10);
+        EXPECT_LT(RelativeDifference(fast.v(), direct.v()), 1e-10);
+        EXPECT_LT(RelativeDifference(fast.a(), direct.a()), 1e-10);
+      }
+    }
+    EXPECT_NEAR(fast.Energy(), direct.Energy(), 1e-10 * direct.Energy());
+    // What the predictor buys: from w = 0 (the first step, no history) the sweeps the linear
+    // path's a-priori count gives (3 at this rho) and more; once the history predicts, fewer
+    // (2 here; 1 on the smoother bench chain), and more only around the jump and the new start.
+    auto at_most = [&](int from, int to, int limit) {
+      return std::all_of(sweeps.begin() + from, sweeps.begin() + to,
+                         [limit](int x) { return x <= limit; });
+    };
+    std::string counts;
+    for (int x : sweeps) counts += std::to_string(x) + " ";
+    SCOPED_TRACE("sweeps per step: " + counts);
+    EXPECT_GE(sweeps[0], 3);
+    EXPECT_TRUE(at_most(60, 120, 2)) << "steady: more than two sweeps";
+    EXPECT_TRUE(at_most(200, 250, 2)) << "after the jump: more than two sweeps";
+    EXPECT_TRUE(at_most(320, 400, 2)) << "after the Reset: more than two sweeps";
+    EXPECT_GT(*std::max_element(sweeps.begin() + 120, sweeps.begin() + 125), 2)
+        << "the jump of the command did not need another sweep (is the criterion checked?)";
+    EXPECT_GT(*std::max_element(sweeps.begin() + 250, sweeps.begin() + 255), 2)
+        << "the Reset did not need another sweep (is the old history used?)";
   }
 }
 
