@@ -347,10 +347,17 @@ struct NewmarkPlant::Tridiagonal {
   // |R|^2, |b|^2, |A w|^2, |2 G|^2 are added to sums[0..3]; sums[4] gets |R|^2 of the iterate
   // before the last (count > 1), which tells whether one sweep fewer would have done. The
   // predictor is 2 p1 - p2 (p2 != nullptr), p1, or 0 (p1 == nullptr), p1 and p2 global rows.
-  // Returns the final iterate (w_buf or w_next_buf).
+  // Returns the final iterate (w_buf or w_next_buf). Compiled twice, for AVX2 and for the
+  // baseline x86-64 (SSE2), the one the CPU supports picked at load time (GCC target_clones,
+  // an ifunc); the arithmetic is the same (no FMA contraction in ISO C++ mode), only the
+  // lanes of the criterion's omp-simd sums differ, i.e. their rounding.
   template <bool kGradient>
-  double* CubicSweeps(int lo, int rows, int own0, int own1, int count, double h, const double* rhs,
-                      const double* p1, const double* p2, double sums[5]) {
+#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__)
+  __attribute__((target_clones("avx2", "default")))
+#endif
+  double*
+  CubicSweeps(int lo, int rows, int own0, int own1, int count, double h, const double* rhs,
+              const double* p1, const double* p2, double sums[5]) {
     const double* __restrict yl = y_buf.data() + 1;
     const double* __restrict vl = v_buf.data() + 1;
     double* w = w_buf.data() + 1;
