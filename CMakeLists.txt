@@ -12,6 +12,15 @@ if(POLICY CMP0118)
   cmake_policy(SET CMP0118 NEW)
 endif()
 
+# What deploy/build configured this directory for: "full" (deploy/test: every target,
+# RelWithDebInfo) or "main" (deploy/run: the dofc executable only, -O2 without debug info and
+# unity builds, CMAKE_UNITY_BUILD; a source with its own compile options is kept out of the
+# batches with SKIP_UNITY_BUILD_INCLUSION). Recorded so that deploy/build --main reuses a full
+# build directory instead of reconfiguring it.
+set(DOFC_BUILD_PROFILE "full" CACHE STRING "deploy/build profile of this build directory: full or main")
+set_property(CACHE DOFC_BUILD_PROFILE PROPERTY STRINGS full main)
+set(CMAKE_UNITY_BUILD_BATCH_SIZE 6 CACHE STRING "Sources per unity batch (when CMAKE_UNITY_BUILD)")
+
 option(DOFC_WERROR "Treat warnings as errors" ON)
 set(DOFC_WARNINGS -Wall -Wextra -Wpedantic -Wshadow -Wnon-virtual-dtor -Wold-style-cast
     -Wcast-align -Woverloaded-virtual -Wconversion -Wno-sign-conversion)

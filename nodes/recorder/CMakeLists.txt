@@ -16,6 +16,9 @@ add_library(dofc_recorder
   topic_codec.cc
   ${CMAKE_CURRENT_BINARY_DIR}/wire_idl.cc)
 add_library(dofc::recorder ALIAS dofc_recorder)
+# bag_export.cc writes ordered JSON under the name `json` (its own alias), which clashes with the
+# plain nlohmann::json of the other sources when a unity build (deploy/build --main) batches them.
+set_source_files_properties(bag_export.cc PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)
 target_include_directories(dofc_recorder PUBLIC ${PROJECT_SOURCE_DIR}/nodes)
 target_link_libraries(dofc_recorder PUBLIC dofc::record dofc::recording_proto dofc::transport
                       dofc::testbed CLI11::CLI11 nlohmann_json::nlohmann_json fmt::fmt)
