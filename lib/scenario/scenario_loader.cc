@@ -482,7 +482,8 @@ void ValidateRecording(const LoadedScenario& s) {
        {std::tuple{"recording.split_size_mb", r.split_size_mb(), "MB"},
         std::tuple{"recording.split_duration_s", r.split_duration_s(), "s"},
         std::tuple{"recording.chunk_kb", r.chunk_kb(), "KiB"},
-        std::tuple{"recording.chunk_ms", r.chunk_ms(), "ms"}}) {
+        std::tuple{"recording.chunk_ms", r.chunk_ms(), "ms"},
+        std::tuple{"trajectory.max_size_mb", s.proto().trajectory().max_size_mb(), "MiB"}}) {
     model::CheckNonNegative(value, {s.Where(field), field}, unit);
   }
 }

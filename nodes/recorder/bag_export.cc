@@ -144,6 +144,24 @@ std::string CsvCell(const std::string& s) {
   return q + "\"";
 }
 
+// The CSV column of a field: its name with the SI unit appended (idl/recording.proto's
+// comments), so pandas / MATLAB readers see the unit; names ending in _s, _ns or counts as is.
+std::string CsvColumn(const std::string& field) {
+  static const std::pair<const char*, const char*> kUnits[] = {
+      {"rate", "m_per_s"},
+      {"displacement", "m"},
+      {"force", "N"},
+      {"energy", "J"},
+      {"rate_gain", "N_s_per_m"},
+      {"displacement_gain", "N_per_m"},
+      {"modal_displacement", "m_sqrt_kg"},
+      {"modal_velocity", "m_sqrt_kg_per_s"}};
+  for (const auto& [name, unit] : kUnits) {
+    if (field == name) return field + "_" + unit;
+  }
+  return field;
+}
+
 }  // namespace
 
 int RunBagExport(const std::string& file, const std::string& topic, bool as_json,
@@ -208,11 +226,11 @@ int RunBagExport(const std::string& file, const std::string& topic, bool as_json
     for (int i = 0; i < type->field_count(); ++i) {
       const gp::FieldDescriptor* f = type->field(i);
       if (!f->is_repeated()) {
-        os << ',' << f->name();
+        os << ',' << CsvColumn(f->name());
         continue;
       }
       for (int k = 0; k < width[static_cast<size_t>(i)]; ++k)
-        os << ',' << f->name() << '[' << k << ']';
+        os << ',' << CsvColumn(f->name()) << '[' << k << ']';
     }
     os << '\n';
     reader.ReadMessages([&](const record::MessageView& m, const record::Channel&) {

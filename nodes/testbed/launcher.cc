@@ -23,18 +23,19 @@
 #include "design/sampled_data.hpp"
 #include "model/input_error.hpp"
 #include "recorder/recorder_launch.hpp"
+#include "runtime/realtime_priority.hpp"
 #include "testbed/crash_schedule.hpp"
 #include "testbed/link_cut_schedule.hpp"
 #include "testbed/node_common.hpp"
+#include "testbed/output_estimate.hpp"
 #include "testbed/process_group.hpp"
 #include "testbed/run_analysis.hpp"
 #include "testbed/run_hosts.hpp"
-#include "testbed/run_report.hpp"
 #include "testbed/run_model.hpp"
+#include "testbed/run_report.hpp"
 #include "transport/endpoint.hpp"
-#include "transport/topics.hpp"
-#include "runtime/realtime_priority.hpp"
 #include "transport/node_names.hpp"
+#include "transport/topics.hpp"
 
 namespace dofc::nodes {
 namespace {
@@ -175,6 +176,7 @@ int RunTestbed(const LauncherOptions& o) {
       {"hosts", o.hosts},         {"secure", hosts.secure()}};
   const json described = hosts.Describe(out.string());
   if (hosts.netns()) run["netns"] = described;
+  run["expected_output"] = EstimateOutputs(model, recording);
   std::ofstream(out / "run.json") << run.dump(2) << '\n';
 
   struct sigaction sa {};
@@ -327,7 +329,10 @@ int RunTestbed(const LauncherOptions& o) {
   }
   const int plant_exit = group.Find(transport::kPlantNode)->exit_code;
   const bool outputs = fs::exists(out / "trajectory.csv") && fs::exists(out / "plant.json");
-  if (!outputs || (!interrupted && plant_exit != kExitOk && plant_exit != kExitInterlocked)) {
+  // A plant stopped by a full disk wrote its outputs (whole rows): report what is there.
+  const bool disk_full = outputs && PlantStoppedByDiskFull(out);
+  if (!outputs ||
+      (!interrupted && !disk_full && plant_exit != kExitOk && plant_exit != kExitInterlocked)) {
     std::cerr << fmt::format("dofc testbed: error: the plant exited with {} (see {}/plant.log)\n",
                              plant_exit, out.string());
     json failed = {{"nodes", json::array()}};
@@ -345,8 +350,12 @@ int RunTestbed(const LauncherOptions& o) {
     return interrupted ? InterruptExit() : kExitFailure;
   }
   progress.Finish(model.steps());
+  json nodes = json::array();
+  for (const auto& c : group.children()) {
+    nodes.push_back({{"name", c.name}, {"pid", c.pid}, {"exit_code", c.exit_code}});
+  }
   json report =
-      RunReport(model, out, group, plan, predicted, delays, interrupted, progress, g_signal);
+      RunReport(model, out, nodes, plan, predicted, delays, interrupted, progress, g_signal);
   report["recording"] = recorder::RecordingReport(out.string(), recording);
   report["faults"] = crashes.events();
   for (const auto& e : cuts.events()) report["faults"].push_back(e);
@@ -380,7 +389,9 @@ int RunTestbed(const LauncherOptions& o) {
   std::vector<ProcessGroup::Child> deaths;
   if (!interrupted) {
     for (const auto& c : UnplannedDeaths(group, crashes.events(), stopped)) {
-      if (!(c.name == transport::kPlantNode && c.exit_code == kExitInterlocked)) deaths.push_back(c);
+      const bool plant_stop =
+          c.name == transport::kPlantNode && (c.exit_code == kExitInterlocked || disk_full);
+      if (!plant_stop) deaths.push_back(c);
     }
   }
   report["unplanned_exits"] = json::array();
@@ -391,7 +402,8 @@ int RunTestbed(const LauncherOptions& o) {
   if (!interrupted) progress.Note("report: writing report.html");
   WriteRunHtml(report, out);
   const json& verdict = report["verdict"];
-  int exit_code = interrupted || verdict["observed"] == "interrupted" ? InterruptExit()
+  int exit_code = disk_full                                             ? kExitFailure
+                  : interrupted || verdict["observed"] == "interrupted" ? InterruptExit()
                   : verdict["observed"] == "diverged" || verdict["observed"] == "interlocked"
                       ? kExitInterlocked
                       : kExitOk;

@@ -100,6 +100,9 @@ void InstallStopHandlers() {
   sigemptyset(&sa.sa_mask);
   sigaction(SIGINT, &sa, nullptr);
   sigaction(SIGTERM, &sa, nullptr);
+  // A file-size limit (RLIMIT_FSIZE) makes write() fail with EFBIG, handled like a full disk,
+  // instead of killing the node.
+  signal(SIGXFSZ, SIG_IGN);
 }
 
 int64_t NowRealtimeNs() {

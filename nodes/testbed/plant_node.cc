@@ -5,14 +5,14 @@
 
 #include <algorithm>
 #include <cmath>
+#include <condition_variable>
 #include <ctime>
 #include <fstream>
 #include <iostream>
 #include <map>
+#include <mutex>
 #include <nlohmann/json.hpp>
 #include <set>
-#include <condition_variable>
-#include <mutex>
 #include <thread>
 
 #include "design/design_command.hpp"
@@ -21,13 +21,14 @@
 #include "sim/interlock.hpp"
 #include "testbed/command_collector.hpp"
 #include "testbed/run_model.hpp"
+#include "testbed/trajectory_stream.hpp"
 #include "transport/command_validator.hpp"
 #include "transport/injecting_reader.hpp"
+#include "transport/node_names.hpp"
+#include "transport/participant_census.hpp"
 #include "transport/refusal_log.hpp"
 #include "transport/status_validator.hpp"
-#include "transport/participant_census.hpp"
 #include "transport/topics.hpp"
-#include "transport/node_names.hpp"
 
 namespace dofc::nodes {
 namespace {
@@ -188,12 +189,14 @@ int RunPlantNode(const PlantNodeOptions& o) {
   got.reserve(64);
   int64_t clipped = 0, overruns = 0, unconverged = 0, last_status_ns = 0;
   uint64_t write_failures = 0;
-  Trajectory traj;
-  traj.modes = plant->modes();
-  traj.pairs = n;
-  traj.rows.reserve(static_cast<size_t>(steps + 1) * traj.width());
-  const Eigen::VectorXd omega_r = omega.head(traj.modes);
-  std::vector<double> modal_x(static_cast<size_t>(traj.modes)), modal_v(modal_x.size()),
+  // trajectory.csv, streamed in blocks as the run goes (trajectory_stream.hpp).
+  const Eigen::Index modes = plant->modes();
+  TrajectoryStream traj({.path = o.out_dir + "/trajectory.csv",
+                         .modes = modes,
+                         .pairs = n,
+                         .max_bytes = model.trajectory_max_bytes});
+  const Eigen::VectorXd omega_r = omega.head(modes);
+  std::vector<double> modal_x(static_cast<size_t>(modes)), modal_v(modal_x.size()),
       force(static_cast<size_t>(n));
   const int64_t t0 = MonotonicNs();
   const auto watchdog_ns = static_cast<int64_t>(o.watchdog_s * 1e9);
@@ -208,9 +211,9 @@ int RunPlantNode(const PlantNodeOptions& o) {
   sim::Interlock interlock(model.safety, energy);
   bool final_row_written = false;
   auto publish_state = [&](int64_t k, const Eigen::VectorXd& f) {
-    for (Eigen::Index i = 0; i < traj.modes; ++i) {
+    for (Eigen::Index i = 0; i < modes; ++i) {
       modal_x[static_cast<size_t>(i)] = x(i);
-      modal_v[static_cast<size_t>(i)] = x(traj.modes + i);
+      modal_v[static_cast<size_t>(i)] = x(modes + i);
     }
     for (Eigen::Index i = 0; i < n; ++i) force[static_cast<size_t>(i)] = f(i);
     dofc_wire_PlantState ps{};
@@ -225,6 +228,14 @@ int RunPlantNode(const PlantNodeOptions& o) {
     ps.force = {static_cast<uint32_t>(force.size()), static_cast<uint32_t>(force.size()),
                 force.data(), false};
     if (state_writer.Write(ps) != DDS_RETCODE_OK) ++write_failures;
+  };
+  // A full disk stops the run (whole rows kept); a reached cap only ends the file.
+  bool disk_full = false;
+  auto append_row = [&](int64_t k, const Eigen::VectorXd& f) {
+    const auto written =
+        traj.Append(k, static_cast<double>(k) * period_s, sim::ModalEnergy(omega_r, x), x, f);
+    disk_full = disk_full || written == TrajectoryStream::Status::kDiskFull ||
+                written == TrajectoryStream::Status::kError;
   };
   auto station_of = [&](size_t i) { return static_cast<uint32_t>(stations[i]); };
   // Delivered commands go to the collector with the time they were taken. `mu` guards the
@@ -260,7 +271,7 @@ int RunPlantNode(const PlantNodeOptions& o) {
   };
 
   int64_t k = 0;
-  for (; k < steps && !StopRequested(); ++k) {
+  for (; k < steps && !StopRequested() && !disk_full; ++k) {
     if (realtime) {
       if (MonotonicNs() > t0 + (k + 1) * period_ns) ++overruns;  // a whole period behind
       SleepUntil(t0 + k * period_ns);
@@ -323,12 +334,13 @@ int RunPlantNode(const PlantNodeOptions& o) {
       // The commands of step k never act: the actuators go to zero and the run stops here.
       u.setZero();
       publish_state(k, u);
-      traj.Append(k, static_cast<double>(k) * period_s, omega, x, u);
+      append_row(k, u);
       final_row_written = true;
       break;
     }
     publish_state(k, u);
-    traj.Append(k, static_cast<double>(k) * period_s, omega, x, u);
+    append_row(k, u);
+    if (disk_full) break;
     const int c = plant->Step(u);
     if (c < 0) {
       ++unconverged;
@@ -379,7 +391,15 @@ int RunPlantNode(const PlantNodeOptions& o) {
   const bool interrupted = !tripped && k < steps;
   if (!final_row_written) {
     publish_state(k, Eigen::VectorXd::Zero(n));
-    traj.Append(k, static_cast<double>(k) * period_s, omega, x, Eigen::VectorXd::Zero(n));
+    append_row(k, Eigen::VectorXd::Zero(n));
+  }
+  const TrajectoryStream::Status traj_status = traj.Finish();
+  disk_full = disk_full || traj_status == TrajectoryStream::Status::kDiskFull ||
+              traj_status == TrajectoryStream::Status::kError;
+  if (disk_full) {
+    std::cerr << "dofc plant: error: trajectory.csv: " << traj.error() << "; run stopped\n";
+  } else if (traj_status == TrajectoryStream::Status::kCapped) {
+    std::cerr << "dofc plant: trajectory.csv: " << traj.error() << "; the run went on\n";
   }
   state_writer.WaitForAcks(std::chrono::seconds(2));
   if (tripped) {
@@ -388,15 +408,19 @@ int RunPlantNode(const PlantNodeOptions& o) {
     status.Publish(dofc_wire_NODE_FAILED, k, 0,
                    "interlock: " + interlock.trip().Reason().substr(0, 240));
   } else {
-    status.Publish(dofc_wire_NODE_DONE, k, 0, interrupted ? "interrupted" : "finished");
+    status.Publish(dofc_wire_NODE_DONE, k, 0,
+                   disk_full     ? "interrupted: disk full"
+                   : interrupted ? "interrupted"
+                                 : "finished");
   }
 
-  traj.WriteCsv(o.out_dir + "/trajectory.csv");
   nlohmann::json summary;
   summary["mode"] = realtime ? "realtime" : "lockstep";
   summary["rate_hz"] = model.rate_hz;
   summary["steps"] = k;
   summary["interrupted"] = interrupted;
+  summary["stop_reason"] = disk_full ? nlohmann::json("disk full") : nlohmann::json(nullptr);
+  summary["trajectory"] = traj.Json();
   summary.update(collector.Json());
   summary["write_failures"] = write_failures + status.failures();
   summary["interlock"] = {
@@ -436,7 +460,10 @@ int RunPlantNode(const PlantNodeOptions& o) {
   std::ofstream(o.out_dir + "/plant.json") << summary.dump(2) << '\n';
   // Let the DONE status reach everyone before the participant goes away.
   status.Flush(std::chrono::seconds(2));
-  return tripped ? kExitInterlocked : interrupted ? kExitSigint : kExitOk;
+  return tripped       ? kExitInterlocked
+         : disk_full   ? kExitFailure
+         : interrupted ? kExitSigint
+                       : kExitOk;
 }
 
 }  // namespace dofc::nodes

@@ -166,8 +166,8 @@ json Verdict::ToJson() const {
           {"step", step ? json(*step) : json(nullptr)}};
 }
 
-Verdict JudgeRun(bool predicted_stable, const std::vector<double>& energy, const json& interlock,
-                 bool interrupted) {
+Verdict JudgeRun(bool predicted_stable, const EnergyProfile& energy, const json& interlock,
+                 bool interrupted, const std::string& stop_reason) {
   Verdict v;
   v.predicted_stable = predicted_stable;
   const bool tripped = interlock.is_object() && interlock.value("tripped", false);
@@ -180,19 +180,23 @@ Verdict JudgeRun(bool predicted_stable, const std::vector<double>& energy, const
     v.agrees = v.observed == "diverged" ? std::optional<bool>(!predicted_stable) : std::nullopt;
     return v;
   }
-  if (interrupted) {
+  if (!stop_reason.empty()) {
     v.observed = "interrupted";
-    v.reason = fmt::format("the run was interrupted after {} steps", energy.size());
+    v.reason = stop_reason;
     return v;
   }
-  if (energy.size() < 2) {
+  if (interrupted) {
+    v.observed = "interrupted";
+    v.reason = fmt::format("the run was interrupted after {} steps", energy.rows);
+    return v;
+  }
+  if (energy.rows < 2) {
     v.observed = "not_started";
     v.reason = "the plant recorded no step";
     return v;
   }
-  const size_t tenth = std::max<size_t>(1, energy.size() / 10);
-  const double first = *std::max_element(energy.begin(), energy.begin() + tenth);
-  const double last = *std::max_element(energy.end() - tenth, energy.end());
+  const double first = energy.first_tenth_peak_j;
+  const double last = energy.last_tenth_peak_j;
   if (!(first > 0.0) && !(last > 0.0)) {
     v.observed = "at_rest";
     v.reason = "no energy at any step: the structure started and stayed at rest (give an initial "
@@ -201,12 +205,7 @@ Verdict JudgeRun(bool predicted_stable, const std::vector<double>& energy, const
   }
   if (last > 1.01 * first) {
     v.observed = "diverged";
-    for (size_t k = 0; k < energy.size(); ++k) {
-      if (energy[k] > 1.01 * first) {
-        v.step = static_cast<int64_t>(k);
-        break;
-      }
-    }
+    if (energy.first_above_row >= 0) v.step = energy.first_above_row;
     v.reason = fmt::format("the energy grew: peak {:.4g} over the last tenth of the run against "
                            "{:.4g} over the first",
                            last, first);

@@ -4,14 +4,16 @@
 
 #include <algorithm>
 #include <cerrno>
-#include <cstdlib>
 #include <cmath>
+#include <cstdlib>
 #include <fstream>
 #include <sstream>
 #include <stdexcept>
 
 #include "model/input_checks.hpp"
 #include "model/input_error.hpp"
+#include "testbed/trajectory_reader.hpp"
+#include "testbed/trajectory_stream.hpp"
 
 namespace dofc::nodes {
 
@@ -104,6 +106,11 @@ RunModel LoadRunModel(const std::string& path, const std::string& mode, double r
         "{}: safety.max_force = {}: expected a finite force >= 0 [N] (0: no limit)",
         s.Where("safety.max_force"), m.safety.max_force_n));
   }
+  m.trajectory_max_bytes = static_cast<uint64_t>(
+      model::CheckNonNegative(s.proto().trajectory().max_size_mb(),
+                              {s.Where("trajectory.max_size_mb"), "trajectory.max_size_mb"}, "MiB",
+                              1e9) *
+      1024.0 * 1024.0);
   m.cubic_ratio = model::CheckNonNegative(
       s.proto().structure().cubic_ratio(),
       {s.Where("structure.cubic_ratio"), "structure.cubic_ratio"}, "", 1e12);
@@ -202,50 +209,27 @@ Eigen::MatrixXd Trajectory::ModalStates() const {
 }
 
 void Trajectory::WriteCsv(const std::string& path) const {
-  std::string out = "step,time_s,energy";
-  for (Eigen::Index i = 1; i <= modes; ++i) out += fmt::format(",x{}", i);
-  for (Eigen::Index i = 1; i <= modes; ++i) out += fmt::format(",v{}", i);
-  for (Eigen::Index i = 1; i <= pairs; ++i) out += fmt::format(",u{}", i);
-  out += '\n';
+  TrajectoryStream out({.path = path, .modes = modes, .pairs = pairs});
+  Eigen::VectorXd state(2 * modes), force(pairs);
   for (size_t k = 0; k < count(); ++k) {
-    for (size_t j = 0; j < width(); ++j) {
-      if (j > 0) out += ',';
-      out += j == 0 ? fmt::format("{}", static_cast<int64_t>(rows[k * width()]))
-                    : fmt::format("{:.17g}", rows[k * width() + j]);
-    }
-    out += '\n';
+    const double* row = &rows[k * width()];
+    for (Eigen::Index i = 0; i < 2 * modes; ++i) state(i) = row[3 + i];
+    for (Eigen::Index i = 0; i < pairs; ++i) force(i) = row[3 + 2 * modes + i];
+    out.Append(static_cast<int64_t>(row[0]), row[1], row[2], state, force);
   }
-  std::ofstream f(path, std::ios::binary);
-  f << out;
-  if (!f) throw std::runtime_error(fmt::format("Trajectory: cannot write '{}'", path));
+  if (out.Finish() != TrajectoryStream::Status::kOk) {
+    throw std::runtime_error(fmt::format("Trajectory: {}", out.error()));
+  }
 }
 
 Trajectory Trajectory::ReadCsv(const std::string& path) {
-  std::ifstream f(path);
-  if (!f) throw std::runtime_error(fmt::format("Trajectory: cannot read '{}'", path));
-  std::string header;
-  std::getline(f, header);
+  TrajectoryReader in(path);
   Trajectory t;
-  for (size_t p = 0; (p = header.find(",x", p)) != std::string::npos; ++p) ++t.modes;
-  for (size_t p = 0; (p = header.find(",u", p)) != std::string::npos; ++p) ++t.pairs;
-  std::string line;
-  for (int64_t line_number = 2; std::getline(f, line); ++line_number) {
-    std::stringstream ss(line);
-    std::string cell;
-    while (std::getline(ss, cell, ',')) {
-      // strtod, not stod: stod throws out_of_range on subnormals, which WriteCsv writes exactly
-      // ("4.9406564584124654e-324"); ERANGE is only an error if the value overflowed.
-      errno = 0;
-      char* end = nullptr;
-      const double value = std::strtod(cell.c_str(), &end);
-      if (cell.empty() || end != cell.c_str() + cell.size() ||
-          (errno == ERANGE && std::isinf(value))) {
-        throw std::runtime_error(fmt::format("Trajectory: {}:{}: '{}' is not a number", path,
-                                             line_number, cell));
-      }
-      t.rows.push_back(value);
-    }
-  }
+  t.modes = in.modes();
+  t.pairs = in.pairs();
+  in.ForEachRow([&](int64_t, std::span<const double> row) {
+    t.rows.insert(t.rows.end(), row.begin(), row.end());
+  });
   return t;
 }
 

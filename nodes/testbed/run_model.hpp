@@ -32,6 +32,8 @@ struct RunModel {
   double cubic_ratio = 0.0;       ///< Cubic hardening springs (Thm 2.2), Newmark only.
   scenario::NetworkScenario network;  ///< Fault injection, crashes, data-age limit.
   sim::InterlockLimits safety;        ///< The plant interlock (scenario `safety`).
+  /// Cap on trajectory.csv [bytes] (scenario `trajectory { max_size_mb }`); 0: none.
+  uint64_t trajectory_max_bytes = 0;
   /// The data-age limit in whole steps at rate_hz.
   int max_age_steps() const;
   int64_t steps() const;

@@ -11,6 +11,7 @@
 
 #include "report/html_report.hpp"
 #include "testbed/run_analysis.hpp"
+#include "testbed/trajectory_digest.hpp"
 #include "transport/node_names.hpp"
 
 namespace dofc::nodes {
@@ -131,32 +132,67 @@ bool TimeVarying(const RunModel& m, const transport::FaultPlan& plan) {
   return tv;
 }
 
-// The modal states (2r x K+1) and applied forces (n x K) of a trajectory.
-void RecordOf(const Trajectory& t, Eigen::MatrixXd& states, Eigen::MatrixXd& forces) {
-  states = t.ModalStates();
-  const auto rows = static_cast<Eigen::Index>(t.count());
-  forces.resize(t.pairs, std::max<Eigen::Index>(0, rows - 1));
-  const size_t w = t.width();
-  for (Eigen::Index k = 0; k + 1 < rows; ++k) {
-    for (Eigen::Index i = 0; i < t.pairs; ++i) {
-      forces(i, k) = t.rows[static_cast<size_t>(k) * w + 3 + 2 * static_cast<size_t>(t.modes) +
-                            static_cast<size_t>(i)];
-    }
+// plant.json, or, when the plant wrote none (it was killed, or is still running), what the
+// model says with `plant_json` false and the loop's counters absent (null in the report).
+json PlantSummary(const RunModel& m, const fs::path& out) {
+  if (fs::exists(out / "plant.json")) {
+    json plant = json::parse(std::ifstream(out / "plant.json"));
+    plant["plant_json"] = true;
+    return plant;
   }
+  return {{"plant_json", false},
+          {"mode", m.mode == ClockMode::kRealtime ? "realtime" : "lockstep"},
+          {"rate_hz", m.rate_hz},
+          {"steps", nullptr}};
+}
+
+// Why the run stopped before its end when the plant says so or cannot: "" otherwise.
+std::string StopReason(const json& plant, const TrajectoryDigest& t) {
+  if (!plant.value("plant_json", true)) {
+    return fmt::format(
+        "the plant wrote no plant.json (killed, or still running): trajectory.csv has {} whole "
+        "rows{}; nothing after them is known",
+        t.rows, t.partial_rows > 0 ? " and a cut last line (skipped)" : "");
+  }
+  if (plant.value("stop_reason", json()).is_string()) {
+    const json traj = plant.value("trajectory", json::object());
+    return fmt::format("{}: {}", plant["stop_reason"].get<std::string>(),
+                       traj.value("error", json()).is_string() ? traj["error"].get<std::string>()
+                                                               : std::string("see plant.log"));
+  }
+  return "";
+}
+
+// report.json `trajectory`: what the file holds and what the report used of it.
+json TrajectoryReport(const json& plant, const TrajectoryDigest& t) {
+  const json written = plant.value("trajectory", json());
+  return {{"rows", t.rows},
+          {"partial_rows", t.partial_rows},
+          {"status", written.is_object() ? written.value("status", json()) : json(nullptr)},
+          {"bytes", written.is_object() ? written.value("bytes", json()) : json(nullptr)},
+          {"max_bytes", written.is_object() ? written.value("max_bytes", json()) : json(nullptr)},
+          {"error", written.is_object() ? written.value("error", json()) : json(nullptr)},
+          {"identification_rows", t.identify_rows},
+          {"definition",
+           "rows: whole rows of trajectory.csv (streamed by the plant); identification_rows: "
+           "the first rows the identification used (at most " +
+               std::to_string(TrajectoryDigest::kMaxIdentifyRows) +
+               "); status capped: the file stopped at max_bytes and the run went on"}};
 }
 
 }  // namespace
 
-json RunReport(const RunModel& m, const fs::path& out, const ProcessGroup& group,
+json RunReport(const RunModel& m, const fs::path& out, const json& nodes,
                const transport::FaultPlan& plan, const design::SampledPrediction& predicted,
                const Eigen::MatrixXi& delays, bool interrupted, const Progress& progress,
                const std::atomic<int>& signal) {
   json report;
   report["scenario"] = m.problem.structure.name;
   report["stations"] = m.design.stations;
-  const json plant = json::parse(std::ifstream(out / "plant.json"));
+  const json plant = PlantSummary(m, out);
   progress.Note("report: reading the trajectory");
-  const Trajectory t = Trajectory::ReadCsv((out / "trajectory.csv").string());
+  // Streamed, in bounded memory (trajectory_digest.hpp).
+  const TrajectoryDigest t = TrajectoryDigest::Read((out / "trajectory.csv").string(), false);
   const sim::DiscretePlant dp = m.MakePlant();
   std::vector<int> lags{0};
   for (Eigen::Index i = 0; i < delays.size(); ++i) {
@@ -167,14 +203,11 @@ json RunReport(const RunModel& m, const fs::path& out, const ProcessGroup& group
   }
   std::sort(lags.begin(), lags.end());
   // Measured: the identified loop (plant map and applied law) or the energy envelopes.
-  Eigen::MatrixXd states, forces;
-  RecordOf(t, states, forces);
   if (signal.load() != 0) interrupted = true;
   progress.Note("report: identifying the loop from the record");
-  const ModesReport measured = signal.load() == 0
-                                   ? MeasureModes(m, dp, predicted, delays, states, forces,
-                                                  TimeVarying(m, plan))
-                                   : ModesReport{};
+  const ModesReport measured = signal.load() == 0 ? MeasureModes(m, dp, predicted, delays, t.states,
+                                                                 t.forces, TimeVarying(m, plan))
+                                                  : ModesReport{};
   json modes = json::array();
   for (const auto& mm : measured.modes) modes.push_back(ModeToJson(mm));
   report["modes"] = modes;
@@ -189,38 +222,38 @@ json RunReport(const RunModel& m, const fs::path& out, const ProcessGroup& group
       "with the same delays, its pole nearest to the predicted one; measured (envelope), for a "
       "time-varying loop or a plant whose lag/actuator states are not recorded: the slope of "
       "each mode's energy envelope; null with measured_note when the record cannot determine it";
-  std::vector<double> energy(t.count());
-  for (size_t k = 0; k < t.count(); ++k) energy[k] = t.rows[k * t.width() + 2];
   const bool predicted_stable = m.design.certificate.stable && predicted.stable();
-  report["verdict"] =
-      JudgeRun(predicted_stable, energy, plant.value("interlock", json()), interrupted).ToJson();
+  report["verdict"] = JudgeRun(predicted_stable, t.energy, plant.value("interlock", json()),
+                               interrupted, StopReason(plant, t))
+                          .ToJson();
+  report["trajectory"] = TrajectoryReport(plant, t);
+  if (report["trajectory"]["status"] == "capped") {
+    report["verdict"]["reason"] =
+        report["verdict"]["reason"].get<std::string>() +
+        fmt::format(" (trajectory.csv capped after {} rows: judged over those)", t.rows);
+  }
   report["loop_delay_steps"] = {{"max", delays.size() > 0 ? delays.maxCoeff() : 0},
                                 {"lags", lags}};
-  const size_t w = t.width();
-  report["energy"] = {{"initial", t.count() > 0 ? t.rows[2] : 0.0},
-                      {"final", t.count() > 0 ? t.rows[(t.count() - 1) * w + 2] : 0.0},
+  report["energy"] = {{"initial", t.rows > 0 ? json(t.energy.initial_j) : json(nullptr)},
+                      {"final", t.rows > 0 ? json(t.energy.final_j) : json(nullptr)},
                       {"definition", "thesis eq. 2.66, sum over the simulated modes"}};
   report["loop"] = {{"mode", plant["mode"]},
                     {"rate_hz", plant["rate_hz"]},
                     {"steps", plant["steps"]},
-                    {"latency_us", plant["latency_us"]},
+                    {"latency_us", plant.value("latency_us", json())},
                     {"late_latency_us", plant.value("late_latency_us", json())},
                     {"latency_definition",
                      "plant: sensor sample published -> command taken, every command timed "
                      "(on time or late; late_latency_us: those after their step's deadline)"},
                     {"untimed_commands", plant.value("untimed_commands", json())},
                     {"plant_write_failures", plant.value("write_failures", json())},
-                    {"late", plant["late"]},
-                    {"missing", plant["missing"]},
-                    {"held", plant["held"]},
-                    {"stale", plant["stale"]},
-                    {"saturated", plant["saturated"]},
-                    {"dds_sample_lost", plant["dds_sample_lost"]},
-                    {"events", plant["events"]}};
-  json nodes = json::array();
-  for (const auto& c : group.children()) {
-    nodes.push_back({{"name", c.name}, {"pid", c.pid}, {"exit_code", c.exit_code}});
-  }
+                    {"late", plant.value("late", json())},
+                    {"missing", plant.value("missing", json())},
+                    {"held", plant.value("held", json())},
+                    {"stale", plant.value("stale", json())},
+                    {"saturated", plant.value("saturated", json())},
+                    {"dds_sample_lost", plant.value("dds_sample_lost", json())},
+                    {"events", plant.value("events", json())}};
   report["nodes"] = nodes;
   report["certificate"] = {
       {"stable", m.design.certificate.stable},
@@ -271,9 +304,10 @@ json RunReport(const RunModel& m, const fs::path& out, const ProcessGroup& group
        {{"step", "1"},
         {"time_s", "s"},
         {"energy", "J"},
-        {"x<i>", "m sqrt(kg) (modal displacement, mass-normalised shapes)"},
-        {"v<i>", "m sqrt(kg)/s"},
-        {"u<i>", "N (force at the i-th station)"}}}};
+        {"energy_J", "J"},
+        {"x<i>_m_sqrt_kg", "m sqrt(kg) (modal displacement, mass-normalised shapes)"},
+        {"v<i>_m_sqrt_kg_per_s", "m sqrt(kg)/s"},
+        {"u<i>_N", "N (force at the i-th station)"}}}};
   return report;
 }
 
@@ -317,21 +351,26 @@ std::string RunSummaryText(const json& report, const fs::path& report_path) {
   return out;
 }
 
+bool PlantStoppedByDiskFull(const fs::path& out) {
+  try {
+    const json plant = json::parse(std::ifstream(out / "plant.json"));
+    return plant.value("stop_reason", json()) == "disk full";
+  } catch (const json::exception&) {
+    return false;
+  }
+}
+
 void WriteRunHtml(const json& report, const fs::path& out) {
   report::RunData d;
   d.report = report;
-  d.plant = json::parse(std::ifstream(out / "plant.json"));
-  const Trajectory t = Trajectory::ReadCsv((out / "trajectory.csv").string());
-  const size_t w = t.width(), rows = t.count();
-  d.modal.assign(static_cast<size_t>(t.modes), std::vector<double>(rows));
-  d.force.assign(static_cast<size_t>(t.pairs), std::vector<double>(rows));
-  for (size_t k = 0; k < rows; ++k) {
-    const double* row = &t.rows[k * w];
-    d.time_s.push_back(row[1]);
-    d.energy.push_back(row[2]);
-    for (size_t i = 0; i < d.modal.size(); ++i) d.modal[i][k] = row[3 + i];
-    for (size_t i = 0; i < d.force.size(); ++i) d.force[i][k] = row[3 + 2 * d.modal.size() + i];
-  }
+  d.plant = fs::exists(out / "plant.json") ? json::parse(std::ifstream(out / "plant.json"))
+                                           : json::object();
+  // Streamed; a long run's series are its bucket extremes (trajectory_digest.hpp).
+  TrajectoryDigest t = TrajectoryDigest::Read((out / "trajectory.csv").string(), true);
+  d.time_s = std::move(t.time_s);
+  d.energy = std::move(t.energy_j);
+  d.modal = std::move(t.modal);
+  d.force = std::move(t.force);
   report::WriteHtmlReport(d, (out / "report.html").string());
 }
 

@@ -13,24 +13,32 @@
 namespace dofc::nodes {
 
 /// report.json of a finished (or interrupted) run from the files in `out` (plant.json,
-/// trajectory.csv, sa-<i>.json, coordinator.json) and the processes of `group`: modes predicted
+/// trajectory.csv, sa-<i>.json, coordinator.json) and the processes `nodes` (report.json
+/// `nodes`: name, pid, exit_code): modes predicted
 /// (`predicted`, the sampled loop with the run's constant `delays`) and measured
 /// (MeasureModes), verdict (JudgeRun), energy, loop counters, network (injection, refusals,
 /// data age), certificate, epochs. Phases are announced on `progress`; when `signal` becomes
 /// non-zero the measurement is skipped and the verdict says interrupted.
+/// Without plant.json (the plant killed) the verdict is "interrupted" with what trajectory.csv
+/// holds and the loop's counters are null. trajectory.csv is read as a stream in bounded memory
+/// (TrajectoryDigest).
 /// @throws nlohmann::json::exception, std::runtime_error if plant.json or trajectory.csv is
 ///   unreadable.
 nlohmann::json RunReport(const RunModel& model, const std::filesystem::path& out,
-                         const ProcessGroup& group, const transport::FaultPlan& plan,
-                         const design::SampledPrediction& predicted,
-                         const Eigen::MatrixXi& delays, bool interrupted,
-                         const Progress& progress, const std::atomic<int>& signal);
+                         const nlohmann::json& nodes, const transport::FaultPlan& plan,
+                         const design::SampledPrediction& predicted, const Eigen::MatrixXi& delays,
+                         bool interrupted, const Progress& progress,
+                         const std::atomic<int>& signal);
 
 /// The summary `dofc testbed run` prints at the end: verdict, steps, energy, latency p50/p99
 /// ("n/a" without a sample; the commands' age in steps then, if known), late / missing counts,
 /// the report's path, then one line per mode (predicted and measured damping, "n/a" with the
 /// reason). Every line fits 80 columns but the mode notes.
 std::string RunSummaryText(const nlohmann::json& report, const std::filesystem::path& report_path);
+
+/// Whether plant.json in `out` says the plant stopped because the disk was full (its
+/// `stop_reason`); false when there is no readable plant.json.
+bool PlantStoppedByDiskFull(const std::filesystem::path& out);
 
 /// report.html from `report`, plant.json and the trajectory in `out`.
 void WriteRunHtml(const nlohmann::json& report, const std::filesystem::path& out);

@@ -1,5 +1,3 @@
-#include "testbed/launcher.hpp"
-
 #include <fmt/format.h>
 
 #include <iostream>
@@ -7,7 +5,9 @@
 #include "design/design_command.hpp"
 #include "sim/delayed_loop.hpp"
 #include "sim/interlock.hpp"
+#include "testbed/launcher.hpp"
 #include "testbed/run_model.hpp"
+#include "testbed/trajectory_stream.hpp"
 
 namespace dofc::nodes {
 
@@ -20,29 +20,31 @@ int RunSimulate(const std::string& scenario, const std::string& out, double rate
   const Eigen::MatrixXi delays = LoopDelays(m.network.plan, m.design.stations);
   sim::DelayedDofcLaw law(m.design.gains.rate, m.design.gains.displacement, delays,
                           m.max_age_steps());
-  Trajectory t;
-  t.modes = plant->modes();
-  t.pairs = n;
-  const Eigen::VectorXd& omega = m.design.basis.omega_rad_s;
+  // Streamed like the testbed's (trajectory_stream.hpp): the same bytes, constant memory.
+  const Eigen::Index modes = plant->modes();
+  TrajectoryStream t({.path = out, .modes = modes, .pairs = n});
+  const Eigen::VectorXd omega = m.design.basis.omega_rad_s.head(modes);
+  auto append = [&](int64_t k, const Eigen::VectorXd& x, const Eigen::VectorXd& f) {
+    t.Append(k, static_cast<double>(k) / m.rate_hz, sim::ModalEnergy(omega, x), x, f);
+  };
   Eigen::VectorXd rate(n), disp(n), u(n);
   // The plant's interlock, as in the testbed (a lockstep run that trips equals this too).
-  sim::Interlock interlock(m.safety, sim::ModalEnergy(omega.head(t.modes), plant->ModalState()));
+  sim::Interlock interlock(m.safety, sim::ModalEnergy(omega, plant->ModalState()));
   int64_t k = 0;
   bool last_row = false;
   for (; k < m.steps(); ++k) {
     plant->Outputs(rate, disp);
     law.Command(rate, disp, u);
     if (!interlock.CheckCommand(k, u)) {
-      t.Append(k, static_cast<double>(k) / m.rate_hz, omega, plant->ModalState(),
-               Eigen::VectorXd::Zero(n));
+      append(k, plant->ModalState(), Eigen::VectorXd::Zero(n));
       last_row = true;
       break;
     }
     const Eigen::VectorXd x = plant->ModalState();
-    t.Append(k, static_cast<double>(k) / m.rate_hz, omega, x, u);
+    append(k, x, u);
     plant->Step(u);
     const Eigen::VectorXd next = plant->ModalState();
-    if (!interlock.CheckState(k + 1, next, sim::ModalEnergy(omega.head(t.modes), next))) {
+    if (!interlock.CheckState(k + 1, next, sim::ModalEnergy(omega, next))) {
       if (interlock.trip().kind == sim::TripKind::kEnergy) {
         ++k;
       } else {
@@ -52,10 +54,11 @@ int RunSimulate(const std::string& scenario, const std::string& out, double rate
     }
   }
   if (!last_row) {
-    t.Append(k, static_cast<double>(k) / m.rate_hz, omega, plant->ModalState(),
-             Eigen::VectorXd::Zero(n));
+    append(k, plant->ModalState(), Eigen::VectorXd::Zero(n));
   }
-  t.WriteCsv(out);
+  if (t.Finish() != TrajectoryStream::Status::kOk) {
+    throw std::runtime_error(fmt::format("dofc simulate: {}", t.error()));
+  }
   std::cout << fmt::format("dofc simulate: {} steps at {} Hz ({}, loop delay up to {} steps) "
                            "written to {}\n",
                            k, m.rate_hz, plant->integrator(), n > 0 ? delays.maxCoeff() : 0,

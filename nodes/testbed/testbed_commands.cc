@@ -11,6 +11,7 @@
 #include "testbed/coordinator_node.hpp"
 #include "testbed/launcher.hpp"
 #include "testbed/plant_node.hpp"
+#include "testbed/report_command.hpp"
 #include "testbed/sa_node.hpp"
 #include "testbed/sweep.hpp"
 
@@ -141,6 +142,17 @@ void AddTestbedCommands(CLI::App& app, std::function<int()>& run) {
       return RunSimulate(std::get<0>(*so), std::get<1>(*so), std::get<2>(*so), std::get<3>(*so));
     };
   });
+
+  auto ro = std::make_shared<std::pair<std::string, bool>>();
+  CLI::App* report = app.add_subcommand(
+      "report",
+      "Rebuild report.json and report.html of a testbed run directory from its streamed files "
+      "(also after the launcher was killed: the verdict then says what is known)");
+  report->add_option("dir", ro->first, "The run's directory (dofc testbed run --out DIR)")
+      ->required()
+      ->check(CLI::ExistingDirectory);
+  report->add_flag("--quiet", ro->second, "No summary on stdout");
+  report->callback([&run, ro] { run = [ro] { return RebuildReport(ro->first, ro->second); }; });
 
   auto po = std::make_shared<PlantNodeOptions>();
   CLI::App* plant = app.add_subcommand("plant", "The plant emulator node");

@@ -54,3 +54,6 @@ target_compile_definitions(dofc_figures_test PRIVATE
                            DOFC_BINARY="$<TARGET_FILE:dofc>" DOFC_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 dofc_target_defaults(dofc_figures_test)
 gtest_discover_tests(dofc_figures_test TEST_PREFIX "figures." PROPERTIES TIMEOUT 300)
+# Issue 20: runs of hours on short real runs: node RSS flat (N vs 4N steps), `dofc report DIR`
+# after the launcher was SIGKILLed, a file-size limit (full disk) stopping the run cleanly.
+dofc_integration_test(dofc_long_run_test long_run 300 long_run_test.cc)

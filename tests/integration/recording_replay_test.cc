@@ -23,7 +23,7 @@ std::map<int64_t, std::string> Forces(const std::vector<std::vector<std::string>
   std::map<int64_t, std::string> f;
   for (size_t k = 1; k < rows.size(); ++k) {
     if (std::stoi(rows[k][col["station"]]) != station) continue;
-    f[std::stoll(rows[k][col["step"]])] = rows[k][col["force"]];
+    f[std::stoll(rows[k][col["step"]])] = rows[k][col["force_N"]];
   }
   return f;
 }

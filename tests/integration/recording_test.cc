@@ -58,25 +58,26 @@ TEST_F(RecordingTest, LockstepRecordingIsCompleteAndReadableByTheMcapJsLibrary) 
   const auto rows = Csv(ex.out);
   ASSERT_EQ(rows.size(), static_cast<size_t>(steps + 2));  // header + steps + 1
   auto col = Columns(rows[0]);
-  ASSERT_TRUE(col.count("modal_displacement[9]") && col.count("modal_velocity[9]") &&
-              col.count("force[1]") && col.count("energy"))
+  ASSERT_TRUE(col.count("modal_displacement_m_sqrt_kg[9]") &&
+              col.count("modal_velocity_m_sqrt_kg_per_s[9]") && col.count("force_N[1]") &&
+              col.count("energy_J"))
       << ex.out.substr(0, 400);
   double worst = 0.0;
   for (size_t k = 1; k < rows.size(); ++k) {
     double e = 0.0;
     for (int i = 0; i < 10; ++i) {
       const double w = 2.0 * std::sqrt(10.0) * std::sin((i + 1) * M_PI / 22.0);
-      const double x = std::stod(rows[k][col[Indexed("modal_displacement", i)]]);
-      const double v = std::stod(rows[k][col[Indexed("modal_velocity", i)]]);
+      const double x = std::stod(rows[k][col[Indexed("modal_displacement_m_sqrt_kg", i)]]);
+      const double v = std::stod(rows[k][col[Indexed("modal_velocity_m_sqrt_kg_per_s", i)]]);
       e += w * w * x * x + v * v;
     }
-    const double recorded = std::stod(rows[k][col["energy"]]);
+    const double recorded = std::stod(rows[k][col["energy_J"]]);
     worst = std::max(worst, std::abs(e - recorded) / recorded);
     EXPECT_EQ(std::stoll(rows[k][col["step"]]), static_cast<long long>(k - 1));
   }
   EXPECT_LT(worst, 1e-12);
-  EXPECT_EQ(std::stod(rows[1][col["energy"]]), report["energy"]["initial"].get<double>());
-  EXPECT_EQ(std::stod(rows.back()[col["energy"]]), report["energy"]["final"].get<double>());
+  EXPECT_EQ(std::stod(rows[1][col["energy_J"]]), report["energy"]["initial"].get<double>());
+  EXPECT_EQ(std::stod(rows.back()[col["energy_J"]]), report["energy"]["final"].get<double>());
 }
 
 TEST_F(RecordingTest, CdrEncodingStoresTheWireBytesWithTheIdlSchema) {
@@ -104,9 +105,11 @@ TEST_F(RecordingTest, CdrEncodingStoresTheWireBytesWithTheIdlSchema) {
   auto col = Columns(rows[0]);
   auto tcol = Columns(traj[0]);
   for (size_t k = 1; k < rows.size(); ++k) {
-    ASSERT_EQ(std::stod(rows[k][col["energy"]]), std::stod(traj[k][tcol["energy"]])) << k;
-    ASSERT_EQ(std::stod(rows[k][col["modal_velocity[0]"]]), std::stod(traj[k][tcol["v1"]])) << k;
-    ASSERT_EQ(std::stod(rows[k][col["force[1]"]]), std::stod(traj[k][tcol["u2"]])) << k;
+    ASSERT_EQ(std::stod(rows[k][col["energy_J"]]), std::stod(traj[k][tcol["energy_J"]])) << k;
+    ASSERT_EQ(std::stod(rows[k][col["modal_velocity_m_sqrt_kg_per_s[0]"]]),
+              std::stod(traj[k][tcol["v1_m_sqrt_kg_per_s"]]))
+        << k;
+    ASSERT_EQ(std::stod(rows[k][col["force_N[1]"]]), std::stod(traj[k][tcol["u2_N"]])) << k;
   }
 }
 

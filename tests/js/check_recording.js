@@ -135,29 +135,38 @@ async function checkComplete(dir) {
   // Values: plant_state and commands against trajectory.csv, field for field, bit for bit.
   const traj = readCsv(path.join(dir, "trajectory.csv"));
   const col = (name) => traj.header.indexOf(name);
-  const modes = traj.header.filter((h) => /^x\d+$/.test(h)).length;
+  const modes = traj.header.filter((h) => /^x\d+_m_sqrt_kg$/.test(h)).length;
   check(traj.rows.length === steps + 1, `trajectory has ${traj.rows.length} rows`);
   let compared = 0;
   for (const {msg} of t["dofc/plant_state"]) {
     const k = Number(msg.step);
     const row = traj.rows[k];
     if (!check(row !== undefined, `plant_state step ${k} not in trajectory.csv`)) continue;
-    check(msg.energy === row[col("energy")], `plant_state ${k}: energy ${msg.energy} vs ${row[col("energy")]}`);
+    check(
+        msg.energy === row[col('energy_J')],
+        `plant_state ${k}: energy ${msg.energy} vs ${row[col('energy_J')]}`);
     check(msg.time_s === row[col("time_s")], `plant_state ${k}: time_s`);
     check(msg.modal_displacement.length === modes, `plant_state ${k}: ${msg.modal_displacement.length} modes`);
     for (let i = 0; i < modes; ++i) {
-      check(msg.modal_displacement[i] === row[col(`x${i + 1}`)], `plant_state ${k}: x${i + 1}`);
-      check(msg.modal_velocity[i] === row[col(`v${i + 1}`)], `plant_state ${k}: v${i + 1}`);
+      check(
+          msg.modal_displacement[i] === row[col(`x${i + 1}_m_sqrt_kg`)],
+          `plant_state ${k}: x${i + 1}`);
+      check(
+          msg.modal_velocity[i] === row[col(`v${i + 1}_m_sqrt_kg_per_s`)],
+          `plant_state ${k}: v${i + 1}`);
     }
-    for (let i = 0; i < n; ++i) check(msg.force[i] === row[col(`u${i + 1}`)], `plant_state ${k}: u${i + 1}`);
+    for (let i = 0; i < n; ++i)
+      check(msg.force[i] === row[col(`u${i + 1}_N`)], `plant_state ${k}: u${i + 1}`);
     ++compared;
   }
   for (const {msg} of t["dofc/command"]) {
     const i = stations.indexOf(msg.station);
     const row = traj.rows[Number(msg.step)];
     if (!check(i >= 0 && row !== undefined, `command of station ${msg.station} step ${msg.step}`)) continue;
-    check(msg.force === row[col(`u${i + 1}`)],
-          `command station ${msg.station} step ${msg.step}: force ${msg.force} vs applied ${row[col(`u${i + 1}`)]}`);
+    check(
+        msg.force === row[col(`u${i + 1}_N`)],
+        `command station ${msg.station} step ${msg.step}: force ${msg.force} vs applied ${
+            row[col(`u${i + 1}_N`)]}`);
     ++compared;
   }
   // Every station's sensor steps 0..steps-1, each once.

@@ -9,3 +9,9 @@ add_executable(dofc_testbed_unit_test gain_epoch_validator_test.cc command_colle
 target_link_libraries(dofc_testbed_unit_test PRIVATE dofc::testbed GTest::gtest_main GTest::gmock)
 dofc_target_defaults(dofc_testbed_unit_test)
 gtest_discover_tests(dofc_testbed_unit_test TEST_PREFIX "testbed_unit." PROPERTIES TIMEOUT 60)
+# Issue 20: trajectory.csv streamed (cap, full disk, cut last line) and the report's digest.
+add_executable(dofc_trajectory_stream_test trajectory_stream_test.cc)
+target_link_libraries(dofc_trajectory_stream_test PRIVATE dofc::testbed GTest::gtest_main
+                      GTest::gmock)
+dofc_target_defaults(dofc_trajectory_stream_test)
+gtest_discover_tests(dofc_trajectory_stream_test TEST_PREFIX "trajectory." PROPERTIES TIMEOUT 60)

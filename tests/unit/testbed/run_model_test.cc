@@ -74,9 +74,9 @@ TEST_F(TrajectoryCsv, ACellThatIsNotANumberNamesTheFileAndLine) {
     Trajectory::ReadCsv(Path("bad.csv"));
     ADD_FAILURE() << "no error";
   } catch (const std::runtime_error& e) {
-    EXPECT_EQ(std::string(e.what()), "Trajectory: " + Path("bad.csv") + ":3: 'x' is not a number");
+    EXPECT_EQ(std::string(e.what()), "trajectory: " + Path("bad.csv") + ":3: 'x' is not a number");
   }
-  std::ofstream(Path("overflow.csv")) << "step,time_s,energy\n0,0,1e999\n";
+  std::ofstream(Path("overflow.csv")) << "step,time_s,energy_J\n0,0,1e999\n";
   EXPECT_THROW(Trajectory::ReadCsv(Path("overflow.csv")), std::runtime_error);
 }
 
