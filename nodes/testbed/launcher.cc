@@ -354,8 +354,9 @@ int RunTestbed(const LauncherOptions& o) {
   for (const auto& c : group.children()) {
     nodes.push_back({{"name", c.name}, {"pid", c.pid}, {"exit_code", c.exit_code}});
   }
-  json report =
-      RunReport(model, out, nodes, plan, predicted, delays, interrupted, progress, g_signal);
+  TrajectoryDigest trajectory = ReadRunTrajectory(out, progress);
+  json report = RunReport(model, out, trajectory, nodes, plan, predicted, delays, interrupted,
+                          progress, g_signal);
   report["recording"] = recorder::RecordingReport(out.string(), recording);
   report["faults"] = crashes.events();
   for (const auto& e : cuts.events()) report["faults"].push_back(e);
@@ -400,7 +401,7 @@ int RunTestbed(const LauncherOptions& o) {
   }
   std::ofstream(out / "report.json") << report.dump(2) << '\n';
   if (!interrupted) progress.Note("report: writing report.html");
-  WriteRunHtml(report, out);
+  WriteRunHtml(report, out, std::move(trajectory));
   const json& verdict = report["verdict"];
   int exit_code = disk_full                                             ? kExitFailure
                   : interrupted || verdict["observed"] == "interrupted" ? InterruptExit()

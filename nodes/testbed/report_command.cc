@@ -88,8 +88,9 @@ int RebuildReport(const std::string& dir, bool quiet) {
   Progress progress(stderr, Progress::Verbosity::kQuiet, model.problem.structure.name,
                     model.steps(), model.rate_hz);
   const std::atomic<int> no_signal{0};
-  json report = RunReport(model, out, NodesOf(out, prior), plan, predicted, delays, interrupted,
-                          progress, no_signal);
+  TrajectoryDigest trajectory = ReadRunTrajectory(out, progress);
+  json report = RunReport(model, out, trajectory, NodesOf(out, prior), plan, predicted, delays,
+                          interrupted, progress, no_signal);
   const recorder::RecorderLaunchConfig recording =
       recorder::RecorderConfigFrom(scenario::LoadScenario(scenario).proto().recording());
   report["recording"] = recorder::RecordingReport(out.string(), recording);
@@ -106,7 +107,7 @@ int RebuildReport(const std::string& dir, bool quiet) {
                      "events and hosts are unknown (null)"}};
   report["html"] = (out / "report.html").string();
   std::ofstream(out / "report.json") << report.dump(2) << '\n';
-  WriteRunHtml(report, out);
+  WriteRunHtml(report, out, std::move(trajectory));
   const json& verdict = report["verdict"];
   const std::string observed = verdict.value("observed", std::string("?"));
   const int exit_code = observed == "interrupted" || observed == "not_started" ? kExitFailure

@@ -182,7 +182,7 @@ json TrajectoryReport(const json& plant, const TrajectoryDigest& t) {
 
 }  // namespace
 
-json RunReport(const RunModel& m, const fs::path& out, const json& nodes,
+json RunReport(const RunModel& m, const fs::path& out, const TrajectoryDigest& t, const json& nodes,
                const transport::FaultPlan& plan, const design::SampledPrediction& predicted,
                const Eigen::MatrixXi& delays, bool interrupted, const Progress& progress,
                const std::atomic<int>& signal) {
@@ -190,9 +190,6 @@ json RunReport(const RunModel& m, const fs::path& out, const json& nodes,
   report["scenario"] = m.problem.structure.name;
   report["stations"] = m.design.stations;
   const json plant = PlantSummary(m, out);
-  progress.Note("report: reading the trajectory");
-  // Streamed, in bounded memory (trajectory_digest.hpp).
-  const TrajectoryDigest t = TrajectoryDigest::Read((out / "trajectory.csv").string(), false);
   const sim::DiscretePlant dp = m.MakePlant();
   std::vector<int> lags{0};
   for (Eigen::Index i = 0; i < delays.size(); ++i) {
@@ -351,6 +348,11 @@ std::string RunSummaryText(const json& report, const fs::path& report_path) {
   return out;
 }
 
+TrajectoryDigest ReadRunTrajectory(const fs::path& out, const Progress& progress) {
+  progress.Note("report: reading the trajectory");
+  return TrajectoryDigest::Read((out / "trajectory.csv").string(), /*with_series=*/true);
+}
+
 bool PlantStoppedByDiskFull(const fs::path& out) {
   try {
     const json plant = json::parse(std::ifstream(out / "plant.json"));
@@ -360,13 +362,12 @@ bool PlantStoppedByDiskFull(const fs::path& out) {
   }
 }
 
-void WriteRunHtml(const json& report, const fs::path& out) {
+void WriteRunHtml(const json& report, const fs::path& out, TrajectoryDigest t) {
   report::RunData d;
   d.report = report;
   d.plant = fs::exists(out / "plant.json") ? json::parse(std::ifstream(out / "plant.json"))
                                            : json::object();
-  // Streamed; a long run's series are its bucket extremes (trajectory_digest.hpp).
-  TrajectoryDigest t = TrajectoryDigest::Read((out / "trajectory.csv").string(), true);
+  // A long run's series are its bucket extremes (trajectory_digest.hpp).
   d.time_s = std::move(t.time_s);
   d.energy = std::move(t.energy_j);
   d.modal = std::move(t.modal);

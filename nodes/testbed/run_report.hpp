@@ -8,13 +8,14 @@
 #include "testbed/process_group.hpp"
 #include "testbed/progress.hpp"
 #include "testbed/run_model.hpp"
+#include "testbed/trajectory_digest.hpp"
 #include "transport/fault_plan.hpp"
 
 namespace dofc::nodes {
 
 /// report.json of a finished (or interrupted) run from the files in `out` (plant.json,
-/// trajectory.csv, sa-<i>.json, coordinator.json) and the processes `nodes` (report.json
-/// `nodes`: name, pid, exit_code): modes predicted
+/// sa-<i>.json, coordinator.json), `trajectory` (its trajectory.csv) and the processes `nodes`
+/// (report.json `nodes`: name, pid, exit_code): modes predicted
 /// (`predicted`, the sampled loop with the run's constant `delays`) and measured
 /// (MeasureModes), verdict (JudgeRun), energy, loop counters, network (injection, refusals,
 /// data age), certificate, epochs. Phases are announced on `progress`; when `signal` becomes
@@ -25,7 +26,8 @@ namespace dofc::nodes {
 /// @throws nlohmann::json::exception, std::runtime_error if plant.json or trajectory.csv is
 ///   unreadable.
 nlohmann::json RunReport(const RunModel& model, const std::filesystem::path& out,
-                         const nlohmann::json& nodes, const transport::FaultPlan& plan,
+                         const TrajectoryDigest& trajectory, const nlohmann::json& nodes,
+                         const transport::FaultPlan& plan,
                          const design::SampledPrediction& predicted, const Eigen::MatrixXi& delays,
                          bool interrupted, const Progress& progress,
                          const std::atomic<int>& signal);
@@ -40,7 +42,12 @@ std::string RunSummaryText(const nlohmann::json& report, const std::filesystem::
 /// `stop_reason`); false when there is no readable plant.json.
 bool PlantStoppedByDiskFull(const std::filesystem::path& out);
 
-/// report.html from `report`, plant.json and the trajectory in `out`.
-void WriteRunHtml(const nlohmann::json& report, const std::filesystem::path& out);
+/// report.html from `report`, plant.json in `out` and the trajectory's digest (its series).
+void WriteRunHtml(const nlohmann::json& report, const std::filesystem::path& out,
+                  TrajectoryDigest trajectory);
+
+/// trajectory.csv of `out` read once for RunReport and WriteRunHtml (TrajectoryDigest::Read with
+/// the figures' series), announced on `progress`.
+TrajectoryDigest ReadRunTrajectory(const std::filesystem::path& out, const Progress& progress);
 
 }  // namespace dofc::nodes

@@ -3,8 +3,7 @@
 #include <fmt/format.h>
 
 #include <cctype>
-#include <cerrno>
-#include <cmath>
+#include <charconv>
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
@@ -75,13 +74,13 @@ int64_t TrajectoryReader::ForEachRow(
         throw std::runtime_error(fmt::format("trajectory: {}:{}: more than the header's {} cells",
                                              path_, line_number, cells.size()));
       }
-      // strtod, not stod: stod throws out_of_range on subnormals, which the writer writes
-      // exactly; ERANGE is an error only if the value overflowed.
-      const char* s = line.c_str() + begin;
-      char* stop = nullptr;
-      errno = 0;
-      const double v = std::strtod(s, &stop);
-      if (end == begin || stop != line.c_str() + end || (errno == ERANGE && std::isinf(v))) {
+      // from_chars: exact (the writer's 17 digits come back bit for bit, subnormals, inf and
+      // nan included) and several times faster than strtod; an overflow is an error.
+      double v = 0.0;
+      const char* first = line.data() + begin;
+      const char* last = line.data() + end;
+      const auto [stop, ec] = std::from_chars(first, last, v);
+      if (end == begin || ec != std::errc() || stop != last) {
         throw std::runtime_error(fmt::format("trajectory: {}:{}: '{}' is not a number", path_,
                                              line_number, line.substr(begin, end - begin)));
       }

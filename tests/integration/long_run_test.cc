@@ -20,12 +20,12 @@
 
 namespace {
 
-namespace fs = std::filesystem;
 using dofc::testing::Background;
 using dofc::testing::RunDofc;
 using nlohmann::json;
 using ::testing::HasSubstr;
 using ::testing::StartsWith;
+namespace fs = std::filesystem;
 
 // A 20-DOF chain with two pairs, lockstep at 1 kHz (fast, deterministic); `tail` adds sections.
 std::string Scenario(double duration_s, const std::string& tail) {
