@@ -330,7 +330,7 @@ int RunTestbed(const LauncherOptions& o) {
   const int plant_exit = group.Find(transport::kPlantNode)->exit_code;
   const bool outputs = fs::exists(out / "trajectory.csv") && fs::exists(out / "plant.json");
   // A plant stopped by a full disk wrote its outputs (whole rows): report what is there.
-  const bool disk_full = outputs && PlantStoppedByDiskFull(out);
+  const bool disk_full = outputs && PlantStoppedEarly(out);
   if (!outputs ||
       (!interrupted && !disk_full && plant_exit != kExitOk && plant_exit != kExitInterlocked)) {
     std::cerr << fmt::format("dofc testbed: error: the plant exited with {} (see {}/plant.log)\n",

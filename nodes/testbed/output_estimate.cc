@@ -31,9 +31,9 @@ json EstimateOutputs(const RunModel& model, const recorder::RecorderLaunchConfig
       TrajectoryStream::Header(static_cast<Eigen::Index>(modes), static_cast<Eigen::Index>(pairs))
           .size();
   const uint64_t cells = 2 + 2 * modes + pairs;
-  // %.17g averages ~21 characters a value with its comma (measured: 20-22); the step its digits.
+  // %.17g averages ~22 characters a value with its comma (measured: 20-24); the step its digits.
   const auto step_digits = static_cast<uint64_t>(std::to_string(rows).size());
-  uint64_t expected = header + rows * (cells * 21 + step_digits + 1);
+  uint64_t expected = header + rows * (cells * 22 + step_digits + 1);
   uint64_t upper = header + rows * TrajectoryStream::MaxRowBytes(static_cast<Eigen::Index>(modes),
                                                                  static_cast<Eigen::Index>(pairs));
   if (model.trajectory_max_bytes > 0) {

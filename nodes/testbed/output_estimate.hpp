@@ -8,7 +8,7 @@
 namespace dofc::nodes {
 
 /// run.json `expected_output`, before anything starts: the bytes the run's files will take.
-///  - trajectory_csv: rows = steps + 1 of TrajectoryStream's columns; `expected_bytes` at 21
+///  - trajectory_csv: rows = steps + 1 of TrajectoryStream's columns; `expected_bytes` at 22
 ///    characters a value with its comma (what %.17g writes on average), `upper_bound_bytes` at the
 ///    widest cell; both limited by the scenario's cap (`trajectory { max_size_mb }`, `max_bytes`).
 ///  - recording: the uncompressed MCAP size (message records, their index entries, protobuf

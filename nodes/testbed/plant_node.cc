@@ -419,7 +419,11 @@ int RunPlantNode(const PlantNodeOptions& o) {
   summary["rate_hz"] = model.rate_hz;
   summary["steps"] = k;
   summary["interrupted"] = interrupted;
-  summary["stop_reason"] = disk_full ? nlohmann::json("disk full") : nlohmann::json(nullptr);
+  // "disk full" (ENOSPC, EFBIG, EDQUOT) or another write error of trajectory.csv.
+  summary["stop_reason"] = !disk_full ? nlohmann::json(nullptr)
+                           : traj_status == TrajectoryStream::Status::kDiskFull
+                               ? nlohmann::json("disk full")
+                               : nlohmann::json("trajectory write failed");
   summary["trajectory"] = traj.Json();
   summary.update(collector.Json());
   summary["write_failures"] = write_failures + status.failures();

@@ -353,10 +353,10 @@ TrajectoryDigest ReadRunTrajectory(const fs::path& out, const Progress& progress
   return TrajectoryDigest::Read((out / "trajectory.csv").string(), /*with_series=*/true);
 }
 
-bool PlantStoppedByDiskFull(const fs::path& out) {
+bool PlantStoppedEarly(const fs::path& out) {
   try {
     const json plant = json::parse(std::ifstream(out / "plant.json"));
-    return plant.value("stop_reason", json()) == "disk full";
+    return plant.value("stop_reason", json()).is_string();
   } catch (const json::exception&) {
     return false;
   }

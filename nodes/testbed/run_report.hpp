@@ -38,9 +38,9 @@ nlohmann::json RunReport(const RunModel& model, const std::filesystem::path& out
 /// reason). Every line fits 80 columns but the mode notes.
 std::string RunSummaryText(const nlohmann::json& report, const std::filesystem::path& report_path);
 
-/// Whether plant.json in `out` says the plant stopped because the disk was full (its
-/// `stop_reason`); false when there is no readable plant.json.
-bool PlantStoppedByDiskFull(const std::filesystem::path& out);
+/// Whether plant.json in `out` says the plant stopped the run early on its own (`stop_reason`:
+/// "disk full", "trajectory write failed"); false when there is no readable plant.json.
+bool PlantStoppedEarly(const std::filesystem::path& out);
 
 /// report.html from `report`, plant.json in `out` and the trajectory's digest (its series).
 void WriteRunHtml(const nlohmann::json& report, const std::filesystem::path& out,

@@ -41,6 +41,13 @@ std::string Scenario(double duration_s, const std::string& tail) {
          std::to_string(duration_s) + " }\n" + tail;
 }
 
+std::string Slurp(const fs::path& p) {
+  std::ifstream f(p);
+  std::stringstream ss;
+  ss << f.rdbuf();
+  return ss.str();
+}
+
 // VmRSS [kB] of a live process, -1 when it is gone.
 int64_t RssKb(pid_t pid) {
   std::ifstream f("/proc/" + std::to_string(pid) + "/status");

@@ -54,12 +54,6 @@ class TestbedFixture : public ::testing::Test {
     if (!HasFailure()) std::filesystem::remove_all(dir_);
   }
   std::string Dir(const std::string& name) const { return (dir_ / name).string(); }
-  static std::string Slurp(const std::filesystem::path& p) {
-    std::ifstream f(p);
-    std::stringstream ss;
-    ss << f.rdbuf();
-    return ss.str();
-  }
   static json Read(const std::filesystem::path& p) {
     std::ifstream f(p);
     return json::parse(f);
