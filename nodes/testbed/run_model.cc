@@ -12,6 +12,8 @@
 
 #include "model/input_checks.hpp"
 #include "model/input_error.hpp"
+#include "testbed/trajectory_reader.hpp"
+#include "testbed/trajectory_stream.hpp"
 
 namespace dofc::nodes {
 
@@ -45,17 +47,16 @@ std::unique_ptr<LivePlant> RunModel::MakeLivePlant() const {
   o.pair_mass_kg = plant_options.pair_mass_kg;
   o.cubic_ratio = cubic_ratio;
   o.saturation_n = saturation_n;
-  auto p =
-      std::make_unique<sim::NewmarkPlant>(problem.structure, design.stations, o, 1.0 / rate_hz);
+  auto p = std::make_unique<sim::NewmarkPlant>(problem.structure, design.stations, o,
+                                               1.0 / rate_hz);
   return MakeNewmarkPlant(std::move(p), design.basis.phi, initial_state);
 }
 
 RunModel LoadRunModel(const std::string& path, const std::string& mode, double rate_hz,
                       double duration_s) {
   const scenario::LoadedScenario s =
-      path.empty()
-          ? scenario::ParseScenario(scenario::DefaultScenarioText(), "<embedded ex21>", ".")
-          : scenario::LoadScenario(path);
+      path.empty() ? scenario::ParseScenario(scenario::DefaultScenarioText(), "<embedded ex21>", ".")
+                   : scenario::LoadScenario(path);
   RunModel m;
   m.problem = scenario::ToDesignProblem(s);
   const auto& run = s.proto().run();
@@ -80,18 +81,18 @@ RunModel LoadRunModel(const std::string& path, const std::string& mode, double r
                       : rate_hz != 0.0                    ? "--rate"
                       : duration_s != 0.0                 ? "--duration"
                                                           : nullptr;
-  model::CheckRunSteps(m.rate_hz, m.duration_s,
-                       flags == nullptr
-                           ? model::Origin{s.Where("run"), "run"}
-                           : model::Origin{"Command line", fmt::format("{} with run {{ }} at {}",
-                                                                       flags, s.Where("run"))});
+  model::CheckRunSteps(
+      m.rate_hz, m.duration_s,
+      flags == nullptr ? model::Origin{s.Where("run"), "run"}
+                       : model::Origin{"Command line",
+                                       fmt::format("{} with run {{ }} at {}", flags, s.Where("run"))});
   try {
     m.design = design::RunDesign(m.problem);
   } catch (const model::InputError& e) {
     throw model::NamingOrigin(e, m.problem.structure.source);
   }
-  m.network = scenario::LoadNetwork(s, m.design.stations, m.mode == ClockMode::kRealtime, m.rate_hz,
-                                    m.duration_s);
+  m.network = scenario::LoadNetwork(s, m.design.stations, m.mode == ClockMode::kRealtime,
+                                    m.rate_hz, m.duration_s);
   m.plant_options.pair_mass_kg = m.problem.closed_loop.pair_mass_kg;
   m.plant_options.sensor_lag_beta_per_s = m.problem.closed_loop.sensor_lag_beta_per_s;
   if (!m.problem.closed_loop.actuator.compensated) {
@@ -111,10 +112,15 @@ RunModel LoadRunModel(const std::string& path, const std::string& mode, double r
   }
   m.safety.max_force_n = safety.max_force();
   if (!(std::isfinite(m.safety.max_force_n) && m.safety.max_force_n >= 0.0)) {
-    throw model::InputError(
-        fmt::format("{}: safety.max_force = {}: expected a finite force >= 0 [N] (0: no limit)",
-                    s.Where("safety.max_force"), m.safety.max_force_n));
+    throw model::InputError(fmt::format(
+        "{}: safety.max_force = {}: expected a finite force >= 0 [N] (0: no limit)",
+        s.Where("safety.max_force"), m.safety.max_force_n));
   }
+  m.trajectory_max_bytes = static_cast<uint64_t>(
+      model::CheckNonNegative(s.proto().trajectory().max_size_mb(),
+                              {s.Where("trajectory.max_size_mb"), "trajectory.max_size_mb"}, "MiB",
+                              1e9) *
+      1024.0 * 1024.0);
   m.cubic_ratio = model::CheckNonNegative(
       s.proto().structure().cubic_ratio(),
       {s.Where("structure.cubic_ratio"), "structure.cubic_ratio"}, "", 1e12);
@@ -186,8 +192,8 @@ RunModel LoadRunModel(const std::string& path, const std::string& mode, double r
     try {
       m.MakeLivePlant();
     } catch (const std::invalid_argument& e) {
-      throw model::InputError(
-          fmt::format("{}: run.integrator NEWMARK: {}", s.Where("run"), e.what()));
+      throw model::InputError(fmt::format("{}: run.integrator NEWMARK: {}", s.Where("run"),
+                                          e.what()));
     }
   }
   return m;
@@ -213,50 +219,27 @@ Eigen::MatrixXd Trajectory::ModalStates() const {
 }
 
 void Trajectory::WriteCsv(const std::string& path) const {
-  std::string out = "step,time_s,energy";
-  for (Eigen::Index i = 1; i <= modes; ++i) out += fmt::format(",x{}", i);
-  for (Eigen::Index i = 1; i <= modes; ++i) out += fmt::format(",v{}", i);
-  for (Eigen::Index i = 1; i <= pairs; ++i) out += fmt::format(",u{}", i);
-  out += '\n';
+  TrajectoryStream out({.path = path, .modes = modes, .pairs = pairs});
+  Eigen::VectorXd state(2 * modes), force(pairs);
   for (size_t k = 0; k < count(); ++k) {
-    for (size_t j = 0; j < width(); ++j) {
-      if (j > 0) out += ',';
-      out += j == 0 ? fmt::format("{}", static_cast<int64_t>(rows[k * width()]))
-                    : fmt::format("{:.17g}", rows[k * width() + j]);
-    }
-    out += '\n';
+    const double* row = &rows[k * width()];
+    for (Eigen::Index i = 0; i < 2 * modes; ++i) state(i) = row[3 + i];
+    for (Eigen::Index i = 0; i < pairs; ++i) force(i) = row[3 + 2 * modes + i];
+    out.Append(static_cast<int64_t>(row[0]), row[1], row[2], state, force);
   }
-  std::ofstream f(path, std::ios::binary);
-  f << out;
-  if (!f) throw std::runtime_error(fmt::format("Trajectory: cannot write '{}'", path));
+  if (out.Finish() != TrajectoryStream::Status::kOk) {
+    throw std::runtime_error(fmt::format("Trajectory: {}", out.error()));
+  }
 }
 
 Trajectory Trajectory::ReadCsv(const std::string& path) {
-  std::ifstream f(path);
-  if (!f) throw std::runtime_error(fmt::format("Trajectory: cannot read '{}'", path));
-  std::string header;
-  std::getline(f, header);
+  TrajectoryReader in(path);
   Trajectory t;
-  for (size_t p = 0; (p = header.find(",x", p)) != std::string::npos; ++p) ++t.modes;
-  for (size_t p = 0; (p = header.find(",u", p)) != std::string::npos; ++p) ++t.pairs;
-  std::string line;
-  for (int64_t line_number = 2; std::getline(f, line); ++line_number) {
-    std::stringstream ss(line);
-    std::string cell;
-    while (std::getline(ss, cell, ',')) {
-      // strtod, not stod: stod throws out_of_range on subnormals, which WriteCsv writes exactly
-      // ("4.9406564584124654e-324"); ERANGE is only an error if the value overflowed.
-      errno = 0;
-      char* end = nullptr;
-      const double value = std::strtod(cell.c_str(), &end);
-      if (cell.empty() || end != cell.c_str() + cell.size() ||
-          (errno == ERANGE && std::isinf(value))) {
-        throw std::runtime_error(
-            fmt::format("Trajectory: {}:{}: '{}' is not a number", path, line_number, cell));
-      }
-      t.rows.push_back(value);
-    }
-  }
+  t.modes = in.modes();
+  t.pairs = in.pairs();
+  in.ForEachRow([&](int64_t, std::span<const double> row) {
+    t.rows.insert(t.rows.end(), row.begin(), row.end());
+  });
   return t;
 }
 
