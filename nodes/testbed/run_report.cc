@@ -304,7 +304,9 @@ json RunReport(const RunModel& m, const fs::path& out, const TrajectoryDigest& t
   report["network"] = NetworkReport(m, out, plant);
   json communication =
       CommunicationReport(m, report["network"]["pairs"],
-                          plant.is_object() ? plant.value("steps", int64_t{0}) : int64_t{0});
+                          plant.is_object() && plant.contains("steps") && plant["steps"].is_number()
+                              ? plant["steps"].get<int64_t>()
+                              : int64_t{0});
   report["loop"]["measurement_messages_per_step"] = communication["measurement_messages_per_step"];
   communication.erase("measurement_messages_per_step");
   report["loop"]["communication"] = communication;

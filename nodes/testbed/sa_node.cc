@@ -107,7 +107,9 @@ int RunSaNode(const SaNodeOptions& o) {
   transport::InjectingReader<dofc_wire_Measurement> peers(
       participant, injector.get(), reliability,
       PeerPartitions(participant.partition(), o.listen_to));
-  peers.RequireStationAuthority(participant.partition(), /*allow_any_station=*/false);
+  // Tools' station-less measurements (bag play, in the station-any partition, which only a
+  // pair listening to every station subscribes to) count only in a run without security.
+  peers.RequireStationAuthority(participant.partition(), !participant.secure());
   transport::Reader<dofc_wire_GainRow> gains(participant);
   transport::Reader<dofc_wire_NodeStatus> status_reader(participant);
   transport::Writer<dofc_wire_Measurement> measurement(
@@ -157,6 +159,23 @@ int RunSaNode(const SaNodeOptions& o) {
   int64_t cycle = -1;  // the step being answered; -1: none pending
   int64_t last_cycle = -1;
   uint32_t last_refused_epoch = 0;
+  // The plant's newest step in its (validated) status: the step a pair that (re)starts in a
+  // running loop judges activation steps against before its first cycle (else a restart after
+  // kMaxActivationLeadSteps would refuse every epoch as implausible).
+  int64_t plant_step = -1;
+  std::vector<std::pair<dofc_wire_NodeStatus, dds_sample_info_t>> st;
+  bool done = false;
+  auto take_statuses = [&] {
+    status_reader.TakeWithInfo(st, 16);
+    for (const auto& [s, info] : st) {
+      if (!AcceptStatus(status_check, refusals, status_reader.handle(), s, info) ||
+          !info.valid_data || std::string(s.name) != transport::kPlantNode) {
+        continue;
+      }
+      plant_step = std::max(plant_step, s.step);
+      if (s.state == dofc_wire_NODE_DONE || s.state == dofc_wire_NODE_FAILED) done = true;
+    }
+  };
   std::vector<transport::Sample<dofc_wire_GainRow>> rows;
   auto epoch_stations = [&] {
     peer_check.SetEpochStations(row.epoch_stations,
@@ -164,7 +183,7 @@ int RunSaNode(const SaNodeOptions& o) {
   };
   auto take_gains = [&] {
     gains.Take(rows, 16);
-    const int64_t k = std::max(cycle, last_cycle);
+    const int64_t k = std::max({cycle, last_cycle, plant_step});
     for (const auto& g : rows) {
       const dds_instance_handle_t w = g.info().publication_handle;
       const transport::RefusalReason why = gain_check.Offer(g.value(), w, k, row.epoch);
@@ -198,6 +217,7 @@ int RunSaNode(const SaNodeOptions& o) {
       return 1;
     }
     wait.Wait(std::chrono::milliseconds(50));
+    take_statuses();
     take_gains();
   }
   row = next;
@@ -250,7 +270,6 @@ int RunSaNode(const SaNodeOptions& o) {
   const uint32_t peers_matched_at_start = peers.reader().Matched();
   std::vector<dofc_wire_SensorSample> own;
   std::vector<dofc_wire_Measurement> got;
-  std::vector<std::pair<dofc_wire_NodeStatus, dds_sample_info_t>> st;
   own.reserve(16);
   got.reserve(64);
   int64_t cycle_sample_ns = 0;
@@ -258,7 +277,6 @@ int RunSaNode(const SaNodeOptions& o) {
   const auto peer_deadline =
       std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(o.peer_deadline_s));
   uint64_t write_failures = 0;
-  bool done = false;
 
   auto answer = [&] {
     dofc_wire_Command c = pair.Answer();
@@ -362,17 +380,7 @@ int RunSaNode(const SaNodeOptions& o) {
       take_gains();
       run_cycle();
     }
-    status_reader.TakeWithInfo(st, 16);
-    for (const auto& [s, info] : st) {
-      if (!AcceptStatus(status_check, refusals, status_reader.handle(), s, info) ||
-          !info.valid_data) {
-        continue;
-      }
-      if (std::string(s.name) == transport::kPlantNode &&
-          (s.state == dofc_wire_NODE_DONE || s.state == dofc_wire_NODE_FAILED)) {
-        done = true;
-      }
-    }
+    take_statuses();
   }
   listeners.clear();  // no callback runs from here on
   status.Publish(dofc_wire_NODE_DONE, 0, row.epoch,
