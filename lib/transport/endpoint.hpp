@@ -64,26 +64,33 @@ class Writer {
   ///   command topic AnyStationPartition).
   Writer(Participant& participant, std::string topic_name, const dds_topic_descriptor_t* descriptor,
          const Qos& qos, const std::string& partition = "")
+      : Writer(participant, std::move(topic_name), descriptor, qos, qos, partition) {}
+  /// As above with a topic QoS and a different writer QoS (e.g. a deeper history). The topic
+  /// QoS must equal that of every other use of the topic in this participant (readers create
+  /// the topic with theirs), or Cyclone refuses it with DDS_RETCODE_INCONSISTENT_POLICY.
+  Writer(Participant& participant, std::string topic_name, const dds_topic_descriptor_t* descriptor,
+         const Qos& topic_qos, const Qos& writer_qos, const std::string& partition)
       : name_(std::move(topic_name)) {
-    topic_ = detail::CreateTopic(participant, name_, descriptor, qos);
+    topic_ = detail::CreateTopic(participant, name_, descriptor, topic_qos);
     try {
-      writer_ = detail::CreateWriter(participant, topic_, name_, qos, partition);
+      writer_ = detail::CreateWriter(participant, topic_, name_, writer_qos, partition);
     } catch (...) {
       detail::DeleteQuietly(topic_);
       throw;
     }
   }
-  /// A writer on WireTopic<T>::kName with WireTopic<T>'s default QoS.
+  /// A writer on WireTopic<T>::kName with WireTopic<T>'s writer QoS (the default QoS, with a
+  /// deeper history on the cycle topics: kCycleWriterHistoryDepth).
   explicit Writer(Participant& participant) requires requires {
     WireTopic<T>::kName;
   } : Writer(participant, WireTopic<T>::kName, WireTopic<T>::descriptor(),
-             WireTopic<T>::DefaultQos()) {
+             WireTopic<T>::DefaultQos(), WireTopic<T>::WriterQos(), "") {
   }
   /// A writer on WireTopic<T>::kName in `partition` (e.g. StationPartition for commands).
   Writer(Participant& participant, const std::string& partition) requires requires {
     WireTopic<T>::kName;
   } : Writer(participant, WireTopic<T>::kName, WireTopic<T>::descriptor(),
-             WireTopic<T>::DefaultQos(), partition) {
+             WireTopic<T>::DefaultQos(), WireTopic<T>::WriterQos(), partition) {
   }
 
   ~Writer() { Reset(); }

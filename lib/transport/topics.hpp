@@ -48,6 +48,15 @@ enum class CycleReliability { kReliable, kBestEffort };
 /// Per-key history of the cycle topics (sensor, measurement, command): the newest sample of a
 /// station is the only one worth acting on.
 inline constexpr int32_t kCycleHistoryDepth = 1;
+/// Per-key history of the pairs' cycle writers (measurement, command). Readers on the control
+/// path still keep only the newest sample; the writer keeps more so that a reliable reader that
+/// lags (the recorder under load) gets a lost packet repaired instead of losing step k because
+/// step k+1 was written before k was acknowledged (a 1599-of-1600 recording). Cyclone frees
+/// acknowledged samples at once, so the depth costs memory only while a reader lags, and one
+/// key x 64 samples (about 4 kB) stays under Cyclone's initial WHC high-water mark (30 kB):
+/// the writer is never throttled by a lagging recorder. The plant's sensor writer (n keys)
+/// keeps depth 1 for that reason: its samples are also in dofc/plant_state (deep history).
+inline constexpr int32_t kCycleWriterHistoryDepth = 64;
 /// Per-key history of the cycle topics' validating readers (InjectingReader): the key's
 /// history is shared by all writers of the key, so with depth 1 one forged sample of a second
 /// writer would displace the pinned writer's sample before the node takes (and refuses) it;
@@ -112,6 +121,7 @@ struct WireTopic<dofc_wire_SensorSample> {
   static constexpr bool kFlat = true;
   static const dds_topic_descriptor_t* descriptor() { return &dofc_wire_SensorSample_desc; }
   static Qos DefaultQos() { return SensorQos(); }
+  static Qos WriterQos() { return DefaultQos(); }
 };
 
 template <>
@@ -120,6 +130,7 @@ struct WireTopic<dofc_wire_Measurement> {
   static constexpr bool kFlat = true;
   static const dds_topic_descriptor_t* descriptor() { return &dofc_wire_Measurement_desc; }
   static Qos DefaultQos() { return MeasurementQos(); }
+  static Qos WriterQos() { return MeasurementQos(kCycleWriterHistoryDepth); }
 };
 
 template <>
@@ -128,6 +139,7 @@ struct WireTopic<dofc_wire_Command> {
   static constexpr bool kFlat = true;
   static const dds_topic_descriptor_t* descriptor() { return &dofc_wire_Command_desc; }
   static Qos DefaultQos() { return CommandQos(); }
+  static Qos WriterQos() { return CommandQos(kCycleWriterHistoryDepth); }
 };
 
 template <>
@@ -136,6 +148,7 @@ struct WireTopic<dofc_wire_GainRow> {
   static constexpr bool kFlat = false;  // three sequences
   static const dds_topic_descriptor_t* descriptor() { return &dofc_wire_GainRow_desc; }
   static Qos DefaultQos() { return GainQos(); }
+  static Qos WriterQos() { return DefaultQos(); }
 };
 
 template <>
@@ -144,6 +157,7 @@ struct WireTopic<dofc_wire_NodeStatus> {
   static constexpr bool kFlat = true;  // bounded strings are inline char arrays
   static const dds_topic_descriptor_t* descriptor() { return &dofc_wire_NodeStatus_desc; }
   static Qos DefaultQos() { return StatusQos(); }
+  static Qos WriterQos() { return DefaultQos(); }
 };
 
 template <>
@@ -152,6 +166,7 @@ struct WireTopic<dofc_wire_PlantState> {
   static constexpr bool kFlat = false;  // three sequences
   static const dds_topic_descriptor_t* descriptor() { return &dofc_wire_PlantState_desc; }
   static Qos DefaultQos() { return PlantStateQos(); }
+  static Qos WriterQos() { return DefaultQos(); }
 };
 
 /// True for wire types whose samples may be copied as plain structs (see WireTopic::kFlat).

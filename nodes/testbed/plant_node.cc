@@ -404,7 +404,9 @@ int RunPlantNode(const PlantNodeOptions& o) {
   } else if (traj_status == TrajectoryStream::Status::kCapped) {
     std::cerr << "dofc plant: trajectory.csv: " << traj.error() << "; the run went on\n";
   }
+  // DONE (below) only once the recorder has every state and sensor sample written.
   state_writer.WaitForAcks(std::chrono::seconds(2));
+  sensor.WaitForAcks(std::chrono::seconds(1));
   if (tripped) {
     std::cerr << "dofc plant: interlock tripped: " << interlock.trip().Reason()
               << "; actuators zeroed, run stopped\n";

@@ -383,6 +383,10 @@ int RunSaNode(const SaNodeOptions& o) {
     take_statuses();
   }
   listeners.clear();  // no callback runs from here on
+  // DONE only once every reliable reader (the recorder) has what this pair wrote: the recorder
+  // stops when every node is DONE, and must not stop before the last command reached it.
+  command.WaitForAcks(std::chrono::seconds(1));
+  measurement.WaitForAcks(std::chrono::seconds(1));
   status.Publish(dofc_wire_NODE_DONE, 0, row.epoch,
                  fmt::format("commands {} held {} dropped {}", pair.commands(), pair.held_terms(),
                              pair.dropped_terms()));

@@ -344,6 +344,58 @@ TEST_F(TransportExchangeTest, TransientLocalGainReachesLateJoiner) {
   EXPECT_EQ(coordinator.Wait(After(20s)), 0) << "child failed; see its stderr above";
 }
 
+// A reliable reader that keeps everything (the recorder) gets every command through a lossy
+// link although the pair writes step k+1 before step k was repaired: the command writer keeps
+// kCycleWriterHistoryDepth samples per key for the repair. With a depth-1 writer history, step
+// k is gone from the writer once k+1 is written and the reader loses it (this test then fails
+// with fewer than kCommands). The writer waits for the acknowledgements every 16 commands, so
+// at most 16 are unacknowledged at once, fewer than the depth: no sample can be lost here.
+TEST_F(TransportExchangeTest, EveryCommandReachesAKeepAllReaderThroughALossyLink) {
+  constexpr int64_t kCommands = 400;
+  static_assert(16 < kCycleWriterHistoryDepth);
+  TransportOptions options = UniqueOptions("lossy");
+  TransportOptions lossy = options;
+  // Cyclone drops 30 % of the writer's outgoing packets (data and heartbeats alike).
+  lossy.config_xml = "<Internal><Test><XmitLossiness>300</XmitLossiness></Test></Internal>";
+  ChildProcess pair([&]() -> int {
+    Participant p(lossy);
+    Writer<dofc_wire_Command> command(p, StationPartition(p.partition(), 1));
+    DOFC_CHILD_CHECK(WaitForMatched(command, 1, After(20s)), 10, "command writer matched");
+    for (int64_t k = 0; k < kCommands; ++k) {
+      const dofc_wire_Command c{1, k, NowRealtimeNs(), 0, k, 1, 1, Force(k, 1)};
+      DOFC_CHILD_CHECK(command.Write(c) == DDS_RETCODE_OK, 11, "write command {}", k);
+      if (k % 16 == 15) {
+        DOFC_CHILD_CHECK(command.WaitForAcks(20s) == DDS_RETCODE_OK, 12, "acks after {}", k);
+      }
+    }
+    DOFC_CHILD_CHECK(command.WaitForAcks(20s) == DDS_RETCODE_OK, 13, "final acks");
+    return 0;
+  });
+
+  Participant p(options);
+  Qos keep_all = CommandQos();
+  dds_qset_history(keep_all.get(), DDS_HISTORY_KEEP_ALL, 0);
+  Reader<dofc_wire_Command> command(p, kCommandTopic, &dofc_wire_Command_desc, CommandQos(),
+                                    keep_all, {StationPartitionPattern(p.partition())});
+  WaitSet ws(p);
+  ws.Attach(command);
+  std::vector<Sample<dofc_wire_Command>> got, batch;
+  const auto deadline = After(40s);
+  while (got.size() < static_cast<size_t>(kCommands) && Clock::now() < deadline) {
+    ws.Wait(std::min<Clock::duration>(deadline - Clock::now(), 100ms));
+    command.Take(batch, 64);
+    for (auto& c : batch) {
+      if (c.info().valid_data) got.push_back(std::move(c));
+    }
+  }
+  EXPECT_EQ(pair.Wait(After(30s)), 0) << "child failed; see its stderr above";
+  ASSERT_EQ(got.size(), static_cast<size_t>(kCommands)) << "commands lost for a keep-all reader";
+  for (int64_t k = 0; k < kCommands; ++k) {
+    EXPECT_EQ(got[static_cast<size_t>(k)]->step, k) << "out of order or missing";
+    EXPECT_EQ(got[static_cast<size_t>(k)]->force, Force(k, 1));
+  }
+}
+
 // Two partitions on one domain: each writer matches only the reader in its own partition and
 // each reader gets only its own partition's samples. The child has one participant per
 // partition (one shared domain), the test process too.
