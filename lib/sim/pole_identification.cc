@@ -1,5 +1,7 @@
 #include "sim/pole_identification.hpp"
 
+#include <fmt/format.h>
+
 #include <Eigen/Eigenvalues>
 #include <Eigen/QR>
 #include <algorithm>
@@ -97,6 +99,61 @@ double EnvelopeDampingRatio(const Eigen::MatrixXd& states, Eigen::Index mode,
   if (n < 3) return std::numeric_limits<double>::quiet_NaN();
   const double slope = (n * sty - st * sy) / (n * stt - st * st);
   return -slope / (2.0 * omega_rad_s);
+}
+
+ModalFit FitModePole(const Eigen::MatrixXd& states, Eigen::Index mode, double omega_rad_s,
+                     double period_s) {
+  ModalFit out;
+  const Eigen::Index r = states.rows() / 2;
+  const Eigen::Index k = states.cols();
+  auto at = [&](Eigen::Index j) {
+    return Eigen::Vector2d(omega_rad_s * states(mode, j), states(r + mode, j));
+  };
+  double peak = 0.0;
+  for (Eigen::Index j = 0; j < k; ++j) {
+    const double e = at(j).squaredNorm();
+    if (std::isfinite(e)) peak = std::max(peak, e);
+  }
+  // Pairs (k, k+1) while the state is above 1e-9 of its peak amplitude; non-finite ones never.
+  Eigen::Index used = 0;
+  Eigen::Matrix2d xx = Eigen::Matrix2d::Zero(), yx = Eigen::Matrix2d::Zero();
+  double yy = 0.0;
+  for (Eigen::Index j = 0; j + 1 < k; ++j) {
+    const Eigen::Vector2d x = at(j), y = at(j + 1);
+    if (!x.allFinite() || !y.allFinite() || !(x.squaredNorm() > 1e-18 * peak)) continue;
+    xx += x * x.transpose();
+    yx += y * x.transpose();
+    yy += y.squaredNorm();
+    ++used;
+  }
+  out.samples = used;
+  if (used < 8) {
+    out.note =
+        fmt::format("{} samples of mode {} above 1e-9 of its peak; 8 needed", used, mode + 1);
+    return out;
+  }
+  const Eigen::Matrix2d f = yx * xx.inverse();
+  // ||Y - F X||^2 = tr(YY') - 2 tr(F XY') + tr(F XX' F') from the accumulated moments.
+  const double err2 = yy - 2.0 * (f * yx.transpose()).trace() + (f * xx * f.transpose()).trace();
+  out.residual = yy > 0.0 ? std::sqrt(std::max(err2, 0.0) / yy) : 0.0;
+  const double tr = f.trace(), det = f.determinant();
+  const double disc = tr * tr / 4.0 - det;
+  if (!(disc < 0.0) || !std::isfinite(disc)) {
+    out.note = fmt::format(
+        "the one-step map of mode {} has no oscillatory pole (real "
+        "eigenvalues)",
+        mode + 1);
+    return out;
+  }
+  const std::complex<double> z(tr / 2.0, std::sqrt(-disc));
+  const std::complex<double> s = std::log(z) / period_s;
+  out.pole.s = s;
+  out.pole.frequency_rad_s = std::abs(s);
+  out.pole.damping_ratio =
+      out.pole.frequency_rad_s > 0.0 ? -s.real() / out.pole.frequency_rad_s : 0.0;
+  out.damping_uncertainty = out.residual / (std::max(out.pole.frequency_rad_s, 1e-300) * period_s);
+  out.ok = true;
+  return out;
 }
 
 Pole NearestPole(const std::vector<Pole>& candidates, const Pole& target) {

@@ -1,9 +1,9 @@
 #pragma once
 
-#include <complex>
-#include <vector>
-
 #include <Eigen/Core>
+#include <complex>
+#include <string>
+#include <vector>
 
 namespace dofc::sim {
 
@@ -43,6 +43,28 @@ std::vector<Pole> IdentifyPolesWithLags(const Eigen::MatrixXd& states, double pe
 /// other modes shows as ripple, averaged out over many periods. NaN if fewer than 3 samples.
 double EnvelopeDampingRatio(const Eigen::MatrixXd& states, Eigen::Index mode,
                             double omega_rad_s, double period_s);
+
+/// One mode's closed-loop pole from its own record: the least-squares one-step map
+/// [w q; q']_{k+1} = F [w q; q']_k (2 x 2) of mode `mode`'s coordinates (rows mode and
+/// modes + mode of `states`, 2 modes x K; q scaled by `omega_rad_s` so that F's eigenvectors are
+/// well conditioned), and F's eigenvalue of positive imaginary part. Exact for a mode the loop
+/// leaves decoupled (DOFC's modal law on its controlled modes, without spillover); coupling to
+/// other modes shows as `residual` = ||X1 - F X0|| / ||X1||; `damping_uncertainty` =
+/// residual / (omega T) is what a perturbation of F of that size could move the damping ratio
+/// by (pessimistic: coupling at other frequencies mostly averages out of the fit; compare the
+/// fits of parts of the record for an empirical spread). Samples after the mode's state decayed
+/// below 1e-9 of its peak are left out. `ok` false (with a `note`) when fewer than 8 samples remain
+/// or F has no oscillatory pair.
+struct ModalFit {
+  bool ok = false;
+  std::string note;
+  Pole pole;
+  double residual = 0.0;
+  double damping_uncertainty = 0.0;
+  Eigen::Index samples = 0;
+};
+ModalFit FitModePole(const Eigen::MatrixXd& states, Eigen::Index mode, double omega_rad_s,
+                     double period_s);
 
 /// The pole of `candidates` closest to `target` (relative distance |s - t| / |t|).
 Pole NearestPole(const std::vector<Pole>& candidates, const Pole& target);

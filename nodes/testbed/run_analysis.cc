@@ -1,9 +1,11 @@
 #include "testbed/run_analysis.hpp"
 
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 
 #include <algorithm>
 #include <cmath>
+#include <set>
 
 #include "sim/loop_identification.hpp"
 
@@ -48,7 +50,10 @@ ModesReport MeasureModes(const RunModel& m, const sim::DiscretePlant& plant,
 
   // The identified loop, when it can stand for the run.
   sim::LoopIdentification ident;
+  sim::LoopStructure st;
   std::string why;
+  // The loop ran one fixed law on a fully recorded plant: a mode's own one-step fit holds.
+  bool invariant = false;
   if (time_varying) {
     why = "the loop is time-varying (loss, jitter, outages, crashes or time windows): no fixed map "
           "to identify";
@@ -56,13 +61,13 @@ ModesReport MeasureModes(const RunModel& m, const sim::DiscretePlant& plant,
     why = "the plant has sensor-lag or actuator states that the record does not hold";
   } else {
     sim::LoopRecord rec{states, forces, period_s};
-    sim::LoopStructure st;
     st.c_rate = cont.c_rate;
     st.c_disp = cont.c_disp;
     st.delays = delays;
     st.max_age_steps = m.max_age_steps();
     for (const auto& p : matched) st.seeds.push_back(std::exp(p.s * period_s));
     ident = sim::IdentifyLoop(rec, st);
+    invariant = true;
     out.identification = {{"ok", ident.ok},
                           {"note", ident.note},
                           {"samples", ident.samples},
@@ -74,6 +79,7 @@ ModesReport MeasureModes(const RunModel& m, const sim::DiscretePlant& plant,
       out.identification["rate_gain_relative_error"] =
           (ident.c1 - m.design.gains.rate).norm() / gain_scale;
       if (ident.law_residual > 0.05) {
+        invariant = false;
         why = fmt::format("the applied law does not fit one fixed law (relative residual {:.3g} "
                           "> 0.05: held or late commands, epoch changes)",
                           ident.law_residual);
@@ -83,8 +89,25 @@ ModesReport MeasureModes(const RunModel& m, const sim::DiscretePlant& plant,
     }
   }
   const bool identified = ident.ok && why.empty();
-  out.method = identified ? "identified" : "envelope";
   out.why = identified ? "a time-invariant loop with every plant state recorded" : why;
+  // The record's first and last 60 %, identified the same way: a pole that the record
+  // determines comes out the same from each part as from the whole.
+  std::vector<sim::LoopIdentification> parts;
+  if (identified) {
+    const Eigen::Index steps = std::min(forces.cols(), states.cols() - 1);
+    const Eigen::Index len = steps * 6 / 10;
+    for (const Eigen::Index k0 : {Eigen::Index{0}, steps - len}) {
+      const sim::LoopRecord part{states.middleCols(k0, len + 1), forces.middleCols(k0, len),
+                                 period_s};
+      parts.push_back(sim::IdentifyLoop(part, st));
+    }
+  }
+  auto pole_of = [&](const sim::LoopIdentification& id, size_t i) -> std::optional<sim::Pole> {
+    if (!id.ok) return std::nullopt;
+    if (i < id.followed.size() && id.followed[i]) return *id.followed[i];
+    if (id.poles.empty()) return std::nullopt;
+    return sim::NearestPole(id.poles, matched[i]);
+  };
 
   // Per mode, excitation from the record itself (as IdentifyLoop judges it).
   Eigen::VectorXd peak = Eigen::VectorXd::Zero(r);
@@ -109,16 +132,57 @@ ModesReport MeasureModes(const RunModel& m, const sim::DiscretePlant& plant,
       out.modes.push_back(mm);
       continue;
     }
-    if (ident.ok) {
-      const sim::Pole got = i < ident.followed.size() && ident.followed[i]
-                                ? *ident.followed[i]
-                                : sim::NearestPole(ident.poles, matched[i]);
-      mm.identified_damping_ratio = got.damping_ratio;
-      mm.measured_frequency_rad_s = got.frequency_rad_s;
+    if (const auto got = pole_of(ident, i)) {
+      mm.identified_damping_ratio = got->damping_ratio;
+      mm.measured_frequency_rad_s = got->frequency_rad_s;
+    }
+    // Whether the record determines the identified pole: its parts agree.
+    std::optional<double> spread;
+    std::string undetermined;
+    if (identified && mm.identified_damping_ratio) {
+      const double whole = *mm.identified_damping_ratio;
+      double worst = 0.0;
+      std::vector<std::string> got;
+      for (const auto& part : parts) {
+        const auto p = pole_of(part, i);
+        if (!p) {
+          undetermined = part.ok ? "a part of the record has no pole near the predicted one"
+                                 : "a part of the record (60 %) does not identify: " + part.note;
+          break;
+        }
+        worst = std::max(worst, std::abs(p->damping_ratio - whole));
+        got.push_back(fmt::format("{:.4g}", p->damping_ratio));
+      }
+      if (undetermined.empty()) {
+        if (worst <= kSplitTolerance * std::abs(whole) + kSplitFloor) {
+          spread = worst;
+        } else {
+          undetermined = fmt::format(
+              "the record does not determine the identified loop: its first and last 60 % give "
+              "damping {} against {:.4g} from the whole",
+              fmt::join(got, " and "), whole);
+        }
+      }
+    }
+    const double omega = m.design.basis.omega_rad_s(ii);
+    // The mode's own fit, on the whole record and on its two parts (as above).
+    const sim::ModalFit fit =
+        ii < r ? sim::FitModePole(states, ii, omega, period_s) : sim::ModalFit{};
+    std::optional<double> fit_spread;
+    if (fit.ok) {
+      mm.modal_fit_damping_ratio = fit.pole.damping_ratio;
+      const Eigen::Index len = (states.cols() - 1) * 6 / 10 + 1;
+      double worst = 0.0;
+      bool all = true;
+      for (const Eigen::Index k0 : {Eigen::Index{0}, states.cols() - len}) {
+        const sim::ModalFit p = sim::FitModePole(states.middleCols(k0, len), ii, omega, period_s);
+        all = all && p.ok;
+        if (p.ok) worst = std::max(worst, std::abs(p.pole.damping_ratio - fit.pole.damping_ratio));
+      }
+      if (all) fit_spread = worst;
     }
     // An envelope needs the record to span half a period of the mode (and 20 samples): the
     // modal energy is smooth, but a few steps say nothing about its slope.
-    const double omega = m.design.basis.omega_rad_s(ii);
     const double span_s = static_cast<double>(states.cols() - 1) * period_s;
     const double need_s = omega > 0.0 ? M_PI / omega : INFINITY;
     const bool envelope_ok = states.cols() >= 20 && span_s >= need_s;
@@ -126,22 +190,59 @@ ModesReport MeasureModes(const RunModel& m, const sim::DiscretePlant& plant,
       const double env = sim::EnvelopeDampingRatio(states, ii, omega, period_s);
       if (std::isfinite(env)) mm.envelope_damping_ratio = env;
     }
-    mm.measured_damping_ratio = identified ? mm.identified_damping_ratio : mm.envelope_damping_ratio;
+    const bool fit_ok = fit_spread && *fit_spread <= kModalFitMaxRelativeUncertainty *
+                                                         std::abs(fit.pole.damping_ratio);
+    if (spread) {
+      mm.measured_by = "identified";
+      mm.measured_damping_ratio = mm.identified_damping_ratio;
+      mm.measured_uncertainty = *spread;
+    } else if (invariant && fit_ok) {
+      mm.measured_by = "modal_fit";
+      mm.measured_damping_ratio = mm.modal_fit_damping_ratio;
+      mm.measured_uncertainty = *fit_spread;
+      mm.measured_frequency_rad_s = fit.pole.frequency_rad_s;
+    } else if (!invariant && mm.envelope_damping_ratio) {
+      mm.measured_by = "envelope";
+      mm.measured_damping_ratio = mm.envelope_damping_ratio;
+    }
     if (!mm.measured_damping_ratio) {
-      mm.note = identified ? "no identified pole"
-                : !envelope_ok
-                    ? fmt::format("the record ({} steps, {:.3g} s) is shorter than half a period "
-                                  "of mode {} ({:.3g} s): too short for an envelope{}",
-                                  states.cols(), span_s, i + 1, need_s,
-                                  why.empty() ? "" : "; identification: " + why)
-                    : "too few samples above rounding for an envelope";
+      if (invariant) {
+        // Neither estimate holds: say what each found.
+        const std::string own =
+            !fit.ok       ? "own-mode fit: " + fit.note
+            : !fit_spread ? fmt::format("own-mode fit {:.4g}, but not on both parts of the record",
+                                        fit.pole.damping_ratio)
+                          : fmt::format(
+                                "own-mode fit {:.4g}, but its parts differ by {:.2g} (> "
+                                "{:.0f} %: coupled to other modes; residual {:.2g})",
+                                fit.pole.damping_ratio, *fit_spread,
+                                100 * kModalFitMaxRelativeUncertainty, fit.residual);
+        mm.note = fmt::format("not determined: {}; {}",
+                              !undetermined.empty() ? undetermined
+                              : identified          ? "no identified pole"
+                                                    : "identification: " + why,
+                              own);
+        mm.measured_frequency_rad_s.reset();
+      } else {
+        mm.note = !envelope_ok ? fmt::format(
+                                     "the record ({} steps, {:.3g} s) is shorter than half a "
+                                     "period of mode {} ({:.3g} s): too short for an envelope{}",
+                                     states.cols(), span_s, i + 1, need_s,
+                                     why.empty() ? "" : "; identification: " + why)
+                               : "too few samples above rounding for an envelope";
+      }
     }
     out.modes.push_back(mm);
   }
-  if (out.modes.empty() || std::none_of(out.modes.begin(), out.modes.end(), [](const auto& x) {
-        return x.measured_damping_ratio.has_value();
-      })) {
-    out.method = "none";
+  std::set<std::string> used;
+  for (const auto& x : out.modes) {
+    if (!x.measured_by.empty()) used.insert(x.measured_by);
+  }
+  out.method = used.empty() ? "none" : used.size() == 1 ? *used.begin() : "mixed";
+  if (out.method == "mixed" || out.method == "modal_fit") {
+    out.why +=
+        "; per mode (measured_by): the identified loop where the record determines it "
+        "(its two parts agree), else the mode's own one-step fit";
   }
   return out;
 }
@@ -154,6 +255,9 @@ json ModeToJson(const ModeMeasurement& m) {
           {"measured_note", m.note.empty() ? json(nullptr) : json(m.note)},
           {"identified_damping_ratio", Opt(m.identified_damping_ratio)},
           {"envelope_damping_ratio", Opt(m.envelope_damping_ratio)},
+          {"modal_fit_damping_ratio", Opt(m.modal_fit_damping_ratio)},
+          {"measured_by", m.measured_by.empty() ? json(nullptr) : json(m.measured_by)},
+          {"measured_uncertainty", Opt(m.measured_uncertainty)},
           {"measured_frequency", Opt(m.measured_frequency_rad_s)},
           {"continuous_damping_ratio", m.continuous_damping_ratio}};
 }

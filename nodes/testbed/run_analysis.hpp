@@ -21,6 +21,12 @@ struct ModeMeasurement {
   std::optional<double> measured_damping_ratio;    ///< nullopt: not measurable (see note).
   std::optional<double> identified_damping_ratio;  ///< From the identified loop.
   std::optional<double> envelope_damping_ratio;    ///< From the mode's energy envelope.
+  std::optional<double> modal_fit_damping_ratio;   ///< sim::FitModePole on the mode's record.
+  /// The measured value's uncertainty (absolute, damping ratio): the largest difference between
+  /// the estimate from the whole record and the same estimate from its first and last 60 %
+  /// (an empirical spread, not a bound); nullopt for "envelope" and when nothing was measured.
+  std::optional<double> measured_uncertainty;
+  std::string measured_by;  ///< "identified", "modal_fit", "envelope" or "" (not measured).
   std::optional<double> measured_frequency_rad_s;
   std::string note;  ///< Why measured is null, or "" when it is a number.
 };
@@ -28,7 +34,7 @@ struct ModeMeasurement {
 /// The measured modes of a run and how they were obtained.
 struct ModesReport {
   std::vector<ModeMeasurement> modes;
-  std::string method;  ///< "identified", "envelope" or "none".
+  std::string method;  ///< "identified", "modal_fit", "envelope", "mixed" (per mode) or "none".
   std::string why;     ///< Why that method (time-varying loop, plant states not recorded, ...).
   nlohmann::json identification;  ///< Residuals, samples, identified gains (or the failure note).
 };
@@ -37,19 +43,35 @@ struct ModesReport {
 /// with the run's constant delays) and measured from the record `states` (2r x K+1 modal
 /// states) and `forces` (n x K applied): the poles of the loop identified by
 /// sim::IdentifyLoop for a time-invariant loop whose plant state is all recorded (no sensor lag
-/// or actuator states) and whose law fits (relative residual <= 5 %); otherwise each mode's
-/// energy envelope (when the record spans half a period of the mode and 20 samples). A mode the
-/// data do not excite, or a record that cannot determine it (zero, too short, no force), gets a
-/// null measurement and a note. Time and memory linear in K; the
-/// eigenproblem has the prediction's order.
+/// or actuator states) and whose law fits (relative residual <= 5 %), per mode only where the
+/// record determines it: the identifications of the record's first and last 60 % give the same
+/// damping ratio (within kSplitTolerance). A residual near rounding does not show this: the
+/// identified loop has 2r + 2n max D states, and a free decay of many modes fits it to 1e-12
+/// with poles that are wrong (32 pairs on a 64-mode chain: 0.0016 for 0.0234). Where it does
+/// not, the mode's own one-step fit (sim::FitModePole) when its fits on the two parts differ
+/// from the whole record's by at most kModalFitMaxRelativeUncertainty of the value; for a
+/// time-varying loop or a law that does not
+/// fit, each mode's energy envelope (when the record spans half a period of the mode and 20
+/// samples). A mode the data do not excite, or a record that cannot determine it, gets a null
+/// measurement and a note that says why and what was found. Time and memory linear in K; the
+/// eigenproblems have the prediction's order.
+/// Identified damping ratios of the two parts of the record may differ from the whole
+/// record's by at most this (relative to it) plus kSplitFloor, or the mode is not determined.
+inline constexpr double kSplitTolerance = 0.02;
+inline constexpr double kSplitFloor = 1e-4;
+/// A modal fit is the measurement only when its parts' spread is at most this fraction of its
+/// damping ratio.
+inline constexpr double kModalFitMaxRelativeUncertainty = 0.3;
+
 ModesReport MeasureModes(const RunModel& model, const sim::DiscretePlant& plant,
                          const design::SampledPrediction& predicted,
                          const Eigen::MatrixXi& delays, const Eigen::MatrixXd& states,
                          const Eigen::MatrixXd& forces, bool time_varying);
 
 /// One entry of report.json `modes`: mode, frequency, predicted_damping_ratio,
-/// measured_damping_ratio (null with measured_note when not measurable), identified_/envelope_
-/// damping ratios, measured_frequency, continuous_damping_ratio.
+/// measured_damping_ratio (null with measured_note when not measurable), measured_by,
+/// measured_uncertainty, identified_/modal_fit_/envelope_ damping ratios, measured_frequency,
+/// continuous_damping_ratio.
 nlohmann::json ModeToJson(const ModeMeasurement& mode);
 
 /// The run's verdict (report.json `verdict`).

@@ -250,9 +250,15 @@ json RunReport(const RunModel& m, const fs::path& out, const TrajectoryDigest& t
       "plan's constant per-term delays; measured (identified): the plant's one-step map "
       "x_{k+1} = A x_k + B u_k and the applied law u_i(k) = -sum_j C_ij z_j(k - D_ij), both fit "
       "by least squares to the recorded modal state and applied forces (plant_state), closed "
-      "with the same delays, its pole nearest to the predicted one; measured (envelope), for a "
-      "time-varying loop or a plant whose lag/actuator states are not recorded: the slope of "
-      "each mode's energy envelope; null with measured_note when the record cannot determine it";
+      "with the same delays, its pole nearest to the predicted one, used only where the record "
+      "determines it (the record's first and last 60 % identify the same damping within 2 % + "
+      "1e-4; measured_uncertainty is their largest difference); measured (modal_fit), where it "
+      "does not: the least-squares one-step map of the mode's own coordinates, used when its "
+      "fits on the record's first and last 60 % differ from the whole record's by at most 30 % "
+      "of the value (measured_uncertainty: that difference); measured "
+      "(envelope), for a time-varying loop or a plant whose lag/actuator states are not "
+      "recorded: the slope of each mode's energy envelope; null with measured_note when the "
+      "record cannot determine it (measured_by per mode)";
   const bool predicted_stable = m.design.certificate.stable && predicted.stable();
   report["verdict"] = JudgeRun(predicted_stable, t.energy, plant.value("interlock", json()),
                                interrupted, StopReason(plant, t))

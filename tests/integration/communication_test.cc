@@ -23,7 +23,8 @@ using nlohmann::json;
 class CommunicationTest : public dofc::testing::TestbedFixture {
  protected:
   // A 48-mass chain with 16 pairs, at DOFs 2, 5, ..., 47, designed for `spec`.
-  std::string Chain16(const std::string& spec, int duration_s) const {
+  std::string Chain16(const std::string& spec, int duration_s,
+                      const std::string& initial = "modal_displacement: [1.0, 0.5, 0.25]") const {
     std::string stations;
     std::string damping;
     for (int k = 0; k < 16; ++k) {
@@ -42,7 +43,9 @@ class CommunicationTest : public dofc::testing::TestbedFixture {
                         "design { added_damping: ["
                      << damping << "] communication: \"" << spec
                      << "\" }\n"
-                        "initial { modal_displacement: [1.0, 0.5, 0.25] }\n"
+                        "initial { "
+                     << initial
+                     << " }\n"
                         "run { mode: LOCKSTEP rate_hz: 100 duration_s: "
                      << duration_s << " }\n";
     return p.string();
@@ -81,6 +84,35 @@ TEST_F(CommunicationTest, Neighbors1On16PairsIsTheOfflineLoopWithTwoMessagesPerE
   const auto sim = RunDofc({"simulate", sc, "--out", Dir("sim.csv")});
   ASSERT_EQ(sim.exit_code, 0) << sim;
   EXPECT_LT(MaxDifference(Csv(dir_ / "run" / "trajectory.csv"), Csv(Dir("sim.csv"))), 1e-12);
+}
+
+// A lockstep run is the offline loop, so its true damping is the prediction. With 16 pairs
+// every mode excited (the thesis' step), the identified loop (96 states) fits the record to
+// rounding yet its poles are wrong (mode 1: -0.019 for 0.025 before this check); a measured
+// value must agree with the prediction within its stated uncertainty, or be null with a note.
+TEST_F(CommunicationTest, SixteenPairsMeasuredDampingIsThePredictionWithinItsUncertainty) {
+  const std::string sc = Chain16("full", 10, "thesis_step: true");
+  const auto r =
+      RunDofc({"testbed", "run", sc, "--out", Dir("run"), "--quiet"}, std::chrono::seconds(300));
+  ASSERT_EQ(r.exit_code, 0) << r;
+  const json report = Read(dir_ / "run" / "report.json");
+  ASSERT_EQ(report["loop"]["missing"], 0) << "not the offline loop: " << report["loop"].dump();
+  ASSERT_EQ(report["modes"].size(), 16u);
+  int measured = 0;
+  for (const auto& m : report["modes"]) {
+    const double predicted = m["predicted_damping_ratio"];
+    if (m["measured_damping_ratio"].is_null()) {
+      EXPECT_THAT(m["measured_note"].get<std::string>(), ::testing::HasSubstr("not determined"))
+          << m.dump();
+      continue;
+    }
+    ++measured;
+    ASSERT_TRUE(m["measured_uncertainty"].is_number()) << m.dump();
+    const double got = m["measured_damping_ratio"], u = m["measured_uncertainty"];
+    EXPECT_LE(u, 0.3 * got) << m.dump();
+    EXPECT_NEAR(got, predicted, 2.0 * u + 1e-4) << m.dump();
+  }
+  EXPECT_GE(measured, 12) << report["modes"].dump(1);
 }
 
 // Decentralised pairs listen to nobody: no measurement flows, the command is the own term.

@@ -92,7 +92,7 @@ TEST_F(VerdictTest, FlownAnywayTheInterlockStopsItAndTheReportSaysSo) {
   // Two steps say nothing about damping: null with the reason, not a number.
   for (const auto& m : report["modes"]) {
     EXPECT_TRUE(m["measured_damping_ratio"].is_null()) << m;
-    EXPECT_THAT(m["measured_note"].get<std::string>(), HasSubstr("too short")) << m;
+    EXPECT_THAT(m["measured_note"].get<std::string>(), HasSubstr("too few steps")) << m;
   }
   ExpectFiniteTrajectory(dir_ / "run" / "trajectory.csv");
   const std::string html = Slurp(dir_ / "run" / "report.html");
