@@ -34,6 +34,11 @@
         <Peer address="192.0.2.22"/>  <!-- sa-9 -->
       </Peers>
     </Discovery>
+    <Sizing>
+      <!-- Cyclone's receive buffers: 256 KiB instead of 1 MiB, so a process's resident memory
+           settles within about a minute (HostConfigXml, kReceiveBufferKiB). -->
+      <ReceiveBufferSize>256KiB</ReceiveBufferSize>
+    </Sizing>
     <Internal>
       <!-- Room for a recorder or a pair that misses the CPU for tens of milliseconds. -->
       <SocketReceiveBufferSize min="default" max="4MB"/>

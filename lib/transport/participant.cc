@@ -2,6 +2,7 @@
 
 #include <fmt/format.h>
 #include <fmt/ranges.h>
+#include <malloc.h>
 
 #include <map>
 #include <mutex>
@@ -31,7 +32,21 @@ std::map<uint32_t, DomainEntry>& Registry() {
   return registry;
 }
 
+// Cyclone's receive buffers (kReceiveBufferKiB each, packets carved out of them in order) are
+// malloc'd as they fill and freed when their last packet is released. glibc serves the first
+// from mmap, but once it is freed raises its mmap threshold above that size (its dynamic
+// threshold) and serves the next ones from the receive thread's arena, where the holes freed
+// buffers leave are split by small allocations, so the arena keeps taking fresh pages (issue 20:
+// each process +1 to +3 MB over an hour). A fixed threshold at the buffer size (setting it turns
+// the adjustment off) keeps every buffer in a mapping of its own, given back when freed. It
+// applies to every allocation of that size in the process; the nodes make none per step.
+void KeepReceiveBuffersMapped() {
+  static const bool set = [] { return mallopt(M_MMAP_THRESHOLD, kReceiveBufferKiB * 1024) == 1; }();
+  (void)set;
+}
+
 void AcquireDomain(uint32_t domain_id, const std::string& config) {
+  KeepReceiveBuffersMapped();
   const std::lock_guard lock(RegistryMutex());
   auto& registry = Registry();
   if (auto it = registry.find(domain_id); it != registry.end()) {

@@ -18,6 +18,10 @@ namespace dofc::transport {
 /// domain once no Participant of this process uses it any more. Non-copyable, movable (a
 /// moved-from Participant holds no entities; only its destructor and assignment are valid).
 ///
+/// The first Participant of a process fixes glibc's mmap threshold at Cyclone's receive buffer
+/// size (mallopt M_MMAP_THRESHOLD = kReceiveBufferKiB KiB), so that freed receive buffers go
+/// back to the system instead of fragmenting a heap arena.
+///
 /// Several Participants of one process may share a domain id if their configuration strings are
 /// equal (the domain is reference counted). Create Participants only after any fork() that does
 /// not exec: Cyclone's threads do not survive fork.

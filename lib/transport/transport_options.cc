@@ -39,6 +39,7 @@ std::string HostConfigXml(const std::string& address, const std::vector<std::str
   // General/NetworkInterfaceAddress. Without multicast, SPDP goes by unicast to the well-known
   // discovery ports of participant indices 0..MaxAutoParticipantIndex at each peer, so every
   // participant needs a fixed index (ParticipantIndex auto), not an ephemeral port.
+  // Sizing/ReceiveBufferSize: see kReceiveBufferKiB.
   return fmt::format(
       "<CycloneDDS><Domain id=\"any\">"
       "<General>"
@@ -50,8 +51,9 @@ std::string HostConfigXml(const std::string& address, const std::vector<std::str
       "<MaxAutoParticipantIndex>{}</MaxAutoParticipantIndex>"
       "<Peers>{}</Peers>"
       "</Discovery>"
+      "<Sizing><ReceiveBufferSize>{}KiB</ReceiveBufferSize></Sizing>"
       "</Domain></CycloneDDS>",
-      address, max_participant_index, peer_xml);
+      address, max_participant_index, peer_xml, kReceiveBufferKiB);
 }
 
 std::string BuildDomainConfig(const TransportOptions& options) {

@@ -48,15 +48,25 @@ inline constexpr uint32_t kMaxDomainId = 232;
 /// string parses is only known when the domain is created (Participant throws then).
 std::string BuildDomainConfig(const TransportOptions& options);
 
+/// Size of one of Cyclone's receive buffers [KiB] (Sizing/ReceiveBufferSize; Cyclone's default
+/// 1 MiB). Each receive thread carves the packets it reads sequentially out of its current
+/// buffer and takes a new one when less than a chunk (Sizing/ReceiveBufferChunkSize, 128 KiB)
+/// is left; a buffer is freed when its last packet is released. Resident memory therefore grows
+/// by the pages of a buffer as they are first written: at the ~4 kB/s a discovery socket reads,
+/// a 1 MiB buffer took ~4 min to fill and each process rose ~2 MB over its first ~20 min
+/// (issue 20's soak); 256 KiB bounds that to a few hundred kB within about a minute.
+inline constexpr int kReceiveBufferKiB = 256;
+
 /// Participant indices per host in a multi-host run (HostConfigXml): one node per host, plus a
 /// launcher or tool beside it.
 inline constexpr int kMaxHostParticipantIndex = 7;
 
 /// The Cyclone configuration of one host of a multi-host run: bound to the IPv4 `address` only,
 /// AllowMulticast false, SPDP by unicast to every address of `peers` (the other hosts; may
-/// include this one) at participant indices 0..max_participant_index, ParticipantIndex auto.
-/// The loopback configuration is HostConfigXml("127.0.0.1", {"127.0.0.1"},
-/// kMaxAutoParticipantIndex). deploy/cyclone/host.xml is the same document as a template.
+/// include this one) at participant indices 0..max_participant_index, ParticipantIndex auto,
+/// receive buffers of kReceiveBufferKiB. The loopback configuration is HostConfigXml("127.0.0.1",
+/// {"127.0.0.1"}, kMaxAutoParticipantIndex). deploy/cyclone/host.xml is the same document as a
+/// template.
 /// @throws std::invalid_argument if an address is not dotted-quad IPv4 (names the address).
 std::string HostConfigXml(const std::string& address, const std::vector<std::string>& peers,
                           int max_participant_index = kMaxHostParticipantIndex);
