@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 
 #include <algorithm>
+#include <cerrno>
 #include <cstring>
 #include <stdexcept>
 
@@ -26,6 +27,35 @@ McapWriter::McapWriter(Sink& sink, WriterOptions options)
   w.EndRecord(r);
   Emit(scratch_);
   chunk_.reserve(options_.chunk_size_bytes + (64u << 10));
+  chunk_index_file_.reset(std::tmpfile());
+}
+
+void McapWriter::KeepChunkIndex(const std::vector<uint8_t>& record) {
+  if (!chunk_index_file_) {
+    chunk_index_records_.insert(chunk_index_records_.end(), record.begin(), record.end());
+    return;
+  }
+  if (std::fwrite(record.data(), 1, record.size(), chunk_index_file_.get()) != record.size()) {
+    throw RecordError(sink_.name(),
+                      fmt::format("writing the chunk index to a temporary file failed: {}",
+                                  std::strerror(errno)));
+  }
+}
+
+void McapWriter::AppendChunkIndexes(std::vector<uint8_t>& summary) {
+  summary.insert(summary.end(), chunk_index_records_.begin(), chunk_index_records_.end());
+  std::FILE* f = chunk_index_file_.get();
+  if (f == nullptr) return;
+  bool ok = std::fflush(f) == 0 && std::fseek(f, 0, SEEK_SET) == 0;
+  uint8_t block[64 << 10];
+  for (size_t n = 0; ok && (n = std::fread(block, 1, sizeof block, f)) > 0;) {
+    summary.insert(summary.end(), block, block + n);
+  }
+  if (!ok || std::ferror(f)) {
+    throw RecordError(sink_.name(),
+                      fmt::format("reading the chunk index back from its temporary file failed: {}",
+                                  std::strerror(errno)));
+  }
 }
 
 void McapWriter::Emit(const void* data, size_t size) {
@@ -195,7 +225,9 @@ void McapWriter::FlushChunk() {
     entries.clear();
   }
   ci.message_index_length = sink_.Position() - index_start;
-  chunk_indexes_.push_back(std::move(ci));
+  scratch_.clear();
+  codec::AppendChunkIndex(scratch_, ci);
+  KeepChunkIndex(scratch_);
   ++stats_.chunk_count;
   chunk_.clear();
   if (options_.flush_each_chunk) sink_.Flush();
@@ -234,9 +266,7 @@ void McapWriter::Close() {
     for (const auto& c : channels_) codec::AppendChannel(summary, c);
   });
   group(Opcode::kStatistics, [&] { codec::AppendStatistics(summary, statistics()); });
-  group(Opcode::kChunkIndex, [&] {
-    for (const auto& c : chunk_indexes_) codec::AppendChunkIndex(summary, c);
-  });
+  group(Opcode::kChunkIndex, [&] { AppendChunkIndexes(summary); });
   group(Opcode::kAttachmentIndex, [&] {
     for (const auto& a : attachment_indexes_) {
       ByteWriter w(summary);

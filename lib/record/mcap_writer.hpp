@@ -2,7 +2,9 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <cstdio>
 #include <map>
+#include <memory>
 #include <string>
 #include <utility>
 #include <vector>
@@ -42,8 +44,10 @@ struct WriterOptions {
 /// message that uses them), messages in compressed Chunks each followed by its Message Index
 /// records, Metadata, Data End (data-section CRC), the summary section (Schemas, Channels,
 /// Statistics, Chunk Indexes, Metadata Indexes), Summary Offsets, Footer, magic.
-/// Until Close() the file is a valid truncated MCAP up to the last flushed chunk.
-/// Not thread-safe. Throws RecordError from the sink on I/O errors.
+/// Until Close() the file is a valid truncated MCAP up to the last flushed chunk. The Chunk
+/// Indexes wait for the summary in an unnamed temporary file (tmpfile(3), ~130 B a chunk), not in
+/// memory, so a writer's memory does not grow with the recording.
+/// Not thread-safe. Throws RecordError from the sink, or the temporary file, on I/O errors.
 class McapWriter {
  public:
   /// Writes the magic and the Header. `sink` must outlive the writer.
@@ -89,6 +93,9 @@ class McapWriter {
  private:
   void Emit(const void* data, size_t size);
   void Emit(const std::vector<uint8_t>& bytes) { Emit(bytes.data(), bytes.size()); }
+  // Keeps one serialized Chunk Index record for the summary; appends all of them to `summary`.
+  void KeepChunkIndex(const std::vector<uint8_t>& record);
+  void AppendChunkIndexes(std::vector<uint8_t>& summary);
 
   Sink& sink_;
   WriterOptions options_;
@@ -97,7 +104,14 @@ class McapWriter {
   std::vector<Channel> channels_;
   mutable Statistics stats_;              // channel_message_counts filled by statistics()
   std::vector<uint64_t> channel_counts_;  // per channel id: the hot path avoids the map
-  std::vector<ChunkIndex> chunk_indexes_;
+  // The summary's Chunk Index records (~130 B a chunk), serialized as each chunk closes and kept
+  // until Close in an unnamed temporary file (tmpfile(3)), so that the writer's memory does not
+  // grow with the recording; in chunk_index_records_ only if no temporary file could be made.
+  struct FileCloser {
+    void operator()(std::FILE* f) const { std::fclose(f); }
+  };
+  std::unique_ptr<std::FILE, FileCloser> chunk_index_file_;
+  std::vector<uint8_t> chunk_index_records_;
   struct MetadataIndex {
     uint64_t offset, length;
     std::string name;
