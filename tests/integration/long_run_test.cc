@@ -93,17 +93,23 @@ class LongRunTest : public dofc::testing::TestbedFixture {
   int64_t row_bytes_ = 0, header_bytes_ = 0;
 };
 
-// The memory check of issue 20 (not a timing one): RSS of every node process at N = 5000
-// steps and at 4N. Kept per-step rows would cost >= 45 doubles a step here (3 + 2 x 20 modes +
-// 2 forces), 15000 x 360 B = 5.4 MB between the checkpoints. The recording leaves out
-// dofc/plant_state: its writer's history is a bounded 8192 samples by design (the recorder's
-// allowed lag), whose filling and draining would hide a per-step growth of the plant.
+// The memory check of issue 20 (not a timing one): RSS of every node process (plant, both
+// pairs, coordinator, recorder, launcher) at N = 5000 steps and at 4N. Kept per-step rows would
+// cost >= 45 doubles a step here (3 + 2 x 20 modes + 2 forces), 15000 x 360 B = 5.4 MB between
+// the checkpoints. The recorder closes a chunk every millisecond (~600 a second here, 150 times
+// its default rate): each chunk's Chunk Index waits for the summary, ~320 B of heap a chunk while
+// McapWriter kept them in memory (measured, two runs: recorder +2920 and +2692 kB between the
+// checkpoints, 15762 and 14598 chunks in the recording), ~120 B of a temporary file now (+432
+// and +216 kB; 15367 and 9384 chunks: the rate follows the recorder's clock).
+// The recording leaves out dofc/plant_state: its writer's history is a bounded 8192 samples by
+// design (the recorder's allowed lag), whose filling and draining would hide a per-step growth
+// of the plant.
 TEST_F(LongRunTest, EveryNodesMemoryIsFlatWhileTheTrajectoryStreams) {
   const int64_t n = 5000;
   const std::string scenario = WriteScenario(
-      Scenario(25.0,
+      Scenario(21.0,
                "recording { topics: [\"dofc/sensor\", \"dofc/measurement\", \"dofc/command\", "
-               "\"dofc/gain\", \"dofc/status\"] }\n"));
+               "\"dofc/gain\", \"dofc/status\"] chunk_ms: 1 }\n"));
   const fs::path out = dir_ / "run";
   Background launcher({"testbed", "run", scenario, "--out", out.string(), "--quiet"},
                       Dir("launcher.log"));
@@ -121,13 +127,20 @@ TEST_F(LongRunTest, EveryNodesMemoryIsFlatWhileTheTrajectoryStreams) {
   ASSERT_EQ(launcher.Wait(std::chrono::seconds(120)), 0) << Slurp(dir_ / "launcher.log");
   constexpr int64_t kBoundKb = 1024;
   for (const auto& [name, kb] : at_n) {
+    RecordProperty(name + "_rss_kb", std::to_string(kb) + " -> " + std::to_string(at_4n[name]));
     ASSERT_GT(kb, 0) << name << " was gone at step " << n;
     ASSERT_GT(at_4n[name], 0) << name << " was gone at step " << 4 * n;
     EXPECT_LT(at_4n[name] - kb, kBoundKb) << name << ": " << kb << " kB at step " << n << ", "
                                           << at_4n[name] << " kB at step " << 4 * n;
   }
+  // The recording holds the chunks the check is about (the chunk rate is the recorder's clock).
+  const auto info = RunDofc({"bag", "info", (out / "recording.mcap").string(), "--json"});
+  ASSERT_EQ(info.exit_code, 0) << info;
+  const int64_t chunks = json::parse(info.out)["chunks"].get<int64_t>();
+  RecordProperty("recording_chunks", std::to_string(chunks));
+  EXPECT_GT(chunks, n) << info.out;
   const json report = Read(out / "report.json");
-  EXPECT_EQ(report["trajectory"]["rows"], 25001);
+  EXPECT_EQ(report["trajectory"]["rows"], 21001);
   EXPECT_EQ(report["trajectory"]["status"], "ok");
   EXPECT_EQ(report["verdict"]["observed"], "decaying") << report["verdict"];
   // run.json said beforehand what the trajectory would take, within 10 %.
