@@ -25,6 +25,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import re
 import subprocess
 import sys
 import time
@@ -100,6 +101,53 @@ def children(ppid: int) -> dict[str, int]:
         elif name == "record":
             name = "recorder"
         out[name] = int(d.name)
+    return out
+
+
+def restarts(run: Path, scenario_text: str, rate_hz: float) -> list[dict]:
+    """Per scheduled crash: whether the coordinator saw the pair back and whether the restarted
+    process then flew an epoch with every pair in it (its log's "epoch N from step K (T terms)")."""
+    crashes = re.findall(r'crash \{ node: "([^"]+)" at_s: ([0-9.e+]+)', scenario_text)
+    stations = re.search(r"pairs \{ stations: \[([^]]*)\]", scenario_text)
+    pairs = len(stations.group(1).split(",")) if stations else 0
+    try:
+        coordinator = json.loads((run / "coordinator.json").read_text())
+    except (OSError, ValueError):
+        coordinator = {"detections": [], "epochs": []}
+    epochs = {e["epoch"]: e for e in coordinator.get("epochs", [])}
+    out = []
+    used: set[int] = set()
+    for node, at_s in crashes:
+        r = {"node": node, "at_s": float(at_s), "recovered": False, "why": ""}
+        # The loss the crash caused (not an earlier lease expiry on a loaded machine).
+        lost = [i for i, d in enumerate(coordinator.get("detections", []))
+                if d["node"] == node and d["event"] != "back" and i not in used
+                and d["plant_step"] >= (float(at_s) - 1.0) * rate_hz]
+        back = [d for i, d in enumerate(coordinator.get("detections", []))
+                if d["node"] == node and d["event"] == "back" and lost and i > lost[0]]
+        if not lost:
+            r["why"] = "the coordinator saw no loss"
+        elif not back:
+            r["why"] = "the coordinator never saw it back"
+            used.add(lost[0])
+        else:
+            used.add(lost[0])
+            r["back_step"] = back[0]["plant_step"]
+            # The restarted process's log follows the killed one's in the same file.
+            log = (run / f"{node}.log").read_text(errors="replace") if (
+                run / f"{node}.log").exists() else ""
+            later = [(int(e), int(k), int(t)) for e, k, t in
+                     re.findall(r"epoch (\d+) from step (\d+) \((\d+) terms\)", log)
+                     if int(k) > back[0]["plant_step"]]
+            if not later:
+                r["why"] = "no epoch taken after it was back"
+            else:
+                e, k, t = later[0]
+                r.update(recovered=t == pairs, epoch=e, epoch_step=k, terms=t,
+                         reason=epochs.get(e, {}).get("reason"))
+                if t != pairs:
+                    r["why"] = f"epoch {e} from step {k} has {t} of {pairs} terms"
+        out.append(r)
     return out
 
 
@@ -218,30 +266,46 @@ def main() -> int:
         result["trajectory"] = report.get("trajectory")
     except (OSError, ValueError, KeyError) as e:
         result["report_error"] = str(e)
-    # Per node: first sample after warm-up, last, slope over those samples.
+    # Per process of each node (a restarted pair is a new process, with its own warm-up): first
+    # sample at or after warm-up (run time, or the process's start + warm-up), last, slope.
     table = []
     for name in names:
-        pts = [(s["t_s"], s["rss_kb"][name]) for s in result["samples"]
-               if name in s["rss_kb"] and s["t_s"] >= a.warmup_s]
-        pids = sorted({s["pid"][name] for s in result["samples"] if name in s["pid"]})
-        table.append({"node": name, "start_kb": pts[0][1] if pts else None,
-                      "end_kb": pts[-1][1] if pts else None,
-                      "slope_kb_per_min": slope_kb_per_min(pts), "samples": len(pts),
-                      "processes": len(pids)})
+        pids = []
+        for s in result["samples"]:
+            if name in s["pid"] and s["pid"][name] not in pids:
+                pids.append(s["pid"][name])
+        for pid in pids:
+            mine = [(s["t_s"], s["rss_kb"][name]) for s in result["samples"]
+                    if s["pid"].get(name) == pid]
+            born = mine[0][0]
+            pts = [(t, v) for t, v in mine if t >= max(a.warmup_s, born + a.warmup_s)]
+            table.append({"node": name, "pid": pid, "first_s": born, "last_s": mine[-1][0],
+                          "start_s": pts[0][0] if pts else None,
+                          "start_kb": pts[0][1] if pts else None,
+                          "end_kb": pts[-1][1] if pts else None,
+                          "slope_kb_per_min": slope_kb_per_min(pts), "samples": len(pts),
+                          "processes": len(pids)})
     result["table"] = table
+    result["restarts"] = restarts(run, scen.read_text(), a.rate)
     (out / "soak.json").write_text(json.dumps(result, indent=1) + "\n")
     (out / "soak.svg").write_text(svg(result["samples"], names))
     md = [f"Soak: {a.pairs} pairs, {a.rate:g} Hz realtime, {result['run_wall_s'] / 60:.1f} min "
           f"wall, launcher exit {launcher.returncode}, load {result['load_start'][0]:.2f} -> "
           f"{result['load_end'][0]:.2f}", "",
-          "| node | processes | RSS start [MB] | RSS end [MB] | slope [kB/min] |",
+          "| node (pid) | sampled [s] | RSS start [MB] (at s) | RSS end [MB] | slope [kB/min] |",
           "|---|---|---|---|---|"]
     for r in table:
         f = (lambda v: f"{v / 1024:.1f}" if v is not None else "n/a")
         s = r["slope_kb_per_min"]
-        md.append(f"| {r['node']} | {r['processes']} | {f(r['start_kb'])} | {f(r['end_kb'])} | "
-                  f"{s:+.1f} |" if s is not None else
-                  f"| {r['node']} | {r['processes']} | {f(r['start_kb'])} | {f(r['end_kb'])} | n/a |")
+        md.append(f"| {r['node']} ({r['pid']}) | {r['first_s']:.0f}-{r['last_s']:.0f} | "
+                  f"{f(r['start_kb'])} ({r['start_s'] if r['start_s'] is not None else 'n/a'}) | "
+                  f"{f(r['end_kb'])} | " + (f"{s:+.1f} |" if s is not None else "n/a |"))
+    md += ["", "Restarts (crash schedule; coordinator.json detections, the pair's log):"]
+    for r in result["restarts"]:
+        md.append(f"- {r['node']} killed at {r['at_s']:g} s: " + (
+            f"back at plant step {r['back_step']}, took epoch {r['epoch']} with "
+            f"{r['terms']} terms from step {r['epoch_step']}" if r["recovered"] else
+            f"NOT recovered ({r['why']})"))
     md += ["", f"Outputs: {result['total_bytes'] / 1e6:.1f} MB in total; "
            + ", ".join(f"{k} {v / 1e6:.1f} MB" for k, v in sizes.items() if v > 100_000),
            f"Report step (`dofc report`): {result['report_step']['wall_s']} s, exit "
