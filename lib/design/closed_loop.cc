@@ -13,7 +13,6 @@
 namespace dofc::design {
 namespace {
 
-
 int Root(std::vector<int>& parent, int i) {
   while (parent[static_cast<size_t>(i)] != i) {
     parent[static_cast<size_t>(i)] = parent[static_cast<size_t>(parent[static_cast<size_t>(i)])];
@@ -22,16 +21,25 @@ int Root(std::vector<int>& parent, int i) {
   return i;
 }
 
+// Eigen's EigenSolver (the reference, and the fallback when dgeev fails). Its eigenvectors()
+// builds the complex matrix from the real Schur vectors on every call: called once here.
+void EigenEigen(const Eigen::MatrixXd& a, Eigen::VectorXcd& values, Eigen::MatrixXcd& vectors) {
+  Eigen::EigenSolver<Eigen::MatrixXd> eig(a, /*computeEigenvectors=*/true);
+  values = eig.eigenvalues();
+  vectors = eig.eigenvectors();
+}
+
 // Eigenvalues and eigenvectors (columns of `vectors`) of `a`: a symmetric permutation makes it
 // block diagonal with one block per connected part of its pattern (a_ij != 0 couples i and j);
 // the spectrum is the union of the blocks' spectra and each eigenvector is its block's, zero
-// elsewhere. Open loops with modal damping are 2 x 2 blocks, one per mode. `reference`: one
-// EigenSolver on the whole matrix.
+// elsewhere. Open loops with modal damping are 2 x 2 blocks, one per mode. Each block goes to
+// LAPACK dgeev with right eigenvectors (Eigen if that fails). `reference`: one EigenSolver on
+// the whole matrix.
 Eigen::VectorXcd Eigenvalues(const Eigen::MatrixXd& a, bool reference, Eigen::MatrixXcd& vectors) {
   if (reference) {
-    Eigen::EigenSolver<Eigen::MatrixXd> eig(a, /*computeEigenvectors=*/true);
-    vectors = eig.eigenvectors();
-    return eig.eigenvalues();
+    Eigen::VectorXcd values;
+    EigenEigen(a, values, vectors);
+    return values;
   }
   const auto dim = static_cast<int>(a.rows());
   std::vector<int> parent(static_cast<size_t>(dim));
@@ -71,11 +79,17 @@ Eigen::VectorXcd Eigenvalues(const Eigen::MatrixXd& a, bool reference, Eigen::Ma
         sub(p, q) = a(b[static_cast<size_t>(p)], b[static_cast<size_t>(q)]);
       }
     }
-    Eigen::EigenSolver<Eigen::MatrixXd> eig(sub, /*computeEigenvectors=*/true);
-    out.segment(at, m) = eig.eigenvalues();
+    Eigen::VectorXcd values;
+    Eigen::MatrixXcd block_vectors;
+    const Eigen::MatrixXd keep = sub;
+    if (!modal::NonsymmetricEigen(sub, values, &block_vectors) || !values.allFinite() ||
+        !block_vectors.allFinite()) {
+      EigenEigen(keep, values, block_vectors);
+    }
+    out.segment(at, m) = values;
     for (Eigen::Index q = 0; q < m; ++q) {
       for (Eigen::Index p = 0; p < m; ++p) {
-        vectors(b[static_cast<size_t>(p)], at + q) = eig.eigenvectors()(p, q);
+        vectors(b[static_cast<size_t>(p)], at + q) = block_vectors(p, q);
       }
     }
     at += m;

@@ -171,7 +171,11 @@ DesignResult RunDesign(const DesignProblem& p) {
 
   // The ideal loop decides the certificate's eigenvalue fallback (Theorem 2.1 is about it).
   double full_max_re = std::numeric_limits<double>::quiet_NaN();
-  if (!r.closed_loop.reduced) {
+  const bool ideal_is_closed_loop =
+      !(p.closed_loop.sensor_lag_beta_per_s > 0.0) && !p.closed_loop.actuator.enabled();
+  if (!r.closed_loop.reduced && ideal_is_closed_loop) {
+    full_max_re = r.closed_loop.max_real_part;  // the same state matrix, solved once
+  } else if (!r.closed_loop.reduced) {
     ClosedLoopOptions ideal;
     ideal.full_limit = p.closed_loop.full_limit;
     ideal.reference_solver = p.closed_loop.reference_solver;

@@ -52,16 +52,34 @@ bool GeneralizedSymmetricEigen(Eigen::MatrixXd& k, Eigen::MatrixXd& m, Eigen::Ve
                         values.data()) == 0;
 }
 
-bool NonsymmetricEigenvalues(Eigen::MatrixXd& a, Eigen::VectorXcd& values) {
+bool NonsymmetricEigen(Eigen::MatrixXd& a, Eigen::VectorXcd& values, Eigen::MatrixXcd* vectors) {
   const Eigen::Index n = a.rows();
   if (!FitsLapackInt(n) || a.cols() != n) return false;
   values.resize(n);
+  if (vectors != nullptr) vectors->resize(n, n);
   if (n == 0) return true;
   Eigen::VectorXd re(n), im(n);
-  const lapack_int info = LAPACKE_dgeev(LAPACK_COL_MAJOR, 'N', 'N', Int(n), a.data(), Int(n),
-                                        re.data(), im.data(), nullptr, 1, nullptr, 1);
+  Eigen::MatrixXd vr(vectors != nullptr ? n : 0, vectors != nullptr ? n : 0);
+  const lapack_int info =
+      LAPACKE_dgeev(LAPACK_COL_MAJOR, 'N', vectors != nullptr ? 'V' : 'N', Int(n), a.data(), Int(n),
+                    re.data(), im.data(), nullptr, 1, vectors != nullptr ? vr.data() : nullptr,
+                    vectors != nullptr ? Int(n) : 1);
   if (info != 0) return false;
   for (Eigen::Index i = 0; i < n; ++i) values(i) = {re(i), im(i)};
+  if (vectors == nullptr) return true;
+  // dgeev stores a pair lambda_j, lambda_j+1 = conj(lambda_j) (Im lambda_j > 0) as the real
+  // and imaginary parts of v_j in columns j and j + 1.
+  for (Eigen::Index j = 0; j < n; ++j) {
+    if (im(j) > 0.0 && j + 1 < n) {
+      vectors->col(j).real() = vr.col(j);
+      vectors->col(j).imag() = vr.col(j + 1);
+      vectors->col(j + 1) = vectors->col(j).conjugate();
+      ++j;
+    } else {
+      vectors->col(j).real() = vr.col(j);
+      vectors->col(j).imag().setZero();
+    }
+  }
   return true;
 }
 

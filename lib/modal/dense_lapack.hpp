@@ -25,8 +25,12 @@ bool SymmetricEigen(Eigen::MatrixXd& a, Eigen::VectorXd& values);
 /// M-orthonormal eigenvectors overwrite `k`; `m` is overwritten by its Cholesky factor.
 bool GeneralizedSymmetricEigen(Eigen::MatrixXd& k, Eigen::MatrixXd& m, Eigen::VectorXd& values);
 
-/// Eigenvalues of the general real square matrix `a` (dgeev without eigenvectors: balancing,
-/// Hessenberg reduction, multishift QR with aggressive early deflation). `a` is overwritten.
-bool NonsymmetricEigenvalues(Eigen::MatrixXd& a, Eigen::VectorXcd& values);
+/// Eigenvalues of the general real square matrix `a` (n x n) by dgeev (balancing, Hessenberg
+/// reduction, multishift QR with aggressive early deflation), and its right eigenvectors when
+/// `vectors` is not null: column j of `*vectors` (n x n, complex) belongs to `values(j)`, has
+/// Euclidean norm 1 and its largest entry real (LAPACK's normalisation); a conjugate pair of
+/// eigenvalues gets conjugate vectors. `a` is overwritten.
+bool NonsymmetricEigen(Eigen::MatrixXd& a, Eigen::VectorXcd& values,
+                       Eigen::MatrixXcd* vectors = nullptr);
 
 }  // namespace dofc::modal
