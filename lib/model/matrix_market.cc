@@ -382,6 +382,85 @@ int ParseIndex(std::string_view token, std::int64_t limit, std::string_view what
   return static_cast<int>(index - 1);
 }
 
+// The entries read, in the order of the file, compressed into a column-major matrix at the end:
+// what Eigen's setFromTriplets computes (duplicates summed in the order of the file, each column's
+// rows ascending), with one scatter instead of its two (into a row-major copy, then transposed).
+class Entries {
+ public:
+  void Reserve(std::size_t count) {
+    rows_.reserve(count);
+    cols_.reserve(count);
+    values_.reserve(count);
+  }
+
+  void Add(int row, int col, double value) {
+    rows_.push_back(row);
+    cols_.push_back(col);
+    values_.push_back(value);
+  }
+
+  SparseMatrix Compress(int rows, int cols) {
+    SparseMatrix matrix(rows, cols);
+    const std::size_t count = values_.size();
+    matrix.resizeNonZeros(static_cast<Eigen::Index>(count));
+    int* outer = matrix.outerIndexPtr();
+    int* inner = matrix.innerIndexPtr();
+    double* value = matrix.valuePtr();
+    // Column starts by counting, then a stable scatter: each column keeps the file's order.
+    std::vector<int> start(static_cast<std::size_t>(cols) + 1, 0);
+    for (const int c : cols_) ++start[static_cast<std::size_t>(c) + 1];
+    for (std::size_t c = 0; c < static_cast<std::size_t>(cols); ++c) start[c + 1] += start[c];
+    {
+      std::vector<int> next(start.begin(), start.end() - 1);
+      for (std::size_t k = 0; k < count; ++k) {
+        const auto at = static_cast<std::size_t>(next[static_cast<std::size_t>(cols_[k])]++);
+        inner[at] = rows_[k];
+        value[at] = values_[k];
+      }
+    }
+    std::vector<int>().swap(rows_);
+    std::vector<int>().swap(cols_);
+    std::vector<double>().swap(values_);
+    // Rows ascending in every column (files written column by column already are: then this
+    // only checks), duplicates summed into the first in the file's order, compacted in place.
+    std::vector<std::pair<int, double>> column;
+    std::size_t kept = 0;
+    for (std::size_t c = 0; c < static_cast<std::size_t>(cols); ++c) {
+      const auto begin = static_cast<std::size_t>(start[c]);
+      const auto end = static_cast<std::size_t>(start[c + 1]);
+      if (!std::is_sorted(inner + begin, inner + end)) {
+        column.clear();
+        for (std::size_t k = begin; k < end; ++k) column.emplace_back(inner[k], value[k]);
+        std::stable_sort(column.begin(), column.end(),
+                         [](const auto& a, const auto& b) { return a.first < b.first; });
+        for (std::size_t k = begin; k < end; ++k) {
+          inner[k] = column[k - begin].first;
+          value[k] = column[k - begin].second;
+        }
+      }
+      const std::size_t first = kept;
+      outer[c] = static_cast<int>(first);
+      for (std::size_t k = begin; k < end; ++k) {
+        if (kept > first && inner[kept - 1] == inner[k]) {
+          value[kept - 1] += value[k];
+        } else {
+          inner[kept] = inner[k];
+          value[kept] = value[k];
+          ++kept;
+        }
+      }
+    }
+    outer[cols] = static_cast<int>(kept);
+    matrix.data().resize(static_cast<Eigen::Index>(kept));
+    return matrix;
+  }
+
+ private:
+  std::vector<int> rows_;
+  std::vector<int> cols_;
+  std::vector<double> values_;
+};
+
 // Parses the input `reader` delivers; `size_hint` is its size in bytes if known, else 0.
 SparseMatrix Parse(LineReader* reader, std::size_t size_hint, const std::string& source) {
   const Header header = ParseHeader(reader, source);
@@ -396,13 +475,12 @@ SparseMatrix Parse(LineReader* reader, std::size_t size_hint, const std::string&
                   "comments)",
                   size.entries, kMaxBytesPerEntry, kMaxPreambleBytes));
 
-  using Triplet = Eigen::Triplet<double, int>;
-  std::vector<Triplet> triplets;
+  Entries entries;
   // Do not trust a huge declared count: an entry line takes at least 6 bytes ("1 1 1\n").
   const std::int64_t plausible =
       std::max<std::int64_t>(static_cast<std::int64_t>(size_hint / 6 + 1), std::int64_t{1} << 16);
-  triplets.reserve(static_cast<std::size_t>(std::min(size.entries, plausible)) *
-                   (header.symmetric ? 2 : 1));
+  entries.Reserve(static_cast<std::size_t>(std::min(size.entries, plausible)) *
+                  (header.symmetric ? 2 : 1));
 
   // Line of the first entry in each strict triangle, 0 if none yet.
   std::int64_t first_lower_line = 0;
@@ -450,7 +528,7 @@ SparseMatrix Parse(LineReader* reader, std::size_t size_hint, const std::string&
                            Quote(tokens[2])));
       }
     }
-    triplets.emplace_back(row, col, value);
+    entries.Add(row, col, value);
     if (header.symmetric && row != col) {
       std::int64_t& first_here = row > col ? first_lower_line : first_upper_line;
       const std::int64_t first_other = row > col ? first_upper_line : first_lower_line;
@@ -465,7 +543,7 @@ SparseMatrix Parse(LineReader* reader, std::size_t size_hint, const std::string&
                            row > col ? "upper" : "lower"));
         }
       }
-      triplets.emplace_back(col, row, value);
+      entries.Add(col, row, value);
     }
     ++read;
   }
@@ -476,9 +554,7 @@ SparseMatrix Parse(LineReader* reader, std::size_t size_hint, const std::string&
                      size.entries));
   }
 
-  SparseMatrix matrix(static_cast<Eigen::Index>(size.rows), static_cast<Eigen::Index>(size.cols));
-  matrix.setFromTriplets(triplets.begin(), triplets.end());  // Sums duplicates.
-  return matrix;
+  return entries.Compress(static_cast<int>(size.rows), static_cast<int>(size.cols));
 }
 
 // Appends `value` in decimal at `out`, which has room for it; returns the end.

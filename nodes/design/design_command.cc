@@ -4,6 +4,7 @@
 #include <fmt/ranges.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -18,9 +19,9 @@
 #include "design/design_report.hpp"
 #include "model/chain.hpp"
 #include "model/input_checks.hpp"
-#include "report/svg_plot.hpp"
 #include "model/input_error.hpp"
 #include "model/matrix_market.hpp"
+#include "report/svg_plot.hpp"
 #include "scenario/loop_delays.hpp"
 #include "scenario/network_loader.hpp"
 #include "scenario/scenario_loader.hpp"
@@ -511,7 +512,12 @@ int RunCommunicationSweep(const StructureFlags& f, const DesignFlags& d,
 }
 
 int RunDesignCommand(const StructureFlags& f, const DesignFlags& d) {
+  // The input's reading and parsing (Matrix Market files, scenario, or the chain built from
+  // flags), reported as timing_s.read: the part of the run that SciPy's mmread compares with.
+  const auto read_start = std::chrono::steady_clock::now();
   const design::DesignProblem p = BuildProblem(f, &d);
+  const double read_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - read_start).count();
   if (d.communication_sweep) return RunCommunicationSweep(f, d, p);
   design::DesignResult r;
   try {
@@ -542,6 +548,7 @@ int RunDesignCommand(const StructureFlags& f, const DesignFlags& d) {
   if (!d.svg_dir.empty()) WriteDesignSvgs(r, d.svg_dir);
   if (f.json) {
     nlohmann::json j = design::DesignToJson(p, r, sp);
+    j["timing_s"]["read"] = read_s;
     if (margin) {
       j["delay_margin"] = design::DelayMarginToJson(*margin);
       // The contract keys: the largest d with every delay 0..d stable (null if even d = 0 is

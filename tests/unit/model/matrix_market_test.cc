@@ -166,6 +166,35 @@ TEST(ReadMatrixMarketTest, DuplicatesAreSummed) {
   ExpectIdentical(symmetric, FromTriplets(2, 2, {{1, 0, 3.0}, {0, 1, 3.0}, {1, 1, 4.0}}));
 }
 
+// The reader's own compression (a stable counting sort by column) gives exactly what Eigen's
+// setFromTriplets gives, bit for bit: entries in shuffled order, duplicates (summed in the
+// file's order, which decides the rounding), explicit zeros, empty columns, both symmetries.
+TEST(ReadMatrixMarketTest, ShuffledEntriesWithDuplicatesMatchSetFromTriplets) {
+  std::mt19937 rng(19);
+  std::uniform_int_distribution<int> index(0, 39);
+  std::uniform_real_distribution<double> value(-1.0, 1.0);
+  for (const bool symmetric : {false, true}) {
+    SCOPED_TRACE(symmetric ? "symmetric" : "general");
+    std::vector<Eigen::Triplet<double, int>> triplets;
+    std::string body;
+    constexpr int kEntries = 600;
+    for (int k = 0; k < kEntries; ++k) {
+      int row = index(rng) % 37;  // rows and columns 37..39 stay empty
+      int col = index(rng) % 37;
+      if (symmetric && row < col) std::swap(row, col);
+      const double v = k % 50 == 0 ? 0.0 : value(rng) * std::pow(10.0, index(rng) % 7 - 3);
+      body += fmt::format("{} {} {:.17g}\n", row + 1, col + 1, v);
+      triplets.emplace_back(row, col, v);
+      if (symmetric && row != col) triplets.emplace_back(col, row, v);
+    }
+    SparseMatrix expected(40, 40);
+    expected.setFromTriplets(triplets.begin(), triplets.end());
+    ExpectIdentical(Read(fmt::format("%%MatrixMarket matrix coordinate real {}\n40 40 {}\n{}",
+                                     symmetric ? "symmetric" : "general", kEntries, body)),
+                    expected);
+  }
+}
+
 TEST(ReadMatrixMarketTest, CommentsBlankLinesAndWhitespaceAreSkipped) {
   const SparseMatrix m = Read(
       "%%MatrixMarket matrix coordinate real general\r\n"
