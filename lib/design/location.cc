@@ -1,7 +1,9 @@
 #include "design/location.hpp"
 
 #include <Eigen/QR>
+#include <Eigen/SVD>
 #include <algorithm>
+#include <cmath>
 #include <numeric>
 
 #include "design/gain_synthesis.hpp"
@@ -74,6 +76,10 @@ double SigmaMin(const modal::ModalBasis& basis, const std::vector<int>& stations
   return ConditionOf(theta_i).sigma_min;
 }
 
+// Relative margin below the exchange threshold under which the bound of ConditioningPlacement
+// skips a candidate's SVD.
+constexpr double kBoundMargin = 1e-6;
+
 std::vector<int> ConditioningPlacement(const modal::ModalBasis& basis, Eigen::Index n) {
   const Eigen::MatrixXd phi_i = basis.phi.leftCols(n);  // N x n
   // Column-pivoted QR of Phi_I^T picks n well-separated rows (the QR-DEIM choice).
@@ -93,8 +99,26 @@ std::vector<int> ConditioningPlacement(const modal::ModalBasis& basis, Eigen::In
   for (int pass = 0; pass < 20; ++pass) {
     bool improved = false;
     for (size_t slot = 0; slot < chosen.size(); ++slot) {
+      // The other stations' rows (the slot's row zeroed), Z, and the right singular vector x of
+      // its smallest singular value: any trial T (Z with candidate row r in the slot) has
+      // sigma_min(T) <= |T x| / |x| = sqrt(|Z x|^2 + (r . x)^2) / |x|, for any x. A candidate
+      // whose bound stays below the improvement threshold (with a margin of 1e-6 for the
+      // rounding of the full SVD below) cannot be taken; the others are decided as before.
+      Eigen::MatrixXd z(n, n);
+      for (Eigen::Index i = 0; i < n; ++i) {
+        z.row(i) = basis.phi.row(chosen[static_cast<size_t>(i)] - 1).head(n);
+      }
+      z.row(static_cast<Eigen::Index>(slot)).setZero();
+      const Eigen::JacobiSVD<Eigen::MatrixXd> zsvd(z, Eigen::ComputeFullV);
+      const Eigen::VectorXd x = zsvd.matrixV().col(n - 1);
+      const double zx2 = (z * x).squaredNorm();
+      const double x2 = x.squaredNorm();
       for (int c : candidates) {
         if (std::find(chosen.begin(), chosen.end(), c) != chosen.end()) continue;
+        const double rx = basis.phi.row(c - 1).head(n).dot(x);
+        if (std::sqrt((zx2 + rx * rx) / x2) < best * (1.0 + 1e-12) * (1.0 - kBoundMargin)) {
+          continue;
+        }
         std::vector<int> trial = chosen;
         trial[slot] = c;
         const double s = SigmaMin(basis, trial);

@@ -13,16 +13,23 @@ as Matrix Market files, then, each --repeat times, interleaved:
   * a fresh /usr/bin/python3 that mmreads M and K, converts them to CSC and calls
     scipy.sparse.linalg.eigsh(K, k, M=M, sigma=0, which='LM'), k = 8 (and k = 18 for the
     18-mode line).
-Dense cases (default N = 1000, 2000): `dofc design --chain N ...` (all N modes: LAPACK, the
-closed loop on 400 modes included) against a fresh python doing scipy.linalg.eigh(K, M) of the
-dense matrices read from the same Matrix Market files.
+Dense cases (default N = 1000, 2000; all N modes, the closed loop on 400 modes included on
+dofc's side) against a fresh python doing scipy.linalg.eigh(K, M) of the dense matrices read
+from the same Matrix Market files, which dofc reads too (--mass/--stiffness): the chain (lumped
+masses: dofc solves the tridiagonal standard problem by MRRR, SciPy dsygvd on the dense pair)
+and a clamped 2-D plate with a consistent mass matrix (--dense-plate-sizes, about 1000 and 2000
+DOF: a generalized problem with a full M on both sides, dofc's dsygvd against SciPy's).
 More sparse structures (written here as Matrix Market files, 8 and 18 modes like the chains): a
 chain with seeded random masses and springs (--random-chain-sizes), and a clamped 2-D plate of
 bilinear plane-stress elements with a consistent mass matrix (--plate-sizes, about N DOF).
 
-Both sides are timed twice: the kernel (matrices in memory: dofc's timing_s.modal against the
-eigsh / eigh call alone) and the whole process (spawn to exit: dofc's read, validation, modes,
-placement, gains, closed loop, certificate and JSON against SciPy's import, mmread and solve).
+Both sides are timed three times: the eigen-kernel (matrices in memory: dofc's timing_s.modal
+against the eigsh / eigh call alone), the Matrix Market read (dofc's timing_s.read, both files
+read and parsed into CSC, against scipy.io.mmread(...).tocsc() of both files) and the whole
+process (spawn to exit: dofc's read, validation, modes, placement, gains, closed loop,
+certificate and JSON against SciPy's import, mmread and solve).
+OpenBLAS threads: both children get OPENBLAS_NUM_THREADS = OMP_NUM_THREADS = --blas-threads
+(default 1), so dofc's LAPACK/CHOLMOD and SciPy's run on the same number of threads.
 Both children get the same environment (OPENBLAS_CORETYPE and OPENBLAS_L2_SIZE removed unless
 --keep-openblas-env) and use the same libblas.so.3 / liblapack.so.3, recorded in the JSON.
 
@@ -74,10 +81,10 @@ mode, directory = sys.argv[1], sys.argv[2]
 t1 = time.perf_counter()
 m = scipy.io.mmread(os.path.join(directory, "M.mtx")).tocsc()
 k = scipy.io.mmread(os.path.join(directory, "K.mtx")).tocsc()
+t_read = time.perf_counter() - t1
 if mode == "dense":
     m = m.toarray()
     k = k.toarray()
-t_read = time.perf_counter() - t1
 t2 = time.perf_counter()
 if mode == "sparse":
     count = int(sys.argv[3])
@@ -205,6 +212,7 @@ def run_measured(cmd: list[str], env: dict | None = None) -> dict:
 
 
 KEEP_OPENBLAS_ENV = False  # set from --keep-openblas-env
+BLAS_THREADS = 1  # set from --blas-threads
 
 
 def bench_env() -> dict:
@@ -213,6 +221,8 @@ def bench_env() -> dict:
     if not KEEP_OPENBLAS_ENV:
         for key in ("OPENBLAS_CORETYPE", "OPENBLAS_L2_SIZE"):
             env.pop(key, None)
+    env["OPENBLAS_NUM_THREADS"] = str(BLAS_THREADS)
+    env["OMP_NUM_THREADS"] = str(BLAS_THREADS)
     return env
 
 
@@ -233,6 +243,7 @@ def run_dofc(dofc: str, args: list[str], n_check: int, n: int, exact_known: bool
     rec.update({
         "modal_s": j["timing_s"]["modal"],
         "total_s": j["timing_s"]["total"],
+        "read_s": j["timing_s"].get("read"),
         "outside_design_s": r["wall_s"] - j["timing_s"]["total"],
         "modes": j["modal"]["modes"],
         "method": j["modal"]["method"],
@@ -280,7 +291,7 @@ def aggregate(runs: list[dict]) -> dict:
                                           "total_s", "solve_s")} for r in runs]
     for key in ("wall_s", "user_s", "sys_s", "peak_rss_mb", "other_cpu_s", "modal_s", "total_s",
                 "outside_design_s", "solve_s", "read_s", "import_s"):
-        if key in runs[0]:
+        if key in runs[0] and runs[0][key] is not None:
             out[key] = summarize([r[key] for r in runs])
     last = runs[-1]
     for key in ("modes", "method", "restarts", "stable", "stations", "frequencies_first",
@@ -472,16 +483,16 @@ def table(cases: list[dict]) -> str:
         "Whole process (spawn to exit, median [s]): dofc design (read, validate, modes, placement, "
         "gains, closed loop, certificate, JSON) vs python (import, mmread, eigsh/eigh)",
         "",
-        "| case | dofc median [s] | SciPy median [s] | ratio dofc/SciPy | dofc peak RSS [MB] | "
+        "| case | modes | dofc median [s] | SciPy median [s] | ratio dofc/SciPy | dofc peak RSS [MB] | "
         "SciPy peak RSS [MB] | max rel. freq error (dofc, SciPy) | load avg (1 min) |",
-        "|---|---|---|---|---|---|---|---|",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     for c in cases:
         d, s = c["dofc"], c["scipy"]
         dw, sw = d["wall_s"]["median"], s["wall_s"]["median"]
         load = d["loadavg_1min"]
         lines.append(
-            f"| {c['label']} | {fmt_s(dw)} (min {fmt_s(d['wall_s']['min'])}) | {fmt_s(sw)} "
+            f"| {c['label']} | {c['modes']} | {fmt_s(dw)} (min {fmt_s(d['wall_s']['min'])}) | {fmt_s(sw)} "
             f"(min {fmt_s(s['wall_s']['min'])}) | {dw / sw:.2f} | {d['peak_rss_mb']['median']:.0f} | "
             f"{s['peak_rss_mb']['median']:.0f} | {fmt_err(d['max_rel_err_first8'])}, "
             f"{fmt_err(s['max_rel_err_first8'])} | {load['min']:.1f}-{load['max']:.1f} |")
@@ -489,17 +500,21 @@ def table(cases: list[dict]) -> str:
     lines.append("Kernel (matrices in memory, same mode count, median [s]): dofc timing_s.modal vs "
                  "SciPy's eigsh/eigh call; dofc phases from its JSON")
     lines.append("")
-    lines.append("| case | dofc modal | SciPy solve | ratio | dofc total (validate+modal+design) "
-                 "| dofc wall - total (start, read, JSON) | SciPy read | SciPy import "
+    lines.append("| case | modes | dofc modal | SciPy solve | ratio | dofc read (timing_s.read) "
+                 "| SciPy mmread + tocsc | ratio | dofc total (validate+modal+design) "
+                 "| dofc wall - total (start, read, JSON) | SciPy import "
                  "| other CPU, max of runs (dofc, SciPy) |")
-    lines.append("|---|---|---|---|---|---|---|---|---|")
+    lines.append("|---|---|---|---|---|---|---|---|---|---|---|---|")
     for c in cases:
         d, s = c["dofc"], c["scipy"]
         dm, ss = d["modal_s"]["median"], s["solve_s"]["median"]
+        dr = d.get("read_s", {}).get("median")
+        sr = s["read_s"]["median"]
+        read = f"{fmt_s(dr)} | {fmt_s(sr)} | {dr / sr:.2f}" if dr is not None else "– | – | –"
         lines.append(
-            f"| {c['label']} | {fmt_s(dm)} | {fmt_s(ss)} | {dm / ss:.2f} | "
+            f"| {c['label']} | {c['modes']} | {fmt_s(dm)} | {fmt_s(ss)} | {dm / ss:.2f} | {read} | "
             f"{fmt_s(d['total_s']['median'])} | {fmt_s(d['outside_design_s']['median'])} | "
-            f"{fmt_s(s['read_s']['median'])} | {fmt_s(s['import_s']['median'])} | "
+            f"{fmt_s(s['import_s']['median'])} | "
             f"{d['other_cpu_s']['max']:.2f}, {s['other_cpu_s']['max']:.2f} |")
     return "\n".join(lines)
 
@@ -521,6 +536,11 @@ def main() -> int:
                     help="sparse chain sizes N (> 2000), comma separated")
     ap.add_argument("--dense-sizes", default="1000,2000",
                     help="dense chain sizes N (<= 2000), comma separated; '' for none")
+    ap.add_argument("--dense-plate-sizes", default="1000,2000",
+                    help="approximate DOF (<= 2000) of the dense plates with a consistent mass "
+                    "matrix; '' for none")
+    ap.add_argument("--blas-threads", type=int, default=1,
+                    help="OPENBLAS_NUM_THREADS and OMP_NUM_THREADS of both children (default 1)")
     ap.add_argument("--repeat", type=int, default=3, help="runs of each measurement (default 3)")
     ap.add_argument("--criterion", default="conditioning", choices=["thesis", "conditioning"],
                     help="placement criterion for the sparse --place 8 runs (default "
@@ -543,9 +563,10 @@ def main() -> int:
                     "removed for both)")
     ap.add_argument("--keep", action="store_true", help="keep the temporary matrix directory")
     args = ap.parse_args()
-    global WAIT_IDLE_S, KEEP_OPENBLAS_ENV
+    global WAIT_IDLE_S, KEEP_OPENBLAS_ENV, BLAS_THREADS
     WAIT_IDLE_S = args.wait_idle
     KEEP_OPENBLAS_ENV = args.keep_openblas_env
+    BLAS_THREADS = args.blas_threads
     # SIGTERM runs the finally blocks too (the temporary directory is removed).
     signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))
 
@@ -555,6 +576,7 @@ def main() -> int:
         return 2
     sizes = parse_sizes(args.sizes)
     dense_sizes = parse_sizes(args.dense_sizes)
+    dense_plate_sizes = parse_sizes(args.dense_plate_sizes)
     random_sizes = parse_sizes(args.random_chain_sizes)
     plate_sizes = parse_sizes(args.plate_sizes)
     for n in sizes:
@@ -570,28 +592,40 @@ def main() -> int:
     tmp = tempfile.mkdtemp(prefix="dofc-design-bench-")
     cases = []
     try:
-        for n in dense_sizes:
-            d = os.path.join(tmp, f"chain-{n}")
-            make_chain(dofc, n, d)
-            st = dense_stations(n)
-            dofc_args = ["--chain", str(n), "--chain-springs", str(SPRING), "--boundary",
-                         "FIXED_FIXED", "--modal-damping", MODAL_DAMPING, "--stations",
-                         ",".join(map(str, st)), "--added-damping", ADDED_DAMPING]
+        dense_cases = [("chain", n) for n in dense_sizes]
+        dense_cases += [("plate", n) for n in dense_plate_sizes]
+        for kind, target in dense_cases:
+            d = os.path.join(tmp, f"dense-{kind}-{target}")
+            if kind == "chain":
+                make_chain(dofc, target, d)
+                n = target
+                placement = ["--stations", ",".join(map(str, dense_stations(n)))]
+            else:
+                n = make_plate(target, d)
+                placement = ["--place", str(PAIRS), "--criterion", args.criterion]
+            if n > DENSE_LIMIT:
+                raise SystemExit(f"design_bench: dense {kind} of {n} DOF > {DENSE_LIMIT}")
+            exact_known = kind == "chain"
+            dofc_args = ["--mass", os.path.join(d, "M.mtx"), "--stiffness",
+                         os.path.join(d, "K.mtx"), "--modal-damping", MODAL_DAMPING, *placement,
+                         "--added-damping", ADDED_DAMPING]
             dr, sr = [], []
             for rep in range(args.repeat):
                 order = ["dofc", "scipy"] if rep % 2 == 0 else ["scipy", "dofc"]
                 for side in order:
                     if side == "dofc":
-                        dr.append(run_dofc(dofc, dofc_args, PAIRS, n))
+                        dr.append(run_dofc(dofc, dofc_args, PAIRS, n, exact_known))
                     else:
-                        sr.append(run_scipy("dense", d, n, n, PAIRS))
-                print(f"  dense N={n} run {rep + 1}: dofc {dr[-1]['wall_s']:.3f} s, "
-                      f"SciPy {sr[-1]['wall_s']:.3f} s", flush=True)
+                        sr.append(run_scipy("dense", d, n, n, PAIRS, exact_known))
+                print(f"  dense {kind} N={n} run {rep + 1}: dofc {dr[-1]['wall_s']:.3f} s "
+                      f"(modal {dr[-1]['modal_s']:.3f}), SciPy {sr[-1]['wall_s']:.3f} s (eigh "
+                      f"{sr[-1]['solve_s']:.3f}), load {os.getloadavg()[0]:.1f}", flush=True)
             da, sa = aggregate(dr), aggregate(sr)
+            how = ("lumped M: dofc MRRR on the tridiagonal standard problem" if kind == "chain"
+                   else "consistent M: dofc dsygvd")
             cases.append({
-                "label": f"dense chain N={n}: all {n} modes (dofc --chain, LAPACK) vs "
-                         "scipy.linalg.eigh",
-                "kind": "dense", "n": n, "modes": n, "dofc_args": dofc_args,
+                "label": f"dense {kind} N={n}: all {n} modes ({how}) vs scipy.linalg.eigh",
+                "kind": "dense", "structure": kind, "n": n, "modes": n, "dofc_args": dofc_args,
                 "dofc": da, "scipy": sa,
                 "dofc_vs_scipy_first8": agreement(da["frequencies_first"], sa["frequencies_first"]),
             })
@@ -670,6 +704,7 @@ def main() -> int:
                        "modal_damping": MODAL_DAMPING, "added_damping": ADDED_DAMPING,
                        "repeat": args.repeat, "repeat_large": args.repeat_large,
                        "criterion": args.criterion, "sizes": sizes, "dense_sizes": dense_sizes,
+                       "dense_plate_sizes": dense_plate_sizes, "blas_threads": BLAS_THREADS,
                        "random_chain_sizes": random_sizes, "plate_sizes": plate_sizes,
                        "openblas_env_kept": args.keep_openblas_env},
         "cases": cases,

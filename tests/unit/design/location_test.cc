@@ -3,7 +3,9 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <Eigen/QR>
 #include <algorithm>
+#include <numeric>
 #include <random>
 
 #include "design/gain_synthesis.hpp"
@@ -79,6 +81,62 @@ TEST(Location, ConditioningFindsGoodSetsOnALargeChain) {
       if (std::find(st.begin(), st.end(), c) == st.end()) st.push_back(c);
     }
     EXPECT_GE(got, ConditionOf(StationRows(b, st).leftCols(6)).sigma_min);
+  }
+}
+
+// The exchange search as it was before its bound (every candidate's SVD): the conditioning
+// placement must choose exactly the same stations, the bound only skips candidates that cannot
+// be taken.
+std::vector<int> ExchangeWithoutBound(const modal::ModalBasis& basis, Eigen::Index n) {
+  const Eigen::MatrixXd phi_i = basis.phi.leftCols(n);
+  Eigen::ColPivHouseholderQR<Eigen::MatrixXd> qr(phi_i.transpose());
+  std::vector<int> chosen;
+  for (Eigen::Index i = 0; i < n; ++i) chosen.push_back(qr.colsPermutation().indices()(i) + 1);
+  const Eigen::VectorXd norms = phi_i.rowwise().norm();
+  std::vector<int> candidates(static_cast<size_t>(norms.size()));
+  std::iota(candidates.begin(), candidates.end(), 1);
+  const size_t keep = std::min<size_t>(candidates.size(), 400);
+  std::partial_sort(candidates.begin(), candidates.begin() + static_cast<long>(keep),
+                    candidates.end(), [&](int a, int b) { return norms(a - 1) > norms(b - 1); });
+  candidates.resize(keep);
+  const auto sigma_min = [&](const std::vector<int>& st) {
+    Eigen::MatrixXd t(n, n);
+    for (Eigen::Index i = 0; i < n; ++i) t.row(i) = basis.phi.row(st[size_t(i)] - 1).head(n);
+    return ConditionOf(t).sigma_min;
+  };
+  double best = sigma_min(chosen);
+  for (int pass = 0; pass < 20; ++pass) {
+    bool improved = false;
+    for (size_t slot = 0; slot < chosen.size(); ++slot) {
+      for (int c : candidates) {
+        if (std::find(chosen.begin(), chosen.end(), c) != chosen.end()) continue;
+        std::vector<int> trial = chosen;
+        trial[slot] = c;
+        const double s = sigma_min(trial);
+        if (s > best * (1.0 + 1e-12)) {
+          best = s;
+          chosen = trial;
+          improved = true;
+        }
+      }
+    }
+    if (!improved) break;
+  }
+  std::sort(chosen.begin(), chosen.end());
+  return chosen;
+}
+
+TEST(Location, ConditioningBoundChoosesWhatTheFullSearchChooses) {
+  for (const Eigen::Index big_n : {60, 300, 900}) {
+    model::Structure s = model::MakeChain({big_n, {1.0}, {10.0}, ChainSpec::Boundary::kFixedFree});
+    std::mt19937 rng(static_cast<unsigned>(big_n));
+    std::uniform_real_distribution<double> u(0.5, 2.0);
+    for (Eigen::Index i = 0; i < big_n; ++i) s.mass.coeffRef(i, i) = u(rng);
+    const auto basis = modal::ComputeModes(s, 16);
+    for (const Eigen::Index n : {1, 3, 8, 12}) {
+      SCOPED_TRACE(::testing::Message() << "N = " << big_n << ", n = " << n);
+      EXPECT_EQ(PlaceStations(basis, n, Criterion::kConditioning), ExchangeWithoutBound(basis, n));
+    }
   }
 }
 
