@@ -412,6 +412,17 @@ def make_plate(target_dof: int, directory: str) -> int:
     return n
 
 
+def make_structure(dofc: str, kind: str, target: int, directory: str) -> int:
+    """Writes M.mtx and K.mtx of a chain, random chain or plate of about `target` DOF; returns N."""
+    if kind == "plate":
+        return make_plate(target, directory)
+    if kind == "chain":
+        make_chain(dofc, target, directory)
+    else:
+        make_random_chain(target, directory)
+    return target
+
+
 def dense_stations(n: int) -> list[int]:
     # x_i = i (N+1) / 9: the first 8 mode shapes there form a DST-I matrix (well conditioned).
     return [round(i * (n + 1) / (PAIRS + 1)) for i in range(1, PAIRS + 1)]
@@ -519,6 +530,13 @@ def table(cases: list[dict]) -> str:
     return "\n".join(lines)
 
 
+def interleaved(rep: int, run_dofc_side, run_scipy_side) -> None:
+    """One repeat of both sides, alternating which goes first (dofc on even repeats)."""
+    sides = [run_dofc_side, run_scipy_side]
+    for side in sides if rep % 2 == 0 else reversed(sides):
+        side()
+
+
 def parse_sizes(text: str) -> list[int]:
     return [int(x.replace("_", "")) for x in text.split(",") if x.strip()]
 
@@ -596,13 +614,9 @@ def main() -> int:
         dense_cases += [("plate", n) for n in dense_plate_sizes]
         for kind, target in dense_cases:
             d = os.path.join(tmp, f"dense-{kind}-{target}")
-            if kind == "chain":
-                make_chain(dofc, target, d)
-                n = target
-                placement = ["--stations", ",".join(map(str, dense_stations(n)))]
-            else:
-                n = make_plate(target, d)
-                placement = ["--place", str(PAIRS), "--criterion", args.criterion]
+            n = make_structure(dofc, kind, target, d)
+            placement = (["--stations", ",".join(map(str, dense_stations(n)))] if kind == "chain"
+                         else ["--place", str(PAIRS), "--criterion", args.criterion])
             if n > DENSE_LIMIT:
                 raise SystemExit(f"design_bench: dense {kind} of {n} DOF > {DENSE_LIMIT}")
             exact_known = kind == "chain"
@@ -611,12 +625,8 @@ def main() -> int:
                          "--added-damping", ADDED_DAMPING]
             dr, sr = [], []
             for rep in range(args.repeat):
-                order = ["dofc", "scipy"] if rep % 2 == 0 else ["scipy", "dofc"]
-                for side in order:
-                    if side == "dofc":
-                        dr.append(run_dofc(dofc, dofc_args, PAIRS, n, exact_known))
-                    else:
-                        sr.append(run_scipy("dense", d, n, n, PAIRS, exact_known))
+                interleaved(rep, lambda: dr.append(run_dofc(dofc, dofc_args, PAIRS, n, exact_known)),
+                            lambda: sr.append(run_scipy("dense", d, n, n, PAIRS, exact_known)))
                 print(f"  dense {kind} N={n} run {rep + 1}: dofc {dr[-1]['wall_s']:.3f} s "
                       f"(modal {dr[-1]['modal_s']:.3f}), SciPy {sr[-1]['wall_s']:.3f} s (eigh "
                       f"{sr[-1]['solve_s']:.3f}), load {os.getloadavg()[0]:.1f}", flush=True)
@@ -634,14 +644,7 @@ def main() -> int:
         sparse_cases += [("plate", n) for n in plate_sizes]
         for kind, target in sparse_cases:
             d = os.path.join(tmp, f"{kind.replace(' ', '-')}-{target}")
-            if kind == "chain":
-                make_chain(dofc, target, d)
-                n = target
-            elif kind == "random chain":
-                make_random_chain(target, d)
-                n = target
-            else:
-                n = make_plate(target, d)
+            n = make_structure(dofc, kind, target, d)
             exact_known = kind == "chain"
             files = ["--mass", os.path.join(d, "M.mtx"), "--stiffness", os.path.join(d, "K.mtx")]
             common = [*files, "--modal-damping", MODAL_DAMPING, "--place", str(PAIRS),
@@ -654,13 +657,9 @@ def main() -> int:
             for rep in range(repeat):
                 for name, dofc_args, k in lines:
                     dr, sr = runs[name]
-                    # Interleaved, alternating which side goes first.
-                    order = ["dofc", "scipy"] if rep % 2 == 0 else ["scipy", "dofc"]
-                    for side in order:
-                        if side == "dofc":
-                            dr.append(run_dofc(dofc, dofc_args, PAIRS, n, exact_known))
-                        else:
-                            sr.append(run_scipy("sparse", d, n, k, PAIRS, exact_known))
+                    interleaved(rep, lambda: dr.append(run_dofc(dofc, dofc_args, PAIRS, n,
+                                                                exact_known)),
+                                lambda: sr.append(run_scipy("sparse", d, n, k, PAIRS, exact_known)))
                     print(f"  sparse {kind} N={n} {name} modes run {rep + 1}: dofc "
                           f"{dr[-1]['wall_s']:.3f} s (modal {dr[-1]['modal_s']:.3f}), SciPy "
                           f"{sr[-1]['wall_s']:.3f} s (eigsh {sr[-1]['solve_s']:.3f}), load "
