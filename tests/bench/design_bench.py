@@ -27,7 +27,9 @@ Both sides are timed three times: the eigen-kernel (matrices in memory: dofc's t
 against the eigsh / eigh call alone), the Matrix Market read (dofc's timing_s.read, both files
 read and parsed into CSC, against scipy.io.mmread(...).tocsc() of both files) and the whole
 process (spawn to exit: dofc's read, validation, modes, placement, gains, closed loop,
-certificate and JSON against SciPy's import, mmread and solve).
+certificate and JSON against SciPy's import, mmread and solve; also as the process's CPU time,
+user + system from wait4, which a loaded machine distorts less than the wall time: with one
+BLAS thread on both sides it is what the wall time would be on an idle core).
 OpenBLAS threads: both children get OPENBLAS_NUM_THREADS = OMP_NUM_THREADS = --blas-threads
 (default 1), so dofc's LAPACK/CHOLMOD and SciPy's run on the same number of threads.
 Both children get the same environment (OPENBLAS_CORETYPE and OPENBLAS_L2_SIZE removed unless
@@ -86,12 +88,14 @@ if mode == "dense":
     m = m.toarray()
     k = k.toarray()
 t2 = time.perf_counter()
+c2 = time.process_time()
 if mode == "sparse":
     count = int(sys.argv[3])
     w, v = scipy.sparse.linalg.eigsh(k, k=count, M=m, sigma=0, which="LM")
 else:
     w, v = scipy.linalg.eigh(k, m)
 t_solve = time.perf_counter() - t2
+c_solve = time.process_time() - c2
 w = np.sort(w)
 
 def blas_info():
@@ -134,6 +138,7 @@ print(json.dumps({
     "import_s": t_import,
     "read_s": t_read,
     "solve_s": t_solve,
+    "solve_cpu_s": c_solve,
     "numpy": np.__version__,
     "scipy": scipy.__version__,
     "python": sys.version.split()[0],
@@ -272,6 +277,7 @@ def run_scipy(mode: str, directory: str, n: int, count: int, n_check: int,
                              "wait_idle", "loadavg_1min")}
     rec.update({
         "solve_s": j["solve_s"],
+        "solve_cpu_s": j["solve_cpu_s"],
         "read_s": j["read_s"],
         "import_s": j["import_s"],
         "modes": len(freqs),
@@ -288,9 +294,12 @@ def aggregate(runs: list[dict]) -> dict:
     out = {}
     out["runs"] = [{k: r.get(k) for k in ("wall_s", "user_s", "sys_s", "peak_rss_mb",
                                           "other_cpu_s", "wait_idle", "loadavg_1min", "modal_s",
-                                          "total_s", "solve_s")} for r in runs]
-    for key in ("wall_s", "user_s", "sys_s", "peak_rss_mb", "other_cpu_s", "modal_s", "total_s",
-                "outside_design_s", "solve_s", "read_s", "import_s"):
+                                          "total_s", "solve_s", "solve_cpu_s", "read_s")}
+                   for r in runs]
+    for r in runs:
+        r["cpu_s"] = r["user_s"] + r["sys_s"]
+    for key in ("wall_s", "cpu_s", "user_s", "sys_s", "peak_rss_mb", "other_cpu_s", "modal_s",
+                "total_s", "outside_design_s", "solve_s", "solve_cpu_s", "read_s", "import_s"):
         if key in runs[0] and runs[0][key] is not None:
             out[key] = summarize([r[key] for r in runs])
     last = runs[-1]
@@ -494,24 +503,28 @@ def table(cases: list[dict]) -> str:
         "Whole process (spawn to exit, median [s]): dofc design (read, validate, modes, placement, "
         "gains, closed loop, certificate, JSON) vs python (import, mmread, eigsh/eigh)",
         "",
-        "| case | modes | dofc median [s] | SciPy median [s] | ratio dofc/SciPy | dofc peak RSS [MB] | "
+        "| case | modes | dofc median [s] | SciPy median [s] | ratio dofc/SciPy | CPU user+sys "
+        "median (dofc, SciPy) [s] | CPU ratio | dofc peak RSS [MB] | "
         "SciPy peak RSS [MB] | max rel. freq error (dofc, SciPy) | load avg (1 min) |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for c in cases:
         d, s = c["dofc"], c["scipy"]
         dw, sw = d["wall_s"]["median"], s["wall_s"]["median"]
+        dc, sc = d["cpu_s"]["median"], s["cpu_s"]["median"]
         load = d["loadavg_1min"]
         lines.append(
             f"| {c['label']} | {c['modes']} | {fmt_s(dw)} (min {fmt_s(d['wall_s']['min'])}) | {fmt_s(sw)} "
-            f"(min {fmt_s(s['wall_s']['min'])}) | {dw / sw:.2f} | {d['peak_rss_mb']['median']:.0f} | "
+            f"(min {fmt_s(s['wall_s']['min'])}) | {dw / sw:.2f} | {fmt_s(dc)}, {fmt_s(sc)} | "
+            f"{dc / sc:.2f} | {d['peak_rss_mb']['median']:.0f} | "
             f"{s['peak_rss_mb']['median']:.0f} | {fmt_err(d['max_rel_err_first8'])}, "
             f"{fmt_err(s['max_rel_err_first8'])} | {load['min']:.1f}-{load['max']:.1f} |")
     lines.append("")
     lines.append("Kernel (matrices in memory, same mode count, median [s]): dofc timing_s.modal vs "
                  "SciPy's eigsh/eigh call; dofc phases from its JSON")
     lines.append("")
-    lines.append("| case | modes | dofc modal | SciPy solve | ratio | dofc read (timing_s.read) "
+    lines.append("| case | modes | dofc modal | SciPy solve | ratio "
+                 "| dofc read (timing_s.read) "
                  "| SciPy mmread + tocsc | ratio | dofc total (validate+modal+design) "
                  "| dofc wall - total (start, read, JSON) | SciPy import "
                  "| other CPU, max of runs (dofc, SciPy) |")
@@ -523,7 +536,8 @@ def table(cases: list[dict]) -> str:
         sr = s["read_s"]["median"]
         read = f"{fmt_s(dr)} | {fmt_s(sr)} | {dr / sr:.2f}" if dr is not None else "– | – | –"
         lines.append(
-            f"| {c['label']} | {c['modes']} | {fmt_s(dm)} | {fmt_s(ss)} | {dm / ss:.2f} | {read} | "
+            f"| {c['label']} | {c['modes']} | {fmt_s(dm)} | {fmt_s(ss)} | {dm / ss:.2f} | "
+            f"{read} | "
             f"{fmt_s(d['total_s']['median'])} | {fmt_s(d['outside_design_s']['median'])} | "
             f"{fmt_s(s['import_s']['median'])} | "
             f"{d['other_cpu_s']['max']:.2f}, {s['other_cpu_s']['max']:.2f} |")

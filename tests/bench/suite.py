@@ -15,8 +15,10 @@ Lines (each compares with a baseline measured in this run, on this machine):
 3. plant step vs N (dofc_plant_step_bench): Newmark (linear and cubic, the Jacobi path and the
    direct one interleaved at 1e5) and the modal propagator vs the memory traffic they need at
    the bandwidth of a STREAM-like triad of the same process.
-4. design: dofc design vs SciPy (design_bench.py, one repeat): the whole process and the
-   kernel, chains 1e4-1e6, a random chain and a 2-D plate (8 and 18 modes), dense 1000/2000.
+4. design: dofc design vs SciPy (design_bench.py, one repeat): the whole process, the
+   eigen-kernel (wall and CPU time) and the Matrix Market read (vs mmread), chains 1e4-1e6, a
+   random chain and a 2-D plate (8 and 18 modes), dense chain and consistent-mass plate
+   ~1000/2000 (all modes).
 5. recorder: dofc record rate with zero loss (dofc_record_bench), MCAP writer vs dd.
 6. scale-out: loop in network namespaces vs loopback, when `dofc testbed run --hosts netns`
    exists in the build; otherwise the row says "not measured" and why.
@@ -327,11 +329,13 @@ def line4(b: dict, a, work: Path) -> tuple[list[dict], dict]:
     memory), each with the mode count, for the chains, a random chain and a 2-D plate."""
     js = work / "design_bench.json"
     if a.smoke:
-        args = ["--sizes", "3000", "--dense-sizes", "100", "--repeat", "1",
-                "--random-chain-sizes", "3000", "--plate-sizes", "3000", "--no-residual-line"]
+        args = ["--sizes", "3000", "--dense-sizes", "100", "--dense-plate-sizes", "200",
+                "--repeat", "1", "--random-chain-sizes", "3000", "--plate-sizes", "3000",
+                "--no-residual-line"]
     else:
-        args = ["--sizes", "10000,100000,1000000", "--dense-sizes", "1000,2000", "--repeat",
-                str(a.design_repeat), "--random-chain-sizes", "100000", "--plate-sizes", "100000"]
+        args = ["--sizes", "10000,100000,1000000", "--dense-sizes", "1000,2000",
+                "--dense-plate-sizes", "1000,2000", "--repeat", str(a.design_repeat),
+                "--random-chain-sizes", "100000", "--plate-sizes", "100000"]
     subprocess.run(["/usr/bin/python3", str(HERE / "design_bench.py"), "--dofc", b["dofc"],
                     *args, "--wait-idle", str(a.wait_idle), "--json-out", str(js)], check=True,
                    stdout=subprocess.DEVNULL, timeout=5400)
@@ -346,9 +350,20 @@ def line4(b: dict, a, work: Path) -> tuple[list[dict], dict]:
                         f"{sw:.3f} s (SciPy process)", o / sw, "<= 1", verdict_max(o / sw, 1.0),
                         ours_s=o, baseline_s=sw))
         k, ks = d["modal_s"]["median"], s["solve_s"]["median"]
+        solver = "eigh" if c["kind"] == "dense" else "eigsh"
         rows.append(row(4, f"design kernel {c['label']}", f"{k:.3f} s",
-                        f"{ks:.3f} s (SciPy {'eigh' if c['kind'] == 'dense' else 'eigsh'})",
+                        f"{ks:.3f} s (SciPy {solver})",
                         k / ks, "<= 1", verdict_max(k / ks, 1.0), ours_s=k, baseline_s=ks))
+        if "cpu_s" in d and "cpu_s" in s:
+            pc, psc = d["cpu_s"]["median"], s["cpu_s"]["median"]
+            rows.append(row(4, f"design process CPU (user+sys) {c['label']}", f"{pc:.3f} s",
+                            f"{psc:.3f} s (SciPy process)", pc / psc, "(info)", "",
+                            ours_s=pc, baseline_s=psc))
+        if d.get("read_s"):
+            r, rs = d["read_s"]["median"], s["read_s"]["median"]
+            rows.append(row(4, f"Matrix Market read N={c['n']} (M and K into CSC)", f"{r:.3f} s",
+                            f"{rs:.3f} s (SciPy mmread + tocsc)", r / rs, "<= 1",
+                            verdict_max(r / rs, 1.0), ours_s=r, baseline_s=rs))
     return rows, {"cases": raw["cases"], "parameters": raw["parameters"],
                   "machine": raw.get("machine")}
 
