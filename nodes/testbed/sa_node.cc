@@ -10,6 +10,7 @@
 #include <mutex>
 #include <nlohmann/json.hpp>
 #include <optional>
+#include <thread>
 #include <vector>
 
 #include "model/input_error.hpp"
@@ -209,6 +210,8 @@ int RunSaNode(const SaNodeOptions& o) {
   };
   const auto gain_deadline = Clock::now() + std::chrono::duration_cast<Clock::duration>(
                                                 std::chrono::duration<double>(o.gain_timeout_s));
+  constexpr auto kPlantStatusGrace = std::chrono::seconds(10);
+  const auto status_grace = Clock::now() + kPlantStatusGrace;
   while (!have_next) {
     if (StopRequested() || Clock::now() > gain_deadline) {
       std::cerr << "dofc sa: error: " << name << ": no gain row for station " << o.station
@@ -218,7 +221,15 @@ int RunSaNode(const SaNodeOptions& o) {
     }
     wait.Wait(std::chrono::milliseconds(50));
     take_statuses();
-    take_gains();
+    // Rows are judged against the plant's step: a restarted pair whose (transient-local) rows
+    // arrive before the plant's status would judge them against step -1 and refuse a late
+    // epoch as implausible for good, since the rows never come again. So the rows wait in the
+    // reader until the plant's status is there, at most kPlantStatusGrace.
+    if (plant_step >= 0 || Clock::now() > status_grace) {
+      take_gains();
+    } else {
+      std::this_thread::sleep_for(std::chrono::milliseconds(5));  // the rows stay unread
+    }
   }
   row = next;
   have_next = false;
