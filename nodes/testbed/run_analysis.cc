@@ -190,8 +190,23 @@ ModesReport MeasureModes(const RunModel& m, const sim::DiscretePlant& plant,
       const double env = sim::EnvelopeDampingRatio(states, ii, omega, period_s);
       if (std::isfinite(env)) mm.envelope_damping_ratio = env;
     }
-    const bool fit_ok = fit_spread && *fit_spread <= kModalFitMaxRelativeUncertainty *
-                                                         std::abs(fit.pole.damping_ratio);
+    // The fit must follow this mode's pole: with strong spillover a mode's coordinates can move
+    // with a neighbour's pole (32 pairs on 64 modes: mode 32's at 4.447 rad/s, damping 0.0065,
+    // while its own is at 4.476 rad/s, 0.0513). Then the fit says nothing about this mode.
+    std::optional<sim::Pole> closer;
+    if (fit.ok) {
+      const double own = std::abs(fit.pole.s - matched[i].s);
+      for (const auto& p : predicted.poles) {
+        if (std::abs(p.s - matched[i].s) <= 1e-6 * std::abs(matched[i].s)) continue;  // its own
+        if (std::abs(fit.pole.s - p.s) < own &&
+            (!closer || std::abs(fit.pole.s - p.s) < std::abs(fit.pole.s - closer->s))) {
+          closer = p;
+        }
+      }
+    }
+    const bool fit_ok = fit_spread && !closer &&
+                        *fit_spread <= kModalFitMaxRelativeUncertainty *
+                                           std::abs(fit.pole.damping_ratio);
     if (spread) {
       mm.measured_by = "identified";
       mm.measured_damping_ratio = mm.identified_damping_ratio;
@@ -209,7 +224,14 @@ ModesReport MeasureModes(const RunModel& m, const sim::DiscretePlant& plant,
       if (invariant) {
         // Neither estimate holds: say what each found.
         const std::string own =
-            !fit.ok       ? "own-mode fit: " + fit.note
+            !fit.ok ? "own-mode fit: " + fit.note
+            : closer
+                ? fmt::format("own-mode fit {:.4g} at {:.4g} rad/s, nearer another predicted "
+                              "pole ({:.4g} rad/s, damping {:.4g}) than this mode's ({:.4g} "
+                              "rad/s): its coordinates move with a neighbour's pole",
+                              fit.pole.damping_ratio, fit.pole.frequency_rad_s,
+                              closer->frequency_rad_s, closer->damping_ratio,
+                              matched[i].frequency_rad_s)
             : !fit_spread ? fmt::format("own-mode fit {:.4g}, but not on both parts of the record",
                                         fit.pole.damping_ratio)
                           : fmt::format(
