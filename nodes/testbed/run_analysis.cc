@@ -204,9 +204,9 @@ ModesReport MeasureModes(const RunModel& m, const sim::DiscretePlant& plant,
         }
       }
     }
-    const bool fit_ok = fit_spread && !closer &&
-                        *fit_spread <= kModalFitMaxRelativeUncertainty *
-                                           std::abs(fit.pole.damping_ratio);
+    const bool fit_ok =
+        fit_spread && !closer &&
+        *fit_spread <= kModalFitMaxRelativeUncertainty * std::abs(fit.pole.damping_ratio);
     if (spread) {
       mm.measured_by = "identified";
       mm.measured_damping_ratio = mm.identified_damping_ratio;
@@ -226,12 +226,12 @@ ModesReport MeasureModes(const RunModel& m, const sim::DiscretePlant& plant,
         const std::string own =
             !fit.ok ? "own-mode fit: " + fit.note
             : closer
-                ? fmt::format("own-mode fit {:.4g} at {:.4g} rad/s, nearer another predicted "
-                              "pole ({:.4g} rad/s, damping {:.4g}) than this mode's ({:.4g} "
-                              "rad/s): its coordinates move with a neighbour's pole",
-                              fit.pole.damping_ratio, fit.pole.frequency_rad_s,
-                              closer->frequency_rad_s, closer->damping_ratio,
-                              matched[i].frequency_rad_s)
+                ? fmt::format(
+                      "own-mode fit {:.4g} at {:.4g} rad/s, nearer another predicted "
+                      "pole ({:.4g} rad/s, damping {:.4g}) than this mode's ({:.4g} "
+                      "rad/s): its coordinates move with a neighbour's pole",
+                      fit.pole.damping_ratio, fit.pole.frequency_rad_s, closer->frequency_rad_s,
+                      closer->damping_ratio, matched[i].frequency_rad_s)
             : !fit_spread ? fmt::format("own-mode fit {:.4g}, but not on both parts of the record",
                                         fit.pole.damping_ratio)
                           : fmt::format(
