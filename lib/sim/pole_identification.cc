@@ -151,7 +151,6 @@ ModalFit FitModePole(const Eigen::MatrixXd& states, Eigen::Index mode, double om
   out.pole.frequency_rad_s = std::abs(s);
   out.pole.damping_ratio =
       out.pole.frequency_rad_s > 0.0 ? -s.real() / out.pole.frequency_rad_s : 0.0;
-  out.damping_uncertainty = out.residual / (std::max(out.pole.frequency_rad_s, 1e-300) * period_s);
   out.ok = true;
   return out;
 }

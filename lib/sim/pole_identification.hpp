@@ -49,18 +49,15 @@ double EnvelopeDampingRatio(const Eigen::MatrixXd& states, Eigen::Index mode,
 /// modes + mode of `states`, 2 modes x K; q scaled by `omega_rad_s` so that F's eigenvectors are
 /// well conditioned), and F's eigenvalue of positive imaginary part. Exact for a mode the loop
 /// leaves decoupled (DOFC's modal law on its controlled modes, without spillover); coupling to
-/// other modes shows as `residual` = ||X1 - F X0|| / ||X1||; `damping_uncertainty` =
-/// residual / (omega T) is what a perturbation of F of that size could move the damping ratio
-/// by (pessimistic: coupling at other frequencies mostly averages out of the fit; compare the
-/// fits of parts of the record for an empirical spread). Samples after the mode's state decayed
-/// below 1e-9 of its peak are left out. `ok` false (with a `note`) when fewer than 8 samples remain
-/// or F has no oscillatory pair.
+/// other modes shows as `residual` = ||X1 - F X0|| / ||X1|| (it mostly averages out of the
+/// fit; compare the fits of parts of the record for the spread of the damping). Samples after
+/// the mode's state decayed below 1e-9 of its peak are left out. `ok` false (with a `note`) when
+/// fewer than 8 samples remain or F has no oscillatory pair.
 struct ModalFit {
   bool ok = false;
   std::string note;
   Pole pole;
   double residual = 0.0;
-  double damping_uncertainty = 0.0;
   Eigen::Index samples = 0;
 };
 ModalFit FitModePole(const Eigen::MatrixXd& states, Eigen::Index mode, double omega_rad_s,
