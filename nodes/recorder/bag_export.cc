@@ -144,9 +144,12 @@ std::string CsvCell(const std::string& s) {
   return q + "\"";
 }
 
-// The CSV column of a field: its name with the SI unit appended (idl/recording.proto's
-// comments), so pandas / MATLAB readers see the unit; names ending in _s, _ns or counts as is.
-std::string CsvColumn(const std::string& field) {
+// The CSV column and JSON key of a field of one of dofc's own messages (package
+// dofc.recording): its name with the SI unit appended (idl/recording.proto's comments), so
+// pandas / MATLAB / jq readers see the unit; names ending in _s, _ns or counts as is. Fields of
+// a foreign schema keep their names: we do not know their units.
+std::string ColumnName(const gp::Descriptor& type, const std::string& field) {
+  if (type.file()->package() != "dofc.recording") return field;
   static const std::pair<const char*, const char*> kUnits[] = {
       {"rate", "m_per_s"},
       {"displacement", "m"},
@@ -202,9 +205,9 @@ int RunBagExport(const std::string& file, const std::string& topic, bool as_json
           json a = json::array();
           const int n = msg->GetReflection()->FieldSize(*msg, f);
           for (int k = 0; k < n; ++k) a.push_back(JsonScalar(*msg, f, k));
-          row[f->name()] = a;
+          row[ColumnName(*type, f->name())] = a;
         } else {
-          row[f->name()] = JsonScalar(*msg, f, 0);
+          row[ColumnName(*type, f->name())] = JsonScalar(*msg, f, 0);
         }
       }
       os << (rows++ == 0 ? "\n" : ",\n") << row.dump();
@@ -226,11 +229,11 @@ int RunBagExport(const std::string& file, const std::string& topic, bool as_json
     for (int i = 0; i < type->field_count(); ++i) {
       const gp::FieldDescriptor* f = type->field(i);
       if (!f->is_repeated()) {
-        os << ',' << CsvColumn(f->name());
+        os << ',' << ColumnName(*type, f->name());
         continue;
       }
       for (int k = 0; k < width[static_cast<size_t>(i)]; ++k)
-        os << ',' << CsvColumn(f->name()) << '[' << k << ']';
+        os << ',' << ColumnName(*type, f->name()) << '[' << k << ']';
     }
     os << '\n';
     reader.ReadMessages([&](const record::MessageView& m, const record::Channel&) {

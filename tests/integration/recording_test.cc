@@ -111,6 +111,23 @@ TEST_F(RecordingTest, CdrEncodingStoresTheWireBytesWithTheIdlSchema) {
         << k;
     ASSERT_EQ(std::stod(rows[k][col["force_N[1]"]]), std::stod(traj[k][tcol["u2_N"]])) << k;
   }
+  // --json names its keys with the same units as the CSV columns, and holds the same values.
+  const auto js = RunDofc({"bag", "export", (out / "recording.mcap").string(), "--topic",
+                           "dofc/plant_state", "--json"});
+  ASSERT_EQ(js.exit_code, 0) << js;
+  const json jrows = json::parse(js.out);
+  ASSERT_EQ(jrows.size(), rows.size() - 1);
+  for (const char* key : {"time_s", "energy_J", "modal_displacement_m_sqrt_kg",
+                          "modal_velocity_m_sqrt_kg_per_s", "force_N"}) {
+    EXPECT_TRUE(jrows[0].contains(key)) << key << " missing from " << jrows[0].dump();
+  }
+  for (const char* bare : {"energy", "force", "modal_displacement"}) {
+    EXPECT_FALSE(jrows[0].contains(bare)) << bare << " has no unit in " << jrows[0].dump();
+  }
+  for (size_t k = 1; k < rows.size(); ++k) {
+    ASSERT_EQ(jrows[k - 1]["energy_J"].get<double>(), std::stod(rows[k][col["energy_J"]])) << k;
+    ASSERT_EQ(jrows[k - 1]["force_N"][1].get<double>(), std::stod(rows[k][col["force_N[1]"]])) << k;
+  }
 }
 
 }  // namespace
