@@ -36,6 +36,9 @@ std::string StationPartitionPattern(const std::string& run_partition) {
 std::string AnyStationPartition(const std::string& run_partition) {
   return run_partition + "/station-any";
 }
+std::string NoStationPartition(const std::string& run_partition) {
+  return run_partition + "/station-none";
+}
 
 Qos SensorQos(int32_t depth) { return CycleQos(depth, "SensorQos"); }
 Qos MeasurementQos(int32_t depth) { return CycleQos(depth, "MeasurementQos"); }

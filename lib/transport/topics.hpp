@@ -33,6 +33,9 @@ std::string StationPartitionPattern(const std::string& run_partition);
 /// "<run partition>/station-any": where a command writer not bound to one station publishes
 /// (bag play, tools); no secure run grants it.
 std::string AnyStationPartition(const std::string& run_partition);
+/// "<run partition>/station-none": a partition no writer publishes in, for a reader that must
+/// match nobody (a pair that listens to no other station).
+std::string NoStationPartition(const std::string& run_partition);
 
 /// How a cycle topic's reader on the loop's critical path (a pair's sensor and peers readers,
 /// the plant's command reader) asks for its data. The writers are always reliable, so readers

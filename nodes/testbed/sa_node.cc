@@ -54,7 +54,7 @@ class CycleLock {
 std::vector<std::string> PeerPartitions(const std::string& run,
                                         const std::optional<std::vector<int>>& listen_to) {
   if (!listen_to) return {};
-  if (listen_to->empty()) return {run + "/station-none"};
+  if (listen_to->empty()) return {transport::NoStationPartition(run)};
   std::vector<std::string> p;
   for (int j : *listen_to) p.push_back(transport::StationPartition(run, j));
   return p;
