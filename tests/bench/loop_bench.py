@@ -52,6 +52,7 @@ import json
 import math
 import os
 import platform
+import random
 import re
 import shutil
 import signal
@@ -310,10 +311,15 @@ class Monitor:
     and this script; tasks that started and ended between two samples are missed.
     """
 
-    def __init__(self, out: Path, launcher_pid: int, interval_s: float):
+    def __init__(self, out: Path, launcher_pid: int, interval_s: float, window_s: float):
         self.out = out
         self.launcher_pid = launcher_pid
         self.interval_s = interval_s
+        # Two snapshots only, `window_s` apart, once the loop runs: reading every task's
+        # schedstat takes this script 10-30 ms of CPU, and polling it every 0.2 s during the
+        # loop tripled the misses it was measuring (n = 2, 1 kHz, quiet: 2.0 % with it,
+        # 0.7 % without; tests/bench/README.md, issue 15, 2026-12-23).
+        self.window_s = window_s
         self.pids: dict[str, int] = {}
         self.probe_pid: int | None = None
         self.start = None  # (wall, all tasks, psi)
@@ -333,7 +339,7 @@ class Monitor:
         return snap
 
     def poll(self) -> None:
-        if time.monotonic() < self.next_t:
+        if time.monotonic() < self.next_t or self.last is not None:
             return
         self.next_t = time.monotonic() + self.interval_s
         if not self.pids and (self.out / "nodes.json").exists():
@@ -356,6 +362,7 @@ class Monitor:
             return  # a node is gone: the loop is over
         if self.start is None:
             self.start = snap
+            self.next_t = time.monotonic() + self.window_s
         else:
             self.last = snap
 
@@ -442,7 +449,7 @@ def run_testbed(dofc: str, n: int, rate: float, steps: int, work: Path, probe: s
                                  str(out), *(extra_args or [])],
                                 stdout=log, stderr=subprocess.STDOUT,
                                 env=dict(os.environ, **(env or {})))
-    mon = Monitor(out, launcher.pid, 0.2)
+    mon = Monitor(out, launcher.pid, 0.2, window_s=max(0.5, 0.6 * duration))
     probe_proc = None
     probe_csv = case_dir / "probe.csv"
     while launcher.poll() is None:
@@ -524,6 +531,73 @@ def build_probe(work: Path) -> str | None:
         print(f"loop_bench: cannot build the probe ({e}); per-hop times skipped", file=sys.stderr)
         return None
     return str(d / "loop_probe")
+
+
+def build_skeleton(work: Path) -> str | None:
+    """Compiles tests/bench/loop_skeleton.c (the loop's traffic without dofc) against the
+    project's IDL. None if it cannot."""
+    d = work / "probe"
+    d.mkdir(parents=True, exist_ok=True)
+    try:
+        subprocess.run(["idlc", "-l", "c", "-o", str(d), str(ROOT / "idl" / "dofc.idl")],
+                       check=True, capture_output=True, text=True)
+        subprocess.run(["cc", "-O2", "-I", str(d), str(HERE / "loop_skeleton.c"),
+                        str(d / "dofc.c"), "-lddsc", "-lpthread", "-o", str(d / "loop_skeleton")],
+                       check=True, capture_output=True, text=True)
+    except (OSError, subprocess.CalledProcessError) as e:
+        print(f"loop_bench: cannot build the skeleton ({e}); skipped", file=sys.stderr)
+        return None
+    return str(d / "loop_skeleton")
+
+
+def run_skeleton(exe: str, n: int, rate: float, steps: int, reaction: str, work: Path,
+                 wait_idle_s: float) -> dict:
+    """One run of the loop's traffic alone (loop_skeleton.c): a plant process and n pair
+    processes on a domain and partition of their own, `reaction` listener or waitset. Same
+    fields as run_testbed's latency part; "error" if it failed."""
+    idle = wait_idle(wait_idle_s)
+    load_before = list(os.getloadavg())
+    case_dir = work / f"skeleton-n{n}-{int(rate)}hz-{reaction}"
+    case_dir.mkdir(parents=True, exist_ok=True)
+    out = case_dir / "result.json"
+    out.unlink(missing_ok=True)
+    domain = str(random.randint(100, 199))
+    part = f"skeleton-{os.getpid()}-{random.getrandbits(32):08x}"
+    duration = steps / rate
+    pairs = [subprocess.Popen([exe, "pair", domain, part, str(n), str(i), reaction,
+                               str(duration + 60)], stdout=subprocess.DEVNULL,
+                              stderr=open(case_dir / f"pair-{i}.log", "w"),
+                              start_new_session=True) for i in range(1, n + 1)]
+    case = {"case": f"skeleton n={n} {rate:g} Hz {reaction}", "pairs": n, "rate_hz": rate,
+            "reaction": reaction, "steps_requested": steps, **idle,
+            "loadavg_before": load_before}
+    try:
+        plant = subprocess.run([exe, "plant", domain, part, str(n), f"{rate:g}", str(steps),
+                                reaction, str(out)], capture_output=True, text=True,
+                               timeout=90 + 3 * duration)
+        for p in pairs:
+            p.wait(timeout=15)
+    except subprocess.TimeoutExpired as e:
+        case["error"] = f"skeleton timed out: {e}"
+    finally:
+        for p in pairs:
+            if p.poll() is None:
+                os.killpg(p.pid, signal.SIGKILL)
+                p.wait()
+    case["loadavg_after"] = list(os.getloadavg())
+    if "error" in case:
+        return case
+    if plant.returncode != 0 or not out.exists():
+        case["error"] = f"skeleton plant exited with {plant.returncode}: {plant.stderr.strip()}"
+        return case
+    r = json.loads(out.read_text())
+    total = r["steps"] * n
+    case.update({"steps": r["steps"], "latency_us": r["latency_us"], "late": r["late"],
+                 # As the testbed counts them: a command that never came missed too.
+                 "missing": r["missing"],
+                 "deadline_miss_fraction": (r["late"] + r["missing"]) / total,
+                 "coverage": r["latency_us"]["samples"] / total})
+    return case
 
 
 def build_pingpong(work: Path) -> str | None:

@@ -175,11 +175,13 @@ def line2(b: dict, a, work: Path) -> tuple[list[dict], dict]:
     right after a ddsperf listener run at the same rate on the same transport (its baseline),
     once per reaction of the nodes (DOFC_REACTION: waitset, the default, and listener, the
     opt-in receive-thread reaction), interleaved so both see the same machine."""
-    rows, raw = [], {"cases": [], "ddsperf": [], "load": a.load}
+    rows, raw = [], {"cases": [], "ddsperf": [], "skeleton": [], "load": a.load}
     grid = [(2, 1000.0)] if a.smoke else [(2, 1000.0), (4, 1000.0), (8, 1000.0), (32, 100.0)]
     reactions = ["waitset"] if a.smoke else ["waitset", "listener"]
+    skeleton = loop_bench.build_skeleton(work)
     for n, rate in grid:
         steps = a.loop_steps if rate >= 1000 else max(200, a.loop_steps // 4)
+        ours = {}
         for reaction in reactions:
             d = loop_bench.run_ddsperf(f"{rate:g}Hz", "listener", a.ddsperf_seconds, work)
             raw["ddsperf"].append(d)
@@ -189,6 +191,7 @@ def line2(b: dict, a, work: Path) -> tuple[list[dict], dict]:
             if c is None:
                 continue
             c["reaction"] = reaction
+            ours[reaction] = c
             one_way = d["rtt_us"]["p50"] / 2
             lat = c["latency_us"]
             o = lat["p50"]
@@ -214,11 +217,46 @@ def line2(b: dict, a, work: Path) -> tuple[list[dict], dict]:
                             "< 0.1 %" if goal else "(info)",
                             ("met" if miss < 0.001 else f"missed by {miss / 0.001:.1f}x")
                             if goal else "", miss=miss))
+        if skeleton:
+            rows += skeleton_rows(skeleton, a, work, raw, n, rate, steps, ours.get("waitset"))
     if not a.smoke:
         rows += loop_communication(b, a, work, raw)
     if not a.smoke and not a.no_variants:
         rows += loop_variants(b, a, work, raw)
     return rows, raw
+
+
+def skeleton_rows(exe: str, a, work: Path, raw: dict, n: int, rate: float, steps: int,
+                  ours: dict | None) -> list[dict]:
+    """The same case's traffic alone (loop_skeleton.c: the plant, n pairs, the same topics,
+    QoS and datagrams per step, no dofc code, no recorder), right after the testbed runs of
+    the case, in both reactions: what Cyclone and this machine allow for the pattern, and the
+    testbed's default (waitset) against it."""
+    rows = []
+    for reaction in ["listener", "waitset"]:
+        k = loop_bench.run_skeleton(exe, n, rate, steps, reaction, work, a.wait_idle)
+        raw["skeleton"].append(k)
+        label = f"skeleton n={n} {rate:g} Hz {reaction} (the traffic alone)"
+        if "error" in k:
+            rows.append(row(2, label, "error", "", None, "(info)", f"not measured: {k['error']}"))
+            continue
+        lat, miss = k["latency_us"], k["deadline_miss_fraction"]
+        log(f"line 2 {label}: p50 {lat['p50']} us p99 {lat['p99']} us p99.9 {lat['p999']} us, "
+            f"miss {100 * miss:.3f} %")
+        rows.append(row(2, f"{label}: p50 / p99 / p99.9 / misses",
+                        f"{us(lat['p50'])} / {us(lat['p99'])} / {us(lat['p999'])} us / "
+                        f"{100 * miss:.3f} %", "", None, "(info: the floor of the pattern)", "",
+                        ours_us=lat["p50"], miss=miss))
+        if ours is None or reaction != "waitset":
+            continue
+        o = ours["latency_us"]
+        rows.append(row(2, f"loop n={n} {rate:g} Hz waitset vs skeleton waitset: p50 / p99.9 / "
+                           f"misses", f"{us(o['p50'])} / {us(o['p999'])} us / "
+                           f"{100 * ours['deadline_miss_fraction']:.3f} %",
+                        f"{us(lat['p50'])} / {us(lat['p999'])} us / {100 * miss:.3f} %",
+                        o["p50"] / lat["p50"] if lat["p50"] else None, "(info: what dofc adds)",
+                        "", ours_us=o["p50"], baseline_us=lat["p50"]))
+    return rows
 
 
 def loop_communication(b: dict, a, work: Path, raw: dict) -> list[dict]:
