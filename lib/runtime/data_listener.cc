@@ -34,13 +34,13 @@ void DataListener::Trampoline(dds_entity_t, void* arg) {
 }
 
 DataListener::Reaction DataListener::FromEnvironment() {
-  const char* v = std::getenv("DOFC_REACTION");
-  if (v == nullptr || std::string(v).empty() || std::string(v) == "waitset") {
-    return Reaction::kWaitSet;
+  const char* v = std::getenv(kVariable);
+  if (v == nullptr || std::string(v).empty() || std::string(v) == "listener") {
+    return Reaction::kListener;
   }
-  if (std::string(v) == "listener") return Reaction::kListener;
+  if (std::string(v) == "waitset") return Reaction::kWaitSet;
   throw std::invalid_argument(fmt::format(
-      "DOFC_REACTION is '{}', expected 'waitset' or 'listener' (or unset: waitset)", v));
+      "{} is '{}', expected 'listener' or 'waitset' (or unset: listener)", kVariable, v));
 }
 
 }  // namespace dofc::runtime

@@ -25,14 +25,19 @@ class DataListener {
   DataListener(const DataListener&) = delete;
   DataListener& operator=(const DataListener&) = delete;
 
-  /// How the testbed nodes react to cycle data: kWaitSet (default: the node's thread woken by
-  /// a waitset, one pass per wake-up over everything that arrived) or kListener (opt-in: the
-  /// cycle runs in the receive thread per sample; faster up to 4 pairs, collapses from 8 on a
-  /// loaded 2-core machine: tests/bench/README.md). From the environment variable
-  /// DOFC_REACTION ("waitset" | "listener").
+  /// How the testbed nodes react to cycle data: kListener (default: the cycle runs in Cyclone's
+  /// receive thread, one pass per sample, no thread hand-off) or kWaitSet (the node's own
+  /// thread woken by a waitset, one pass per wake-up over everything that arrived). Measured
+  /// interleaved on the 2-core VM (tests/bench/README.md, issue 15, 2026-12-23), the listener
+  /// misses fewer deadlines at n = 2, 4 and 8 pairs quiet and loaded, and it is the only one
+  /// that --rt-priority helps (the cycle then runs in the SCHED_FIFO receive thread): n = 2 at
+  /// 1 kHz under two busy loops 0.56 % against 12.8 % (waitset) and 21 % (listener, no
+  /// priority). From the environment variable DOFC_REACTION ("listener" | "waitset"), which
+  /// `dofc testbed run --reaction` sets for its nodes.
   /// @throws std::invalid_argument naming the variable and its value if it is anything else.
   enum class Reaction { kListener, kWaitSet };
   static Reaction FromEnvironment();
+  static constexpr char kVariable[] = "DOFC_REACTION";
   static const char* Name(Reaction r) { return r == Reaction::kListener ? "listener" : "waitset"; }
 
  private:

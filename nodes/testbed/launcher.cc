@@ -23,6 +23,7 @@
 #include "design/sampled_data.hpp"
 #include "model/input_error.hpp"
 #include "recorder/recorder_launch.hpp"
+#include "runtime/data_listener.hpp"
 #include "runtime/realtime_priority.hpp"
 #include "testbed/crash_schedule.hpp"
 #include "testbed/link_cut_schedule.hpp"
@@ -154,6 +155,9 @@ int RunTestbed(const LauncherOptions& o) {
   } else {
     unsetenv(runtime::RealtimePriority::kVariable);
   }
+  if (!o.reaction.empty()) setenv(runtime::DataListener::kVariable, o.reaction.c_str(), 1);
+  // Refused here, before any process starts, rather than by every node.
+  const runtime::DataListener::Reaction reaction = runtime::DataListener::FromEnvironment();
   // The recorder first (nodes/recorder/recorder_launch.hpp); the plant waits for its READY.
   const recorder::RecorderLaunchConfig recording =
       recorder::RecorderConfigFrom(scenario::LoadScenario(scenario.string()).proto().recording());
@@ -170,10 +174,15 @@ int RunTestbed(const LauncherOptions& o) {
   }
   // Hosts before processes: the process group is destroyed (children killed) first.
   const RunHosts hosts(o.hosts, o.secure_dir, node_names);
-  json run = {
-      {"domain", domain},         {"partition", partition},         {"mode", mode},
-      {"rate_hz", model.rate_hz}, {"duration_s", model.duration_s}, {"scenario", scenario_arg},
-      {"hosts", o.hosts},         {"secure", hosts.secure()}};
+  json run = {{"domain", domain},
+              {"partition", partition},
+              {"mode", mode},
+              {"rate_hz", model.rate_hz},
+              {"duration_s", model.duration_s},
+              {"scenario", scenario_arg},
+              {"reaction", runtime::DataListener::Name(reaction)},
+              {"hosts", o.hosts},
+              {"secure", hosts.secure()}};
   const json described = hosts.Describe(out.string());
   if (hosts.netns()) run["netns"] = described;
   run["expected_output"] = EstimateOutputs(model, recording);

@@ -42,6 +42,11 @@ struct LauncherOptions {
   /// (runtime::RealtimePriority; passed to the nodes as DOFC_RT_PRIORITY). 0 (default): off.
   /// Not permitted (no CAP_SYS_NICE): each node warns and runs without.
   int rt_priority = 0;
+  /// How the plant and the pairs react to cycle data (runtime::DataListener::Reaction, passed
+  /// to the nodes as DOFC_REACTION): "listener" (the cycle in Cyclone's receive thread) or
+  /// "waitset" (the node's thread woken by a waitset). "" (default): the environment's
+  /// DOFC_REACTION if set, otherwise listener.
+  std::string reaction;
 };
 
 /// `dofc testbed run`: validates the scenario (refusing before any process starts), starts the

@@ -123,8 +123,8 @@ int RunPlantNode(const PlantNodeOptions& o) {
   // left unread in the loop would keep a shared waitset triggered and spin the plant).
   DataWait wait(participant.handle());
   wait.Attach(status_reader.handle());
-  // The loop's thread is woken by a waitset on commands (default), or, DOFC_REACTION=listener,
-  // the commands are taken in Cyclone's receive thread (DataListener).
+  // The commands are taken in Cyclone's receive thread (DataListener, the default), or,
+  // DOFC_REACTION=waitset, the loop's thread is woken by a waitset on commands.
   const runtime::DataListener::Reaction reaction = runtime::DataListener::FromEnvironment();
   DataWait command_wait(participant.handle());
   if (reaction == runtime::DataListener::Reaction::kWaitSet) command_wait.Attach(commands.handle());

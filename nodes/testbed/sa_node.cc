@@ -137,9 +137,9 @@ int RunSaNode(const SaNodeOptions& o) {
       &refusals);
   GainEpochValidator gain_check(me, matched_by(gains.handle()));
   transport::StatusValidator status_check(matched_by(status_reader.handle()));
-  // The cycle runs in this thread, woken by a waitset on sensor samples and peers'
-  // measurements (default), or, DOFC_REACTION=listener, in Cyclone's receive thread
-  // (DataListener, below).
+  // The cycle runs in Cyclone's receive thread (DataListener, below; the default), or,
+  // DOFC_REACTION=waitset, in this thread, woken by a waitset on sensor samples and peers'
+  // measurements.
   const runtime::DataListener::Reaction reaction = runtime::DataListener::FromEnvironment();
   DataWait wait(participant.handle());
   for (dds_entity_t r : {gains.handle(), status_reader.handle()}) wait.Attach(r);

@@ -91,6 +91,10 @@ void AddTestbedCommands(CLI::App& app, std::function<int()>& run) {
                    "SCHED_FIFO for the loop's critical threads only (the plant's and pairs' "
                    "receive threads at P + 1, the plant's loop thread at P); 0: off (default)")
       ->check(CLI::Range(0, 89));
+  trun->add_option("--reaction", lo->reaction,
+                   "How the plant and the pairs react to cycle data: listener (in Cyclone's "
+                   "receive thread; default) or waitset (their own thread, woken per delivery)")
+      ->check(CLI::IsMember({"listener", "waitset"}));
   trun->add_flag("--quiet,-q", verbosity->first, "No live status line");
   trun->add_flag("--verbose,-v", verbosity->second,
                  "Status line every second also when not on a terminal");

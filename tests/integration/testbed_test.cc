@@ -84,19 +84,20 @@ TEST_F(TestbedTest, RealtimeAt200HzStaysStableAndReportsLatency) {
   EXPECT_LE(loop["late_latency_us"]["samples"].get<int64_t>(), loop["late"].get<int64_t>());
   EXPECT_EQ(loop["plant_write_failures"], 0);
   const json plant = Read(dir_ / "rt" / "plant.json");
-  EXPECT_EQ(plant["reaction"], "waitset");
+  EXPECT_EQ(plant["reaction"], "listener");
+  EXPECT_EQ(Read(dir_ / "rt" / "run.json")["reaction"], "listener");
 }
 
-// The nodes' two reactions (waitset, the default; Cyclone listener, opt-in) fly the same loop:
-// lockstep, both equal the offline loop.
-TEST_F(TestbedTest, ListenerReactionFliesTheSameLockstepLoop) {
-  setenv("DOFC_REACTION", "listener", 1);
+// The nodes' two reactions (Cyclone listener, the default; waitset, --reaction waitset) fly the
+// same loop: lockstep, both equal the offline loop (the listener's lockstep runs are the other
+// tests of this file).
+TEST_F(TestbedTest, WaitSetReactionFliesTheSameLockstepLoop) {
   const auto r = RunDofc({"testbed", "run", "--out", Dir("ws"), "--mode", "lockstep", "--rate",
-                          "100", "--duration", "5"},
+                          "100", "--duration", "5", "--reaction", "waitset"},
                          std::chrono::seconds(240));
-  unsetenv("DOFC_REACTION");
   ASSERT_EQ(r.exit_code, 0) << r;
-  EXPECT_EQ(Read(dir_ / "ws" / "plant.json")["reaction"], "listener");
+  EXPECT_EQ(Read(dir_ / "ws" / "plant.json")["reaction"], "waitset");
+  EXPECT_EQ(Read(dir_ / "ws" / "run.json")["reaction"], "waitset");
   const auto sim = RunDofc({"simulate", "--out", Dir("ws.csv"), "--rate", "100", "--duration",
                             "5"});
   ASSERT_EQ(sim.exit_code, 0) << sim;

@@ -38,9 +38,13 @@ class ScopedEnv {
   bool had_ = false;
 };
 
-TEST(Reaction, DefaultsToTheWaitSetAndRefusesUnknownValues) {
+TEST(Reaction, DefaultsToTheListenerAndRefusesUnknownValues) {
   {
     ScopedEnv e("DOFC_REACTION", nullptr);
+    EXPECT_EQ(DataListener::FromEnvironment(), DataListener::Reaction::kListener);
+  }
+  {
+    ScopedEnv e("DOFC_REACTION", "waitset");
     EXPECT_EQ(DataListener::FromEnvironment(), DataListener::Reaction::kWaitSet);
   }
   {
@@ -53,7 +57,7 @@ TEST(Reaction, DefaultsToTheWaitSetAndRefusesUnknownValues) {
     FAIL();
   } catch (const std::invalid_argument& ex) {
     EXPECT_STREQ(ex.what(),
-                 "DOFC_REACTION is 'spin', expected 'waitset' or 'listener' (or unset: waitset)");
+                 "DOFC_REACTION is 'spin', expected 'listener' or 'waitset' (or unset: listener)");
   }
 }
 
