@@ -49,11 +49,14 @@ int RunPlot(const std::string& file, const std::string& out_dir) {
   fs::remove_all(scratch);
 
   report::RunData d;
+  const std::string energy_key = recorder::ExportedName("energy");
+  const std::string modal_key = recorder::ExportedName("modal_displacement");
+  const std::string force_key = recorder::ExportedName("force");
   for (const auto& s : states) {
-    d.time_s.push_back(s["time_s"].get<double>());
-    d.energy.push_back(s["energy"].get<double>());
-    const auto& x = s["modal_displacement"];
-    const auto& f = s["force"];
+    d.time_s.push_back(s.at("time_s").get<double>());
+    d.energy.push_back(s.at(energy_key).get<double>());
+    const auto& x = s.at(modal_key);
+    const auto& f = s.at(force_key);
     if (d.modal.size() < x.size()) d.modal.resize(x.size());
     if (d.force.size() < f.size()) d.force.resize(f.size());
     for (size_t i = 0; i < x.size(); ++i) d.modal[i].push_back(x[i].get<double>());

@@ -144,12 +144,15 @@ std::string CsvCell(const std::string& s) {
   return q + "\"";
 }
 
-// The CSV column and JSON key of a field of one of dofc's own messages (package
-// dofc.recording): its name with the SI unit appended (idl/recording.proto's comments), so
-// pandas / MATLAB / jq readers see the unit; names ending in _s, _ns or counts as is. Fields of
-// a foreign schema keep their names: we do not know their units.
+// A field of a foreign schema keeps its name: we do not know its unit.
 std::string ColumnName(const gp::Descriptor& type, const std::string& field) {
-  if (type.file()->package() != "dofc.recording") return field;
+  return type.file()->package() == "dofc.recording" ? ExportedName(field) : field;
+}
+
+}  // namespace
+
+std::string ExportedName(const std::string& field) {
+  // idl/recording.proto's comments; pandas / MATLAB / jq readers see the unit in the name.
   static const std::pair<const char*, const char*> kUnits[] = {
       {"rate", "m_per_s"},
       {"displacement", "m"},
@@ -164,8 +167,6 @@ std::string ColumnName(const gp::Descriptor& type, const std::string& field) {
   }
   return field;
 }
-
-}  // namespace
 
 int RunBagExport(const std::string& file, const std::string& topic, bool as_json,
                  const std::string& out, bool quiet) {

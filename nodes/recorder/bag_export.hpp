@@ -6,7 +6,8 @@ namespace dofc::recorder {
 
 /// `dofc bag export FILE --topic T [--csv|--json] [--out F]`: one row per message of topic T.
 /// Columns: log_time_ns, publish_time_ns, then every field of the message type in declaration
-/// order, named after the field; a repeated field becomes field[0], field[1], … (CSV, as many
+/// order, named after the field (with its SI unit for dofc's own messages: ExportedName); a
+/// repeated field becomes field[0], field[1], … (CSV, as many
 /// columns as its longest occurrence, empty cells where a row has fewer) or a JSON array
 /// (JSON: an array of objects). Enums are written by name. Doubles are written in the shortest
 /// form that reads back to the same bits. protobuf channels are decoded with the file's own
@@ -16,5 +17,11 @@ namespace dofc::recorder {
 /// unless `quiet` (callers that export to a scratch file of their own, e.g. dofc plot).
 int RunBagExport(const std::string& file, const std::string& topic, bool json,
                  const std::string& out, bool quiet = false);
+
+/// The CSV column and JSON key under which `dofc bag export` writes `field` of a dofc.recording
+/// message: the field's name with its SI unit appended where it has one (idl/recording.proto:
+/// "energy" -> "energy_J", "force" -> "force_N", "modal_displacement" ->
+/// "modal_displacement_m_sqrt_kg"); names already ending in _s/_ns and counts as they are.
+std::string ExportedName(const std::string& field);
 
 }  // namespace dofc::recorder

@@ -96,11 +96,13 @@ class LongRunTest : public dofc::testing::TestbedFixture {
 // The memory check of issue 20 (not a timing one): RSS of every node process (plant, both
 // pairs, coordinator, recorder, launcher) at N = 5000 steps and at 4N. Kept per-step rows would
 // cost >= 45 doubles a step here (3 + 2 x 20 modes + 2 forces), 15000 x 360 B = 5.4 MB between
-// the checkpoints. The recorder closes a chunk every millisecond (~600 a second here, 150 times
-// its default rate): each chunk's Chunk Index waits for the summary, ~320 B of heap a chunk while
-// McapWriter kept them in memory (measured, two runs: recorder +2920 and +2692 kB between the
-// checkpoints, 15762 and 14598 chunks in the recording), ~120 B of a temporary file now (+432
-// and +216 kB; 15367 and 9384 chunks: the rate follows the recorder's clock).
+// the checkpoints. The recorder closes a chunk every 0.5 KiB and every millisecond (hundreds of
+// times its default rate): each chunk's Chunk Index waits for the summary, ~320 B of heap a
+// chunk while McapWriter kept them in memory (measured, two runs: recorder +2920 and +2692 kB
+// between the checkpoints, 15762 and 14598 chunks in the recording), ~120 B of a temporary file
+// now (+432 and +216 kB; 15367 and 9384 chunks). By time alone the count followed the run's
+// speed (3494 chunks once the lockstep loop ran in the receive thread, 2026-12-23); the 0.5 KiB
+// size bound makes it follow the bytes recorded (~17,000 chunks).
 // The recording leaves out dofc/plant_state: its writer's history is a bounded 8192 samples by
 // design (the recorder's allowed lag), whose filling and draining would hide a per-step growth
 // of the plant.
@@ -109,7 +111,7 @@ TEST_F(LongRunTest, EveryNodesMemoryIsFlatWhileTheTrajectoryStreams) {
   const std::string scenario = WriteScenario(
       Scenario(21.0,
                "recording { topics: [\"dofc/sensor\", \"dofc/measurement\", \"dofc/command\", "
-               "\"dofc/gain\", \"dofc/status\"] chunk_ms: 1 }\n"));
+               "\"dofc/gain\", \"dofc/status\"] chunk_ms: 1 chunk_kb: 0.5 }\n"));
   const fs::path out = dir_ / "run";
   Background launcher({"testbed", "run", scenario, "--out", out.string(), "--quiet"},
                       Dir("launcher.log"));
@@ -133,12 +135,14 @@ TEST_F(LongRunTest, EveryNodesMemoryIsFlatWhileTheTrajectoryStreams) {
     EXPECT_LT(at_4n[name] - kb, kBoundKb) << name << ": " << kb << " kB at step " << n << ", "
                                           << at_4n[name] << " kB at step " << 4 * n;
   }
-  // The recording holds the chunks the check is about (the chunk rate is the recorder's clock).
+  // The recording holds the chunks the check is about: enough that the old ~320 B of heap per
+  // chunk, over the 3/4 of them closed between the checkpoints, would have grown past twice the
+  // bound.
   const auto info = RunDofc({"bag", "info", (out / "recording.mcap").string(), "--json"});
   ASSERT_EQ(info.exit_code, 0) << info;
   const int64_t chunks = json::parse(info.out)["chunks"].get<int64_t>();
   RecordProperty("recording_chunks", std::to_string(chunks));
-  EXPECT_GT(chunks, n) << info.out;
+  EXPECT_GT(chunks * 320 * 3 / 4, 2 * kBoundKb * 1024) << info.out;
   const json report = Read(out / "report.json");
   EXPECT_EQ(report["trajectory"]["rows"], 21001);
   EXPECT_EQ(report["trajectory"]["status"], "ok");
