@@ -173,11 +173,12 @@ def testbed_case(b: dict, a, work: Path, raw: dict, rows: list, n: int, rate: fl
 def line2(b: dict, a, work: Path) -> tuple[list[dict], dict]:
     """The issue-15 grid: n = 2, 4, 8 at 1 kHz and n = 32 at 100 Hz, recorder on, each case
     right after a ddsperf listener run at the same rate on the same transport (its baseline),
-    once per reaction of the nodes (DOFC_REACTION: waitset, the default, and listener, the
-    opt-in receive-thread reaction), interleaved so both see the same machine."""
+    once per reaction of the nodes (DOFC_REACTION: listener, the default, and waitset),
+    interleaved so both see the same machine; then the same case's traffic alone (the
+    skeleton)."""
     rows, raw = [], {"cases": [], "ddsperf": [], "skeleton": [], "load": a.load}
     grid = [(2, 1000.0)] if a.smoke else [(2, 1000.0), (4, 1000.0), (8, 1000.0), (32, 100.0)]
-    reactions = ["waitset"] if a.smoke else ["waitset", "listener"]
+    reactions = ["listener"] if a.smoke else ["listener", "waitset"]
     skeleton = loop_bench.build_skeleton(work)
     for n, rate in grid:
         steps = a.loop_steps if rate >= 1000 else max(200, a.loop_steps // 4)
@@ -199,7 +200,7 @@ def line2(b: dict, a, work: Path) -> tuple[list[dict], dict]:
             miss = c["deadline_miss_fraction"]
             log(f"line 2 {label}: p50 {o} us p99 {lat['p99']} us p99.9 {lat['p999']} us, "
                 f"miss {100 * miss:.3f} %")
-            goal = reaction == "waitset"  # the goals are the default's; listener is the A/B
+            goal = reaction == "listener"  # the goals are the default's; waitset is the A/B
             rows.append(row(2, f"{label} p50", f"{us(o)} us",
                             f"{us(3 * one_way)} us (3 x ddsperf)", r,
                             "<= 1.3" if goal else "(info)",
@@ -218,7 +219,7 @@ def line2(b: dict, a, work: Path) -> tuple[list[dict], dict]:
                             ("met" if miss < 0.001 else f"missed by {miss / 0.001:.1f}x")
                             if goal else "", miss=miss))
         if skeleton:
-            rows += skeleton_rows(skeleton, a, work, raw, n, rate, steps, ours.get("waitset"))
+            rows += skeleton_rows(skeleton, a, work, raw, n, rate, steps, ours.get("listener"))
     if not a.smoke:
         rows += loop_communication(b, a, work, raw)
     if not a.smoke and not a.no_variants:
@@ -231,7 +232,7 @@ def skeleton_rows(exe: str, a, work: Path, raw: dict, n: int, rate: float, steps
     """The same case's traffic alone (loop_skeleton.c: the plant, n pairs, the same topics,
     QoS and datagrams per step, no dofc code, no recorder), right after the testbed runs of
     the case, in both reactions: what Cyclone and this machine allow for the pattern, and the
-    testbed's default (waitset) against it."""
+    testbed's default (listener) against it."""
     rows = []
     for reaction in ["listener", "waitset"]:
         k = loop_bench.run_skeleton(exe, n, rate, steps, reaction, work, a.wait_idle)
@@ -247,11 +248,11 @@ def skeleton_rows(exe: str, a, work: Path, raw: dict, n: int, rate: float, steps
                         f"{us(lat['p50'])} / {us(lat['p99'])} / {us(lat['p999'])} us / "
                         f"{100 * miss:.3f} %", "", None, "(info: the floor of the pattern)", "",
                         ours_us=lat["p50"], miss=miss))
-        if ours is None or reaction != "waitset":
+        if ours is None or reaction != "listener":
             continue
         o = ours["latency_us"]
-        rows.append(row(2, f"loop n={n} {rate:g} Hz waitset vs skeleton waitset: p50 / p99.9 / "
-                           f"misses", f"{us(o['p50'])} / {us(o['p999'])} us / "
+        rows.append(row(2, f"loop n={n} {rate:g} Hz listener vs skeleton listener: p50 / p99.9 "
+                           f"/ misses", f"{us(o['p50'])} / {us(o['p999'])} us / "
                            f"{100 * ours['deadline_miss_fraction']:.3f} %",
                         f"{us(lat['p50'])} / {us(lat['p999'])} us / {100 * miss:.3f} %",
                         o["p50"] / lat["p50"] if lat["p50"] else None, "(info: what dofc adds)",
