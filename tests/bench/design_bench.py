@@ -363,14 +363,15 @@ def plate_grid(target_dof: int) -> int:
     return max(2, round(math.sqrt(target_dof / 2.0)) - 1)
 
 
-def make_plate(target_dof: int, directory: str) -> int:
+def make_plate(target_dof: int, directory: str, e_mod: float = 1.0e4) -> int:
     """A square plate, ne x ne bilinear (Q4) plane-stress elements of side 1 m, thickness 1,
-    E = 1e4 Pa, nu = 0.3, density 1 kg/m^3; consistent mass; the edge x = 0 clamped. Two DOF
-    (u, v) per free node, numbered node by node along x then y. Returns N."""
+    Young's modulus e_mod [Pa] (default 1e4), nu = 0.3, density 1 kg/m^3; consistent mass; the
+    edge x = 0 clamped. Two DOF (u, v) per free node, numbered node by node along x then y.
+    Returns N."""
     import numpy as np
     import scipy.sparse as sp
     ne = plate_grid(target_dof)
-    e_mod, nu, rho = 1.0e4, 0.3, 1.0
+    nu, rho = 0.3, 1.0
     dmat = e_mod / (1 - nu * nu) * np.array([[1, nu, 0], [nu, 1, 0], [0, 0, (1 - nu) / 2]])
     gauss = [-1 / math.sqrt(3), 1 / math.sqrt(3)]
     corners = [(-1, -1), (1, -1), (1, 1), (-1, 1)]

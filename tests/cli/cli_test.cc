@@ -18,6 +18,7 @@
 #include <filesystem>
 #include <fstream>
 #include <initializer_list>
+#include <map>
 #include <nlohmann/json.hpp>
 #include <numbers>
 #include <regex>
@@ -954,6 +955,41 @@ TEST_F(CliTest, NeighborGraphGivesSparsePsdGainsAndItsTraffic) {
   EXPECT_FALSE(c["modes"][16]["targeted"].get<bool>());
   const RunResult text = RunDofc(SixteenPairChain({"--communication", "neighbors:1"}));
   EXPECT_THAT(text.out, HasSubstr("30 measurement messages per step instead of 240"));
+}
+
+// The README's showcase (deploy/scenarios/plate32: a 364-DOF FE plate from Matrix Market, 32
+// pairs) designs and certifies on each of its graphs, with zeros outside the graph and the
+// traffic of its edges; the sparser graph sends fewer messages. Three designs, ~10 s.
+TEST_F(CliTest, PlateShowcaseCertifiesOnEachGraphWithItsTraffic) {
+  std::vector<int> messages;
+  for (const char* graph : {"neighbors1", "neighbors2", "full"}) {
+    SCOPED_TRACE(graph);
+    const RunResult r =
+        RunDofc({"design", Scenario(std::string("plate32/plate32_") + graph + ".pbtxt"), "--json"});
+    ASSERT_EQ(r.exit_code, 0) << r;
+    const json d = json::parse(r.out);
+    EXPECT_EQ(d["stable"], true);
+    ASSERT_EQ(d["stations"].size(), 32u);
+    EXPECT_EQ(d["structure"]["dof"], 364);
+    const json& c = d["communication"];
+    EXPECT_EQ(c["messages_per_step"].get<size_t>(), 2 * c["edges"].size());
+    std::map<int, size_t> index;
+    for (size_t i = 0; i < 32; ++i) index[d["stations"][i].get<int>()] = i;
+    std::vector<std::vector<bool>> edge(32, std::vector<bool>(32, false));
+    for (const auto& e : c["edges"]) {
+      const size_t i = index.at(e[0].get<int>()), j = index.at(e[1].get<int>());
+      edge[i][j] = edge[j][i] = true;
+    }
+    for (size_t i = 0; i < 32; ++i) {
+      for (size_t j = 0; j < 32; ++j) {
+        if (i == j || edge[i][j]) continue;
+        EXPECT_EQ(d["rate_gain"][i][j].get<double>(), 0.0) << i << "," << j;
+      }
+    }
+    messages.push_back(c["messages_per_step"].get<int>());
+  }
+  EXPECT_LT(messages[0], messages[1]);
+  EXPECT_EQ(messages[2], 32 * 31);
 }
 
 TEST_F(CliTest, CommunicationSweepRunsFromDecentralizedToFull) {
