@@ -196,6 +196,37 @@ def svg(samples: list[dict], names: list[str]) -> str:
     return "\n".join(parts)
 
 
+def node_table(samples: list[dict], names: list[str], warmup_s: float) -> list[dict]:
+    """Per process of each node (a restarted pair is a new process, with its own warm-up): first
+    sample at or after warm-up (run time, or the process's start + warm-up), last, slope; over
+    the loop only (samples while the plant runs): the launcher builds the report after the loop
+    in its own process, and that peak is the report step's, not a growth of the run (it is
+    reported as report_step.peak_rss_kb and in the launcher's 'after the loop' field)."""
+    loop_end = max((s["t_s"] for s in samples if "plant" in s["pid"]), default=float("inf"))
+    table = []
+    for name in names:
+        pids = []
+        for s in samples:
+            if name in s["pid"] and s["pid"][name] not in pids:
+                pids.append(s["pid"][name])
+        for pid in pids:
+            every = [(s["t_s"], s["rss_kb"][name]) for s in samples if s["pid"].get(name) == pid]
+            mine = [(t, v) for t, v in every if t <= loop_end]
+            after = [v for t, v in every if t > loop_end]
+            if not mine:
+                continue
+            born = mine[0][0]
+            pts = [(t, v) for t, v in mine if t >= max(warmup_s, born + warmup_s)]
+            table.append({"node": name, "pid": pid, "first_s": born, "last_s": mine[-1][0],
+                          "start_s": pts[0][0] if pts else None,
+                          "start_kb": pts[0][1] if pts else None,
+                          "end_kb": pts[-1][1] if pts else None,
+                          "after_loop_kb": max(after) if after else None,
+                          "slope_kb_per_min": slope_kb_per_min(pts), "samples": len(pts),
+                          "processes": len(pids)})
+    return table
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--dofc", required=True)
@@ -266,25 +297,7 @@ def main() -> int:
         result["trajectory"] = report.get("trajectory")
     except (OSError, ValueError, KeyError) as e:
         result["report_error"] = str(e)
-    # Per process of each node (a restarted pair is a new process, with its own warm-up): first
-    # sample at or after warm-up (run time, or the process's start + warm-up), last, slope.
-    table = []
-    for name in names:
-        pids = []
-        for s in result["samples"]:
-            if name in s["pid"] and s["pid"][name] not in pids:
-                pids.append(s["pid"][name])
-        for pid in pids:
-            mine = [(s["t_s"], s["rss_kb"][name]) for s in result["samples"]
-                    if s["pid"].get(name) == pid]
-            born = mine[0][0]
-            pts = [(t, v) for t, v in mine if t >= max(a.warmup_s, born + a.warmup_s)]
-            table.append({"node": name, "pid": pid, "first_s": born, "last_s": mine[-1][0],
-                          "start_s": pts[0][0] if pts else None,
-                          "start_kb": pts[0][1] if pts else None,
-                          "end_kb": pts[-1][1] if pts else None,
-                          "slope_kb_per_min": slope_kb_per_min(pts), "samples": len(pts),
-                          "processes": len(pids)})
+    table = node_table(result["samples"], names, a.warmup_s)
     result["table"] = table
     result["restarts"] = restarts(run, scen.read_text(), a.rate)
     (out / "soak.json").write_text(json.dumps(result, indent=1) + "\n")
@@ -292,14 +305,16 @@ def main() -> int:
     md = [f"Soak: {a.pairs} pairs, {a.rate:g} Hz realtime, {result['run_wall_s'] / 60:.1f} min "
           f"wall, launcher exit {launcher.returncode}, load {result['load_start'][0]:.2f} -> "
           f"{result['load_end'][0]:.2f}", "",
-          "| node (pid) | sampled [s] | RSS start [MB] (at s) | RSS end [MB] | slope [kB/min] |",
-          "|---|---|---|---|---|"]
+          "| node (pid) | sampled in the loop [s] | RSS start [MB] (at s) | RSS end of loop [MB] "
+          "| slope [kB/min] | after the loop [MB] |",
+          "|---|---|---|---|---|---|"]
     for r in table:
         f = (lambda v: f"{v / 1024:.1f}" if v is not None else "n/a")
         s = r["slope_kb_per_min"]
         md.append(f"| {r['node']} ({r['pid']}) | {r['first_s']:.0f}-{r['last_s']:.0f} | "
                   f"{f(r['start_kb'])} ({r['start_s'] if r['start_s'] is not None else 'n/a'}) | "
-                  f"{f(r['end_kb'])} | " + (f"{s:+.1f} |" if s is not None else "n/a |"))
+                  f"{f(r['end_kb'])} | " + (f"{s:+.1f} |" if s is not None else "n/a |")
+                  + f" {f(r.get('after_loop_kb'))} |")
     md += ["", "Restarts (crash schedule; coordinator.json detections, the pair's log):"]
     for r in result["restarts"]:
         md.append(f"- {r['node']} killed at {r['at_s']:g} s: " + (
