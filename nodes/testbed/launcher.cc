@@ -157,7 +157,14 @@ int RunTestbed(const LauncherOptions& o) {
   }
   if (!o.reaction.empty()) setenv(runtime::DataListener::kVariable, o.reaction.c_str(), 1);
   // Refused here, before any process starts, rather than by every node.
-  const runtime::DataListener::Reaction reaction = runtime::DataListener::FromEnvironment();
+  const runtime::DataListener::Reaction reaction = [] {
+    try {
+      return runtime::DataListener::FromEnvironment();
+    } catch (const std::invalid_argument& e) {
+      throw model::InputError(fmt::format(
+          "dofc testbed run: {}; unset it, or choose with --reaction listener|waitset", e.what()));
+    }
+  }();
   // The recorder first (nodes/recorder/recorder_launch.hpp); the plant waits for its READY.
   const recorder::RecorderLaunchConfig recording =
       recorder::RecorderConfigFrom(scenario::LoadScenario(scenario.string()).proto().recording());

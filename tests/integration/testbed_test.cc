@@ -98,6 +98,16 @@ TEST_F(TestbedTest, WaitSetReactionFliesTheSameLockstepLoop) {
   ASSERT_EQ(r.exit_code, 0) << r;
   EXPECT_EQ(Read(dir_ / "ws" / "plant.json")["reaction"], "waitset");
   EXPECT_EQ(Read(dir_ / "ws" / "run.json")["reaction"], "waitset");
+  // A reaction that does not exist is bad input before any process starts, as an option or
+  // from the environment.
+  const auto bad = RunDofc({"testbed", "run", "--out", Dir("ws-bad"), "--reaction", "spin"});
+  EXPECT_EQ(bad.exit_code, 2) << bad;
+  setenv("DOFC_REACTION", "spin", 1);
+  const auto bad_env = RunDofc({"testbed", "run", "--out", Dir("ws-bad-env")});
+  unsetenv("DOFC_REACTION");
+  EXPECT_EQ(bad_env.exit_code, 2) << bad_env;
+  EXPECT_THAT(bad_env.err, HasSubstr("DOFC_REACTION is 'spin', expected 'listener' or 'waitset'"));
+  EXPECT_FALSE(fs::exists(dir_ / "ws-bad-env" / "run.json"));
   const auto sim = RunDofc({"simulate", "--out", Dir("ws.csv"), "--rate", "100", "--duration",
                             "5"});
   ASSERT_EQ(sim.exit_code, 0) << sim;
