@@ -517,37 +517,31 @@ def run_testbed(dofc: str, n: int, rate: float, steps: int, work: Path, probe: s
 # ----------------------------------------------------------------------------- probe
 
 
-def build_probe(work: Path) -> str | None:
-    """Compiles tests/bench/loop_probe.c against the project's IDL. None if it cannot."""
+def build_idl_tool(work: Path, name: str, why_skipped: str) -> str | None:
+    """Compiles tests/bench/NAME.c against the project's IDL (idlc -l c, cc -O2, -lddsc) into
+    WORK/probe/NAME. None, with a line on stderr ending in `why_skipped`, if it cannot."""
     d = work / "probe"
     d.mkdir(parents=True, exist_ok=True)
     try:
         subprocess.run(["idlc", "-l", "c", "-o", str(d), str(ROOT / "idl" / "dofc.idl")],
                        check=True, capture_output=True, text=True)
-        subprocess.run(["cc", "-O2", "-I", str(d), str(HERE / "loop_probe.c"), str(d / "dofc.c"),
-                        "-lddsc", "-o", str(d / "loop_probe")],
+        subprocess.run(["cc", "-O2", "-I", str(d), str(HERE / f"{name}.c"), str(d / "dofc.c"),
+                        "-lddsc", "-lpthread", "-o", str(d / name)],
                        check=True, capture_output=True, text=True)
     except (OSError, subprocess.CalledProcessError) as e:
-        print(f"loop_bench: cannot build the probe ({e}); per-hop times skipped", file=sys.stderr)
+        print(f"loop_bench: cannot build {name} ({e}); {why_skipped}", file=sys.stderr)
         return None
-    return str(d / "loop_probe")
+    return str(d / name)
+
+
+def build_probe(work: Path) -> str | None:
+    """The per-hop probe (loop_probe.c)."""
+    return build_idl_tool(work, "loop_probe", "per-hop times skipped")
 
 
 def build_skeleton(work: Path) -> str | None:
-    """Compiles tests/bench/loop_skeleton.c (the loop's traffic without dofc) against the
-    project's IDL. None if it cannot."""
-    d = work / "probe"
-    d.mkdir(parents=True, exist_ok=True)
-    try:
-        subprocess.run(["idlc", "-l", "c", "-o", str(d), str(ROOT / "idl" / "dofc.idl")],
-                       check=True, capture_output=True, text=True)
-        subprocess.run(["cc", "-O2", "-I", str(d), str(HERE / "loop_skeleton.c"),
-                        str(d / "dofc.c"), "-lddsc", "-lpthread", "-o", str(d / "loop_skeleton")],
-                       check=True, capture_output=True, text=True)
-    except (OSError, subprocess.CalledProcessError) as e:
-        print(f"loop_bench: cannot build the skeleton ({e}); skipped", file=sys.stderr)
-        return None
-    return str(d / "loop_skeleton")
+    """The loop's traffic without dofc (loop_skeleton.c)."""
+    return build_idl_tool(work, "loop_skeleton", "skeleton baseline skipped")
 
 
 def run_skeleton(exe: str, n: int, rate: float, steps: int, reaction: str, work: Path,
