@@ -181,7 +181,10 @@ json DesignJson(const DesignProblem& p, const DesignResult& r) {
   }
   j["placements"] = placements;
   j["communication"] = CommunicationJson(r);
-  j["timing_s"] = {{"modal", r.elapsed_modal_s}, {"total", r.elapsed_total_s}};
+  j["timing_s"] = {{"validate", r.elapsed_validate_s},       {"modal", r.elapsed_modal_s},
+                   {"placement", r.elapsed_placement_s},     {"gains", r.elapsed_gains_s},
+                   {"closed_loop", r.elapsed_closed_loop_s}, {"open_loop", r.elapsed_open_loop_s},
+                   {"certificate", r.elapsed_certificate_s}, {"total", r.elapsed_total_s}};
   // What the numbers are in (SI; modal coordinates refer to mass-normalised shapes).
   j["units"] = {{"frequencies", "rad/s"},
                 {"frequency", "rad/s"},

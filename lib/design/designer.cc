@@ -93,6 +93,7 @@ DesignResult RunDesign(const DesignProblem& p) {
   const auto start = std::chrono::steady_clock::now();
   model::ValidateStructure(p.structure, p.validation);
   ValidateProblem(p);
+  const double validate_s = Seconds(start);
   const Eigen::Index big_n = p.structure.dof();
   const Eigen::Index n = PairCount(p);
   const Eigen::Index residual =
@@ -100,6 +101,7 @@ DesignResult RunDesign(const DesignProblem& p) {
   const Eigen::Index count = std::min(big_n - 1, n + residual);
 
   DesignResult r;
+  r.elapsed_validate_s = validate_s;
   const auto modal_start = std::chrono::steady_clock::now();
   r.basis = modal::ComputeModes(p.structure, std::max<Eigen::Index>(count, n), p.modal);
   r.elapsed_modal_s = Seconds(modal_start);
@@ -107,6 +109,7 @@ DesignResult RunDesign(const DesignProblem& p) {
     throw InputError(fmt::format("Design: {} pairs need {} modes but only {} were computed", n, n,
                                  r.basis.count()));
   }
+  auto phase = std::chrono::steady_clock::now();
   r.row_minima = RowMinima(r.basis);
   for (Criterion c : {Criterion::kThesis, Criterion::kConditioning}) {
     r.placements.push_back(ScorePlacement(r.basis, r.row_minima, c, PlaceStations(r.basis, n, c)));
@@ -114,6 +117,8 @@ DesignResult RunDesign(const DesignProblem& p) {
   r.placed = p.stations.empty();
   r.stations =
       r.placed ? r.placements[p.criterion == Criterion::kThesis ? 0 : 1].stations : p.stations;
+  r.elapsed_placement_s = Seconds(phase);
+  phase = std::chrono::steady_clock::now();
 
   Eigen::VectorXd rate_diag(n);
   if (!p.rate_diag.empty()) {
@@ -147,6 +152,8 @@ DesignResult RunDesign(const DesignProblem& p) {
     }
   }
 
+  r.elapsed_gains_s = Seconds(phase);
+  phase = std::chrono::steady_clock::now();
   r.closed_loop = AnalyseClosedLoop(p.structure, r.basis, r.stations, r.gains, p.closed_loop);
   if (!r.communication.full()) {
     r.full_law = AnalyseClosedLoop(p.structure, r.basis, r.stations, full_gains, p.closed_loop);
@@ -161,6 +168,8 @@ DesignResult RunDesign(const DesignProblem& p) {
     r.decentralized_law =
         AnalyseClosedLoop(p.structure, r.basis, r.stations, diagonal, p.closed_loop);
   }
+  r.elapsed_closed_loop_s = Seconds(phase);
+  phase = std::chrono::steady_clock::now();
   Gains zero = r.gains;
   zero.rate.setZero();
   zero.displacement.setZero();
@@ -168,6 +177,8 @@ DesignResult RunDesign(const DesignProblem& p) {
   plain.full_limit = p.closed_loop.full_limit;
   plain.reference_solver = p.closed_loop.reference_solver;
   r.open_loop = AnalyseClosedLoop(p.structure, r.basis, r.stations, zero, plain);
+  r.elapsed_open_loop_s = Seconds(phase);
+  phase = std::chrono::steady_clock::now();
 
   // The ideal loop decides the certificate's eigenvalue fallback (Theorem 2.1 is about it).
   double full_max_re = std::numeric_limits<double>::quiet_NaN();
@@ -185,6 +196,7 @@ DesignResult RunDesign(const DesignProblem& p) {
   r.certificate = CheckCertificate(p.structure, r.basis, r.stations, r.gains, full_max_re);
   r.controllability = Controllability(r.basis, r.stations);
   r.location_index = LocationIndex(r.row_minima, r.stations);
+  r.elapsed_certificate_s = Seconds(phase);
   r.elapsed_total_s = Seconds(start);
   return r;
 }

@@ -68,7 +68,14 @@ struct DesignResult {
   std::optional<SparseGain> rate_sparse, displacement_sparse;
   std::optional<ClosedLoop> full_law, decentralized_law;
   std::vector<PlacementScore> placements;  ///< What each criterion would choose.
-  double elapsed_modal_s = 0.0;
+  /// Wall time of each phase [s]; `total` is validation to the end of RunDesign.
+  double elapsed_validate_s = 0.0;     ///< Structure and problem checks.
+  double elapsed_modal_s = 0.0;        ///< Modal analysis.
+  double elapsed_placement_s = 0.0;    ///< Both criteria's placements (run even with stations).
+  double elapsed_gains_s = 0.0;        ///< C1/C2 (and the sparse gains of a graph).
+  double elapsed_closed_loop_s = 0.0;  ///< Closed loops (also full and decentralized law).
+  double elapsed_open_loop_s = 0.0;    ///< The same model without feedback.
+  double elapsed_certificate_s = 0.0;  ///< Theorem 2.1, controllability, location index.
   double elapsed_total_s = 0.0;
 };
 
