@@ -70,6 +70,24 @@ double MaxAbsDiagonal(const SparseMatrix& a) {
   return a.diagonal().size() > 0 ? a.diagonal().cwiseAbs().maxCoeff() : 0.0;
 }
 
+// True when a sparse LDL^T of A - shift I proves what the dense checks below would decide, so
+// they can be skipped: `strict` (want lambda_min > tol): A - 1.5 tol I has every pivot above
+// tol / 4, so lambda_min > 1.5 tol - |E| > tol; otherwise (want lambda_min >= -tol): A + tol/2 I
+// has every pivot above tol / 4, so lambda_min > -tol/2 - |E| > -tol. |E|, the factorisation's
+// backward error, is ~ c^2 eps max|a_ii| for c nonzeros per column of L: far below tol / 2 =
+// 5e-10 max|a_ii| by default. Every dense pivot and eigenvalue is >= lambda_min, so the dense
+// checks would pass; when this is not decisive (near-singular, indefinite or tiny margins) they
+// run and decide, with their messages.
+bool SparseProvesDefinite(const SparseMatrix& a, double tol, bool strict) {
+  if (!(tol > 0.0)) return false;
+  SparseMatrix shifted = a;
+  const double shift = strict ? -1.5 * tol : 0.5 * tol;
+  for (Eigen::Index i = 0; i < a.rows(); ++i) shifted.coeffRef(i, i) += shift;
+  Eigen::SimplicialLDLT<SparseMatrix> ldlt(shifted);
+  return ldlt.info() == Eigen::Success && ldlt.vectorD().size() == a.rows() &&
+         ldlt.vectorD().allFinite() && ldlt.vectorD().minCoeff() > 0.25 * tol;
+}
+
 // Checks definiteness. `strict` true: positive definite; false: positive semidefinite.
 void CheckDefinite(const Named& a, const std::string& source, bool strict,
                    const ValidationOptions& options) {
@@ -115,6 +133,7 @@ void CheckDefinite(const Named& a, const std::string& source, bool strict,
                               "mass) terms are too large; check the element mass matrices and "
                               "the export"
                             : "check signs and units of the export";
+  if (n <= options.dense_limit && SparseProvesDefinite(a.matrix, tol, strict)) return;
   if (n <= kExactEigenLimit) {
     const Eigen::MatrixXd dense(a.matrix);
     Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(dense, Eigen::EigenvaluesOnly);

@@ -3,7 +3,10 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <Eigen/Eigenvalues>
+#include <Eigen/QR>
 #include <limits>
+#include <random>
 
 #include "model/chain.hpp"
 #include "model/input_error.hpp"
@@ -110,6 +113,38 @@ TEST(StructureValidator, DiagonalMassKeepsTheDenseDecision) {
     EXPECT_THAT(e, HasSubstr("M is not positive definite"));
     EXPECT_THAT(
         e, HasSubstr(n <= kExactEigenLimit ? "smallest eigenvalue 1e-20" : "LDL^T pivot 1e-20"));
+  }
+}
+
+// Issue 19: a sparse LDL^T of a shifted matrix decides definiteness when it proves it with a
+// margin, and the dense checks decide otherwise: the decision stays the dense one's. Full
+// (consistent-mass-like) M and K with a smallest eigenvalue placed around the tolerance
+// (1e-9 x the largest diagonal entry), seeded random eigenvectors.
+TEST(StructureValidator, SparseProofKeepsTheDenseDecision) {
+  std::mt19937 rng(3);
+  std::normal_distribution<double> g(0.0, 1.0);
+  const Eigen::Index n = 40;
+  Eigen::MatrixXd x(n, n);
+  for (Eigen::Index i = 0; i < n * n; ++i) x(i) = g(rng);
+  const Eigen::MatrixXd q = Eigen::HouseholderQR<Eigen::MatrixXd>(x).householderQ();
+  auto with_smallest = [&](double lambda_min) {
+    Eigen::VectorXd l = Eigen::VectorXd::LinSpaced(n, 1.0, 2.0);
+    l(0) = lambda_min;
+    return Eigen::MatrixXd(q * l.asDiagonal() * q.transpose());
+  };
+  const Eigen::MatrixXd spd = with_smallest(1.0);
+  for (double factor : {-3.0, 0.5, 0.99, 1.01, 1.6, 3.0, 1e3}) {
+    SCOPED_TRACE(::testing::Message() << "lambda_min = " << factor << " x tolerance");
+    const Eigen::MatrixXd a = with_smallest(factor * 1e-9 * 2.0);  // diagonal entries <= 2
+    const double tol = 1e-9 * a.diagonal().cwiseAbs().maxCoeff();
+    const double lmin = Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(a).eigenvalues()(0);
+    const std::string m_error = ErrorOf(FromDense(a, spd));
+    const std::string k_error = ErrorOf(FromDense(spd, a));
+    EXPECT_EQ(m_error.empty(), lmin > tol) << m_error;
+    EXPECT_EQ(k_error.empty(), lmin >= -tol) << k_error;
+    if (!m_error.empty()) {
+      EXPECT_THAT(m_error, HasSubstr("M is not positive definite"));
+    }
   }
 }
 
