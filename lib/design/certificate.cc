@@ -10,6 +10,7 @@
 
 #include "design/closed_loop.hpp"
 #include "model/structure_validator.hpp"
+#include "sim/plant_state_space.hpp"
 
 namespace dofc::design {
 namespace {
@@ -170,7 +171,7 @@ Certificate CheckCertificate(const model::Structure& s, const modal::ModalBasis&
       d.decided_by = "smallest pivot of the sparse LDL^T factorisation of D + B1";
       cert.conditions.push_back(d);
     } else {
-      const Eigen::VectorXd dm = ModalDamping(s, basis).diagonal();
+      const Eigen::VectorXd dm = sim::ModalDampingDiagonal(s, basis);  // not explicit here
       const auto& model = s.damping_model;
       const bool tail = basis.complete ||
                         (model.kind == model::DampingModel::Kind::kModal &&

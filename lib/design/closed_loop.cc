@@ -7,6 +7,7 @@
 #include <cmath>
 #include <vector>
 
+#include "design/low_rank_eigenvectors.hpp"
 #include "modal/dense_lapack.hpp"
 #include "sim/plant_state_space.hpp"
 
@@ -29,27 +30,20 @@ void EigenEigen(const Eigen::MatrixXd& a, Eigen::VectorXcd& values, Eigen::Matri
   vectors = eig.eigenvectors();
 }
 
-// Eigenvalues and eigenvectors (columns of `vectors`) of `a`: a symmetric permutation makes it
-// block diagonal with one block per connected part of its pattern (a_ij != 0 couples i and j);
-// the spectrum is the union of the blocks' spectra and each eigenvector is its block's, zero
-// elsewhere. Open loops with modal damping are 2 x 2 blocks, one per mode. Each block goes to
-// LAPACK dgeev with right eigenvectors (Eigen if that fails). `reference`: one EigenSolver on
-// the whole matrix.
-Eigen::VectorXcd Eigenvalues(const Eigen::MatrixXd& a, bool reference, Eigen::MatrixXcd& vectors) {
-  if (reference) {
-    Eigen::VectorXcd values;
-    EigenEigen(a, values, vectors);
-    return values;
-  }
+// Connected parts of the pattern of `a` (a_ij != 0 couples i and j), each in increasing order.
+std::vector<std::vector<int>> Blocks(const Eigen::MatrixXd& a) {
   const auto dim = static_cast<int>(a.rows());
   std::vector<int> parent(static_cast<size_t>(dim));
   for (int i = 0; i < dim; ++i) parent[static_cast<size_t>(i)] = i;
   for (int j = 0; j < dim; ++j) {
+    int rj = Root(parent, j);
+    const double* column = a.col(j).data();
     for (int i = 0; i < dim; ++i) {
-      if (i != j && a(i, j) != 0.0) {
-        const int ri = Root(parent, i);
-        const int rj = Root(parent, j);
-        if (ri != rj) parent[static_cast<size_t>(std::max(ri, rj))] = std::min(ri, rj);
+      if (column[i] == 0.0 || i == j || parent[static_cast<size_t>(i)] == rj) continue;
+      const int ri = Root(parent, i);
+      if (ri != rj) {
+        parent[static_cast<size_t>(std::max(ri, rj))] = std::min(ri, rj);
+        rj = std::min(ri, rj);
       }
     }
   }
@@ -63,36 +57,145 @@ Eigen::VectorXcd Eigenvalues(const Eigen::MatrixXd& a, bool reference, Eigen::Ma
     }
     blocks[static_cast<size_t>(block_of[static_cast<size_t>(r)])].push_back(i);
   }
+  return blocks;
+}
+
+// A pole the analysis lists: real, or the member of a conjugate pair with Im > 0.
+bool Listed(std::complex<double> l) {
+  const bool is_real = std::abs(l.imag()) <= 1e-12 * std::max(1.0, std::abs(l));
+  return is_real || l.imag() > 0.0;
+}
+
+// a = a0 + u vt with a0 the open loop (small blocks) and u vt the feedback (rank n).
+struct LowRankSplit {
+  const Eigen::MatrixXd& a0;
+  const Eigen::MatrixXd& u;
+  const Eigen::MatrixXd& vt;
+};
+
+// One block's spectrum: its eigenvalues and the vectors of its listed ones (columns of
+// `vectors`; `column_of[q]` is the column of value q, -1 exactly when it is not listed).
+struct BlockSpectrum {
+  Eigen::VectorXcd values;
+  Eigen::MatrixXcd vectors;
+  std::vector<Eigen::Index> column_of;
+  bool low_rank = false;
+};
+
+// By dgeev's eigenvalues and LowRankEigenvectors when the block is large against the feedback's
+// rank; otherwise, or when that gives up, dgeev with right eigenvectors (Eigen if that fails).
+BlockSpectrum BlockEigen(const Eigen::MatrixXd& sub, const std::vector<int>& b,
+                         const LowRankSplit* split) {
+  const auto m = static_cast<Eigen::Index>(b.size());
+  BlockSpectrum out;
+  auto list = [&] {
+    std::vector<Eigen::Index> wanted;
+    out.column_of.assign(static_cast<size_t>(m), -1);
+    for (Eigen::Index q = 0; q < m; ++q) {
+      if (Listed(out.values(q))) {
+        out.column_of[static_cast<size_t>(q)] = static_cast<Eigen::Index>(wanted.size());
+        wanted.push_back(q);
+      }
+    }
+    return wanted;
+  };
+  if (split != nullptr && m >= 16 && m >= 4 * split->u.cols()) {
+    Eigen::MatrixXd a0(m, m), vt(split->vt.rows(), m), u(m, split->u.cols());
+    for (Eigen::Index q = 0; q < m; ++q) {
+      const int bq = b[static_cast<size_t>(q)];
+      for (Eigen::Index p = 0; p < m; ++p) a0(p, q) = split->a0(b[static_cast<size_t>(p)], bq);
+      vt.col(q) = split->vt.col(bq);
+      u.row(q) = split->u.row(bq);
+    }
+    Eigen::MatrixXd work = sub;
+    if (modal::NonsymmetricEigen(work, out.values, nullptr) && out.values.allFinite()) {
+      const std::vector<Eigen::Index> wanted = list();
+      if (LowRankEigenvectors(a0, Blocks(a0), u, vt, out.values, wanted, sub.norm(), out.vectors)) {
+        out.low_rank = true;
+        return out;
+      }
+    }
+  }
+  Eigen::MatrixXd work = sub;
+  Eigen::MatrixXcd all;
+  if (!modal::NonsymmetricEigen(work, out.values, &all) || !out.values.allFinite() ||
+      !all.allFinite()) {
+    EigenEigen(sub, out.values, all);
+  }
+  const std::vector<Eigen::Index> wanted = list();
+  out.vectors.resize(m, static_cast<Eigen::Index>(wanted.size()));
+  for (size_t k = 0; k < wanted.size(); ++k) {
+    out.vectors.col(static_cast<Eigen::Index>(k)) = all.col(wanted[k]);
+  }
+  return out;
+}
+
+// The spectrum of `a` (values) and, for each listed value i, the first `rows` entries of its
+// eigenvector in shapes.col(slot[i]) (slot[i] = -1 for the others). A symmetric permutation
+// makes `a` block diagonal with one block per connected part of its pattern; the spectrum is
+// the union of the blocks' spectra and each eigenvector is its block's, zero elsewhere. Open
+// loops with modal damping are 2 x 2 blocks, one per mode. `reference`: one EigenSolver on the
+// whole matrix. `low_rank_blocks` counts the blocks whose vectors came from
+// LowRankEigenvectors.
+Eigen::VectorXcd Eigenvalues(const Eigen::MatrixXd& a, bool reference, const LowRankSplit* split,
+                             Eigen::Index rows, Eigen::MatrixXcd& shapes,
+                             std::vector<Eigen::Index>& slot, int& low_rank_blocks) {
+  const auto dim = static_cast<int>(a.rows());
+  std::vector<std::vector<int>> blocks;
+  std::vector<BlockSpectrum> spectra;
+  if (reference) {
+    blocks.emplace_back(static_cast<size_t>(dim));
+    for (int i = 0; i < dim; ++i) blocks[0][static_cast<size_t>(i)] = i;
+    BlockSpectrum whole;
+    EigenEigen(a, whole.values, whole.vectors);
+    whole.column_of.resize(static_cast<size_t>(dim));
+    for (int i = 0; i < dim; ++i) {
+      whole.column_of[static_cast<size_t>(i)] = Listed(whole.values(i)) ? i : -1;
+    }
+    spectra.push_back(std::move(whole));
+  } else {
+    blocks = Blocks(a);
+    for (const std::vector<int>& b : blocks) {
+      const auto m = static_cast<Eigen::Index>(b.size());
+      BlockSpectrum bs;
+      if (m == 1) {
+        bs.values = Eigen::VectorXcd::Constant(1, a(b[0], b[0]));
+        bs.vectors = Eigen::MatrixXcd::Ones(1, 1);
+        bs.column_of = {0};
+      } else {
+        Eigen::MatrixXd sub(m, m);
+        for (Eigen::Index q = 0; q < m; ++q) {
+          for (Eigen::Index p = 0; p < m; ++p) {
+            sub(p, q) = a(b[static_cast<size_t>(p)], b[static_cast<size_t>(q)]);
+          }
+        }
+        bs = BlockEigen(sub, b, split);
+        if (bs.low_rank) ++low_rank_blocks;
+      }
+      spectra.push_back(std::move(bs));
+    }
+  }
   Eigen::VectorXcd out(dim);
-  vectors = Eigen::MatrixXcd::Zero(dim, dim);
-  Eigen::Index at = 0;
-  for (const std::vector<int>& b : blocks) {
-    const auto m = static_cast<Eigen::Index>(b.size());
-    if (m == 1) {
-      vectors(b[0], at) = 1.0;
-      out(at++) = a(b[0], b[0]);
-      continue;
-    }
-    Eigen::MatrixXd sub(m, m);
-    for (Eigen::Index q = 0; q < m; ++q) {
-      for (Eigen::Index p = 0; p < m; ++p) {
-        sub(p, q) = a(b[static_cast<size_t>(p)], b[static_cast<size_t>(q)]);
+  slot.assign(static_cast<size_t>(dim), -1);
+  Eigen::Index listed = 0;
+  for (const BlockSpectrum& bs : spectra) {
+    for (Eigen::Index c : bs.column_of) listed += c >= 0 ? 1 : 0;
+  }
+  shapes = Eigen::MatrixXcd::Zero(rows, listed);
+  Eigen::Index at = 0, next = 0;
+  for (size_t k = 0; k < spectra.size(); ++k) {
+    const BlockSpectrum& bs = spectra[k];
+    const std::vector<int>& b = blocks[k];
+    for (Eigen::Index q = 0; q < bs.values.size(); ++q, ++at) {
+      out(at) = bs.values(q);
+      const Eigen::Index c = bs.column_of[static_cast<size_t>(q)];
+      if (c < 0) continue;
+      slot[static_cast<size_t>(at)] = next;
+      for (size_t p = 0; p < b.size(); ++p) {
+        if (b[p] < rows) shapes(b[p], next) = bs.vectors(static_cast<Eigen::Index>(p), c);
       }
+      ++next;
     }
-    Eigen::VectorXcd values;
-    Eigen::MatrixXcd block_vectors;
-    const Eigen::MatrixXd keep = sub;
-    if (!modal::NonsymmetricEigen(sub, values, &block_vectors) || !values.allFinite() ||
-        !block_vectors.allFinite()) {
-      EigenEigen(keep, values, block_vectors);
-    }
-    out.segment(at, m) = values;
-    for (Eigen::Index q = 0; q < m; ++q) {
-      for (Eigen::Index p = 0; p < m; ++p) {
-        vectors(b[static_cast<size_t>(p)], at + q) = block_vectors(p, q);
-      }
-    }
-    at += m;
   }
   return out;
 }
@@ -141,9 +244,14 @@ ClosedLoop AnalyseClosedLoop(const model::Structure& structure, const modal::Mod
   }
   const Eigen::Index dim = a.rows();
 
-  Eigen::MatrixXcd eigenvectors;
-  const Eigen::VectorXcd eigenvalues = Eigenvalues(a, options.reference_solver, eigenvectors);
   ClosedLoop out;
+  // The feedback's rank-n part, when the state matrix is the open loop plus B law.
+  const LowRankSplit split{plant.a, plant.b, law};
+  Eigen::MatrixXcd shapes;  // modal displacements (first r entries) of the listed poles
+  std::vector<Eigen::Index> slot;
+  const Eigen::VectorXcd eigenvalues =
+      Eigenvalues(a, options.reference_solver, compensated ? nullptr : &split, r, shapes, slot,
+                  out.low_rank_blocks);
   out.modes_used = r;
   out.states = dim;
   out.reduced = r < structure.dof();
@@ -154,7 +262,7 @@ ClosedLoop AnalyseClosedLoop(const model::Structure& structure, const modal::Mod
     out.max_real_part = std::max(out.max_real_part, l.real());
     const double mag = std::abs(l);
     const bool is_real = std::abs(l.imag()) <= 1e-12 * std::max(1.0, mag);
-    if (!is_real && l.imag() < 0.0) continue;  // list each conjugate pair once
+    if (!Listed(l)) continue;  // list each conjugate pair once
     ClosedLoopPole p;
     p.lambda = is_real ? std::complex<double>(l.real(), 0.0) : l;
     p.real = is_real;
@@ -183,7 +291,7 @@ ClosedLoop AnalyseClosedLoop(const model::Structure& structure, const modal::Mod
   const Eigen::Index poles_n = static_cast<Eigen::Index>(out.poles.size());
   Eigen::MatrixXd share = Eigen::MatrixXd::Zero(poles_n, r);
   for (Eigen::Index k = 0; k < poles_n; ++k) {
-    const Eigen::VectorXcd v = eigenvectors.col(column[static_cast<size_t>(k)]);
+    const auto v = shapes.col(slot[static_cast<size_t>(column[static_cast<size_t>(k)])]);
     const double l2 = std::norm(out.poles[static_cast<size_t>(k)].lambda);
     double total = 0.0, plain = 0.0;
     for (Eigen::Index i = 0; i < r; ++i) {
@@ -198,22 +306,33 @@ ClosedLoop AnalyseClosedLoop(const model::Structure& structure, const modal::Mod
       for (Eigen::Index i = 0; i < r; ++i) share(k, i) = std::norm(v(i)) / plain;
     }
   }
-  std::vector<std::pair<Eigen::Index, Eigen::Index>> pairs;
-  pairs.reserve(static_cast<size_t>(poles_n * r));
+  // Greedy assignment in the order of decreasing share (ties: pole, then mode, ascending), taken
+  // lazily from a heap: the pairs are poles x modes (160,000 for 400 modes) and the assignment
+  // usually ends after a few per mode, so a full sort would be mostly wasted.
+  struct Candidate {
+    double share;
+    Eigen::Index pole, mode;
+  };
+  std::vector<Candidate> heap;
+  heap.reserve(static_cast<size_t>(poles_n * r));
   for (Eigen::Index k = 0; k < poles_n; ++k) {
-    for (Eigen::Index i = 0; i < r; ++i) pairs.push_back({k, i});
+    for (Eigen::Index i = 0; i < r; ++i) heap.push_back({share(k, i), k, i});
   }
-  std::stable_sort(pairs.begin(), pairs.end(), [&](const auto& x, const auto& y) {
-    return share(x.first, x.second) > share(y.first, y.second);
-  });
+  const auto later = [](const Candidate& x, const Candidate& y) {
+    if (x.share != y.share) return x.share < y.share;
+    return x.pole != y.pole ? x.pole > y.pole : x.mode > y.mode;
+  };
+  std::make_heap(heap.begin(), heap.end(), later);
   std::vector<Eigen::Index> of_mode(static_cast<size_t>(r), -1);
   Eigen::Index assigned = 0;
-  for (const auto& [k, i] : pairs) {
-    if (assigned == r) break;
-    auto& pole = out.poles[static_cast<size_t>(k)];
-    if (pole.mode != 0 || of_mode[static_cast<size_t>(i)] >= 0) continue;
-    pole.mode = static_cast<int>(i) + 1;
-    of_mode[static_cast<size_t>(i)] = k;
+  while (assigned < r && !heap.empty()) {
+    std::pop_heap(heap.begin(), heap.end(), later);
+    const Candidate c = heap.back();
+    heap.pop_back();
+    auto& pole = out.poles[static_cast<size_t>(c.pole)];
+    if (pole.mode != 0 || of_mode[static_cast<size_t>(c.mode)] >= 0) continue;
+    pole.mode = static_cast<int>(c.mode) + 1;
+    of_mode[static_cast<size_t>(c.mode)] = c.pole;
     ++assigned;
   }
   for (Eigen::Index i = 0; i < r; ++i) {

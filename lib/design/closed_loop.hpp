@@ -58,6 +58,9 @@ struct ClosedLoop {
   Eigen::Index states = 0;            ///< State dimension.
   bool reduced = false;               ///< True when modes_used < N.
   std::string model;                  ///< Human-readable description of what was analysed.
+  /// Blocks of the state matrix whose eigenvectors came from LowRankEigenvectors (dgeev
+  /// eigenvalues, then inverse iteration) instead of dgeev's own: how the analysis ran.
+  int low_rank_blocks = 0;
 };
 
 /// Closed-loop eigenvalues of M q'' + D q' + K q = Theta^T u in the modal coordinates of

@@ -4,28 +4,31 @@
 
 namespace dofc::sim {
 
-Eigen::MatrixXd ModalDampingMatrix(const model::Structure& s, const modal::ModalBasis& basis) {
+Eigen::VectorXd ModalDampingDiagonal(const model::Structure& s, const modal::ModalBasis& basis) {
   const Eigen::Index r = basis.count();
   const auto& w = basis.omega_rad_s;
   const auto& dm = s.damping_model;
   switch (dm.kind) {
-    case model::DampingModel::Kind::kNone:
-      return Eigen::MatrixXd::Zero(r, r);
     case model::DampingModel::Kind::kModal: {
       Eigen::VectorXd d(r);
       for (Eigen::Index j = 0; j < r; ++j) d(j) = 2.0 * dm.RatioOfMode(j) * w(j);
-      return d.asDiagonal();
+      return d;
     }
-    case model::DampingModel::Kind::kRayleigh: {
-      const Eigen::VectorXd d = (dm.alpha_per_s + dm.beta_s * w.array().square()).matrix();
-      return d.asDiagonal();
-    }
-    case model::DampingModel::Kind::kExplicit: {
-      Eigen::MatrixXd d = basis.phi.transpose() * (*s.damping * basis.phi);
-      return 0.5 * (d + d.transpose());
-    }
+    case model::DampingModel::Kind::kRayleigh:
+      return (dm.alpha_per_s + dm.beta_s * w.array().square()).matrix();
+    case model::DampingModel::Kind::kNone:
+    case model::DampingModel::Kind::kExplicit:
+      break;
   }
-  return Eigen::MatrixXd::Zero(r, r);
+  return Eigen::VectorXd::Zero(r);
+}
+
+Eigen::MatrixXd ModalDampingMatrix(const model::Structure& s, const modal::ModalBasis& basis) {
+  if (s.damping_model.kind == model::DampingModel::Kind::kExplicit) {
+    Eigen::MatrixXd d = basis.phi.transpose() * (*s.damping * basis.phi);
+    return 0.5 * (d + d.transpose());
+  }
+  return ModalDampingDiagonal(s, basis).asDiagonal();
 }
 
 PlantStateSpace BuildPlant(const model::Structure& structure, const modal::ModalBasis& basis,
@@ -48,9 +51,15 @@ PlantStateSpace BuildPlant(const model::Structure& structure, const modal::Modal
     b = &head;
   }
   // Modal mass with the pair masses (Phi^T (M + m S^T S) Phi), damping and stiffness.
-  const Eigen::MatrixXd mm =
-      Eigen::MatrixXd::Identity(r, r) + options.pair_mass_kg * p.theta.transpose() * p.theta;
-  const Eigen::MatrixXd minv = mm.llt().solve(Eigen::MatrixXd::Identity(r, r));
+  // Without pair masses the modal mass is I: its inverse and the products with it are exact, so
+  // they are skipped (O(r^3) for a 400-mode model) with the same result to the bit.
+  const bool unit_mass = options.pair_mass_kg == 0.0;
+  Eigen::MatrixXd minv;
+  if (!unit_mass) {
+    const Eigen::MatrixXd mm =
+        Eigen::MatrixXd::Identity(r, r) + options.pair_mass_kg * p.theta.transpose() * p.theta;
+    minv = mm.llt().solve(Eigen::MatrixXd::Identity(r, r));
+  }
   const Eigen::MatrixXd dm = ModalDampingMatrix(structure, *b);
   const Eigen::VectorXd w2 = b->omega_rad_s.array().square();
 
@@ -65,9 +74,16 @@ PlantStateSpace BuildPlant(const model::Structure& structure, const modal::Modal
   p.f_in = Eigen::MatrixXd::Zero(n, n);
   const Eigen::Index iq = 0, iv = r;
   p.a.block(iq, iv, r, r).setIdentity();
-  p.a.block(iv, iq, r, r) = -minv * w2.asDiagonal();
-  p.a.block(iv, iv, r, r) = -minv * dm;
-  const Eigen::MatrixXd force_to_accel = minv * p.theta.transpose();  // r x n
+  if (unit_mass) {
+    p.a.block(iv, iq, r, r).diagonal() = -w2;
+    p.a.block(iv, iv, r, r) = -dm;
+  } else {
+    p.a.block(iv, iq, r, r) = -minv * w2.asDiagonal();
+    p.a.block(iv, iv, r, r) = -minv * dm;
+  }
+  const Eigen::MatrixXd force_to_accel =
+      unit_mass ? Eigen::MatrixXd(p.theta.transpose())
+                : Eigen::MatrixXd(minv * p.theta.transpose());  // r x n
   p.c_disp.block(0, iq, n, r) = p.theta;
   if (options.has_lag()) {
     p.lag_offset = 2 * r;

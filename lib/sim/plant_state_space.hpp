@@ -36,6 +36,12 @@ struct PlantStateSpace {
   Eigen::Index dim() const { return a.rows(); }
 };
 
+/// The diagonal of Phi_r^T D Phi_r for the damping models that make it diagonal (modal ratios,
+/// Rayleigh, none): r entries [1/s]. Precondition: the model is not explicit (an explicit D
+/// gives a full matrix: use ModalDampingMatrix).
+Eigen::VectorXd ModalDampingDiagonal(const model::Structure& structure,
+                                     const modal::ModalBasis& basis);
+
 /// Phi_r^T D Phi_r for the structure's damping model (r x r).
 Eigen::MatrixXd ModalDampingMatrix(const model::Structure& structure,
                                    const modal::ModalBasis& basis);

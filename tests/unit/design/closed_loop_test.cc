@@ -11,6 +11,7 @@
 
 #include "design/certificate.hpp"
 #include "design/designer.hpp"
+#include "design/low_rank_eigenvectors.hpp"
 #include "model/chain.hpp"
 
 namespace dofc::design {
@@ -223,6 +224,12 @@ void ExpectSameLoop(const ClosedLoop& fast, const ClosedLoop& ref) {
   for (size_t i = 0; i < a.size(); ++i) worst = std::max(worst, std::abs(a[i] - b[i]));
   EXPECT_LT(worst, 1e-10 * scale);
   EXPECT_NEAR(fast.max_real_part, ref.max_real_part, 1e-10 * scale);
+  // The same pole for every structural mode.
+  ASSERT_EQ(fast.modes.size(), ref.modes.size());
+  for (size_t i = 0; i < fast.modes.size(); ++i) {
+    EXPECT_LT(std::abs(fast.modes[i].lambda - ref.modes[i].lambda), 1e-10 * scale) << "mode " << i;
+    EXPECT_EQ(fast.modes[i].mode, ref.modes[i].mode);
+  }
 }
 
 TEST(ClosedLoop, LapackBlocksMatchTheEigenReference) {
@@ -240,20 +247,78 @@ TEST(ClosedLoop, LapackBlocksMatchTheEigenReference) {
   Gains zero = g;
   zero.rate.setZero();
   zero.displacement.setZero();
-  std::vector<ClosedLoopOptions> variants(4);
+  std::vector<ClosedLoopOptions> variants(5);
   variants[1].pair_mass_kg = 0.2;
   variants[1].sensor_lag_beta_per_s = 50.0;
   variants[2].actuator = {30.0, 900.0, false};
   variants[3].actuator = {30.0, 900.0, true};
+  variants[4].pair_mass_kg = 0.2;
   for (size_t v = 0; v < variants.size(); ++v) {
     ClosedLoopOptions ref = variants[v];
     ref.reference_solver = true;
     for (const Gains* gains : std::initializer_list<const Gains*>{&g, &zero}) {
       SCOPED_TRACE(::testing::Message() << "variant " << v << (gains == &zero ? " open" : ""));
-      ExpectSameLoop(AnalyseClosedLoop(s, basis, st, *gains, variants[v]),
-                     AnalyseClosedLoop(s, basis, st, *gains, ref));
+      const ClosedLoop fast = AnalyseClosedLoop(s, basis, st, *gains, variants[v]);
+      ExpectSameLoop(fast, AnalyseClosedLoop(s, basis, st, *gains, ref));
+      // The ideal loop (one 300-state block, the open loop's 2 x 2 blocks plus rank-4 feedback)
+      // takes the low-rank eigenvectors; pair masses couple the open loop's modes, a sensor lag
+      // or an actuator adds states that couple them: dgeev's own vectors there. The open loop is
+      // 2 x 2 blocks, each small enough for dgeev.
+      EXPECT_EQ(fast.low_rank_blocks, v == 0 && gains == &g ? 1 : 0);
     }
   }
+}
+
+// LowRankEigenvectors against Eigen's EigenSolver on A0 + U V^T: A0 of seeded random 2 x 2
+// blocks (and one 1 x 1 and one 3 x 3), rank 3. Same vectors up to a complex factor, residuals
+// at rounding level.
+TEST(ClosedLoop, LowRankEigenvectorsAreTheDenseSolversVectors) {
+  std::mt19937 rng(7);
+  std::normal_distribution<double> g(0.0, 1.0);
+  std::vector<std::vector<int>> blocks{{0}, {1, 2, 3}};
+  for (int i = 4; i + 1 < 60; i += 2) blocks.push_back({i, i + 1});
+  const Eigen::Index m = 60, n = 3;
+  Eigen::MatrixXd a0 = Eigen::MatrixXd::Zero(m, m);
+  for (const auto& b : blocks) {
+    for (int r : b) {
+      for (int c : b) a0(r, c) = g(rng);
+    }
+  }
+  Eigen::MatrixXd u(m, n), vt(n, m);
+  for (Eigen::Index i = 0; i < m * n; ++i) {
+    u(i) = 0.3 * g(rng);
+    vt(i) = 0.3 * g(rng);
+  }
+  const Eigen::MatrixXd a = a0 + u * vt;
+  Eigen::EigenSolver<Eigen::MatrixXd> ref(a);
+  const Eigen::VectorXcd values = ref.eigenvalues();
+  std::vector<Eigen::Index> wanted;
+  for (Eigen::Index i = 0; i < m; ++i) {
+    if (values(i).imag() >= 0.0) wanted.push_back(i);
+  }
+  Eigen::MatrixXcd vectors;
+  ASSERT_TRUE(LowRankEigenvectors(a0, blocks, u, vt, values, wanted, a.norm(), vectors));
+  ASSERT_EQ(vectors.cols(), static_cast<Eigen::Index>(wanted.size()));
+  const Eigen::MatrixXcd ref_vectors = ref.eigenvectors();
+  for (size_t k = 0; k < wanted.size(); ++k) {
+    const Eigen::VectorXcd x = vectors.col(static_cast<Eigen::Index>(k));
+    const Eigen::VectorXcd y = ref_vectors.col(wanted[k]).normalized();
+    EXPECT_NEAR(x.norm(), 1.0, 1e-12);
+    EXPECT_NEAR(std::abs(y.dot(x)), 1.0, 1e-9) << "eigenvalue " << values(wanted[k]);
+    EXPECT_LT((a * x - values(wanted[k]) * x).norm(), kLowRankResidual * a.norm());
+  }
+  // A repeated eigenvalue: one start vector cannot give two independent vectors; refused.
+  Eigen::VectorXcd twice = values;
+  twice(wanted[1]) = twice(wanted[0]);
+  EXPECT_FALSE(LowRankEigenvectors(a0, blocks, u, vt, twice, wanted, a.norm(), vectors));
+  // An eigenvalue that is not one: no vector meets the residual bound; refused.
+  Eigen::VectorXcd off = values;
+  off(wanted[0]) += std::complex<double>(0.1, 0.0);
+  EXPECT_FALSE(LowRankEigenvectors(a0, blocks, u, vt, off, wanted, a.norm(), vectors));
+  // A block larger than kLowRankMaxBlock: not the structure it is for; refused.
+  std::vector<std::vector<int>> big{{0, 1, 2, 3, 4}};
+  for (int i = 5; i < 60; ++i) big.push_back({i});
+  EXPECT_FALSE(LowRankEigenvectors(a0, big, u, vt, values, wanted, a.norm(), vectors));
 }
 
 // The whole design on the faster paths (LAPACK modes, LAPACK closed loop) against the reference
