@@ -2,6 +2,7 @@ add_library(dofc_model
   chain.cc
   input_checks.cc
   matrix_market.cc
+  huge_page_heap.cc
   memory_budget.cc
   structure.cc
   structure_validator.cc)

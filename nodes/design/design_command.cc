@@ -18,6 +18,7 @@
 
 #include "design/design_report.hpp"
 #include "model/chain.hpp"
+#include "model/huge_page_heap.hpp"
 #include "model/input_checks.hpp"
 #include "model/input_error.hpp"
 #include "model/matrix_market.hpp"
@@ -512,6 +513,7 @@ int RunCommunicationSweep(const StructureFlags& f, const DesignFlags& d,
 }
 
 int RunDesignCommand(const StructureFlags& f, const DesignFlags& d) {
+  const model::HugePageHeap heap = model::UseHugePageHeap();
   // The input's reading and parsing (Matrix Market files, scenario, or the chain built from
   // flags), reported as timing_s.read: the part of the run that SciPy's mmread compares with.
   const auto read_start = std::chrono::steady_clock::now();
@@ -549,6 +551,8 @@ int RunDesignCommand(const StructureFlags& f, const DesignFlags& d) {
   if (f.json) {
     nlohmann::json j = design::DesignToJson(p, r, sp);
     j["timing_s"]["read"] = read_s;
+    j["heap"] = {{"huge_pages", heap.applied},
+                 {"why_not", heap.applied ? nlohmann::json(nullptr) : nlohmann::json(heap.why)}};
     if (margin) {
       j["delay_margin"] = design::DelayMarginToJson(*margin);
       // The contract keys: the largest d with every delay 0..d stable (null if even d = 0 is

@@ -249,6 +249,8 @@ def run_dofc(dofc: str, args: list[str], n_check: int, n: int, exact_known: bool
         "modal_s": j["timing_s"]["modal"],
         "total_s": j["timing_s"]["total"],
         "read_s": j["timing_s"].get("read"),
+        "phases_s": {k: v for k, v in j["timing_s"].items() if k not in ("total", "read")},
+        "huge_pages": j.get("heap", {}).get("huge_pages"),
         "outside_design_s": r["wall_s"] - j["timing_s"]["total"],
         "modes": j["modal"]["modes"],
         "method": j["modal"]["method"],
@@ -294,7 +296,8 @@ def aggregate(runs: list[dict]) -> dict:
     out = {}
     out["runs"] = [{k: r.get(k) for k in ("wall_s", "user_s", "sys_s", "peak_rss_mb",
                                           "other_cpu_s", "wait_idle", "loadavg_1min", "modal_s",
-                                          "total_s", "solve_s", "solve_cpu_s", "read_s")}
+                                          "total_s", "solve_s", "solve_cpu_s", "read_s",
+                                          "phases_s", "huge_pages")}
                    for r in runs]
     for r in runs:
         r["cpu_s"] = r["user_s"] + r["sys_s"]
@@ -304,7 +307,8 @@ def aggregate(runs: list[dict]) -> dict:
             out[key] = summarize([r[key] for r in runs])
     last = runs[-1]
     for key in ("modes", "method", "restarts", "stable", "stations", "frequencies_first",
-                "max_rel_err_first8", "max_rel_err_all_computed", "versions", "blas"):
+                "max_rel_err_first8", "max_rel_err_all_computed", "versions", "blas",
+                "huge_pages"):
         if key in last:
             out[key] = last[key]
     for key in ("max_rel_err_first8", "max_rel_err_all_computed"):

@@ -3,7 +3,7 @@ target_link_libraries(dofc_model_matrix_market_test PRIVATE dofc::model GTest::g
 dofc_target_defaults(dofc_model_matrix_market_test)
 gtest_discover_tests(dofc_model_matrix_market_test)
 
-foreach(name chain input_checks memory_budget structure_validator)
+foreach(name chain huge_page_heap input_checks memory_budget structure_validator)
   add_executable(dofc_model_${name}_test ${name}_test.cc)
   target_link_libraries(dofc_model_${name}_test PRIVATE dofc::model GTest::gtest_main GTest::gmock)
   dofc_target_defaults(dofc_model_${name}_test)
