@@ -8,6 +8,7 @@ add_library(dofc_testbed
   live_plant.cc
   netns_hosts.cc
   node_common.cc
+  node_summaries.cc
   pair_controller.cc
   output_estimate.cc
   plant_node.cc
