@@ -117,32 +117,28 @@ uint32_t CommandCollector::Apply(int64_t now_mono_ns, std::span<const int64_t> a
   return epoch_k;
 }
 
-nlohmann::json CommandCollector::Json() const {
-  nlohmann::json j;
-  j["latency_us"] = latency_.SummaryUs();
-  j["late_latency_us"] = late_latency_.SummaryUs();
-  j["latency_histogram_us"] = latency_.BinsUs();
-  j["late"] = late_;
-  j["missing"] = missing_;
-  j["held"] = held_;
-  j["stale"] = stale_;
-  j["too_old"] = too_old_;
-  j["untimed_commands"] = untimed_;
-  j["command_age_steps_histogram"] = age_hist_;
-  nlohmann::json epochs = nlohmann::json::array();
+CommandCountsSummary CommandCollector::Summary() const {
+  CommandCountsSummary s;
+  s.latency_us = latency_.SummaryUs();
+  s.late_latency_us = late_latency_.SummaryUs();
+  s.latency_histogram_us = latency_.BinsUs();
+  s.late = late_;
+  s.missing = missing_;
+  s.held = held_;
+  s.stale = stale_;
+  s.too_old = too_old_;
+  s.untimed_commands = untimed_;
+  s.command_age_steps_histogram = age_hist_;
   for (const auto& [e, ks] : epochs_) {
-    epochs.push_back({{"epoch", e},
-                      {"first_step", ks.first},
-                      {"all_pairs_step",
-                       ks.second >= 0 ? nlohmann::json(ks.second) : nlohmann::json(nullptr)}});
+    s.epochs.push_back(
+        {.epoch = e,
+         .first_step = ks.first,
+         .all_pairs_step = ks.second >= 0 ? std::optional<int64_t>(ks.second) : std::nullopt});
   }
-  j["epochs"] = epochs;
-  nlohmann::json events = nlohmann::json::array();
   for (const Event& e : events_) {
-    events.push_back({{"step", e.step}, {"station", e.station}, {"event", e.what}});
+    s.events.push_back({.step = e.step, .station = e.station, .event = e.what});
   }
-  j["events"] = events;
-  return j;
+  return s;
 }
 
 }  // namespace dofc::nodes

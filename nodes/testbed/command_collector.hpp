@@ -3,12 +3,12 @@
 #include <Eigen/Core>
 #include <cstdint>
 #include <map>
-#include <nlohmann/json.hpp>
 #include <span>
 #include <vector>
 
 #include "dofc.h"
 #include "runtime/latency_histogram.hpp"
+#include "testbed/node_summaries.hpp"
 
 namespace dofc::nodes {
 
@@ -73,10 +73,10 @@ class CommandCollector {
   const std::vector<Event>& events() const { return events_; }
   /// Per epoch: the first step any pair's command of it acted, and the first step all did.
   const std::map<uint32_t, std::pair<int64_t, int64_t>>& epoch_steps() const { return epochs_; }
-  /// The fields plant.json reports under the loop: latency_us (p50, p99, p999, max, mean,
-  /// samples), late_latency_us, latency_histogram_us, late, missing, held, stale, too_old,
-  /// untimed, command_age_steps_histogram, epochs, events.
-  nlohmann::json Json() const;
+  /// What plant.json reports of the loop (at its top level): latency_us (p50, p99, p999, max,
+  /// mean, samples), late_latency_us, latency_histogram_us, late, missing, held, stale,
+  /// too_old, untimed_commands, command_age_steps_histogram, epochs, events.
+  CommandCountsSummary Summary() const;
 
  private:
   struct Latest {

@@ -8,23 +8,22 @@
 #include <fstream>
 #include <iostream>
 #include <map>
-#include <nlohmann/json.hpp>
 #include <set>
 #include <vector>
 
 #include "design/design_command.hpp"
+#include "testbed/node_summaries.hpp"
 #include "testbed/run_model.hpp"
 #include "transport/fault_plan.hpp"
+#include "transport/node_names.hpp"
 #include "transport/refusal_log.hpp"
 #include "transport/status_validator.hpp"
 #include "transport/topics.hpp"
-#include "transport/node_names.hpp"
 
 namespace dofc::nodes {
 namespace {
 
 using Clock = std::chrono::steady_clock;
-using nlohmann::json;
 
 struct GainSet {
   std::vector<int> stations;
@@ -119,7 +118,7 @@ int RunCoordinatorNode(const CoordinatorNodeOptions& o) {
   transport::Reader<dofc_wire_NodeStatus> status_reader(participant);
   const std::vector<int>& all = model.design.stations;
 
-  json epochs = json::array();
+  CoordinatorSummary summary;
   uint32_t epoch = 0;
   std::vector<int> current;
   // Publishes `g` under a new epoch from `activation_step`: rows for its stations, empty rows
@@ -155,14 +154,14 @@ int RunCoordinatorNode(const CoordinatorNodeOptions& o) {
       }
     }
     current = g.stations;
-    epochs.push_back({{"epoch", epoch},
-                      {"stations", g.stations},
-                      {"activation_step", activation_step},
-                      {"reason", reason},
-                      {"method", g.method},
-                      {"certified", g.certified},
-                      {"design_ms", g.design_ms},
-                      {"published_wall_ns", NowRealtimeNs()}});
+    summary.epochs.push_back({.epoch = epoch,
+                              .stations = g.stations,
+                              .activation_step = activation_step,
+                              .reason = reason,
+                              .method = g.method,
+                              .certified = g.certified,
+                              .design_ms = g.design_ms,
+                              .published_wall_ns = NowRealtimeNs()});
     std::cerr << fmt::format("dofc coordinator: epoch {} ({}) for stations {} from step {}: {}\n",
                              epoch, reason, fmt::join(g.stations, ","), activation_step,
                              g.method);
@@ -198,7 +197,6 @@ int RunCoordinatorNode(const CoordinatorNodeOptions& o) {
   int64_t plant_step = -1, prev_plant_step = -1;
   auto plant_seen = Clock::now(), prev_plant_seen = Clock::now();
   auto heartbeat = Clock::now();
-  json detections = json::array();
   bool done = false;
   while (!StopRequested() && !done) {
     wait.Wait(std::chrono::milliseconds(20));
@@ -228,19 +226,17 @@ int RunCoordinatorNode(const CoordinatorNodeOptions& o) {
       if ((lost || failed) && !down.count(station)) {
         down.insert(station);
         changed = true;
-        detections.push_back({{"node", name},
-                              {"event", lost ? "liveliness_lost" : "failed"},
-                              {"plant_step", plant_step},
-                              {"wall_ns", NowRealtimeNs()}});
+        summary.detections.push_back({.node = name,
+                                      .event = lost ? "liveliness_lost" : "failed",
+                                      .plant_step = plant_step,
+                                      .wall_ns = NowRealtimeNs()});
         std::cerr << fmt::format("dofc coordinator: {} {} (plant near step {})\n", name,
                                  lost ? "lost liveliness" : "failed", plant_step);
       } else if (ready && down.count(station)) {
         down.erase(station);
         changed = restored = true;
-        detections.push_back({{"node", name},
-                              {"event", "back"},
-                              {"plant_step", plant_step},
-                              {"wall_ns", NowRealtimeNs()}});
+        summary.detections.push_back(
+            {.node = name, .event = "back", .plant_step = plant_step, .wall_ns = NowRealtimeNs()});
         std::cerr << fmt::format("dofc coordinator: {} is back\n", name);
       }
     }
@@ -281,15 +277,12 @@ int RunCoordinatorNode(const CoordinatorNodeOptions& o) {
   status.Publish(dofc_wire_NODE_DONE, 0, epoch, "");
   status.Flush(std::chrono::seconds(1));
   if (!o.out_dir.empty()) {
-    const json j = {{"epochs", epochs},
-                    {"detections", detections},
-                    {"contingencies_precomputed", contingency.size()},
-                    {"refused", refusals.Json()},
-                    {"refused_writers", refusals.WritersJson()},
-                    {"contingencies_ms", contingency_ms},
-                    {"status_lease_s",
-                     std::chrono::duration<double>(transport::kDefaultStatusLease).count()}};
-    std::ofstream(o.out_dir + "/coordinator.json") << j.dump(2) << '\n';
+    summary.contingencies_precomputed = contingency.size();
+    summary.refused = refusals.Json();
+    summary.refused_writers = refusals.WritersJson();
+    summary.contingencies_ms = contingency_ms;
+    summary.status_lease_s = std::chrono::duration<double>(transport::kDefaultStatusLease).count();
+    WriteSummary(o.out_dir + "/coordinator.json", summary);
   }
   return 0;
 }

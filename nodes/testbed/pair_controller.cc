@@ -126,13 +126,13 @@ std::vector<uint32_t> PairController::NeededPeers() const {
   return peers;
 }
 
-nlohmann::json PairController::Json() const {
-  return {{"commands", commands_},
-          {"silent_cycles", silent_},
-          {"terms", {{"fresh", fresh_}, {"held", held_}, {"left_out", dropped_}}},
-          {"term_age_steps_histogram", age_hist_},
-          {"max_age_steps", max_age_steps_},
-          {"epoch", row_.epoch}};
+PairCountsSummary PairController::Counts() const {
+  return {.commands = commands_,
+          .silent_cycles = silent_,
+          .terms = {.fresh = fresh_, .held = held_, .left_out = dropped_},
+          .term_age_steps_histogram = age_hist_,
+          .max_age_steps = max_age_steps_,
+          .epoch = row_.epoch};
 }
 
 }  // namespace dofc::nodes

@@ -1,11 +1,11 @@
 #pragma once
 
 #include <cstdint>
-#include <nlohmann/json.hpp>
 #include <vector>
 
 #include "dofc.h"
 #include "testbed/gain_epoch_validator.hpp"
+#include "testbed/node_summaries.hpp"
 
 namespace dofc::nodes {
 
@@ -81,9 +81,9 @@ class PairController {
   int64_t dropped_terms() const { return dropped_; }
   int64_t silent_cycles() const { return silent_; }
   const std::vector<int64_t>& age_histogram() const { return age_hist_; }
-  /// {"commands", "silent_cycles", "terms": {fresh, held, left_out},
-  ///  "term_age_steps_histogram", "max_age_steps", "epoch"} for the pair's JSON.
-  nlohmann::json Json() const;
+  /// The counters sa-<station>.json reports (at its top level): commands, silent_cycles,
+  /// terms {fresh, held, left_out}, term_age_steps_histogram, max_age_steps, epoch.
+  PairCountsSummary Counts() const;
 
  private:
   struct Latest {

@@ -20,6 +20,7 @@
 #include "runtime/realtime_priority.hpp"
 #include "sim/interlock.hpp"
 #include "testbed/command_collector.hpp"
+#include "testbed/node_summaries.hpp"
 #include "testbed/run_model.hpp"
 #include "testbed/trajectory_stream.hpp"
 #include "transport/command_validator.hpp"
@@ -419,54 +420,55 @@ int RunPlantNode(const PlantNodeOptions& o) {
                                  : "finished");
   }
 
-  nlohmann::json summary;
-  summary["mode"] = realtime ? "realtime" : "lockstep";
-  summary["rate_hz"] = model.rate_hz;
-  summary["steps"] = k;
-  summary["interrupted"] = interrupted;
+  PlantSummary summary;
+  summary.mode = realtime ? "realtime" : "lockstep";
+  summary.rate_hz = model.rate_hz;
+  summary.steps = static_cast<uint64_t>(k);
+  summary.interrupted = interrupted;
   // "disk full" (ENOSPC, EFBIG, EDQUOT) or another write error of trajectory.csv.
-  summary["stop_reason"] = !disk_full ? nlohmann::json(nullptr)
-                           : traj_status == TrajectoryStream::Status::kDiskFull
-                               ? nlohmann::json("disk full")
-                               : nlohmann::json("trajectory write failed");
-  summary["trajectory"] = traj.Json();
-  summary.update(collector.Json());
-  summary["write_failures"] = write_failures + status.failures();
-  summary["interlock"] = {
-      {"tripped", tripped},
-      {"kind", sim::TripKindName(interlock.trip().kind)},
-      {"reason", tripped ? nlohmann::json(interlock.trip().Reason()) : nlohmann::json(nullptr)},
-      {"step", tripped ? nlohmann::json(interlock.trip().step) : nlohmann::json(nullptr)},
-      {"pair", tripped && interlock.trip().pair >= 0
-                   ? nlohmann::json(stations[static_cast<size_t>(interlock.trip().pair)])
-                   : nlohmann::json(nullptr)},
-      {"initial_energy", interlock.initial_energy()},
-      {"max_energy_ratio", model.safety.max_energy_ratio},
-      {"max_force", model.safety.max_force_n > 0.0 ? nlohmann::json(model.safety.max_force_n)
-                                                   : nlohmann::json(nullptr)},
-      {"action", "actuators zeroed and the run stopped at the trip"}};
-  summary["saturated"] = clipped;
-  summary["overruns"] = overruns;
-  summary["unconverged_steps"] = unconverged;
-  summary["integrator"] = plant->integrator();
-  summary["reaction"] = runtime::DataListener::Name(reaction);
-  summary["realtime_priority"] =
-      rt_on ? nlohmann::json(rt.priority) : nlohmann::json(nullptr);
-  summary["watchdog_s"] = o.watchdog_s;
-  summary["max_age_steps"] = o.max_age_steps;
-  summary["injection"] = injector ? injector->CountersJson() : nlohmann::json();
-  summary["dds_sample_lost"] = commands.reader().SampleLost().total_count;
-  summary["command_authority"] = commands.authority()->Report();
-  summary["refused"] = refusals.Json();
-  summary["refused_writers"] = refusals.WritersJson();
-  summary["validation"] = {{"max_force_n", max_force_n},
-                           {"command_step_window", {{"behind", command_check.window().behind},
-                                                    {"ahead", command_check.window().ahead}}}};
-  summary["secure"] = participant.secure();
-  summary["security"] = census ? census->Report() : nlohmann::json{{"enabled", false}};
-  if (census) summary["security"]["enabled"] = true;
-  summary["dds_sample_rejected"] = commands.reader().SampleRejected().total_count;
-  std::ofstream(o.out_dir + "/plant.json") << summary.dump(2) << '\n';
+  if (disk_full) {
+    summary.stop_reason = traj_status == TrajectoryStream::Status::kDiskFull
+                              ? "disk full"
+                              : "trajectory write failed";
+  }
+  summary.trajectory = traj.Summary();
+  summary.commands = collector.Summary();
+  summary.write_failures = write_failures + status.failures();
+  const sim::Trip& trip = interlock.trip();
+  summary.interlock = {.tripped = tripped,
+                       .kind = sim::TripKindName(trip.kind),
+                       .reason = tripped ? std::optional<std::string>(trip.Reason()) : std::nullopt,
+                       .step = tripped ? std::optional<int64_t>(trip.step) : std::nullopt,
+                       .pair = tripped && trip.pair >= 0
+                                   ? std::optional<int>(stations[static_cast<size_t>(trip.pair)])
+                                   : std::nullopt,
+                       .initial_energy = interlock.initial_energy(),
+                       .max_energy_ratio = model.safety.max_energy_ratio,
+                       .max_force = model.safety.max_force_n > 0.0
+                                        ? std::optional<double>(model.safety.max_force_n)
+                                        : std::nullopt,
+                       .action = "actuators zeroed and the run stopped at the trip"};
+  summary.saturated = clipped;
+  summary.overruns = overruns;
+  summary.unconverged_steps = unconverged;
+  summary.integrator = plant->integrator();
+  summary.reaction = runtime::DataListener::Name(reaction);
+  if (rt_on) summary.realtime_priority = rt.priority;
+  summary.watchdog_s = o.watchdog_s;
+  summary.max_age_steps = o.max_age_steps;
+  summary.injection = injector ? injector->CountersJson() : nlohmann::json();
+  summary.dds_sample_lost = commands.reader().SampleLost().total_count;
+  summary.command_authority = commands.authority()->Report();
+  summary.refused = refusals.Json();
+  summary.refused_writers = refusals.WritersJson();
+  summary.validation = {.max_force_n = max_force_n,
+                        .command_step_window = {.behind = command_check.window().behind,
+                                                .ahead = command_check.window().ahead}};
+  summary.secure = participant.secure();
+  summary.security = census ? census->Report() : nlohmann::json{{"enabled", false}};
+  if (census) summary.security["enabled"] = true;
+  summary.dds_sample_rejected = commands.reader().SampleRejected().total_count;
+  WriteSummary(o.out_dir + "/plant.json", summary);
   // Let the DONE status reach everyone before the participant goes away.
   status.Flush(std::chrono::seconds(2));
   return tripped       ? kExitInterlocked

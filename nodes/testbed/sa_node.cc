@@ -16,6 +16,7 @@
 #include "model/input_error.hpp"
 #include "runtime/data_listener.hpp"
 #include "testbed/gain_epoch_validator.hpp"
+#include "testbed/node_summaries.hpp"
 #include "testbed/pair_controller.hpp"
 #include "transport/injecting_reader.hpp"
 #include "transport/measurement_validator.hpp"
@@ -406,18 +407,19 @@ int RunSaNode(const SaNodeOptions& o) {
                            pair.commands(), pair.fresh_terms(), pair.held_terms(),
                            pair.dropped_terms());
   if (!o.out_dir.empty()) {
-    nlohmann::json j = pair.Json();
-    j["name"] = name;
-    j["write_failures"] = write_failures + status.failures();
-    j["listens_to"] = o.listen_to ? nlohmann::json(*o.listen_to) : nlohmann::json("all");
-    j["peer_writers_matched"] = peers_matched_at_start;
-    j["measurement_samples"] = measurement_samples;
-    j["rows_needing_unheard_stations"] = unheard_rows;
-    j["dds_sample_lost"] = peers.reader().SampleLost().total_count;
-    j["refused"] = refusals.Json();
-    j["refused_writers"] = refusals.WritersJson();
-    j["injection"] = injector ? injector->CountersJson() : nlohmann::json();
-    std::ofstream(fmt::format("{}/{}.json", o.out_dir, name)) << j.dump(2) << '\n';
+    PairSummary summary;
+    summary.name = name;
+    summary.counts = pair.Counts();
+    summary.write_failures = write_failures + status.failures();
+    summary.listens_to = o.listen_to;
+    summary.peer_writers_matched = peers_matched_at_start;
+    summary.measurement_samples = measurement_samples;
+    summary.rows_needing_unheard_stations = unheard_rows;
+    summary.dds_sample_lost = peers.reader().SampleLost().total_count;
+    summary.refused = refusals.Json();
+    summary.refused_writers = refusals.WritersJson();
+    summary.injection = injector ? injector->CountersJson() : nlohmann::json();
+    WriteSummary(fmt::format("{}/{}.json", o.out_dir, name), summary);
   }
   return 0;
 }

@@ -198,16 +198,16 @@ uint64_t TrajectoryStream::bytes_written() const noexcept {
   return committed_bytes_;
 }
 
-nlohmann::json TrajectoryStream::Json() const {
-  const std::string why = error();
-  return {{"path", "trajectory.csv"},
-          {"status", StatusName(status())},
-          {"rows", rows_written()},
-          {"bytes", bytes_written()},
-          {"last_step", last_step_},
-          {"max_bytes", o_.max_bytes > 0 ? nlohmann::json(o_.max_bytes) : nlohmann::json(nullptr)},
-          {"stalls", stalls_},
-          {"error", why.empty() ? nlohmann::json(nullptr) : nlohmann::json(why)}};
+TrajectoryFileSummary TrajectoryStream::Summary() const {
+  std::string why = error();
+  return {.path = "trajectory.csv",
+          .status = StatusName(status()),
+          .rows = rows_written(),
+          .bytes = bytes_written(),
+          .last_step = last_step_,
+          .max_bytes = o_.max_bytes > 0 ? std::optional<uint64_t>(o_.max_bytes) : std::nullopt,
+          .stalls = stalls_,
+          .error = why.empty() ? std::nullopt : std::optional<std::string>(std::move(why))};
 }
 
 std::string TrajectoryStream::error() const {

@@ -5,10 +5,11 @@
 #include <cstdint>
 #include <deque>
 #include <mutex>
-#include <nlohmann/json.hpp>
 #include <string>
 #include <thread>
 #include <vector>
+
+#include "testbed/node_summaries.hpp"
 
 namespace dofc::nodes {
 
@@ -69,9 +70,9 @@ class TrajectoryStream {
   /// What went wrong ("" when ok): the errno text, the path and what was kept.
   std::string error() const;
   const std::string& path() const { return o_.path; }
-  /// plant.json `trajectory`: path, status, rows, bytes, last_step, max_bytes (null: no cap),
-  /// stalls, error (null when ok).
-  nlohmann::json Json() const;
+  /// plant.json `trajectory`: path, status, rows, bytes, last_step, max_bytes (none: no cap),
+  /// stalls, error (none when ok).
+  TrajectoryFileSummary Summary() const;
 
   /// The header line (with '\n').
   static std::string Header(Eigen::Index modes, Eigen::Index pairs);

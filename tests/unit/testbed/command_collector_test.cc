@@ -181,7 +181,7 @@ TEST(CommandCollector, RefusesABadStationList) {
 
 TEST(CommandCollector, JsonHasUncensoredLatencyAndNullsWhenNothingWasTimed) {
   CommandCollector c = Realtime();
-  const nlohmann::json j = c.Json();
+  const nlohmann::json j = c.Summary();
   EXPECT_TRUE(j["latency_us"]["p50"].is_null());
   EXPECT_TRUE(j["late_latency_us"]["p999"].is_null());
   EXPECT_EQ(j["late"], 0);

@@ -130,7 +130,7 @@ TEST(PairController, AnInactivePairClosesItsCycleSilently) {
   EXPECT_FALSE(p.pending());
   EXPECT_EQ(p.silent_cycles(), 1);
   EXPECT_EQ(p.commands(), 0);
-  EXPECT_EQ(p.Json()["silent_cycles"], 1);
+  EXPECT_EQ(p.Counts().silent_cycles, 1);
 }
 
 TEST(PairController, DataOfAStationOutsideTheRowIsKeptForTheNextEpoch) {

@@ -79,8 +79,8 @@ TEST_F(TrajectoryStreamTest, TheHeaderNamesEveryColumnWithItsUnit) {
   }),
             100);
   EXPECT_EQ(last, 99);
-  EXPECT_EQ(t.Json()["rows"], 100);
-  EXPECT_EQ(t.Json()["bytes"].get<uint64_t>(), fs::file_size(Path("t.csv")));
+  EXPECT_EQ(t.Summary().rows, 100);
+  EXPECT_EQ(t.Summary().bytes, fs::file_size(Path("t.csv")));
 }
 
 TEST_F(TrajectoryStreamTest, ACapEndsTheFileBeforeTheRowThatWouldPassIt) {
@@ -98,7 +98,7 @@ TEST_F(TrajectoryStreamTest, ACapEndsTheFileBeforeTheRowThatWouldPassIt) {
   EXPECT_EQ(in.ForEachRow([](int64_t, std::span<const double>) {}), t.rows());
   EXPECT_EQ(in.partial_rows(), 0);
   EXPECT_THAT(t.error(), HasSubstr("reached its cap of 20000 bytes"));
-  EXPECT_EQ(t.Json()["status"], "capped");
+  EXPECT_EQ(t.Summary().status, "capped");
 }
 
 // A real file-size limit (RLIMIT_FSIZE, SIGXFSZ ignored as the nodes do): write() fails with
