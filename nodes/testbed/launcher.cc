@@ -15,6 +15,7 @@
 #include <map>
 #include <memory>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <random>
 #include <thread>
 
@@ -28,6 +29,7 @@
 #include "testbed/crash_schedule.hpp"
 #include "testbed/link_cut_schedule.hpp"
 #include "testbed/node_common.hpp"
+#include "testbed/node_summaries.hpp"
 #include "testbed/output_estimate.hpp"
 #include "testbed/process_group.hpp"
 #include "testbed/run_analysis.hpp"
@@ -350,8 +352,18 @@ int RunTestbed(const LauncherOptions& o) {
   }
   const int plant_exit = group.Find(transport::kPlantNode)->exit_code;
   const bool outputs = fs::exists(out / "trajectory.csv") && fs::exists(out / "plant.json");
+  // plant.json read once, for what follows, the report and report.html.
+  std::optional<PlantSummary> plant;
+  std::string plant_damage;
+  if (outputs) {
+    try {
+      plant = ReadPlantSummary(out / "plant.json");
+    } catch (const SummaryError& e) {
+      plant_damage = e.what();
+    }
+  }
   // A plant stopped by a full disk wrote its outputs (whole rows): report what is there.
-  const bool disk_full = outputs && PlantStoppedEarly(out);
+  const bool disk_full = plant && plant->stop_reason.has_value();
   if (!outputs ||
       (!interrupted && !disk_full && plant_exit != kExitOk && plant_exit != kExitInterlocked)) {
     std::cerr << fmt::format("dofc testbed: error: the plant exited with {} (see {}/plant.log)\n",
@@ -370,25 +382,24 @@ int RunTestbed(const LauncherOptions& o) {
     std::ofstream(out / "report.json") << failed.dump(2) << '\n';
     return interrupted ? InterruptExit() : kExitFailure;
   }
+  // Outputs, but a damaged plant.json: nothing to report from.
+  if (!plant) throw SummaryError(plant_damage);
   progress.Finish(model.steps());
   json nodes = json::array();
   for (const auto& c : group.children()) {
     nodes.push_back({{"name", c.name}, {"pid", c.pid}, {"exit_code", c.exit_code}});
   }
   TrajectoryDigest trajectory = ReadRunTrajectory(out, progress);
-  json report = RunReport(model, out, trajectory, nodes, plan, predicted, delays, interrupted,
-                          progress, g_signal);
+  json report = RunReport(model, out, plant, trajectory, nodes, plan, predicted, delays,
+                          interrupted, progress, g_signal);
   report["recording"] = recorder::RecordingReport(out.string(), recording);
   report["faults"] = crashes.events();
   for (const auto& e : cuts.events()) report["faults"].push_back(e);
   report["hosts"] = hosts.Report(described);
   report["secure"] = hosts.secure();
-  {
-    const json plant = json::parse(std::ifstream(out / "plant.json"));
-    report["security"] = {{"enabled", hosts.secure()},
-                          {"participants", plant.value("security", json())},
-                          {"command_authority", plant.value("command_authority", json())}};
-  }
+  report["security"] = {{"enabled", hosts.secure()},
+                        {"participants", plant->security},
+                        {"command_authority", plant->command_authority}};
   report["design"] = {{"added_damping", model.problem.added_damping},
                       {"rate_diag", model.problem.rate_diag},
                       {"displacement_diag", model.problem.displacement_diag}};
@@ -422,7 +433,7 @@ int RunTestbed(const LauncherOptions& o) {
   }
   std::ofstream(out / "report.json") << report.dump(2) << '\n';
   if (!interrupted) progress.Note("report: writing report.html");
-  WriteRunHtml(report, out, std::move(trajectory));
+  WriteRunHtml(report, plant, out, std::move(trajectory));
   const json& verdict = report["verdict"];
   int exit_code = disk_full                                             ? kExitFailure
                   : interrupted || verdict["observed"] == "interrupted" ? InterruptExit()

@@ -8,12 +8,14 @@
 #include <fstream>
 #include <iostream>
 #include <nlohmann/json.hpp>
+#include <optional>
 
 #include "design/design_command.hpp"
 #include "design/sampled_data.hpp"
 #include "model/input_error.hpp"
 #include "recorder/recorder_launch.hpp"
 #include "testbed/node_common.hpp"
+#include "testbed/node_summaries.hpp"
 #include "testbed/run_report.hpp"
 
 namespace dofc::nodes {
@@ -82,15 +84,22 @@ int RebuildReport(const std::string& dir, bool quiet) {
   const Eigen::MatrixXi delays = LoopDelays(plan, model.design.stations, /*ignore_random=*/true);
   const design::SampledPrediction predicted = design::PredictSampledLoop(
       model.MakePlant(), model.design.gains, delays, model.max_age_steps());
-  const bool plant_done = fs::exists(out / "plant.json");
-  bool interrupted = true;
-  if (plant_done) interrupted = ReadJson(out / "plant.json").value("interrupted", true);
+  // plant.json read once (none: the plant was killed with the launcher).
+  std::optional<PlantSummary> plant;
+  if (fs::exists(out / "plant.json")) {
+    try {
+      plant = ReadPlantSummary(out / "plant.json");
+    } catch (const SummaryError& e) {
+      throw model::InputError(e.what());
+    }
+  }
+  const bool interrupted = plant ? plant->interrupted : true;
   Progress progress(stderr, Progress::Verbosity::kQuiet, model.problem.structure.name,
                     model.steps(), model.rate_hz);
   const std::atomic<int> no_signal{0};
   TrajectoryDigest trajectory = ReadRunTrajectory(out, progress);
-  json report = RunReport(model, out, trajectory, NodesOf(out, prior), plan, predicted, delays,
-                          interrupted, progress, no_signal);
+  json report = RunReport(model, out, plant, trajectory, NodesOf(out, prior), plan, predicted,
+                          delays, interrupted, progress, no_signal);
   const recorder::RecorderLaunchConfig recording =
       recorder::RecorderConfigFrom(scenario::LoadScenario(scenario).proto().recording());
   report["recording"] = recorder::RecordingReport(out.string(), recording);
@@ -107,7 +116,7 @@ int RebuildReport(const std::string& dir, bool quiet) {
                      "events and hosts are unknown (null)"}};
   report["html"] = (out / "report.html").string();
   std::ofstream(out / "report.json") << report.dump(2) << '\n';
-  WriteRunHtml(report, out, std::move(trajectory));
+  WriteRunHtml(report, plant, out, std::move(trajectory));
   const json& verdict = report["verdict"];
   const std::string observed = verdict.value("observed", std::string("?"));
   const int exit_code = observed == "interrupted" || observed == "not_started" ? kExitFailure

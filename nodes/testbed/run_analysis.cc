@@ -292,17 +292,16 @@ json Verdict::ToJson() const {
           {"step", step ? json(*step) : json(nullptr)}};
 }
 
-Verdict JudgeRun(bool predicted_stable, const EnergyProfile& energy, const json& interlock,
-                 bool interrupted, const std::string& stop_reason) {
+Verdict JudgeRun(bool predicted_stable, const EnergyProfile& energy,
+                 const InterlockSummary* interlock, bool interrupted,
+                 const std::string& stop_reason) {
   Verdict v;
   v.predicted_stable = predicted_stable;
-  const bool tripped = interlock.is_object() && interlock.value("tripped", false);
-  if (tripped) {
-    const std::string kind = interlock.value("kind", "");
+  if (interlock && interlock->tripped) {
+    const std::string& kind = interlock->kind;
     v.observed = kind == "force_limit" || kind == "non_finite_force" ? "interlocked" : "diverged";
-    v.reason = fmt::format("the plant interlock tripped: {}",
-                           interlock.value("reason", std::string("?")));
-    if (interlock["step"].is_number()) v.step = interlock["step"].get<int64_t>();
+    v.reason = fmt::format("the plant interlock tripped: {}", interlock->reason.value_or("?"));
+    v.step = interlock->step;
     v.agrees = v.observed == "diverged" ? std::optional<bool>(!predicted_stable) : std::nullopt;
     return v;
   }

@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "design/sampled_data.hpp"
+#include "testbed/node_summaries.hpp"
 #include "testbed/run_model.hpp"
 #include "testbed/trajectory_digest.hpp"
 
@@ -89,14 +90,14 @@ struct Verdict {
 };
 
 /// Judges the run from the energy column's profile (one entry a recorded step), the plant's
-/// interlock summary (plant.json `interlock`, may be null), whether it was interrupted and why
-/// it stopped early (`stop_reason`, e.g. "disk full: ..."; "" for none):
-/// interrupted (with stop_reason as the reason, or the steps); interlocked (force trip) or diverged
-/// (non-finite state or energy trip, or the energy's peak over the last tenth of the run above 1.01
-/// x the first tenth's); at_rest (no energy ever); decaying (last tenth's peak below the first's);
-/// else not_decaying.
+/// interlock summary (plant.json `interlock`; nullptr: no plant.json), whether it was interrupted
+/// and why it stopped early (`stop_reason`, e.g. "disk full: ..."; "" for none): interrupted (with
+/// stop_reason as the reason, or the steps); interlocked (force trip) or diverged (non-finite state
+/// or energy trip, or the energy's peak over the last tenth of the run above 1.01 x the first
+/// tenth's); at_rest (no energy ever); decaying (last tenth's peak below the first's); else
+/// not_decaying.
 Verdict JudgeRun(bool predicted_stable, const EnergyProfile& energy,
-                 const nlohmann::json& interlock, bool interrupted,
+                 const InterlockSummary* interlock, bool interrupted,
                  const std::string& stop_reason = "");
 
 }  // namespace dofc::nodes

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "report/html_report.hpp"
+#include "testbed/node_summaries.hpp"
 #include "testbed/run_analysis.hpp"
 #include "testbed/trajectory_digest.hpp"
 #include "transport/node_names.hpp"
@@ -21,16 +22,16 @@ namespace fs = std::filesystem;
 using nlohmann::json;
 
 // Percentiles of a histogram indexed by value (ages in steps).
-json HistogramSummary(const json& hist) {
+json HistogramSummary(const std::vector<int64_t>& hist) {
   uint64_t total = 0;
-  for (const auto& c : hist) total += c.get<uint64_t>();
+  for (const int64_t c : hist) total += static_cast<uint64_t>(c);
   json s = {{"count", total}, {"histogram", hist}};
   if (total == 0) return s;
   auto quantile = [&](double q) {
     const auto target = static_cast<uint64_t>(std::ceil(q * static_cast<double>(total)));
     uint64_t acc = 0;
     for (size_t i = 0; i < hist.size(); ++i) {
-      acc += hist[i].get<uint64_t>();
+      acc += static_cast<uint64_t>(hist[i]);
       if (acc >= std::max<uint64_t>(target, 1)) return static_cast<int64_t>(i);
     }
     return static_cast<int64_t>(hist.size()) - 1;
@@ -41,23 +42,30 @@ json HistogramSummary(const json& hist) {
   return s;
 }
 
-// The nodes' refused samples (their `refused` {topic: {reason: count}}, summed) and, per
-// writer, `refused_writers` with the node that refused.
-std::pair<json, json> MergeRefusals(const std::vector<std::pair<std::string, json>>& nodes) {
+// What a node's summary says it refused: `refused` {topic: {reason: count}} and, per writer,
+// `refused_writers` (transport::RefusalLog's documents).
+struct NodeRefusals {
+  std::string name;
+  json refused;
+  json refused_writers;
+};
+
+// The nodes' refused samples summed and, per writer, with the node that refused.
+std::pair<json, json> MergeRefusals(const std::vector<NodeRefusals>& nodes) {
   json refused = json::object();
   json writers = json::array();
-  for (const auto& [name, j] : nodes) {
-    if (!j.is_object()) continue;
-    const json counts = j.value("refused", json::object());
-    for (const auto& [topic, reasons] : counts.items()) {
-      for (const auto& [reason, count] : reasons.items()) {
-        json& sum = refused[topic][reason];
-        sum = (sum.is_null() ? uint64_t{0} : sum.get<uint64_t>()) + count.get<uint64_t>();
+  for (const NodeRefusals& n : nodes) {
+    if (n.refused.is_object()) {
+      for (const auto& [topic, reasons] : n.refused.items()) {
+        for (const auto& [reason, count] : reasons.items()) {
+          json& sum = refused[topic][reason];
+          sum = (sum.is_null() ? uint64_t{0} : sum.get<uint64_t>()) + count.get<uint64_t>();
+        }
       }
     }
-    const json by_writer = j.value("refused_writers", json::array());
-    for (json w : by_writer) {
-      w["node"] = name;
+    if (!n.refused_writers.is_array()) continue;
+    for (json w : n.refused_writers) {
+      w["node"] = n.name;
       writers.push_back(std::move(w));
     }
   }
@@ -65,47 +73,51 @@ std::pair<json, json> MergeRefusals(const std::vector<std::pair<std::string, jso
 }
 
 // What every node counted: injected events (by link), what never arrived, what DDS lost,
-// what was refused, and the age of the data that was used.
-json NetworkReport(const RunModel& m, const fs::path& out, const json& plant) {
-  std::vector<std::pair<std::string, json>> validated{{transport::kPlantNode, plant}};
+// what was refused, and the age of the data that was used. A pair whose summary is damaged
+// gets an `error`; a missing one is left out.
+json NetworkReport(const RunModel& m, const fs::path& out, const std::optional<PlantSummary>& plant,
+                   const std::optional<CoordinatorSummary>& coordinator) {
+  std::vector<NodeRefusals> refusals;
+  if (plant) refusals.push_back({transport::kPlantNode, plant->refused, plant->refused_writers});
   json links = json::array();
   json totals = {{"received", 0},   {"injected_dropped", 0}, {"delayed", 0},
                  {"duplicated", 0}, {"reordered", 0},        {"not_arrived", 0}};
-  uint64_t dds_lost = plant.value("dds_sample_lost", uint64_t{0});
+  uint64_t dds_lost = plant ? plant->dds_sample_lost : 0;
+  // The fault injector's counters (transport::FaultInjector::CountersJson), null without one.
   auto add = [&](const json& inj) {
     if (!inj.is_object()) return;
     for (const auto& l : inj["links"]) links.push_back(l);
     for (auto& [k, v] : totals.items()) v = v.get<uint64_t>() + inj["totals"][k].get<uint64_t>();
   };
-  add(plant.value("injection", json()));
+  if (plant) add(plant->injection);
   json pairs = json::array();
   for (int st : m.design.stations) {
     const fs::path f = out / fmt::format("sa-{}.json", st);
     if (!fs::exists(f)) continue;
     try {
-      const json sa = json::parse(std::ifstream(f));
-      validated.emplace_back(transport::PairNodeName(st), sa);
-      add(sa.value("injection", json()));
-      dds_lost += sa.value("dds_sample_lost", uint64_t{0});
-      pairs.push_back({{"name", sa["name"]},
-                       {"commands", sa["commands"]},
-                       {"terms", sa["terms"]},
-                       {"write_failures", sa.value("write_failures", json())},
-                       {"listens_to", sa.value("listens_to", json())},
-                       {"peer_writers_matched", sa.value("peer_writers_matched", json())},
-                       {"measurement_samples", sa.value("measurement_samples", json())},
-                       {"term_age_steps", HistogramSummary(sa["term_age_steps_histogram"])}});
+      const PairSummary sa = ReadPairSummary(f);
+      refusals.push_back({transport::PairNodeName(st), sa.refused, sa.refused_writers});
+      add(sa.injection);
+      dds_lost += sa.dds_sample_lost;
+      pairs.push_back({{"name", sa.name},
+                       {"commands", sa.counts.commands},
+                       {"terms", sa.counts.terms},
+                       {"write_failures", sa.write_failures},
+                       {"listens_to", ListensToJson(sa.listens_to)},
+                       {"peer_writers_matched", sa.peer_writers_matched},
+                       {"measurement_samples", sa.measurement_samples},
+                       {"term_age_steps", HistogramSummary(sa.counts.term_age_steps_histogram)}});
+    } catch (const SummaryError& e) {
+      pairs.push_back({{"name", transport::PairNodeName(st)}, {"error", e.what()}});
     } catch (const json::exception& e) {
       pairs.push_back({{"name", transport::PairNodeName(st)}, {"error", e.what()}});
     }
   }
-  if (fs::exists(out / "coordinator.json")) {
-    try {
-      validated.emplace_back(transport::kCoordinatorNode, json::parse(std::ifstream(out / "coordinator.json")));
-    } catch (const json::exception&) {
-    }
+  if (coordinator) {
+    refusals.push_back(
+        {transport::kCoordinatorNode, coordinator->refused, coordinator->refused_writers});
   }
-  auto [refused, refused_writers] = MergeRefusals(validated);
+  auto [refused, refused_writers] = MergeRefusals(refusals);
   return {{"injected", totals},
           {"links", links},
           {"refused", refused},
@@ -118,8 +130,8 @@ json NetworkReport(const RunModel& m, const fs::path& out, const json& plant) {
            "node's validator refused, {topic: {reason: count}}, each writer in refused_writers"},
           {"max_data_age_steps", m.max_age_steps()},
           {"xmit_loss", m.network.xmit_loss},
-          {"command_age_steps", HistogramSummary(plant.value("command_age_steps_histogram",
-                                                             json::array()))},
+          {"command_age_steps", HistogramSummary(plant ? plant->commands.command_age_steps_histogram
+                                                       : std::vector<int64_t>{})},
           {"pairs", pairs}};
 }
 
@@ -166,46 +178,40 @@ bool TimeVarying(const RunModel& m, const transport::FaultPlan& plan) {
   return tv;
 }
 
-// plant.json, or, when the plant wrote none (it was killed, or is still running), what the
-// model says with `plant_json` false and the loop's counters absent (null in the report).
-json PlantSummary(const RunModel& m, const fs::path& out) {
-  if (fs::exists(out / "plant.json")) {
-    json plant = json::parse(std::ifstream(out / "plant.json"));
-    plant["plant_json"] = true;
-    return plant;
-  }
-  return {{"plant_json", false},
-          {"mode", m.mode == ClockMode::kRealtime ? "realtime" : "lockstep"},
-          {"rate_hz", m.rate_hz},
-          {"steps", nullptr}};
+// A field of plant.json, null when the plant wrote none (it was killed, or is still running).
+template <typename T>
+json Known(const std::optional<PlantSummary>& plant, T PlantSummary::*field) {
+  return plant ? json((*plant).*field) : json(nullptr);
+}
+template <typename T>
+json Known(const std::optional<PlantSummary>& plant, T CommandCountsSummary::*field) {
+  return plant ? json(plant->commands.*field) : json(nullptr);
 }
 
 // Why the run stopped before its end when the plant says so or cannot: "" otherwise.
-std::string StopReason(const json& plant, const TrajectoryDigest& t) {
-  if (!plant.value("plant_json", true)) {
+std::string StopReason(const std::optional<PlantSummary>& plant, const TrajectoryDigest& t) {
+  if (!plant) {
     return fmt::format(
         "the plant wrote no plant.json (killed, or still running): trajectory.csv has {} whole "
         "rows{}; nothing after them is known",
         t.rows, t.partial_rows > 0 ? " and a cut last line (skipped)" : "");
   }
-  if (plant.value("stop_reason", json()).is_string()) {
-    const json traj = plant.value("trajectory", json::object());
-    return fmt::format("{}: {}", plant["stop_reason"].get<std::string>(),
-                       traj.value("error", json()).is_string() ? traj["error"].get<std::string>()
-                                                               : std::string("see plant.log"));
+  if (plant->stop_reason) {
+    return fmt::format("{}: {}", *plant->stop_reason,
+                       plant->trajectory.error.value_or("see plant.log"));
   }
   return "";
 }
 
 // report.json `trajectory`: what the file holds and what the report used of it.
-json TrajectoryReport(const json& plant, const TrajectoryDigest& t) {
-  const json written = plant.value("trajectory", json());
+json TrajectoryReport(const std::optional<PlantSummary>& plant, const TrajectoryDigest& t) {
+  const TrajectoryFileSummary* written = plant ? &plant->trajectory : nullptr;
   return {{"rows", t.rows},
           {"partial_rows", t.partial_rows},
-          {"status", written.is_object() ? written.value("status", json()) : json(nullptr)},
-          {"bytes", written.is_object() ? written.value("bytes", json()) : json(nullptr)},
-          {"max_bytes", written.is_object() ? written.value("max_bytes", json()) : json(nullptr)},
-          {"error", written.is_object() ? written.value("error", json()) : json(nullptr)},
+          {"status", written ? json(written->status) : json(nullptr)},
+          {"bytes", written ? json(written->bytes) : json(nullptr)},
+          {"max_bytes", written ? NullableJson(written->max_bytes) : json(nullptr)},
+          {"error", written ? NullableJson(written->error) : json(nullptr)},
           {"identification_rows", t.identify_rows},
           {"definition",
            "rows: whole rows of trajectory.csv (streamed by the plant); identification_rows: "
@@ -216,14 +222,21 @@ json TrajectoryReport(const json& plant, const TrajectoryDigest& t) {
 
 }  // namespace
 
-json RunReport(const RunModel& m, const fs::path& out, const TrajectoryDigest& t, const json& nodes,
-               const transport::FaultPlan& plan, const design::SampledPrediction& predicted,
-               const Eigen::MatrixXi& delays, bool interrupted, const Progress& progress,
-               const std::atomic<int>& signal) {
+json RunReport(const RunModel& m, const fs::path& out, const std::optional<PlantSummary>& plant,
+               const TrajectoryDigest& t, const json& nodes, const transport::FaultPlan& plan,
+               const design::SampledPrediction& predicted, const Eigen::MatrixXi& delays,
+               bool interrupted, const Progress& progress, const std::atomic<int>& signal) {
   json report;
   report["scenario"] = m.problem.structure.name;
   report["stations"] = m.design.stations;
-  const json plant = PlantSummary(m, out);
+  // coordinator.json, when there is one to read (a damaged one is left out, as a missing one).
+  std::optional<CoordinatorSummary> coordinator;
+  if (fs::exists(out / "coordinator.json")) {
+    try {
+      coordinator = ReadCoordinatorSummary(out / "coordinator.json");
+    } catch (const SummaryError&) {
+    }
+  }
   const sim::DiscretePlant dp = m.MakePlant();
   std::vector<int> lags{0};
   for (Eigen::Index i = 0; i < delays.size(); ++i) {
@@ -260,7 +273,7 @@ json RunReport(const RunModel& m, const fs::path& out, const TrajectoryDigest& t
       "recorded: the slope of each mode's energy envelope; null with measured_note when the "
       "record cannot determine it (measured_by per mode)";
   const bool predicted_stable = m.design.certificate.stable && predicted.stable();
-  report["verdict"] = JudgeRun(predicted_stable, t.energy, plant.value("interlock", json()),
+  report["verdict"] = JudgeRun(predicted_stable, t.energy, plant ? &plant->interlock : nullptr,
                                interrupted, StopReason(plant, t))
                           .ToJson();
   report["trajectory"] = TrajectoryReport(plant, t);
@@ -274,23 +287,26 @@ json RunReport(const RunModel& m, const fs::path& out, const TrajectoryDigest& t
   report["energy"] = {{"initial", t.rows > 0 ? json(t.energy.initial_j) : json(nullptr)},
                       {"final", t.rows > 0 ? json(t.energy.final_j) : json(nullptr)},
                       {"definition", "thesis eq. 2.66, sum over the simulated modes"}};
-  report["loop"] = {{"mode", plant["mode"]},
-                    {"rate_hz", plant["rate_hz"]},
-                    {"steps", plant["steps"]},
-                    {"latency_us", plant.value("latency_us", json())},
-                    {"late_latency_us", plant.value("late_latency_us", json())},
+  using C = CommandCountsSummary;
+  report["loop"] = {{"mode", plant                            ? plant->mode
+                             : m.mode == ClockMode::kRealtime ? "realtime"
+                                                              : "lockstep"},
+                    {"rate_hz", plant ? plant->rate_hz : m.rate_hz},
+                    {"steps", Known(plant, &PlantSummary::steps)},
+                    {"latency_us", Known(plant, &C::latency_us)},
+                    {"late_latency_us", Known(plant, &C::late_latency_us)},
                     {"latency_definition",
                      "plant: sensor sample published -> command taken, every command timed "
                      "(on time or late; late_latency_us: those after their step's deadline)"},
-                    {"untimed_commands", plant.value("untimed_commands", json())},
-                    {"plant_write_failures", plant.value("write_failures", json())},
-                    {"late", plant.value("late", json())},
-                    {"missing", plant.value("missing", json())},
-                    {"held", plant.value("held", json())},
-                    {"stale", plant.value("stale", json())},
-                    {"saturated", plant.value("saturated", json())},
-                    {"dds_sample_lost", plant.value("dds_sample_lost", json())},
-                    {"events", plant.value("events", json())}};
+                    {"untimed_commands", Known(plant, &C::untimed_commands)},
+                    {"plant_write_failures", Known(plant, &PlantSummary::write_failures)},
+                    {"late", Known(plant, &C::late)},
+                    {"missing", Known(plant, &C::missing)},
+                    {"held", Known(plant, &C::held)},
+                    {"stale", Known(plant, &C::stale)},
+                    {"saturated", Known(plant, &PlantSummary::saturated)},
+                    {"dds_sample_lost", Known(plant, &PlantSummary::dds_sample_lost)},
+                    {"events", Known(plant, &C::events)}};
   report["nodes"] = nodes;
   report["certificate"] = {
       {"stable", m.design.certificate.stable},
@@ -307,34 +323,30 @@ json RunReport(const RunModel& m, const fs::path& out, const TrajectoryDigest& t
                        "actuators and the fault plan's constant per-term delays"}}}};
   report["sampled_spectral_radius"] =
       std::isfinite(predicted.spectral_radius) ? json(predicted.spectral_radius) : json(nullptr);
-  report["network"] = NetworkReport(m, out, plant);
-  json communication =
-      CommunicationReport(m, report["network"]["pairs"],
-                          plant.is_object() && plant.contains("steps") && plant["steps"].is_number()
-                              ? plant["steps"].get<int64_t>()
-                              : int64_t{0});
+  report["network"] = NetworkReport(m, out, plant, coordinator);
+  json communication = CommunicationReport(m, report["network"]["pairs"],
+                                           plant ? static_cast<int64_t>(plant->steps) : 0);
   report["loop"]["measurement_messages_per_step"] = communication["measurement_messages_per_step"];
   communication.erase("measurement_messages_per_step");
   report["loop"]["communication"] = communication;
-  report["loop"]["too_old"] = plant.value("too_old", 0);
+  report["loop"]["too_old"] = plant ? plant->commands.too_old : 0;
   // Epochs: what the coordinator published, and when the plant saw them take effect.
-  json epochs = plant.value("epochs", json::array());
-  if (fs::exists(out / "coordinator.json")) {
-    try {
-      const json co = json::parse(std::ifstream(out / "coordinator.json"));
-      for (auto& e : epochs) {
-        for (const auto& c : co["epochs"]) {
-          if (c["epoch"] == e["epoch"]) {
-            e["stations"] = c["stations"];
-            e["reason"] = c["reason"];
-            e["activation_step"] = c["activation_step"];
-          }
-        }
+  json epochs = json::array();
+  if (plant) {
+    const std::vector<GainEpochSummary> none;
+    const std::vector<GainEpochSummary>& published = coordinator ? coordinator->epochs : none;
+    for (const CommandEpochSummary& e : plant->commands.epochs) {
+      json entry = e;
+      for (const GainEpochSummary& c : published) {
+        if (c.epoch != e.epoch) continue;
+        entry["stations"] = c.stations;
+        entry["reason"] = c.reason;
+        entry["activation_step"] = c.activation_step;
       }
-      report["coordinator"] = co;
-    } catch (const json::exception&) {
+      epochs.push_back(std::move(entry));
     }
   }
+  if (coordinator) report["coordinator"] = *coordinator;
   report["epochs"] = epochs;
   report["units"] = {
       {"time_s", "s"},
@@ -401,20 +413,11 @@ TrajectoryDigest ReadRunTrajectory(const fs::path& out, const Progress& progress
   return TrajectoryDigest::Read((out / "trajectory.csv").string(), /*with_series=*/true);
 }
 
-bool PlantStoppedEarly(const fs::path& out) {
-  try {
-    const json plant = json::parse(std::ifstream(out / "plant.json"));
-    return plant.value("stop_reason", json()).is_string();
-  } catch (const json::exception&) {
-    return false;
-  }
-}
-
-void WriteRunHtml(const json& report, const fs::path& out, TrajectoryDigest t) {
+void WriteRunHtml(const json& report, const std::optional<PlantSummary>& plant, const fs::path& out,
+                  TrajectoryDigest t) {
   report::RunData d;
   d.report = report;
-  d.plant = fs::exists(out / "plant.json") ? json::parse(std::ifstream(out / "plant.json"))
-                                           : json::object();
+  d.plant = plant ? json(*plant) : json::object();
   // A long run's series are its bucket extremes (trajectory_digest.hpp).
   d.time_s = std::move(t.time_s);
   d.energy = std::move(t.energy_j);
