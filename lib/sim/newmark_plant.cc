@@ -1001,4 +1001,12 @@ Eigen::VectorXd NewmarkPlant::ModalCoordinates(const Eigen::MatrixXd& phi_r) con
   return x;
 }
 
+Eigen::MatrixXd NewmarkPlant::MassTimes(const Eigen::MatrixXd& x) const {
+  if (x.rows() != dof()) {
+    throw std::invalid_argument(
+        fmt::format("NewmarkPlant::MassTimes: x has {} rows, expected N = {}", x.rows(), dof()));
+  }
+  return structure_mass_ * x;
+}
+
 }  // namespace dofc::sim

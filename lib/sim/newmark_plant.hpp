@@ -165,6 +165,11 @@ class NewmarkPlant {
   /// @throws std::invalid_argument when phi_r does not have N rows.
   Eigen::VectorXd ModalCoordinates(const Eigen::MatrixXd& phi_r) const;
 
+  /// M_s x for x with N rows (M_s: the structure's mass, without the pair masses), e.g. M_s phi_r
+  /// once, so that a loop's modal coordinates are (M_s phi_r)^T y without a sparse product and
+  /// a temporary per step. @throws std::invalid_argument when x does not have N rows.
+  Eigen::MatrixXd MassTimes(const Eigen::MatrixXd& x) const;
+
  private:
   struct Cholmod;      // CHOLMOD state; keeps cholmod.h out of this header.
   struct Tridiagonal;  // The Jacobi path's coefficient arrays and chunk buffers.

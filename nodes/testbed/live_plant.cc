@@ -1,5 +1,7 @@
 #include "testbed/live_plant.hpp"
 
+#include <algorithm>
+
 namespace dofc::nodes {
 namespace {
 
@@ -26,7 +28,7 @@ class NewmarkLive final : public LivePlant {
  public:
   NewmarkLive(std::unique_ptr<sim::NewmarkPlant> p, const Eigen::MatrixXd& phi,
               const Eigen::VectorXd& x0)
-      : p_(std::move(p)), phi_(phi) {
+      : p_(std::move(p)), mass_phi_(p_->MassTimes(phi)) {
     const Eigen::Index r = phi.cols();
     p_->Reset(phi * x0.head(r), phi * x0.segment(r, r));
   }
@@ -37,8 +39,30 @@ class NewmarkLive final : public LivePlant {
     const sim::StepStatus s = p_->Step(command);
     return s.converged ? s.clipped : -1;
   }
-  Eigen::VectorXd ModalState() const override { return p_->ModalCoordinates(phi_); }
-  Eigen::Index modes() const override { return phi_.cols(); }
+  Eigen::VectorXd ModalState() const override {
+    Eigen::VectorXd x;
+    ModalStateInto(x);
+    return x;
+  }
+  // q = (M_s phi)^T y, q' = (M_s phi)^T v, in blocks of rows small enough to stay in cache
+  // between the two products, so M_s phi (N x r, 11 MB for 14 modes of a 100,000-DOF chain) is
+  // read from memory once a step. The per-step sparse products M_s y, M_s v and their N-sized
+  // temporaries (allocated and page-faulted every step) had held the loop of a 100,000-DOF
+  // plant to under 200 Hz.
+  void ModalStateInto(Eigen::VectorXd& out) const override {
+    const Eigen::Index r = mass_phi_.cols(), n = mass_phi_.rows();
+    out.setZero(2 * r);
+    const Eigen::VectorXd& y = p_->y();
+    const Eigen::VectorXd& v = p_->v();
+    constexpr Eigen::Index kRows = 2048;  // x r x 8 bytes: 230 KB for 14 modes
+    for (Eigen::Index at = 0; at < n; at += kRows) {
+      const Eigen::Index len = std::min(kRows, n - at);
+      const auto block = mass_phi_.middleRows(at, len);
+      out.head(r).noalias() += block.transpose() * y.segment(at, len);
+      out.tail(r).noalias() += block.transpose() * v.segment(at, len);
+    }
+  }
+  Eigen::Index modes() const override { return mass_phi_.cols(); }
   const char* integrator() const override {
     return p_->nonlinear() ? "Newmark average acceleration, cubic springs (Newton)"
                            : "Newmark average acceleration";
@@ -46,7 +70,7 @@ class NewmarkLive final : public LivePlant {
 
  private:
   std::unique_ptr<sim::NewmarkPlant> p_;
-  Eigen::MatrixXd phi_;
+  Eigen::MatrixXd mass_phi_;  // M_s phi, N x r
 };
 
 }  // namespace
