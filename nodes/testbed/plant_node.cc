@@ -274,6 +274,33 @@ int RunPlantNode(const PlantNodeOptions& o) {
     }
   };
 
+  // The interlock's check of the state the last step produced (step `at`), with its modal state
+  // and energy. It runs at the start of the next step's command window, once that step's
+  // sensor samples are out, so that its cost (for the Newmark plant a pass over M_s phi, 0.38
+  // ms at 100,000 DOF) overlaps the pairs' work instead of adding to the step's; a state that
+  // is not finite is checked before its samples go out. Returns false on a trip, leaving x,
+  // energy, `at` and final_row_written as a check at the end of the step would have.
+  bool state_pending = false;
+  auto check_state = [&](int64_t& at) {
+    state_pending = false;
+    plant->ModalStateInto(next);
+    const double next_energy = sim::ModalEnergy(omega_r, next);
+    if (!interlock.CheckState(at, next, next_energy)) {
+      if (interlock.trip().kind == sim::TripKind::kEnergy) {
+        // A finite state over the limit: it is the last row (with zero force).
+        x.swap(next);
+        energy = next_energy;
+      } else {
+        final_row_written = true;  // the last finite state is row at - 1, already written
+        --at;
+      }
+      return false;
+    }
+    x.swap(next);
+    energy = next_energy;
+    return true;
+  };
+
   int64_t k = 0;
   for (; k < steps && !StopRequested() && !disk_full; ++k) {
     if (realtime) {
@@ -283,6 +310,7 @@ int RunPlantNode(const PlantNodeOptions& o) {
     std::unique_lock<std::mutex> lock(mu);
     current_step = k;
     plant->Outputs(rate, disp);
+    if (state_pending && !(rate.allFinite() && disp.allFinite()) && !check_state(k)) break;
     const int64_t sample_ns = NowRealtimeNs();
     const int64_t sample_mono = MonotonicNs();
     // Collect step k. Lockstep waits until every pair not given up on by the watchdog has
@@ -303,6 +331,12 @@ int RunPlantNode(const PlantNodeOptions& o) {
       if (sensor.Write(s) != DDS_RETCODE_OK) ++write_failures;
     }
     dds_write_flush(sensor.handle());  // void in Cyclone 0.10: nothing to check
+    if (state_pending) {
+      lock.unlock();  // the command listener may deliver meanwhile
+      const bool ok = check_state(k);
+      lock.lock();
+      if (!ok) break;
+    }
     // Take what is there first (a plant running late must still read its commands), then
     // wait for the rest until the deadline.
     collecting = true;
@@ -351,21 +385,7 @@ int RunPlantNode(const PlantNodeOptions& o) {
     } else {
       clipped += c;
     }
-    plant->ModalStateInto(next);
-    const double next_energy = sim::ModalEnergy(omega_r, next);
-    if (!interlock.CheckState(k + 1, next, next_energy)) {
-      if (interlock.trip().kind == sim::TripKind::kEnergy) {
-        // A finite state over the limit: it is the last row (with zero force).
-        x.swap(next);
-        energy = next_energy;
-        ++k;
-      } else {
-        final_row_written = true;  // the last finite state is row k
-      }
-      break;
-    }
-    x.swap(next);
-    energy = next_energy;
+    state_pending = true;  // checked at the next step's start (check_state)
     // At most every 5 ms of wall time too (a fast lockstep run would otherwise publish one per
     // step).
     if (k % status_every == 0 && MonotonicNs() - last_status_ns >= 5'000'000) {
@@ -390,6 +410,7 @@ int RunPlantNode(const PlantNodeOptions& o) {
     }
   }
   on_commands.reset();  // no callback runs from here on
+  if (state_pending) check_state(k);  // the loop ended before the last state's check
   if (census) census->Poll(census_readers, census_writers);
   const bool tripped = interlock.tripped();
   const bool interrupted = !tripped && k < steps;
