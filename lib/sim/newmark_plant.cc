@@ -1001,6 +1001,46 @@ Eigen::VectorXd NewmarkPlant::ModalCoordinates(const Eigen::MatrixXd& phi_r) con
   return x;
 }
 
+namespace {
+
+// q_j += sum_i c_j[i] y[i] and qd_j += sum_i c_j[i] v[i] over i < len, for the r columns c_j of
+// a column-major block with leading dimension ld: each column read once for both sums.
+// Compiled for AVX2 and for baseline x86-64 like the sweeps; the lanes of the omp-simd sums
+// differ between the two, i.e. their rounding.
+#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__)
+__attribute__((target_clones("avx2", "default")))
+#endif
+void DualColumnSums(const double* __restrict m, Eigen::Index ld, Eigen::Index r, Eigen::Index len,
+                    const double* __restrict y, const double* __restrict v, double* __restrict q,
+                    double* __restrict qd) {
+  for (Eigen::Index j = 0; j < r; ++j) {
+    const double* __restrict c = m + j * ld;
+    double s1 = 0.0, s2 = 0.0;
+#pragma omp simd reduction(+ : s1, s2)
+    for (Eigen::Index i = 0; i < len; ++i) {
+      s1 += c[i] * y[i];
+      s2 += c[i] * v[i];
+    }
+    q[j] += s1;
+    qd[j] += s2;
+  }
+}
+
+}  // namespace
+
+void NewmarkPlant::ModalStateInto(const Eigen::MatrixXd& mass_phi, Eigen::VectorXd& out) const {
+  const Eigen::Index r = mass_phi.cols(), n = mass_phi.rows();
+  if (out.size() != 2 * r) out.resize(2 * r);
+  out.setZero();
+  // Blocks of rows small enough that y, v and the block stay in cache across the r columns.
+  constexpr Eigen::Index kRows = 2048;
+  for (Eigen::Index at = 0; at < n; at += kRows) {
+    const Eigen::Index len = std::min(kRows, n - at);
+    DualColumnSums(mass_phi.data() + at, n, r, len, y_.data() + at, v_.data() + at, out.data(),
+                   out.data() + r);
+  }
+}
+
 Eigen::MatrixXd NewmarkPlant::MassTimes(const Eigen::MatrixXd& x) const {
   if (x.rows() != dof()) {
     throw std::invalid_argument(

@@ -170,6 +170,12 @@ class NewmarkPlant {
   /// a temporary per step. @throws std::invalid_argument when x does not have N rows.
   Eigen::MatrixXd MassTimes(const Eigen::MatrixXd& x) const;
 
+  /// The modal state [q; q'] = [(M_s phi_r)^T y; (M_s phi_r)^T v] from `mass_phi` = M_s phi_r
+  /// (N x r, from MassTimes), into `out` (2 r; resized only when it is not): one pass over
+  /// mass_phi, no allocation. Equal to ModalCoordinates(phi_r) up to rounding.
+  /// Precondition: mass_phi has N rows.
+  void ModalStateInto(const Eigen::MatrixXd& mass_phi, Eigen::VectorXd& out) const;
+
  private:
   struct Cholmod;      // CHOLMOD state; keeps cholmod.h out of this header.
   struct Tridiagonal;  // The Jacobi path's coefficient arrays and chunk buffers.

@@ -1,7 +1,5 @@
 #include "testbed/live_plant.hpp"
 
-#include <algorithm>
-
 namespace dofc::nodes {
 namespace {
 
@@ -44,24 +42,11 @@ class NewmarkLive final : public LivePlant {
     ModalStateInto(x);
     return x;
   }
-  // q = (M_s phi)^T y, q' = (M_s phi)^T v, in blocks of rows small enough to stay in cache
-  // between the two products, so M_s phi (N x r, 11 MB for 14 modes of a 100,000-DOF chain) is
-  // read from memory once a step. The per-step sparse products M_s y, M_s v and their N-sized
-  // temporaries (allocated and page-faulted every step) had held the loop of a 100,000-DOF
-  // plant to under 200 Hz.
-  void ModalStateInto(Eigen::VectorXd& out) const override {
-    const Eigen::Index r = mass_phi_.cols(), n = mass_phi_.rows();
-    out.setZero(2 * r);
-    const Eigen::VectorXd& y = p_->y();
-    const Eigen::VectorXd& v = p_->v();
-    constexpr Eigen::Index kRows = 2048;  // x r x 8 bytes: 230 KB for 14 modes
-    for (Eigen::Index at = 0; at < n; at += kRows) {
-      const Eigen::Index len = std::min(kRows, n - at);
-      const auto block = mass_phi_.middleRows(at, len);
-      out.head(r).noalias() += block.transpose() * y.segment(at, len);
-      out.tail(r).noalias() += block.transpose() * v.segment(at, len);
-    }
-  }
+  // q = (M_s phi)^T y, q' = (M_s phi)^T v in one pass over M_s phi (N x r, 11 MB for 14 modes
+  // of a 100,000-DOF chain), kept from the start: the per-step sparse products M_s y, M_s v and
+  // their N-sized temporaries (allocated and page-faulted every step) had held the loop of a
+  // 100,000-DOF plant to under 200 Hz.
+  void ModalStateInto(Eigen::VectorXd& out) const override { p_->ModalStateInto(mass_phi_, out); }
   Eigen::Index modes() const override { return mass_phi_.cols(); }
   const char* integrator() const override {
     return p_->nonlinear() ? "Newmark average acceleration, cubic springs (Newton)"
