@@ -103,7 +103,8 @@ GainSet DesignFor(const RunModel& m, const std::vector<int>& live) {
 
 int RunCoordinatorNode(const CoordinatorNodeOptions& o) {
   InstallStopHandlers();
-  const RunModel model = LoadRunModel(o.scenario, o.mode, o.rate_hz, o.duration_s);
+  const RunModel model =
+      LoadRunModel(o.scenario, o.mode, o.rate_hz, o.duration_s, PlantCheck::kSkip);
   transport::Participant participant(o.join.transport(transport::kCoordinatorNode));
   StatusPublisher status(participant, transport::kCoordinatorNode);
   const auto& cert = model.design.certificate;

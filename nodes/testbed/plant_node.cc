@@ -71,7 +71,8 @@ int64_t MonotonicNs() {
 
 int RunPlantNode(const PlantNodeOptions& o) {
   InstallStopHandlers();
-  const RunModel model = LoadRunModel(o.scenario, o.mode, o.rate_hz, o.duration_s);
+  const RunModel model =
+      LoadRunModel(o.scenario, o.mode, o.rate_hz, o.duration_s, PlantCheck::kKeep);
   std::unique_ptr<LivePlant> plant = model.MakeLivePlant();
   const auto& stations = model.design.stations;
   const auto n = static_cast<Eigen::Index>(stations.size());

@@ -67,8 +67,9 @@ int RebuildReport(const std::string& dir, bool quiet) {
         "{}/plant.log)",
         (out / "trajectory.csv").string(), dir));
   }
-  const RunModel model = LoadRunModel(scenario, run.value("mode", std::string()),
-                                      run.value("rate_hz", 0.0), run.value("duration_s", 0.0));
+  const RunModel model =
+      LoadRunModel(scenario, run.value("mode", std::string()), run.value("rate_hz", 0.0),
+                   run.value("duration_s", 0.0), PlantCheck::kSkip);
   // The launcher's report, if it wrote one: node exit codes and its fault events come from it.
   json prior = json::object();
   if (fs::exists(out / "report.json")) {

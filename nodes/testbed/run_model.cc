@@ -43,6 +43,7 @@ sim::DiscretePlant RunModel::MakePlant() const {
 
 std::unique_ptr<LivePlant> RunModel::MakeLivePlant() const {
   if (!newmark) return MakeExactPlant(MakePlant());
+  if (kept_plant) return std::move(kept_plant);  // built by LoadRunModel (kKeep), handed over once
   sim::NewmarkOptions o;
   o.pair_mass_kg = plant_options.pair_mass_kg;
   o.cubic_ratio = cubic_ratio;
@@ -53,7 +54,7 @@ std::unique_ptr<LivePlant> RunModel::MakeLivePlant() const {
 }
 
 RunModel LoadRunModel(const std::string& path, const std::string& mode, double rate_hz,
-                      double duration_s) {
+                      double duration_s, PlantCheck plant_check) {
   const scenario::LoadedScenario s =
       path.empty() ? scenario::ParseScenario(scenario::DefaultScenarioText(), "<embedded ex21>", ".")
                    : scenario::LoadScenario(path);
@@ -187,10 +188,11 @@ RunModel LoadRunModel(const std::string& path, const std::string& mode, double r
     throw model::InputError(
         fmt::format("{}: initial.static_load: {}", s.Where("initial.static_load"), e.what()));
   }
-  if (m.newmark) {
+  if (m.newmark && plant_check != PlantCheck::kSkip) {
     // Build it once here so a model it cannot integrate is refused before anything starts.
     try {
-      m.MakeLivePlant();
+      std::unique_ptr<LivePlant> built = m.MakeLivePlant();
+      if (plant_check == PlantCheck::kKeep) m.kept_plant = std::move(built);
     } catch (const std::invalid_argument& e) {
       throw model::InputError(fmt::format("{}: run.integrator NEWMARK: {}", s.Where("run"),
                                           e.what()));

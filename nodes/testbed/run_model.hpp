@@ -1,5 +1,6 @@
 #pragma once
 
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -16,6 +17,14 @@ namespace dofc::nodes {
 
 /// How a testbed run is clocked.
 enum class ClockMode { kLockstep, kRealtime };
+
+/// What LoadRunModel does with a NEWMARK plant (a CHOLMOD factorisation and M_s phi: ~0.3 s and
+/// tens of MB at 100,000 DOF).
+enum class PlantCheck {
+  kCheck,  ///< Build it once to refuse a model it cannot integrate, then drop it (the launcher).
+  kKeep,   ///< The same, and keep it for the first MakeLivePlant (the plant node, simulate).
+  kSkip,   ///< Not built (processes that never step the plant: coordinator, report).
+};
 
 /// Everything the plant, the coordinator, the launcher and `dofc simulate` derive from one
 /// scenario, computed the same way in every process.
@@ -45,8 +54,11 @@ struct RunModel {
   /// The linear plant discretised exactly at rate_hz, in the initial state (the prediction's
   /// model, and the testbed's plant unless `newmark`).
   sim::DiscretePlant MakePlant() const;
-  /// The plant the testbed runs, in the initial state.
+  /// The plant the testbed runs, in the initial state. The first call after a load with
+  /// PlantCheck::kKeep returns the plant that load built (not built twice).
   std::unique_ptr<LivePlant> MakeLivePlant() const;
+  /// The NEWMARK plant LoadRunModel built (kKeep), until MakeLivePlant takes it.
+  mutable std::unique_ptr<LivePlant> kept_plant;
 };
 
 /// Loads and validates a scenario (file, or the embedded Ex. 2.1 when `path` is empty) and
@@ -55,7 +67,7 @@ struct RunModel {
 /// own run { rate_hz duration_s } (model/input_checks.hpp).
 /// @throws model::InputError before anything is started.
 RunModel LoadRunModel(const std::string& path, const std::string& mode, double rate_hz,
-                      double duration_s);
+                      double duration_s, PlantCheck plant_check = PlantCheck::kCheck);
 
 using scenario::LoopDelays;  // lib/scenario/loop_delays.hpp
 

@@ -13,7 +13,7 @@ namespace dofc::nodes {
 
 int RunSimulate(const std::string& scenario, const std::string& out, double rate_hz,
                 double duration_s) {
-  const RunModel m = LoadRunModel(scenario, "lockstep", rate_hz, duration_s);
+  const RunModel m = LoadRunModel(scenario, "lockstep", rate_hz, duration_s, PlantCheck::kKeep);
   std::unique_ptr<LivePlant> plant = m.MakeLivePlant();
   const auto n = static_cast<Eigen::Index>(m.design.stations.size());
   // The scenario's constant network delays, term by term, as the lockstep testbed runs them.
