@@ -38,19 +38,18 @@ long AnonHugePagesKiB() {
   return -1;
 }
 
-bool ThpAllowsMadvise() {
+// The kernel's transparent-huge-page mode: "always", "madvise" or "never" ("" if unknown).
+std::string ThpMode() {
   std::ifstream f("/sys/kernel/mm/transparent_hugepage/enabled");
   std::string line;
   std::getline(f, line);
-  return line.find("[madvise]") != std::string::npos || line.find("[always]") != std::string::npos;
+  for (const char* mode : {"always", "madvise", "never"}) {
+    if (line.find(std::string("[") + mode + "]") != std::string::npos) return mode;
+  }
+  return "";
 }
 
-bool ThpAlways() {
-  std::ifstream f("/sys/kernel/mm/transparent_hugepage/enabled");
-  std::string line;
-  std::getline(f, line);
-  return line.find("[always]") != std::string::npos;
-}
+bool ThpAllowsMadvise() { return ThpMode() == "madvise" || ThpMode() == "always"; }
 
 TEST(HugePageHeap, LargeMatricesLandOnHugePages) {
   if (!ThpAllowsMadvise()) GTEST_SKIP() << "transparent huge pages are off on this kernel";
@@ -92,7 +91,7 @@ TEST(HugePageHeap, AnAddressSpaceLimitKeepsTheDefaultAllocator) {
               std::vector<double> big(size_t{8} << 20, 1.0);
               const long after = AnonHugePagesKiB();
               if (big[1] != 1.0) return 12;
-              return ThpAllowsMadvise() && !ThpAlways() && after - before >= 32 * 1024 ? 13 : 0;
+              return ThpMode() == "madvise" && after - before >= 32 * 1024 ? 13 : 0;
             }),
             0)
       << "9: setrlimit, 10: applied under a limit, 11: message, 13: huge pages anyway";
