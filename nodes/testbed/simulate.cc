@@ -29,22 +29,24 @@ int RunSimulate(const std::string& scenario, const std::string& out, double rate
   };
   Eigen::VectorXd rate(n), disp(n), u(n);
   // The plant's interlock, as in the testbed (a lockstep run that trips equals this too).
-  sim::Interlock interlock(m.safety, sim::ModalEnergy(omega, plant->ModalState()));
+  // x: the modal state of step k, computed once per step (next becomes it).
+  Eigen::VectorXd x = plant->ModalState(), next(x.size());
+  sim::Interlock interlock(m.safety, sim::ModalEnergy(omega, x));
   int64_t k = 0;
   bool last_row = false;
   for (; k < m.steps(); ++k) {
     plant->Outputs(rate, disp);
     law.Command(rate, disp, u);
     if (!interlock.CheckCommand(k, u)) {
-      append(k, plant->ModalState(), Eigen::VectorXd::Zero(n));
+      append(k, x, Eigen::VectorXd::Zero(n));
       last_row = true;
       break;
     }
-    const Eigen::VectorXd x = plant->ModalState();
     append(k, x, u);
     plant->Step(u);
-    const Eigen::VectorXd next = plant->ModalState();
-    if (!interlock.CheckState(k + 1, next, sim::ModalEnergy(omega, next))) {
+    plant->ModalStateInto(next);
+    x.swap(next);
+    if (!interlock.CheckState(k + 1, x, sim::ModalEnergy(omega, x))) {
       if (interlock.trip().kind == sim::TripKind::kEnergy) {
         ++k;
       } else {
@@ -54,7 +56,7 @@ int RunSimulate(const std::string& scenario, const std::string& out, double rate
     }
   }
   if (!last_row) {
-    append(k, plant->ModalState(), Eigen::VectorXd::Zero(n));
+    append(k, x, Eigen::VectorXd::Zero(n));  // the plant's state at step k
   }
   if (t.Finish() != TrajectoryStream::Status::kOk) {
     throw std::runtime_error(fmt::format("dofc simulate: {}", t.error()));
