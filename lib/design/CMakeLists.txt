@@ -6,6 +6,7 @@ add_library(dofc_design
   designer.cc
   gain_synthesis.cc
   location.cc
+  low_rank_eigenvalues.cc
   low_rank_eigenvectors.cc
   sampled_certificate.cc
   sampled_data.cc

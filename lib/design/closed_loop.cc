@@ -7,6 +7,7 @@
 #include <cmath>
 #include <vector>
 
+#include "design/low_rank_eigenvalues.hpp"
 #include "design/low_rank_eigenvectors.hpp"
 #include "modal/dense_lapack.hpp"
 #include "sim/plant_state_space.hpp"
@@ -79,7 +80,8 @@ struct BlockSpectrum {
   Eigen::VectorXcd values;
   Eigen::MatrixXcd vectors;
   std::vector<Eigen::Index> column_of;
-  bool low_rank = false;
+  bool low_rank = false;         // vectors by LowRankEigenvectors
+  bool low_rank_values = false;  // values by LowRankEigenvalues (and their vectors checked)
 };
 
 // By dgeev's eigenvalues and LowRankEigenvectors when the block is large against the feedback's
@@ -107,14 +109,44 @@ BlockSpectrum BlockEigen(const Eigen::MatrixXd& sub, const std::vector<int>& b,
       vt.col(q) = split->vt.col(bq);
       u.row(q) = split->u.row(bq);
     }
-    Eigen::MatrixXd work = sub;
-    if (modal::NonsymmetricEigen(work, out.values, nullptr) && out.values.allFinite()) {
+    const std::vector<std::vector<int>> a0_blocks = Blocks(a0);
+    const double norm = sub.norm();
+    // The eigenvalues by a single-precision solve refined by LowRankEigenvalues where that pays,
+    // else (or when it gives up) by dgeev; the vectors by inverse iteration, which checks every
+    // value's residual.
+    bool found = LowRankEigenvaluesPay(m, u.cols()) &&
+                 modal::NonsymmetricEigenvaluesSingle(sub, out.values) &&
+                 LowRankEigenvalues(a0, a0_blocks, u, vt, norm, out.values);
+    out.low_rank_values = found;
+    if (!found) {
+      Eigen::MatrixXd work = sub;
+      found = modal::NonsymmetricEigen(work, out.values, nullptr) && out.values.allFinite();
+    }
+    if (found) {
       const std::vector<Eigen::Index> wanted = list();
-      if (LowRankEigenvectors(a0, Blocks(a0), u, vt, out.values, wanted, sub.norm(), out.vectors)) {
+      if (out.low_rank_values) {
+        // All vectors from one batch; one by one for those it misses.
+        const std::vector<size_t> missed =
+            BatchedLowRankEigenvectors(a0, a0_blocks, u, vt, out.values, wanted, norm, out.vectors);
+        std::vector<Eigen::Index> rest;
+        for (size_t k : missed) rest.push_back(wanted[k]);
+
+        Eigen::MatrixXcd rest_vectors;
+        if (rest.empty() ||
+            LowRankEigenvectors(a0, a0_blocks, u, vt, out.values, rest, norm, rest_vectors)) {
+          for (size_t k = 0; k < missed.size(); ++k) {
+            out.vectors.col(static_cast<Eigen::Index>(missed[k])) =
+                rest_vectors.col(static_cast<Eigen::Index>(k));
+          }
+          out.low_rank = true;
+          return out;
+        }
+      } else if (LowRankEigenvectors(a0, a0_blocks, u, vt, out.values, wanted, norm, out.vectors)) {
         out.low_rank = true;
         return out;
       }
     }
+    out.low_rank_values = false;
   }
   Eigen::MatrixXd work = sub;
   Eigen::MatrixXcd all;
@@ -136,10 +168,11 @@ BlockSpectrum BlockEigen(const Eigen::MatrixXd& sub, const std::vector<int>& b,
 // the union of the blocks' spectra and each eigenvector is its block's, zero elsewhere. Open
 // loops with modal damping are 2 x 2 blocks, one per mode. `reference`: one EigenSolver on the
 // whole matrix. `low_rank_blocks` counts the blocks whose vectors came from
-// LowRankEigenvectors.
+// LowRankEigenvectors, `low_rank_value_blocks` those whose values came from LowRankEigenvalues.
 Eigen::VectorXcd Eigenvalues(const Eigen::MatrixXd& a, bool reference, const LowRankSplit* split,
                              Eigen::Index rows, Eigen::MatrixXcd& shapes,
-                             std::vector<Eigen::Index>& slot, int& low_rank_blocks) {
+                             std::vector<Eigen::Index>& slot, int& low_rank_blocks,
+                             int& low_rank_value_blocks) {
   const auto dim = static_cast<int>(a.rows());
   std::vector<std::vector<int>> blocks;
   std::vector<BlockSpectrum> spectra;
@@ -171,6 +204,7 @@ Eigen::VectorXcd Eigenvalues(const Eigen::MatrixXd& a, bool reference, const Low
         }
         bs = BlockEigen(sub, b, split);
         if (bs.low_rank) ++low_rank_blocks;
+        if (bs.low_rank_values) ++low_rank_value_blocks;
       }
       spectra.push_back(std::move(bs));
     }
@@ -251,7 +285,7 @@ ClosedLoop AnalyseClosedLoop(const model::Structure& structure, const modal::Mod
   std::vector<Eigen::Index> slot;
   const Eigen::VectorXcd eigenvalues =
       Eigenvalues(a, options.reference_solver, compensated ? nullptr : &split, r, shapes, slot,
-                  out.low_rank_blocks);
+                  out.low_rank_blocks, out.low_rank_value_blocks);
   out.modes_used = r;
   out.states = dim;
   out.reduced = r < structure.dof();

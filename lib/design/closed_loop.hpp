@@ -58,9 +58,11 @@ struct ClosedLoop {
   Eigen::Index states = 0;            ///< State dimension.
   bool reduced = false;               ///< True when modes_used < N.
   std::string model;                  ///< Human-readable description of what was analysed.
-  /// Blocks of the state matrix whose eigenvectors came from LowRankEigenvectors (dgeev
-  /// eigenvalues, then inverse iteration) instead of dgeev's own: how the analysis ran.
+  /// Blocks of the state matrix whose eigenvectors came from LowRankEigenvectors (inverse
+  /// iteration on given eigenvalues) instead of dgeev's own: how the analysis ran.
   int low_rank_blocks = 0;
+  /// Of those, the blocks whose eigenvalues came from LowRankEigenvalues instead of dgeev.
+  int low_rank_value_blocks = 0;
 };
 
 /// Closed-loop eigenvalues of M q'' + D q' + K q = Theta^T u in the modal coordinates of

@@ -95,11 +95,13 @@ class BlockShift {
   std::vector<Complex> inverse_;  // column-major s x s inverse of each block, in block order
 };
 
-bool Repeated(const Eigen::VectorXcd& values, const std::vector<Eigen::Index>& wanted,
-              double separation) {
+}  // namespace
+
+bool AnyTwoWithin(const Eigen::VectorXcd& values, const std::vector<Eigen::Index>& among,
+                  double separation) {
   std::vector<Complex> w;
-  w.reserve(wanted.size());
-  for (Eigen::Index i : wanted) w.push_back(values(i));
+  w.reserve(among.size());
+  for (Eigen::Index i : among) w.push_back(values(i));
   std::sort(w.begin(), w.end(), [](Complex x, Complex y) { return x.real() < y.real(); });
   // Any two within `separation` have real parts within it: compare each with its successors
   // while their real parts are that close.
@@ -111,8 +113,6 @@ bool Repeated(const Eigen::VectorXcd& values, const std::vector<Eigen::Index>& w
   return false;
 }
 
-}  // namespace
-
 bool LowRankEigenvectors(const Eigen::MatrixXd& a0, const std::vector<std::vector<int>>& blocks,
                          const Eigen::MatrixXd& u, const Eigen::MatrixXd& vt,
                          const Eigen::VectorXcd& values, const std::vector<Eigen::Index>& wanted,
@@ -123,7 +123,7 @@ bool LowRankEigenvectors(const Eigen::MatrixXd& a0, const std::vector<std::vecto
     if (b.empty() || static_cast<int>(b.size()) > kLowRankMaxBlock) return false;
   }
   if (!(a_norm > 0.0) || !std::isfinite(a_norm)) return false;
-  if (Repeated(values, wanted, kLowRankSeparation * a_norm)) return false;
+  if (AnyTwoWithin(values, wanted, kLowRankSeparation * a_norm)) return false;
 
   vectors.resize(m, static_cast<Eigen::Index>(wanted.size()));
   const Eigen::MatrixXcd uc = u.cast<Complex>();

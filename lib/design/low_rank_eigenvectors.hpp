@@ -12,6 +12,11 @@ inline constexpr double kLowRankResidual = 1e-11;
 /// Wanted eigenvalues closer than this times |A|_F count as repeated.
 inline constexpr double kLowRankSeparation = 1e-8;
 
+/// Whether two of values(among[k]) are within `separation` of each other (|x - y| <=
+/// separation). O(k log k) for values spread along the real axis.
+bool AnyTwoWithin(const Eigen::VectorXcd& values, const std::vector<Eigen::Index>& among,
+                  double separation);
+
 /// Right eigenvectors of A = A0 + U V^T (m x m) for eigenvalues already computed, without a
 /// dense eigenvector solve: A0 is block diagonal with small blocks (an open loop: one 2 x 2
 /// block per mode) and U V^T has a small rank n (the feedback through n pairs). For each

@@ -10,6 +10,11 @@ namespace {
 
 lapack_int Int(Eigen::Index n) { return static_cast<lapack_int>(n); }
 
+extern "C" void dgemm_(const char* transa, const char* transb, const lapack_int* m,
+                       const lapack_int* n, const lapack_int* k, const double* alpha,
+                       const double* a, const lapack_int* lda, const double* b,
+                       const lapack_int* ldb, const double* beta, double* c, const lapack_int* ldc);
+
 bool FitsLapackInt(Eigen::Index n) {
   return n >= 0 && n <= static_cast<Eigen::Index>(std::numeric_limits<lapack_int>::max() / 2);
 }
@@ -80,6 +85,39 @@ bool NonsymmetricEigen(Eigen::MatrixXd& a, Eigen::VectorXcd& values, Eigen::Matr
       vectors->col(j).imag().setZero();
     }
   }
+  return true;
+}
+
+bool NonsymmetricEigenvaluesSingle(const Eigen::MatrixXd& a, Eigen::VectorXcd& values) {
+  const Eigen::Index n = a.rows();
+  if (!FitsLapackInt(n) || a.cols() != n) return false;
+  values.resize(n);
+  if (n == 0) return true;
+  Eigen::MatrixXf work = a.cast<float>();
+  if (!work.allFinite()) return false;  // out of single precision's range
+  Eigen::VectorXf re(n), im(n);
+  const lapack_int info = LAPACKE_sgeev(LAPACK_COL_MAJOR, 'N', 'N', Int(n), work.data(), Int(n),
+                                        re.data(), im.data(), nullptr, 1, nullptr, 1);
+  if (info != 0) return false;
+  for (Eigen::Index i = 0; i < n; ++i) values(i) = {re(i), im(i)};
+  return true;
+}
+
+bool MatrixProduct(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b, Eigen::MatrixXd& c) {
+  if (a.cols() != b.rows() || !FitsLapackInt(a.rows()) || !FitsLapackInt(a.cols()) ||
+      !FitsLapackInt(b.cols())) {
+    return false;
+  }
+  c.resize(a.rows(), b.cols());
+  if (c.size() == 0) return true;
+  if (a.cols() == 0) {
+    c.setZero();
+    return true;
+  }
+  const lapack_int rows = Int(a.rows()), cols = Int(b.cols()), inner = Int(a.cols());
+  const double one = 1.0, zero = 0.0;
+  dgemm_("N", "N", &rows, &cols, &inner, &one, a.data(), &rows, b.data(), &inner, &zero, c.data(),
+         &rows);
   return true;
 }
 

@@ -33,4 +33,15 @@ bool GeneralizedSymmetricEigen(Eigen::MatrixXd& k, Eigen::MatrixXd& m, Eigen::Ve
 bool NonsymmetricEigen(Eigen::MatrixXd& a, Eigen::VectorXcd& values,
                        Eigen::MatrixXcd* vectors = nullptr);
 
+/// Eigenvalues of `a` (n x n) by sgeev, in single precision (about twice as fast as dgeev, each
+/// value accurate to about 1e-7 |a|): the start values for a refinement in double precision.
+/// A conjugate pair is stored as LAPACK stores it, Im > 0 first; a real value has Im exactly 0.
+/// Returns false when sgeev fails or an entry of `a` does not fit in a float.
+bool NonsymmetricEigenvaluesSingle(const Eigen::MatrixXd& a, Eigen::VectorXcd& values);
+
+/// c = a b by the system BLAS's dgemm (what the dense solvers above run on). Returns false when
+/// the sizes disagree (a.cols() != b.rows()) or do not fit LAPACK's integers; c is then unchanged.
+/// `c` must not alias `a` or `b`.
+bool MatrixProduct(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b, Eigen::MatrixXd& c);
+
 }  // namespace dofc::modal

@@ -265,6 +265,9 @@ TEST(ClosedLoop, LapackBlocksMatchTheEigenReference) {
       // or an actuator adds states that couple them: dgeev's own vectors there. The open loop is
       // 2 x 2 blocks, each small enough for dgeev.
       EXPECT_EQ(fast.low_rank_blocks, v == 0 && gains == &g ? 1 : 0);
+      // Its eigenvalues: single precision refined by LowRankEigenvalues (rank 4 against 300
+      // states pays).
+      EXPECT_EQ(fast.low_rank_value_blocks, fast.low_rank_blocks);
     }
   }
 }
