@@ -35,7 +35,8 @@ struct Attack {
   std::vector<std::string> args;  // dofc_intruder flags after --domain/--partition
   const char* topic;              // where the refusal is counted
   const char* reason;
-  int count;  // how many nodes refuse the one sample
+  int count;    // how many nodes refuse the one sample
+  int readers;  // readers of the topic the intruder's writer matches before it writes
 };
 
 std::ostream& operator<<(std::ostream& os, const Attack& a) { return os << a.name; }
@@ -53,15 +54,17 @@ class HostileTest : public dofc::testing::TestbedFixture {
     ss << f.rdbuf();
     return ss.str();
   }
-  // Runs the scenario with an intruder writing `attack` at step 200; returns report.json.
+  // Runs the scenario with an intruder writing `attack` at step 200, once its writer matched
+  // `readers` readers (0: at once); returns report.json.
   json RunWith(const std::string& scenario, const std::vector<std::string>& attack,
-               int expected_exit = 0) {
+               int expected_exit = 0, int readers = 0) {
     Background run({"testbed", "run", scenario, "--out", Dir("run"), "-q"}, Dir("run.log"));
     const json info = WaitForRun(dir_ / "run");
     if (!info.is_object()) return json();
     std::vector<std::string> args = {"--domain",    std::to_string(info["domain"].get<int>()),
                                      "--partition", info["partition"].get<std::string>(),
                                      "--at-step",   "200",
+                                     "--readers",   std::to_string(readers),
                                      "--timeout",   "60"};
     args.insert(args.end(), attack.begin(), attack.end());
     Background intruder(DOFC_INTRUDER, args, Dir("intruder.log"));
@@ -82,7 +85,7 @@ TEST_P(HostileRow, LockstepRunIsTheOfflineLoopAndTheRefusalIsCounted) {
   const std::string sc = Scenario("run { mode: LOCKSTEP rate_hz: 100 duration_s: 100 }");
   const auto sim = RunDofc({"simulate", sc, "--out", Dir("sim.csv")});
   ASSERT_EQ(sim.exit_code, 0) << sim;
-  const json report = RunWith(sc, a.args);
+  const json report = RunWith(sc, a.args, 0, a.readers);
   ASSERT_TRUE(report.is_object());
   // Bit-identical states and forces; the time column is k / rate offline and k * period live.
   auto a_rows = Csv(dir_ / "run" / "trajectory.csv"), b_rows = Csv(Dir("sim.csv"));
@@ -106,65 +109,79 @@ TEST_P(HostileRow, LockstepRunIsTheOfflineLoopAndTheRefusalIsCounted) {
       << "report.html names the reason";
 }
 
+// `readers`: every reader the intruder's writer matches in such a run, counting or not (a
+// sensor sample also reaches the other station's pair and the intruder's own sensor reader, a
+// status also the launcher's watcher). The intruder waits for all of them, so that none misses the
+// one sample for want of discovery (seen as 2 of 3 refusals of the status on a loaded machine).
 const Attack kRows[] = {
     {"CommandForceNan",
      {"--topic", "command", "--field", "force", "--value", "nan"},
      "dofc/command",
      "not_finite",
+     1,
      1},
     {"CommandForce1e300",
      {"--topic", "command", "--field", "force", "--value", "1e300"},
      "dofc/command",
      "force_out_of_range",
+     1,
      1},
     {"CommandStep1e18",
      {"--topic", "command", "--field", "step", "--value", "1e18"},
      "dofc/command",
      "step_out_of_window",
+     1,
      1},
     {"CommandForStation999",
      {"--topic", "command", "--station", "999"},
      "dofc/command",
      "unknown_station",
+     1,
      1},
-    {"CommandFromASecondWriter", {"--topic", "command"}, "dofc/command", "second_writer", 1},
+    {"CommandFromASecondWriter", {"--topic", "command"}, "dofc/command", "second_writer", 1, 1},
     // Station 9's measurements reach only the pair that listens to it, sa-2 (sa-9 does not
     // subscribe to its own station).
     {"MeasurementNan",
      {"--topic", "measurement", "--field", "rate", "--value", "nan"},
      "dofc/measurement",
      "not_finite",
+     1,
      1},
     {"MeasurementStep1e18",
      {"--topic", "measurement", "--field", "step", "--value", "1e18"},
      "dofc/measurement",
      "step_out_of_window",
+     1,
      1},
     {"SensorNan",
      {"--topic", "sensor", "--field", "rate", "--value", "nan"},
      "dofc/sensor",
      "not_finite",
-     1},
+     1,
+     3},
     // Every pair reads every gain row.
     {"GainEpoch999C1Is1e6",
      {"--topic", "gain", "--field", "c1", "--value", "1e6"},
      "dofc/gain",
      "gain_out_of_bound",
+     2,
      2},
     {"GainEpoch999C1Nan",
      {"--topic", "gain", "--field", "c1", "--value", "nan"},
      "dofc/gain",
      "not_finite",
+     2,
      2},
     {"GainEpoch999WrongLengths",
      {"--topic", "gain", "--field", "lengths"},
      "dofc/gain",
      "bad_length",
+     2,
      2},
-    {"GainEpoch999FromASecondWriter", {"--topic", "gain"}, "dofc/gain", "second_writer", 2},
+    {"GainEpoch999FromASecondWriter", {"--topic", "gain"}, "dofc/gain", "second_writer", 2, 2},
     // The coordinator and both pairs act on the plant's status (the plant reads status only
     // before step 0).
-    {"StatusPlantDone", {"--topic", "status"}, "dofc/status", "second_writer", 3},
+    {"StatusPlantDone", {"--topic", "status"}, "dofc/status", "second_writer", 3, 4},
 };
 
 INSTANTIATE_TEST_SUITE_P(Table, HostileRow, ::testing::ValuesIn(kRows),

@@ -9,15 +9,19 @@
 //
 // One sample (validation tests):
 //   dofc_intruder --domain D --partition P --topic command|measurement|sensor|gain|status
-//                 --at-step K [--station S] [--field F --value X] [--timeout SECONDS]
-// Follows the plant's step on dofc/sensor; at the first step >= K writes ONE sample of the
-// topic, well-formed except that field F is set to X (a double; steps and stations are cast),
-// waits for its acknowledgement and prints "wrote TOPIC at step S". Defaults: command for
+//                 --at-step K [--readers R] [--station S] [--field F --value X]
+//                 [--timeout SECONDS]
+// Follows the plant's step on dofc/sensor; at the first step >= K at which its writer has
+// matched at least R readers (default 0: no wait; a test gives the topic's reader count, so
+// that no reader misses the one sample for want of discovery) writes ONE sample of the topic,
+// well-formed except that field F is set to X (a double; steps and stations are cast), waits
+// for its acknowledgement and prints "wrote TOPIC at step S". Defaults: command for
 // station 2 (force 1 N, step = the plant's step, in the partition of station 2); measurement of
 // station 9; sensor sample of station 2; gain row of station 2 for epoch 999 over stations 2, 9
 // (C1 = C2 = identity rows, activation 10 steps ahead; F: c1 sets C1[0], lengths drops the last
 // C1 entry, epoch); status "plant" DONE (F: state). Exit 4 if the plant never reached step K
-// within the timeout (default 60 s), 3 on a DDS error.
+// within the timeout (default 60 s), 5 if fewer than R readers matched within it, 3 on a DDS
+// error.
 #include <signal.h>
 
 #include <algorithm>
@@ -56,6 +60,7 @@ class OneSample {
     t.partition = Flag("partition", nullptr);
     const std::string topic = Flag("topic", "command");
     const int64_t at_step = std::stoll(Flag("at-step", "200"));
+    readers_ = static_cast<uint32_t>(std::stoul(Flag("readers", "0")));
     const double timeout_s = std::stod(Flag("timeout", "60"));
     field_ = Flag("field", "");
     value_ = std::stod(Flag("value", "0"));
@@ -191,6 +196,16 @@ class OneSample {
       }
       if (got.empty()) std::this_thread::sleep_for(std::chrono::microseconds(200));
     }
+    while (w.Matched() < readers_ && !g_stop) {
+      if (std::chrono::steady_clock::now() > deadline) {
+        std::printf("error: %u of %u readers of %s matched by step %lld\n", w.Matched(), readers_,
+                    w.topic_name().c_str(), static_cast<long long>(step));
+        return 5;
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(1));
+      r.Take(got, 64);
+      for (const auto& s : got) step = std::max(step, s.step);
+    }
     if (g_stop) {
       std::printf("stopped at step %lld before writing\n", static_cast<long long>(step));
       return 130;
@@ -205,6 +220,7 @@ class OneSample {
   }
 
   std::map<std::string, std::string> flags_;
+  uint32_t readers_ = 0;
   std::string field_;
   double value_ = 0.0;
   std::vector<uint32_t> row_stations_;
