@@ -234,8 +234,14 @@ bool LowRankEigenvalues(const Eigen::MatrixXd& a0, const std::vector<std::vector
       if (!v.real && !(v.z.imag() > 0.0)) return false;  // a pair that is not one
       // Converged: a step at rounding level, or a small one no longer shrinking quadratically
       // (the determinant's own rounding).
+      // Or a small step in the quadratic regime whose successor, predicted as
+      // (h / h_last^2) h^2, is below rounding: that sweep would not move the value.
       const double h = std::abs(w), scale = std::abs(v.z);
-      if (h <= 4.0 * kEps * scale || (h <= 1e-12 * scale && h > 0.25 * v.last_step)) v.done = true;
+      const double next = h * (h / v.last_step) * (h / v.last_step);
+      if (h <= 4.0 * kEps * scale || (h <= 1e-12 * scale && h > 0.25 * v.last_step) ||
+          (std::isfinite(v.last_step) && h <= 1e-9 * scale && next <= kEps * scale)) {
+        v.done = true;
+      }
       v.last_step = h;
     }
   }
@@ -281,17 +287,18 @@ std::vector<size_t> BatchedLowRankEigenvectors(const Eigen::MatrixXd& a0,
     return missed;
   }
   const std::vector<Block>& kb = secular.blocks();
+  // 1 / det_k(sigma) of every block, for the block solves of one shift.
+  std::vector<Complex> inv_det(kb.size());
   // x <- (A0 - sigma I)^-1 x, block by block: (A0_k - sigma I)^-1 = (adj(A0_k) - sigma I) / det_k.
-  auto block_solve = [&kb](Complex sigma, Eigen::VectorXcd& x) {
-    for (const Block& b : kb) {
-      Complex det, derivative;
-      b.Det(sigma, det, derivative);
+  auto block_solve = [&kb, &inv_det](Complex sigma, Eigen::VectorXcd& x) {
+    for (size_t k = 0; k < kb.size(); ++k) {
+      const Block& b = kb[k];
       if (b.Single()) {
-        x(b.i) /= det;
+        x(b.i) *= inv_det[k];
       } else {
         const Complex p = x(b.i), q = x(b.j);
-        x(b.i) = ((b.d - sigma) * p - b.b * q) / det;
-        x(b.j) = ((b.a - sigma) * q - b.c * p) / det;
+        x(b.i) = ((b.d - sigma) * p - b.b * q) * inv_det[k];
+        x(b.j) = ((b.a - sigma) * q - b.c * p) * inv_det[k];
       }
     }
   };
@@ -306,6 +313,11 @@ std::vector<size_t> BatchedLowRankEigenvectors(const Eigen::MatrixXd& a0,
   for (size_t k = 0; k < wanted.size(); ++k) {
     const Complex sigma = shifts[k], lambda = values(wanted[k]);
     const Eigen::PartialPivLU<Eigen::MatrixXcd> lu(ss[k]);
+    for (size_t j = 0; j < kb.size(); ++j) {
+      Complex det, derivative;
+      kb[j].Det(sigma, det, derivative);
+      inv_det[j] = 1.0 / det;
+    }
     // Two steps of inverse iteration, each by the Woodbury identity:
     // (P + U V^T)^-1 x = P^-1 x - P^-1 U S^-1 V^T P^-1 x, P = A0 - sigma I, S = S(sigma).
     x = start;

@@ -37,13 +37,15 @@ bool LowRankEigenvaluesPay(Eigen::Index m, Eigen::Index n);
 ///
 /// Gives up (returns false, `values` unspecified) when a block has more than two states or the
 /// sizes disagree; when a value has not converged within kLowRankMaxSteps steps (converged: a
-/// step below 4 eps times its magnitude, or below 1e-12 times it and no longer shrinking by 4
-/// each step); when a value moved farther than 1e-5 |A|_F from its start (it went to another
-/// eigenvalue); when a value is not finite; when two values are closer than kLowRankSeparation
-/// |A|_F (two starts that reached one eigenvalue, or a repeated one); or when the sum of the
-/// values, or of their squares, is not trace(A), or trace(A^2), to 1e-9 of the sum of their
-/// magnitudes (of their squared magnitudes). The caller then runs a dense solver. Each value is
-/// not verified here: LowRankEigenvectors checks every listed value's residual.
+/// step below 4 eps times its magnitude; or below 1e-12 times it and no longer shrinking by 4
+/// each step; or below 1e-9 times it with the next step, predicted from the quadratic
+/// convergence of the last two, below eps times it); when a value moved farther than 1e-5 |A|_F
+/// from its start (it went to another eigenvalue); when a value is not finite; when two values are
+/// closer than kLowRankSeparation |A|_F (two starts that reached one eigenvalue, or a repeated
+/// one); or when the sum of the values, or of their squares, is not trace(A), or trace(A^2), to
+/// 1e-9 of the sum of their magnitudes (of their squared magnitudes). The caller then runs a dense
+/// solver. Each value is not verified here: LowRankEigenvectors checks every listed value's
+/// residual.
 ///
 /// @param a0      m x m, zero outside `blocks`.
 /// @param blocks  index sets partitioning 0..m-1, each of one or two indices.
