@@ -168,13 +168,20 @@ int RunCoordinatorNode(const CoordinatorNodeOptions& o) {
                              g.method);
   };
   publish(DesignFor(model, all), 0, "initial design");
-  status.Publish(dofc_wire_NODE_READY, 0, epoch, fmt::format("{} gain rows", all.size()));
 
-  // Single-failure contingencies, ready before they are needed.
+  // Single-failure contingencies, ready before they are needed. READY (the plant's start
+  // gate: its step 0 and the pairs' first deadlines wait for it) only once they are: each is
+  // a design of its own (modal analysis included; seconds at 100,000 DOF) that would otherwise
+  // share the CPU with the loop's first seconds, and this node reads no status, so it could
+  // not fail over, until they are done. The gains are out already; STARTING says so.
+  status.Publish(dofc_wire_NODE_STARTING, 0, epoch,
+                 fmt::format("{} gain rows out; precomputing {} contingency designs", all.size(),
+                             all.size() > 1 ? all.size() : 0));
   const auto t0 = Clock::now();
   std::map<int, GainSet> contingency;
   if (all.size() > 1) {
     for (int dead : all) {
+      if (StopRequested()) break;  // the run ends before it starts: no READY to give
       std::vector<int> live;
       for (int s : all) {
         if (s != dead) live.push_back(s);
@@ -184,6 +191,11 @@ int RunCoordinatorNode(const CoordinatorNodeOptions& o) {
   }
   const double contingency_ms =
       std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+  status.Publish(dofc_wire_NODE_READY, 0, epoch,
+                 fmt::format("{} gain rows, {} contingencies in {:.0f} ms", all.size(),
+                             contingency.size(), contingency_ms));
+  std::cerr << fmt::format("dofc coordinator: {} contingencies precomputed in {:.0f} ms\n",
+                           contingency.size(), contingency_ms);
 
   // A node's status counts only from the writer pinned for its name (StatusValidator).
   transport::RefusalLog refusals;
