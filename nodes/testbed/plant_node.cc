@@ -136,6 +136,7 @@ int RunPlantNode(const PlantNodeOptions& o) {
   for (int s : stations) expected.insert(transport::PairNodeName(s));
   if (o.expect_recorder) expected.insert(transport::kRecorderNode);
   std::set<std::string> ready;
+  std::map<std::string, std::string> last_detail;  // what a node not yet ready last said
   std::map<std::string, int> pids;
   status.Publish(dofc_wire_NODE_STARTING, 0, 0, "waiting for pairs");
   std::vector<std::pair<dofc_wire_NodeStatus, dds_sample_info_t>> st;
@@ -145,7 +146,11 @@ int RunPlantNode(const PlantNodeOptions& o) {
     if (StopRequested() || Clock::now() > start_deadline) {
       std::string missing;
       for (const auto& e : expected) {
-        if (!ready.count(e)) missing += " " + e;
+        if (ready.count(e)) continue;
+        const auto said = last_detail.find(e);
+        missing += " " + e +
+                   (said == last_detail.end() ? std::string(" (no status seen)")
+                                              : " (last said: \"" + said->second + "\")");
       }
       std::cerr << "dofc plant: error: not ready after " << o.start_timeout_s << " s:" << missing
                 << '\n';
@@ -159,6 +164,7 @@ int RunPlantNode(const PlantNodeOptions& o) {
           !info.valid_data) {
         continue;
       }
+      if (expected.count(s.name)) last_detail[s.name] = s.detail;
       if (s.state == dofc_wire_NODE_READY && expected.count(s.name)) ready.insert(s.name);
       if (s.state == dofc_wire_NODE_FAILED && expected.count(s.name)) {
         std::cerr << "dofc plant: error: " << s.name << " failed: " << s.detail << '\n';
