@@ -20,6 +20,7 @@ add_library(dofc_testbed
   run_model.cc
   run_report.cc
   sa_node.cc
+  step_schedule.cc
   simulate.cc
   sweep.cc
   testbed_commands.cc
