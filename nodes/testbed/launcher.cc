@@ -255,13 +255,16 @@ int RunTestbed(const LauncherOptions& o) {
                                           : fmt::format("{}", fmt::join(listen, ","))},
                           loop_flags)));
   }
-  spawn(transport::kPlantNode, args(transport::kPlantNode, with({"plant", "--scenario", scenario_arg, "--mode", mode, "--rate",
-                                     fmt::format("{}", model.rate_hz), "--duration",
-                                     fmt::format("{}", model.duration_s), "--out", out.string(),
-                                     "--watchdog", fmt::format("{}", o.watchdog_s)},
-                                    with(loop_flags,
-                                         recorder_on ? std::vector<std::string>{"--expect-recorder"}
-                                                     : std::vector<std::string>{}))));
+  spawn(transport::kPlantNode,
+        args(transport::kPlantNode,
+             with({"plant", "--scenario", scenario_arg, "--mode", mode, "--rate",
+                   fmt::format("{}", model.rate_hz), "--duration",
+                   fmt::format("{}", model.duration_s), "--out", out.string(), "--watchdog",
+                   fmt::format("{}", o.watchdog_s)},
+                  with(with(loop_flags, recorder_on ? std::vector<std::string>{"--expect-recorder"}
+                                                    : std::vector<std::string>{}),
+                       o.schedule.empty() ? std::vector<std::string>{}
+                                          : std::vector<std::string>{"--schedule", o.schedule}))));
   json pids = json::array();
   for (const auto& c : group.children()) pids.push_back({{"name", c.name}, {"pid", c.pid}});
   std::ofstream(out / "nodes.json") << pids.dump(2) << '\n';

@@ -47,6 +47,9 @@ struct LauncherOptions {
   /// "waitset" (the node's thread woken by a waitset). "" (default): the environment's
   /// DOFC_REACTION if set, otherwise listener.
   std::string reaction;
+  /// Realtime: the plant's policy for a step a whole period late (StepSchedule::Policy,
+  /// passed as the plant's --schedule): "catch-up" or "re-anchor"; "" (default): the plant's.
+  std::string schedule;
 };
 
 /// `dofc testbed run`: validates the scenario (refusing before any process starts), starts the

@@ -266,12 +266,13 @@ DOFC_SUMMARY(InterlockSummary, tripped, kind, reason, step, pair, initial_energy
              max_force, action)
 DOFC_SUMMARY(StepWindowSummary, behind, ahead)
 DOFC_SUMMARY(CommandValidationSummary, max_force_n, command_step_window)
+DOFC_SUMMARY(ScheduleSummary, policy, overruns, after_deadline, slips, slipped_ms, max_behind_ms)
 
 // `commands` is not a key: the collector's keys are plant.json's own.
 namespace {
 DOFC_SUMMARY_KEYS(PlantSummary, mode, rate_hz, steps, interrupted, stop_reason, trajectory,
-                  write_failures, interlock, saturated, overruns, unconverged_steps, integrator,
-                  reaction, realtime_priority, watchdog_s, max_age_steps, injection,
+                  write_failures, interlock, saturated, overruns, schedule, unconverged_steps,
+                  integrator, reaction, realtime_priority, watchdog_s, max_age_steps, injection,
                   dds_sample_lost, command_authority, refused, refused_writers, validation, secure,
                   security, dds_sample_rejected)
 }  // namespace

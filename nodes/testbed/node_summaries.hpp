@@ -130,6 +130,18 @@ struct CommandValidationSummary {
   bool operator==(const CommandValidationSummary&) const = default;
 };
 
+/// plant.json `schedule` (realtime; null in lockstep): how the plant kept its step schedule
+/// (StepSchedule). Every late step stays counted, whatever the policy.
+struct ScheduleSummary {
+  std::string policy;          ///< "catch-up" or "re-anchor" (StepSchedule::Policy).
+  int64_t overruns = 0;        ///< Steps begun a whole period after their due time.
+  int64_t after_deadline = 0;  ///< Steps begun after their command deadline (overruns too).
+  int64_t slips = 0;           ///< Re-anchorings of the schedule (re-anchor only).
+  double slipped_ms = 0.0;     ///< Wall time they skipped: simulated time trails it by this [ms].
+  double max_behind_ms = 0.0;  ///< The latest a step began after its due time [ms].
+  bool operator==(const ScheduleSummary&) const = default;
+};
+
 /// plant.json: what the plant node wrote when its loop ended.
 struct PlantSummary {
   std::string mode;          ///< "lockstep" or "realtime".
@@ -145,6 +157,7 @@ struct PlantSummary {
   InterlockSummary interlock;        ///< `interlock`.
   int64_t saturated = 0;             ///< Actuator forces clipped, summed over steps and pairs.
   int64_t overruns = 0;              ///< Steps a whole period behind the wall clock (realtime).
+  std::optional<ScheduleSummary> schedule;  ///< Realtime: the schedule's counters; else null.
   int64_t unconverged_steps = 0;     ///< Steps whose implicit integrator did not converge.
   std::string integrator;            ///< The plant integrator's name.
   std::string reaction;              ///< How the loop wakes on commands ("listener", "waitset").
@@ -262,6 +275,8 @@ void to_json(nlohmann::json& j, const StepWindowSummary& s);
 void from_json(const nlohmann::json& j, StepWindowSummary& s);
 void to_json(nlohmann::json& j, const CommandValidationSummary& s);
 void from_json(const nlohmann::json& j, CommandValidationSummary& s);
+void to_json(nlohmann::json& j, const ScheduleSummary& s);
+void from_json(const nlohmann::json& j, ScheduleSummary& s);
 void to_json(nlohmann::json& j, const PlantSummary& s);
 void from_json(const nlohmann::json& j, PlantSummary& s);
 void to_json(nlohmann::json& j, const PairTermsSummary& s);

@@ -22,6 +22,7 @@
 #include "testbed/command_collector.hpp"
 #include "testbed/node_summaries.hpp"
 #include "testbed/run_model.hpp"
+#include "testbed/step_schedule.hpp"
 #include "testbed/trajectory_stream.hpp"
 #include "transport/command_validator.hpp"
 #include "transport/injecting_reader.hpp"
@@ -198,7 +199,7 @@ int RunPlantNode(const PlantNodeOptions& o) {
   std::vector<int64_t> arrived(static_cast<size_t>(n), -1);
   std::vector<dofc_wire_Command> got;
   got.reserve(64);
-  int64_t clipped = 0, overruns = 0, unconverged = 0, last_status_ns = 0;
+  int64_t clipped = 0, unconverged = 0, last_status_ns = 0;
   uint64_t write_failures = 0;
   // trajectory.csv, streamed in blocks as the run goes (trajectory_stream.hpp).
   const Eigen::Index modes = plant->modes();
@@ -209,9 +210,11 @@ int RunPlantNode(const PlantNodeOptions& o) {
   const Eigen::VectorXd omega_r = omega.head(modes);
   std::vector<double> modal_x(static_cast<size_t>(modes)), modal_v(modal_x.size()),
       force(static_cast<size_t>(n));
-  const int64_t t0 = MonotonicNs();
   const auto watchdog_ns = static_cast<int64_t>(o.watchdog_s * 1e9);
   const auto period_ns = static_cast<int64_t>(period_s * 1e9);
+  // Realtime: step 0 is due now, once every node is ready (the start gate above: the pairs
+  // hold their gains, the coordinator has its contingencies); overruns by o.schedule.
+  StepSchedule schedule(MonotonicNs(), period_ns, o.deadline_fraction, o.schedule);
   // Progress for the launcher (fault schedule) and the coordinator (epoch activation): about
   // every 10 ms of run time.
   const int64_t status_every = std::max<int64_t>(1, std::llround(0.01 * model.rate_hz));
@@ -310,10 +313,7 @@ int RunPlantNode(const PlantNodeOptions& o) {
 
   int64_t k = 0;
   for (; k < steps && !StopRequested() && !disk_full; ++k) {
-    if (realtime) {
-      if (MonotonicNs() > t0 + (k + 1) * period_ns) ++overruns;  // a whole period behind
-      SleepUntil(t0 + k * period_ns);
-    }
+    if (realtime) SleepUntil(schedule.Begin(k, MonotonicNs()));
     std::unique_lock<std::mutex> lock(mu);
     current_step = k;
     plant->Outputs(rate, disp);
@@ -323,10 +323,7 @@ int RunPlantNode(const PlantNodeOptions& o) {
     // Collect step k. Lockstep waits until every pair not given up on by the watchdog has
     // *sent* its command of step k (the injector may delay or drop it), then applies the
     // newest delivered command of each station. Realtime collects until the step's deadline.
-    const int64_t collect_until =
-        realtime ? t0 + k * period_ns +
-                       static_cast<int64_t>(o.deadline_fraction * static_cast<double>(period_ns))
-                 : sample_mono + watchdog_ns;
+    const int64_t collect_until = realtime ? schedule.Deadline(k) : sample_mono + watchdog_ns;
     collector.BeginStep(k, sample_mono);
     for (Eigen::Index i = 0; i < n; ++i) {
       dofc_wire_SensorSample s{};
@@ -477,7 +474,16 @@ int RunPlantNode(const PlantNodeOptions& o) {
                                         : std::nullopt,
                        .action = "actuators zeroed and the run stopped at the trip"};
   summary.saturated = clipped;
-  summary.overruns = overruns;
+  summary.overruns = schedule.overruns();
+  if (realtime) {
+    summary.schedule =
+        ScheduleSummary{.policy = SchedulePolicyName(schedule.policy()),
+                        .overruns = schedule.overruns(),
+                        .after_deadline = schedule.after_deadline(),
+                        .slips = schedule.slips(),
+                        .slipped_ms = static_cast<double>(schedule.slipped_ns()) / 1e6,
+                        .max_behind_ms = static_cast<double>(schedule.max_behind_ns()) / 1e6};
+  }
   summary.unconverged_steps = unconverged;
   summary.integrator = plant->integrator();
   summary.reaction = runtime::DataListener::Name(reaction);

@@ -3,6 +3,7 @@
 #include <string>
 
 #include "testbed/node_common.hpp"
+#include "testbed/step_schedule.hpp"
 
 namespace dofc::nodes {
 
@@ -27,6 +28,8 @@ struct PlantNodeOptions {
   /// Default 1e6.
   double max_force_n = 1e6;
   bool expect_recorder = false;  ///< Also wait for the recorder's READY before step 0.
+  /// Realtime: what a step a whole period late does to the schedule (StepSchedule::Policy).
+  StepSchedule::Policy schedule = StepSchedule::Policy::kCatchUp;
 };
 
 /// The plant emulator: integrates the structure exactly (ZOH, DiscretePlant), publishes one

@@ -330,6 +330,10 @@ json RunReport(const RunModel& m, const fs::path& out, const std::optional<Plant
   communication.erase("measurement_messages_per_step");
   report["loop"]["communication"] = communication;
   report["loop"]["too_old"] = plant ? plant->commands.too_old : 0;
+  // Realtime: steps begun late (a whole period: overruns; after their command deadline) and,
+  // with the re-anchor policy, the wall time the schedule skipped (StepSchedule).
+  report["loop"]["overruns"] = Known(plant, &PlantSummary::overruns);
+  report["loop"]["schedule"] = plant && plant->schedule ? json(*plant->schedule) : json(nullptr);
   // Epochs: what the coordinator published, and when the plant saw them take effect.
   json epochs = json::array();
   if (plant) {
@@ -391,11 +395,24 @@ std::string RunSummaryText(const json& report, const fs::path& report_path) {
   }
   const json verdict = report.value("verdict", json::object());
   const json energy = report.value("energy", json::object());
+  // Realtime: how many steps began late, and what the schedule skipped (loop.schedule).
+  const json sched = loop.value("schedule", json());
+  std::string schedule;
+  if (sched.is_object()) {
+    schedule = fmt::format("; steps behind schedule {} (after deadline {})",
+                           sched.value("overruns", json(0)).dump(),
+                           sched.value("after_deadline", json(0)).dump());
+    if (sched.value("slips", 0) > 0) {
+      schedule += fmt::format(", re-anchored {} times, {:.1f} ms skipped", sched.value("slips", 0),
+                              sched.value("slipped_ms", 0.0));
+    }
+  }
   std::string out = fmt::format(
-      "dofc testbed: {}: {} steps; energy {:.4g} -> {:.4g}\n  {}; late {} missing {}\n  report "
-      "{}\n",
+      "dofc testbed: {}: {} steps; energy {:.4g} -> {:.4g}\n  {}; late {} missing {}{}\n  "
+      "report {}\n",
       verdict.value("observed", std::string("?")), count("steps"), energy.value("initial", 0.0),
-      energy.value("final", 0.0), latency, count("late"), count("missing"), report_path.string());
+      energy.value("final", 0.0), latency, count("late"), count("missing"), schedule,
+      report_path.string());
   for (const auto& m : report.value("modes", json::array())) {
     const auto& measured = m.value("measured_damping_ratio", json());
     out += fmt::format(

@@ -95,6 +95,12 @@ void AddTestbedCommands(CLI::App& app, std::function<int()>& run) {
                    "How the plant and the pairs react to cycle data: listener (in Cyclone's "
                    "receive thread; default) or waitset (their own thread, woken per delivery)")
       ->check(CLI::IsMember({"listener", "waitset"}));
+  trun->add_option("--schedule", lo->schedule,
+                   "Realtime: a plant step a whole period late either lets the plant catch up "
+                   "(catch-up: steps back to back, no command window, until on time; default) "
+                   "or moves the schedule (re-anchor: the step is due now, the skipped time "
+                   "counted in report.json loop.schedule)")
+      ->check(CLI::IsMember({"catch-up", "re-anchor"}));
   trun->add_flag("--quiet,-q", verbosity->first, "No live status line");
   trun->add_flag("--verbose,-v", verbosity->second,
                  "Status line every second also when not on a terminal");
@@ -179,7 +185,14 @@ void AddTestbedCommands(CLI::App& app, std::function<int()>& run) {
       ->check(CLI::Range(1e-9, 1e300));
   plant->add_flag("--expect-recorder", po->expect_recorder,
                   "Wait for the recorder's READY before step 0");
-  plant->callback([&run, po, plant_flags, start_timeout] {
+  auto schedule = std::make_shared<std::string>(SchedulePolicyName(po->schedule));
+  plant
+      ->add_option("--schedule", *schedule,
+                   "Realtime: after a step a whole period late, catch-up (default) or "
+                   "re-anchor the schedule")
+      ->check(CLI::IsMember({"catch-up", "re-anchor"}));
+  plant->callback([&run, po, plant_flags, start_timeout, schedule] {
+    po->schedule = *ParseSchedulePolicy(*schedule);  // checked by IsMember
     run = [po, plant_flags, start_timeout] {
       plant_flags.Check(po->rate_hz, po->duration_s, po->watchdog_s);
       if (start_timeout->count() > 0) {

@@ -10,6 +10,7 @@
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <random>
 #include <sstream>
 
 #include "process_runner.hpp"
@@ -21,10 +22,17 @@ namespace fs = std::filesystem;
 using dofc::testing::Alive;
 using dofc::testing::Background;
 using dofc::testing::RunDofc;
+using dofc::testing::RunResult;
 using nlohmann::json;
 using ::testing::HasSubstr;
 
 class TestbedTest : public dofc::testing::TestbedFixture {};
+
+std::string Slurp(const fs::path& p) {
+  std::stringstream text;
+  text << std::ifstream(p).rdbuf();
+  return text.str();
+}
 
 TEST_F(TestbedTest, LockstepExample21MatchesTheOfflineLoop) {
   const auto r = RunDofc({"testbed", "run", "--out", Dir("run"), "--mode", "lockstep", "--rate",
@@ -37,6 +45,9 @@ TEST_F(TestbedTest, LockstepExample21MatchesTheOfflineLoop) {
   for (const auto& n : report["nodes"]) EXPECT_EQ(n["exit_code"], 0) << n;
   EXPECT_EQ(report["loop"]["steps"], 2000);
   EXPECT_EQ(report["loop"]["missing"], 0);
+  // No wall-clock schedule in lockstep.
+  EXPECT_TRUE(report["loop"]["schedule"].is_null()) << report["loop"];
+  EXPECT_EQ(report["loop"]["overruns"], 0);
   // Fig. 2.2: the energy decays.
   EXPECT_LT(report["energy"]["final"].get<double>(), 0.5 * report["energy"]["initial"].get<double>());
   // Modes 1 and 2: measured damping within 5 % of the sampled-data prediction, which is the
@@ -86,6 +97,73 @@ TEST_F(TestbedTest, RealtimeAt200HzStaysStableAndReportsLatency) {
   const json plant = Read(dir_ / "rt" / "plant.json");
   EXPECT_EQ(plant["reaction"], "listener");
   EXPECT_EQ(Read(dir_ / "rt" / "run.json")["reaction"], "listener");
+  // The schedule by default: catch-up, never re-anchored; its late steps counted (how many
+  // depends on the machine).
+  const json& schedule = loop["schedule"];
+  ASSERT_TRUE(schedule.is_object()) << loop;
+  EXPECT_EQ(schedule["policy"], "catch-up");
+  EXPECT_EQ(schedule["slips"], 0);
+  EXPECT_EQ(schedule["slipped_ms"], 0.0);
+  EXPECT_EQ(schedule["overruns"], loop["overruns"]);
+  EXPECT_EQ(plant["overruns"], loop["overruns"]);
+  EXPECT_GE(schedule["after_deadline"].get<int64_t>(), schedule["overruns"].get<int64_t>());
+  EXPECT_THAT(r.out, HasSubstr("steps behind schedule " + loop["overruns"].dump()));
+}
+
+// --schedule re-anchor: a step a whole period late moves the schedule instead of being caught
+// up; each re-anchoring is an overrun still counted, and the time it skipped is reported.
+// (Whether this machine overruns at all is not asserted: only that the counts agree.)
+TEST_F(TestbedTest, ReAnchoredScheduleKeepsEveryLateStepCounted) {
+  const auto r = RunDofc({"testbed", "run", "--out", Dir("ra"), "--mode", "realtime", "--rate",
+                          "200", "--duration", "3", "--schedule", "re-anchor"},
+                         std::chrono::seconds(240));
+  ASSERT_EQ(r.exit_code, 0) << r;
+  const json report = Read(dir_ / "ra" / "report.json");
+  const json& schedule = report["loop"]["schedule"];
+  ASSERT_TRUE(schedule.is_object()) << report["loop"];
+  EXPECT_EQ(schedule["policy"], "re-anchor");
+  const auto slips = schedule["slips"].get<int64_t>();
+  EXPECT_EQ(slips, schedule["overruns"].get<int64_t>()) << "every overrun re-anchors";
+  EXPECT_EQ(schedule["overruns"], report["loop"]["overruns"]);
+  EXPECT_GE(schedule["after_deadline"].get<int64_t>(), slips);
+  // Each re-anchoring skips more than a period (5 ms), and no more than the latest start.
+  EXPECT_GE(schedule["slipped_ms"].get<double>(), 5.0 * static_cast<double>(slips));
+  EXPECT_LE(schedule["slipped_ms"].get<double>(),
+            schedule["max_behind_ms"].get<double>() * static_cast<double>(slips) + 1e-9);
+  EXPECT_EQ(Read(dir_ / "ra" / "plant.json")["schedule"], schedule);
+  EXPECT_EQ(report["loop"]["steps"], 600);
+  // Not a policy: bad input before any process starts.
+  const auto bad = RunDofc({"testbed", "run", "--out", Dir("ra-bad"), "--schedule", "slip"});
+  EXPECT_EQ(bad.exit_code, 2) << bad;
+  EXPECT_FALSE(fs::exists(dir_ / "ra-bad" / "nodes.json"));
+}
+
+// The plant's start gate: step 0 (and with it the realtime schedule) waits until every node is
+// READY, the coordinator only once its contingency designs are done. Here no pair is started:
+// the plant gives up after --start-timeout and names who it still waits for and what each said
+// last; the coordinator, ready, is not named, and ends when the plant fails.
+TEST_F(TestbedTest, PlantStartGateNamesTheNodesItStillWaitsFor) {
+  std::random_device rd;
+  const unsigned v = rd();
+  const std::string domain = std::to_string(1 + v % 200);
+  const std::string partition = "dofc-gate-" + std::to_string(getpid()) + "-" + std::to_string(v);
+  const fs::path coordinator_log = dir_ / "coordinator.log";
+  Background coordinator({"coordinator", "--domain", domain, "--partition", partition, "--out",
+                          Dir("coordinator"), "--mode", "realtime"},
+                         coordinator_log.string());
+  ASSERT_TRUE(WaitForText(coordinator_log, "contingencies precomputed", std::chrono::seconds(60)))
+      << Slurp(coordinator_log);
+  const RunResult plant = RunDofc({"plant", "--domain", domain, "--partition", partition, "--mode",
+                                   "realtime", "--start-timeout", "3", "--out", Dir("plant")},
+                                  std::chrono::seconds(60));
+  EXPECT_NE(plant.exit_code, 0) << plant;
+  EXPECT_THAT(plant.err, HasSubstr("not ready after 3 s: sa-2 (no status seen) sa-9 (no status "
+                                   "seen)"))
+      << plant;
+  EXPECT_THAT(plant.err, ::testing::Not(HasSubstr("coordinator ("))) << plant;
+  EXPECT_EQ(coordinator.Wait(std::chrono::seconds(30)), 0) << Slurp(coordinator_log);
+  const std::string log = Slurp(coordinator_log);
+  EXPECT_LT(log.find("epoch 1 (initial design)"), log.find("2 contingencies precomputed")) << log;
 }
 
 // The nodes' two reactions (Cyclone listener, the default; waitset, --reaction waitset) fly the

@@ -85,6 +85,12 @@ PlantSummary SomePlant() {
                  .action = "actuators zeroed and the run stopped at the trip"};
   s.saturated = 8;
   s.overruns = 9;
+  s.schedule = ScheduleSummary{.policy = "re-anchor",
+                               .overruns = 9,
+                               .after_deadline = 12,
+                               .slips = 9,
+                               .slipped_ms = 41.5,
+                               .max_behind_ms = 7.25};
   s.unconverged_steps = 0;
   s.integrator = "exact_zoh";
   s.reaction = "listener";
@@ -158,6 +164,7 @@ TEST_F(NodeSummariesTest, PlantJsonKeepsItsKeys) {
                                               "refused",
                                               "refused_writers",
                                               "saturated",
+                                              "schedule",
                                               "secure",
                                               "security",
                                               "stale",
@@ -177,6 +184,8 @@ TEST_F(NodeSummariesTest, PlantJsonKeepsItsKeys) {
             (std::set<std::string>{"path", "status", "rows", "bytes", "last_step", "max_bytes",
                                    "stalls", "error"}));
   EXPECT_EQ(j["validation"]["command_step_window"], json({{"behind", 100}, {"ahead", 0}}));
+  EXPECT_EQ(KeysOf(j["schedule"]), (std::set<std::string>{"policy", "overruns", "after_deadline",
+                                                          "slips", "slipped_ms", "max_behind_ms"}));
   EXPECT_EQ(j["epochs"][1],
             json({{"epoch", 2}, {"first_step", 1500}, {"all_pairs_step", nullptr}}));
   EXPECT_EQ(j["events"][0], json({{"step", 700}, {"station", 2}, {"event", "watchdog_zero"}}));
@@ -199,9 +208,11 @@ TEST_F(NodeSummariesTest, PlantSummaryRoundTripsThroughItsFile) {
   quiet.interlock.max_energy_ratio = 100.0;
   quiet.interlock.max_force = 50.0;
   quiet.realtime_priority.reset();
+  quiet.schedule.reset();  // lockstep
   WriteSummary(dir_ / "plant.json", quiet);
   EXPECT_EQ(ReadPlantSummary(dir_ / "plant.json"), quiet);
   EXPECT_TRUE(json(quiet)["stop_reason"].is_null());
+  EXPECT_TRUE(json(quiet)["schedule"].is_null());
 }
 
 TEST_F(NodeSummariesTest, APlantJsonWithAKeyOfTheWrongTypeIsRefusedNamingFileAndKey) {
