@@ -156,6 +156,7 @@ int RunPlantNode(const PlantNodeOptions& o) {
       std::cerr << "dofc plant: error: not ready after " << o.start_timeout_s << " s:" << missing
                 << '\n';
       status.Publish(dofc_wire_NODE_FAILED, 0, 0, "start timeout");
+      status.Flush(std::chrono::seconds(2));  // the coordinator and recorder end on it
       return 1;
     }
     wait.Wait(std::chrono::milliseconds(50));
@@ -170,6 +171,7 @@ int RunPlantNode(const PlantNodeOptions& o) {
       if (s.state == dofc_wire_NODE_FAILED && expected.count(s.name)) {
         std::cerr << "dofc plant: error: " << s.name << " failed: " << s.detail << '\n';
         status.Publish(dofc_wire_NODE_FAILED, 0, 0, std::string(s.name) + " failed");
+        status.Flush(std::chrono::seconds(2));
         return 1;
       }
     }
