@@ -20,7 +20,9 @@ RefusalReason CommandValidator::Check(const dofc_wire_Command& c, dds_instance_h
     return RefusalReason::kUnknownStation;
   }
   if (!(std::abs(c.force) <= max_force_n_)) return RefusalReason::kForceOutOfRange;
-  if (!window_.Contains(c.step, k) || c.sample_step < -1 || c.sample_step > c.step) {
+  // Before the plant's step 0 (k < 0) it has published no sample, so no command answers one:
+  // refused, and it pins no writer (StepWindow alone would accept any step there).
+  if (k < 0 || !window_.Contains(c.step, k) || c.sample_step < -1 || c.sample_step > c.step) {
     return RefusalReason::kStepOutOfWindow;
   }
   if (!pins_.Admit(c.station, writer, k)) return RefusalReason::kSecondWriter;

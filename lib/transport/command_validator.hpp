@@ -19,7 +19,8 @@ namespace dofc::transport {
 ///     saturated (a command that large is not a controller's; the actuator's own saturation,
 ///     design.actuator.saturation, still clips accepted ones and is counted as `saturated`);
 ///  4. `step` in [k - max_age, k] of the plant's step k (a pair answers a sample the plant has
-///     published, never a later one) and `sample_step` in [-1, step] (kStepOutOfWindow);
+///     published, never a later one; before step 0, k < 0, there is none, so every command is
+///     refused) and `sample_step` in [-1, step] (kStepOutOfWindow);
 ///  5. the writer is the one pinned for the station: the first writer a station's commands came
 ///     from, re-pinned only after it is gone: unmatched, or silent for more than max_age plant
 ///     steps (a restarted pair; WriterPins; kSecondWriter).
@@ -33,7 +34,7 @@ class CommandValidator {
   CommandValidator(std::vector<uint32_t> stations, double max_force_n, int64_t max_age_steps,
                    std::function<bool(dds_instance_handle_t)> still_matched = {});
 
-  /// The verdict on `c` from `writer` at the plant's step `k`.
+  /// The verdict on `c` from `writer` at the plant's step `k` (-1 before step 0).
   RefusalReason Check(const dofc_wire_Command& c, dds_instance_handle_t writer, int64_t k);
 
   double max_force_n() const { return max_force_n_; }

@@ -103,6 +103,20 @@ TEST(CommandValidator, RulesInOrder) {
   EXPECT_EQ(v.Check(Cmd(9, 200, 1.0), 1, 200), R::kSecondWriter);
 }
 
+// Before the plant's step 0 no command answers a sample: the validator refuses every one, and
+// none pins its writer. (A plain intruder's command that arrived before step 0 used to pass,
+// pin station 2 to it and act at steps 0 and 1, 777 N, while sa-2 was refused as a second
+// writer: the secure test's control run tripped its interlock.)
+TEST(CommandValidator, NothingIsAcceptedOrPinnedBeforeStepZero) {
+  CommandValidator v({2, 9}, 1000.0, 100);
+  const int64_t far = int64_t{1} << 40;
+  EXPECT_EQ(v.Check(Cmd(2, far, 777.0), 7, -1), R::kStepOutOfWindow);
+  EXPECT_EQ(v.Check(Cmd(2, 0, 1.0), 7, -1), R::kStepOutOfWindow);
+  EXPECT_EQ(v.Check(Cmd(2, 0, 1.0), 1, 0), R::kAccepted);  // the pair's answer to step 0
+  EXPECT_EQ(v.Check(Cmd(2, 0, 1.0), 7, 0), R::kSecondWriter);
+  EXPECT_EQ(v.Check(Cmd(2, far, 777.0), 7, 0), R::kStepOutOfWindow);
+}
+
 TEST(MeasurementValidator, OnlyTheEpochsStationsInTheWindowFromTheirWriter) {
   MeasurementValidator v(100);
   dofc_wire_Measurement m{};
