@@ -22,7 +22,11 @@ RefusalReason MeasurementValidator::Check(const dofc_wire_Measurement& m,
   if (std::find(stations_.begin(), stations_.end(), m.station) == stations_.end()) {
     return RefusalReason::kNotInEpoch;
   }
-  if (!window_.Contains(m.step, k) || m.sample_step < -1 || m.sample_step > m.step) {
+  // Before the receiver's own first sample (k < 0) the window is that of k = -1: only step 0
+  // (StepWindow alone would accept any step there, and the first writer would be pinned).
+  const bool in_window =
+      k < 0 ? m.step >= 0 && m.step <= window_.ahead - 1 : window_.Contains(m.step, k);
+  if (!in_window || m.sample_step < -1 || m.sample_step > m.step) {
     return RefusalReason::kStepOutOfWindow;
   }
   if (!pins_.Admit(m.station, writer, k)) return RefusalReason::kSecondWriter;

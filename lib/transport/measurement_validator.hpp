@@ -16,8 +16,9 @@ namespace dofc::transport {
 ///  2. `station` part of the gain epoch in force or of the pending one (kNotInEpoch);
 ///  3. `step` in [k - max_age, k + 1] of the receiver's step k, the newest plant step that
 ///     arrived on its own sensor link (in lockstep a peer can be at most one step ahead of it:
-///     step k + 1 exists only after the plant took every command of step k), and
-///     `sample_step` in [-1, step] (kStepOutOfWindow);
+///     step k + 1 exists only after the plant took every command of step k; before the
+///     receiver's first sample, k = -1: only step 0, so a restarted pair takes its peers' again
+///     once its own sample is in), and `sample_step` in [-1, step] (kStepOutOfWindow);
 ///  4. the writer is the one pinned for the station, re-pinned after it is unmatched or silent
 ///     for more than max_age steps (a restarted pair; WriterPins; kSecondWriter).
 /// Never throws except std::bad_alloc on a station's first pin or SetEpochStations.

@@ -145,6 +145,25 @@ TEST(MeasurementValidator, OnlyTheEpochsStationsInTheWindowFromTheirWriter) {
   EXPECT_EQ(v.Check(m, 3, 200), R::kNotInEpoch);
 }
 
+// Before the pair's own first sensor sample (k = -1): a peer's measurement of step 0 is in the
+// window, one stamped far ahead is refused and pins nothing.
+TEST(MeasurementValidator, BeforeTheFirstSampleOnlyStepZero) {
+  MeasurementValidator v(100);
+  v.SetEpochStations({2, 9}, {});
+  dofc_wire_Measurement m{};
+  m.station = 9;
+  m.step = int64_t{1} << 40;
+  m.sample_step = m.step;
+  EXPECT_EQ(v.Check(m, 7, -1), R::kStepOutOfWindow);
+  m.step = 1;
+  m.sample_step = 1;
+  EXPECT_EQ(v.Check(m, 7, -1), R::kStepOutOfWindow);
+  m.step = 0;
+  m.sample_step = 0;
+  EXPECT_EQ(v.Check(m, 1, -1), R::kAccepted);  // pins station 9 to writer 1, not 7
+  EXPECT_EQ(v.Check(m, 7, 0), R::kSecondWriter);
+}
+
 TEST(SensorValidator, FollowsTheAcceptedStepsOfOneWriter) {
   SensorValidator lockstep(2, 100, /*lockstep=*/true);
   dofc_wire_SensorSample s{};
