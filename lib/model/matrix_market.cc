@@ -171,8 +171,14 @@ class LineReader {
   // `read(buffer, size)` fills up to `size` bytes and returns how many, 0 at the end.
   using ReadFunction = std::function<std::size_t(char*, std::size_t)>;
 
-  LineReader(ReadFunction read, std::string source)
-      : read_(std::move(read)), source_(std::move(source)), buffer_(kReadChunk) {}
+  // `size_hint`: the input's size in bytes if known (0: not known). The buffer starts at that
+  // (at least 4 KiB, at most kReadChunk) and grows only for a line longer than it: a small file
+  // does not fault in a 1 MiB buffer (about 1 ms per file on a VM whose page faults are slow).
+  LineReader(ReadFunction read, std::string source, std::size_t size_hint)
+      : read_(std::move(read)),
+        source_(std::move(source)),
+        buffer_(size_hint == 0 ? kReadChunk
+                               : std::clamp<std::size_t>(size_hint + 1, 4096, kReadChunk)) {}
 
   // Refuses to read more than `bytes` in total (from the start of the input).
   void set_byte_limit(std::uint64_t bytes, std::string why) {
@@ -619,6 +625,9 @@ SparseMatrix ReadMatrixMarket(const std::string& path) {
     throw InputError(
         fmt::format("Matrix Market: cannot open '{}': {}", path, std::strerror(errno)));
   }
+  std::error_code error;
+  const std::uintmax_t file_size = std::filesystem::file_size(path, error);
+  const std::size_t bytes = error ? 0 : static_cast<std::size_t>(file_size);
   LineReader reader(
       [&file, &path](char* buffer, std::size_t size) {
         const std::size_t got = std::fread(buffer, 1, size, file.get());
@@ -628,10 +637,8 @@ SparseMatrix ReadMatrixMarket(const std::string& path) {
         }
         return got;
       },
-      path);
-  std::error_code error;
-  const std::uintmax_t file_size = std::filesystem::file_size(path, error);
-  return Parse(&reader, error ? 0 : static_cast<std::size_t>(file_size), path);
+      path, bytes);
+  return Parse(&reader, bytes, path);
 }
 
 SparseMatrix ReadMatrixMarket(std::istream& in, const std::string& source_name) {
@@ -644,7 +651,7 @@ SparseMatrix ReadMatrixMarket(std::istream& in, const std::string& source_name) 
       [buf](char* buffer, std::size_t size) {
         return static_cast<std::size_t>(buf->sgetn(buffer, static_cast<std::streamsize>(size)));
       },
-      source_name);
+      source_name, 0);
   const std::streamsize available = buf->in_avail();
   return Parse(&reader, available > 0 ? static_cast<std::size_t>(available) : 0, source_name);
 }
