@@ -628,6 +628,7 @@ void NewmarkPlant::Reset(const Eigen::VectorXd& y0, const Eigen::VectorXd& v0, i
   v_ = v0;
   a_.setZero();
   step_ = step;
+  prepared_ = false;
   if (tri_ != nullptr) tri_->valid = 0;  // The predictor's history is of another trajectory.
 }
 
@@ -639,6 +640,18 @@ void NewmarkPlant::Outputs(Eigen::VectorXd& rate, Eigen::VectorXd& displacement)
     rate(i) = v_(s);
     displacement(i) = y_(s);
   }
+}
+
+bool NewmarkPlant::prepares() const { return tri_ != nullptr && !tri_->cubic; }
+
+void NewmarkPlant::Prepare() {
+  if (!prepares() || prepared_) return;
+  // The full pass without the commands: every row the commands cannot reach is final.
+  for (int b = 0; b < tri_->n; b += Tridiagonal::kChunk) {
+    JacobiRows(b, std::min(tri_->n, b + Tridiagonal::kChunk), tri_->sweeps, /*commands=*/false,
+               nullptr, nullptr, nullptr, nullptr);
+  }
+  prepared_ = true;
 }
 
 StepStatus NewmarkPlant::Step(const Eigen::VectorXd& command) {
@@ -826,11 +839,20 @@ void NewmarkPlant::SetUpJacobi(bool damping) {
   t->Allocate(Tridiagonal::kMaxCubicSweeps + 3);
   y_next_ = Eigen::VectorXd::Zero(n);
   v_next_ = Eigen::VectorXd::Zero(n);
+  a_next_ = Eigen::VectorXd::Zero(n);
   tri_ = std::move(t);
 }
 
 void NewmarkPlant::JacobiPass(int sweeps, const double* p1, const double* p2, double* out,
                               double sums[5]) {
+  for (int b = 0; b < tri_->n; b += Tridiagonal::kChunk) {
+    JacobiRows(b, std::min(tri_->n, b + Tridiagonal::kChunk), sweeps, /*commands=*/true, p1, p2,
+               out, sums);
+  }
+}
+
+void NewmarkPlant::JacobiRows(int b, int e, int sweeps, bool commands, const double* p1,
+                              const double* p2, double* out, double sums[5]) {
   Tridiagonal& t = *tri_;
   const int n = t.n;
   const double h = period_s_;
@@ -842,13 +864,12 @@ void NewmarkPlant::JacobiPass(int sweeps, const double* p1, const double* p2, do
   const double* v = v_.data();
   double* y_out = y_next_.data();
   double* v_out = v_next_.data();
-  double* a_out = a_.data();
+  double* a_out = a_next_.data();
   double* yl = t.y_buf.data() + 1;
   double* vl = t.v_buf.data() + 1;
   double* work = t.work_buf.data() + 1;
   double* rhs = t.rhs_buf.data() + 1;
-  for (int b = 0; b < n; b += Tridiagonal::kChunk) {
-    const int e = std::min(n, b + Tridiagonal::kChunk);
+  {
     const int lo = std::max(0, b - halo);
     const int hi = std::min(n, e + halo);
     const int rows = hi - lo;
@@ -871,7 +892,7 @@ void NewmarkPlant::JacobiPass(int sweeps, const double* p1, const double* p2, do
         rhs[l] -= ds[l] * vl[l - 1] + dd[l] * vl[l] + ds[l + 1] * vl[l + 1];
       }
     }
-    for (Eigen::Index k = 0; k < held_.size(); ++k) {
+    for (Eigen::Index k = 0; commands && k < held_.size(); ++k) {
       const int s = stations_[static_cast<size_t>(k)];
       if (s >= lo && s < hi) rhs[s - lo] += 2.0 * held_(k);
     }
@@ -903,10 +924,23 @@ StepStatus NewmarkPlant::StepJacobi() {
   Tridiagonal& t = *tri_;
   StepStatus status;
   if (!t.cubic) {
-    JacobiPass(t.sweeps, nullptr, nullptr, nullptr, nullptr);
+    if (prepared_) {
+      // Only the rows the commands reach: a row's w after `sweeps` sweeps depends on the
+      // right-hand side within sweeps - 1 rows, and the command enters it at the station's row
+      // alone. Each window repeats the full pass's arithmetic for its rows, so the result is the
+      // full pass's to the bit (NewmarkPlantTest.PreparedStepIsTheFullStepToTheBit).
+      for (const int s : stations_) {
+        JacobiRows(std::max(0, s - t.sweeps), std::min(t.n, s + t.sweeps + 1), t.sweeps,
+                   /*commands=*/true, nullptr, nullptr, nullptr, nullptr);
+      }
+      prepared_ = false;
+    } else {
+      JacobiPass(t.sweeps, nullptr, nullptr, nullptr, nullptr);
+    }
     status.iterations = 1;
     y_.swap(y_next_);
     v_.swap(v_next_);
+    a_.swap(a_next_);
     return status;
   }
   // Cubic: passes of t.cubic_sweeps sweeps, the first from the predictor 2 w_k-1 - w_k-2 (or
@@ -966,6 +1000,7 @@ StepStatus NewmarkPlant::StepJacobi() {
   } else {
     y_.swap(y_next_);
     v_.swap(v_next_);
+    a_.swap(a_next_);
   }
   // w_k is history[out]; w_k-1 becomes w_k-2; the third buffer is the next pass's output.
   const int old_h1 = t.h1;

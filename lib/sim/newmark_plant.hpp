@@ -140,6 +140,16 @@ class NewmarkPlant {
   /// Station rate S v [m/s] and displacement S y [m] (resized to n; no allocation when sized).
   void Outputs(Eigen::VectorXd& rate, Eigen::VectorXd& displacement) const;
 
+  /// True when Prepare does the bulk of a step ahead of its command: the linear Jacobi path
+  /// (jacobi() and not nonlinear()). Elsewhere Prepare does nothing.
+  bool prepares() const;
+  /// Does the part of the next Step that does not depend on its command, so that Step, once the
+  /// command is known, only redoes the rows within `sweeps` of each station (n (2 sweeps + 1)
+  /// rows instead of N). The state, a() and step() are unchanged until Step; Step's result is
+  /// the same to the bit with or without Prepare. Idempotent until the next Step or Reset;
+  /// a no-op unless prepares(). Never throws, does not allocate.
+  void Prepare();
+
   /// Advances one period holding `command` (n entries [N], saturated first). Never throws;
   /// a failed Newton solve (or factorisation) is reported in the status and the state is
   /// advanced with the last iterate. The linear path does not allocate (checked for CHOLMOD
@@ -203,6 +213,10 @@ class NewmarkPlant {
   // predictor 2 p1 - p2, p1 or 0; the final iterate into `out` and the criterion's sums into
   // sums[0..4], see Tridiagonal::CubicSweeps) and the update into y_next_, v_next_, a_.
   void JacobiPass(int sweeps, const double* p1, const double* p2, double* out, double sums[5]);
+  // JacobiPass's work for rows [b, e) (e - b <= kChunk), with the commands in the right-hand
+  // side or not.
+  void JacobiRows(int b, int e, int sweeps, bool commands, const double* p1, const double* p2,
+                  double* out, double sums[5]);
   // y += h v + w, a = 2/h^2 w, v += 2/h w.
   void Advance(const Eigen::Ref<const Eigen::VectorXd>& w);
 
@@ -228,7 +242,9 @@ class NewmarkPlant {
   Eigen::VectorXd rhs_, increment_, delta_, residual_, work_, cubic_force_;
   Eigen::VectorXd e0_;  // Spring elongations at the start of the step.
   Eigen::VectorXd held_;
-  Eigen::VectorXd y_next_, v_next_;  // The Jacobi path writes the new state here, then swaps.
+  // The Jacobi path writes the new state here, then swaps.
+  Eigen::VectorXd y_next_, v_next_, a_next_;
+  bool prepared_ = false;  // Prepare ran for the coming Step.
   int64_t step_ = 0;
 };
 

@@ -33,6 +33,8 @@ class NewmarkLive final : public LivePlant {
   void Outputs(Eigen::VectorXd& rate, Eigen::VectorXd& disp) const override {
     p_->Outputs(rate, disp);
   }
+  // The linear Jacobi path (a large chain): all but the stations' neighbourhoods.
+  void Prepare() override { p_->Prepare(); }
   int Step(const Eigen::VectorXd& command) override {
     const sim::StepStatus s = p_->Step(command);
     return s.converged ? s.clipped : -1;

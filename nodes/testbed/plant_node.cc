@@ -234,7 +234,7 @@ int RunPlantNode(const PlantNodeOptions& o) {
     for (Eigen::Index i = 0; i < n; ++i) force[static_cast<size_t>(i)] = f(i);
     dofc_wire_PlantState ps{};
     ps.step = k;
-    ps.time_s = static_cast<double>(k) * period_s;
+    ps.time_s = static_cast<double>(k) / model.rate_hz;  // as `dofc simulate` writes it
     ps.source_time_ns = NowRealtimeNs();
     ps.energy = energy;
     ps.modal_displacement = {static_cast<uint32_t>(modal_x.size()),
@@ -249,7 +249,7 @@ int RunPlantNode(const PlantNodeOptions& o) {
   bool disk_full = false;
   auto append_row = [&](int64_t k, const Eigen::VectorXd& f) {
     const auto written =
-        traj.Append(k, static_cast<double>(k) * period_s, sim::ModalEnergy(omega_r, x), x, f);
+        traj.Append(k, static_cast<double>(k) / model.rate_hz, sim::ModalEnergy(omega_r, x), x, f);
     disk_full = disk_full || written == TrajectoryStream::Status::kDiskFull ||
                 written == TrajectoryStream::Status::kError;
   };
@@ -337,9 +337,13 @@ int RunPlantNode(const PlantNodeOptions& o) {
       if (sensor.Write(s) != DDS_RETCODE_OK) ++write_failures;
     }
     dds_write_flush(sensor.handle());  // void in Cyclone 0.10: nothing to check
-    if (state_pending) {
+    {
+      // While the pairs compute: the last step's state check, and the part of this step that
+      // does not need its commands (for a large chain all of it but the stations' rows), so
+      // that little is left between the commands and the next step.
       lock.unlock();  // the command listener may deliver meanwhile
-      const bool ok = check_state(k);
+      const bool ok = !state_pending || check_state(k);
+      if (ok) plant->Prepare();
       lock.lock();
       if (!ok) break;
     }

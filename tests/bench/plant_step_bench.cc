@@ -20,6 +20,10 @@
 //   with the kAuto plant; --cubic-sizes adds cubic springs (cubic_ratio --cubic-ratio: with the
 //   start below the cubic force is about 2 % of the linear one), kAuto and kDirect (Newton with
 //   CHOLMOD) interleaved the same way.
+// - newmark_loop (--loop-sizes, linear and cubic): the same chain stepped as the testbed's plant
+//   node does it, with the modal state of --loop-modes analytic modes each step (the record and
+//   the interlock) and Prepare before Step; the parts' p50s, "after_command_us" the Step after
+//   Prepare (what is left once the commands are in), the real-time factor of the whole.
 // - modal: DiscretePlant (exact ZOH, dense Ad of dim 2r) on the chain's analytic modes
 //   (phi_ij = sqrt(2/(N+1)) sin(i j pi/(N+1)), omega_j = 2 sqrt(10) sin(j pi/(2(N+1))), modal
 //   damping 0.005): all N modes for --modal-sizes (the testbed's default for N <= 2000), the
@@ -61,6 +65,8 @@ struct Args {
   std::vector<long> cubic_sizes{100000};
   double cubic_ratio = 1e4;
   std::vector<long> direct_sizes{100000};
+  std::vector<long> loop_sizes{100000};
+  long loop_modes = 12;
   int pairs = 4;
   double rate_hz = 1000.0;
   int steps = 500;
@@ -80,6 +86,12 @@ void AddOptions(CLI::App& app, Args& a) {
   app.add_option("--direct-sizes", a.direct_sizes,
                  "sizes also run with the direct solver (kDirect), interleaved")
       ->delimiter(',');
+  app.add_option("--loop-sizes", a.loop_sizes,
+                 "Newmark chain sizes also timed as the testbed's plant steps them (outputs, "
+                 "modal state, Prepare, Step), linear and with the cubic springs")
+      ->delimiter(',');
+  app.add_option("--loop-modes", a.loop_modes,
+                 "modes of the loop cases' modal state (the testbed's for 4 pairs: 12)");
   app.add_option("--pairs", a.pairs, "S/A pairs spread along the chain");
   app.add_option("--rate", a.rate_hz, "step rate [Hz] for the real-time factor");
   app.add_option("--steps", a.steps, "timed steps per case");
@@ -270,6 +282,68 @@ std::vector<Case> NewmarkCases(long n, const Args& a, double cubic_ratio, bool w
   return out;
 }
 
+// The analytic modes of the unit-mass chain (mass-normalised), N x r.
+Eigen::MatrixXd ChainModes(long n, long r) {
+  Eigen::MatrixXd phi(n, r);
+  const double pi = std::numbers::pi;
+  const double scale = std::sqrt(2.0 / static_cast<double>(n + 1));
+  for (long j = 0; j < r; ++j) {
+    for (long i = 0; i < n; ++i) {
+      phi(i, j) = scale * std::sin(static_cast<double>((i + 1) * (j + 1)) * pi /
+                                   static_cast<double>(n + 1));
+    }
+  }
+  return phi;
+}
+
+double P50(std::vector<double>& v) {
+  std::sort(v.begin(), v.end());
+  return v[v.size() / 2];
+}
+
+// What the testbed's plant does per step with a Newmark plant, in its order: the outputs, the
+// modal state of the last step's result for the record and the interlock (ModalStateInto over
+// M_s phi, N x r), Prepare (while the pairs compute), then Step once the commands are there.
+// The timing is the whole; the parts are reported, "after_command_us" being what is left
+// between the commands' arrival and the next step's samples.
+Case LoopCase(long n, const Args& a, double cubic_ratio) {
+  using Solver = dofc::sim::NewmarkOptions::Solver;
+  const double period = 1.0 / a.rate_hz;
+  dofc::sim::NewmarkPlant p = MakeNewmark(n, a, cubic_ratio, Solver::kAuto);
+  const Eigen::MatrixXd mass_phi = p.MassTimes(ChainModes(n, a.loop_modes));
+  Eigen::VectorXd rate(a.pairs), disp(a.pairs), u(a.pairs), x(2 * a.loop_modes);
+  std::vector<double> outputs, modal, prepare, after;
+  const int steps = a.steps;
+  const Timing t = TimeSteps(steps, [&] {
+    const auto t0 = Clock::now();
+    p.Outputs(rate, disp);
+    const auto t1 = Clock::now();
+    p.ModalStateInto(mass_phi, x);
+    const auto t2 = Clock::now();
+    p.Prepare();
+    const auto t3 = Clock::now();
+    u = -0.5 * rate;
+    p.Step(u);
+    const auto t4 = Clock::now();
+    outputs.push_back(Seconds(t0, t1) * 1e6);
+    modal.push_back(Seconds(t1, t2) * 1e6);
+    prepare.push_back(Seconds(t2, t3) * 1e6);
+    after.push_back(Seconds(t3, t4) * 1e6);
+  });
+  // The step's traffic (as NewmarkCases' Jacobi estimate, ~11 passes of 8 N) plus M_s phi and
+  // y, v once for the modal state.
+  const double bytes =
+      11.0 * 8.0 * static_cast<double>(n) + 8.0 * static_cast<double>(n * a.loop_modes + 2 * n);
+  return {fmt::format("\"integrator\": \"newmark_loop\", \"dof\": {}, \"pairs\": {}, "
+                      "\"modes\": {}, \"steps\": {}, \"jacobi\": {}, \"prepares\": {}, "
+                      "\"cubic_ratio\": {:g}, \"outputs_us\": {:.2f}, \"modal_state_us\": "
+                      "{:.2f}, \"prepare_us\": {:.2f}, \"after_command_us\": {:.2f}",
+                      n, a.pairs, a.loop_modes, steps, p.jacobi() ? "true" : "false",
+                      p.prepares() ? "true" : "false", cubic_ratio, P50(outputs), P50(modal),
+                      P50(prepare), P50(after)),
+          t, period, bytes};
+}
+
 Case ModalCase(long n, long modes, const Args& a) {
   dofc::model::Structure s = Chain(n);
   s.damping_model.kind = dofc::model::DampingModel::Kind::kModal;
@@ -346,6 +420,11 @@ int main(int argc, char** argv) {
     for (long n : a.cubic_sizes) {
       if (n <= 0) continue;
       for (Case& c : NewmarkCases(n, a, a.cubic_ratio, has(a.direct_sizes, n))) add(std::move(c));
+    }
+    for (long n : a.loop_sizes) {
+      if (n <= 0) continue;
+      add(LoopCase(n, a, 0.0));
+      add(LoopCase(n, a, a.cubic_ratio));
     }
     for (long n : a.modal_sizes) {
       if (n > 0) add(ModalCase(n, n, a));

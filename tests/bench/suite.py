@@ -327,7 +327,7 @@ def line3(b: dict, a, work: Path) -> tuple[list[dict], dict]:
     if a.smoke:
         args = ["--sizes", "1000,10000", "--modal-sizes", "200", "--reduced-sizes", "10000",
                 "--steps", "50", "--triad-mb", "16", "--cubic-sizes", "10000", "--direct-sizes",
-                "10000"]
+                "10000", "--loop-sizes", "10000"]
     else:
         args = []
     load0 = os.getloadavg()
@@ -340,7 +340,11 @@ def line3(b: dict, a, work: Path) -> tuple[list[dict], dict]:
     rows = []
     for c in raw["cases"]:
         n = c["dof"]
-        if c["integrator"] == "newmark":
+        if c["integrator"] == "newmark_loop":
+            cubic = f", cubic k3/k = {c['cubic_ratio']:g}" if c.get("cubic_ratio") else ""
+            kind = (f"plant loop (Newmark{cubic} + modal state of {c['modes']} modes; "
+                    f"after the commands {us(c['after_command_us'])} us)")
+        elif c["integrator"] == "newmark":
             path = ("Jacobi" if c.get("jacobi") else
                     "direct, CHOLMOD" if c.get("solver") == "direct" else "direct")
             cubic = f", cubic k3/k = {c['cubic_ratio']:g}" if c.get("cubic_ratio") else ""
@@ -350,7 +354,8 @@ def line3(b: dict, a, work: Path) -> tuple[list[dict], dict]:
         t = c["step_us"]["p50"]
         rtf = c["realtime_factor"]
         goal, verdict = "(info)", ""
-        if c["integrator"] == "newmark" and n == 100000 and c.get("solver", "auto") == "auto":
+        if (c["integrator"] in ("newmark", "newmark_loop") and n == 100000
+                and c.get("solver", "auto") == "auto"):
             goal, verdict = "RTF >= 1 at 1 kHz", verdict_min(rtf, 1.0)
         rows.append(row(3, f"step N={n:.0e} {kind}".replace("e+0", "e"),
                         f"{us(t)} us (RTF {rtf:.2f})",

@@ -550,6 +550,83 @@ TEST(NewmarkPlant, JacobiPathMatchesTheDirectPath) {
   }
 }
 
+// 4b'. Prepare does the command-independent bulk of a linear Jacobi step ahead of the command
+// (the testbed plant runs it while the pairs compute), and Step then redoes only the rows near
+// the stations: the states are the unprepared plant's to the bit, whatever the stations (at the
+// chain's ends, across a chunk boundary, two within each other's reach, one repeated), with
+// damping in the right-hand side or pair masses, saturation, and no allocation.
+TEST(NewmarkPlant, PreparedStepIsTheFullStepToTheBit) {
+  const Eigen::Index n = 5000;
+  const std::vector<int> stations{1, 2, 512, 513, 1200, 1203, 2500, 2500, 4999, 5000};
+  const auto pairs = static_cast<Eigen::Index>(stations.size());
+  for (const bool explicit_damping : {false, true}) {
+    SCOPED_TRACE(explicit_damping ? "explicit D, pair masses, saturation" : "Rayleigh");
+    model::Structure s = RandomChain(n, 7);
+    s.damping_model.kind = explicit_damping ? model::DampingModel::Kind::kExplicit
+                                            : model::DampingModel::Kind::kRayleigh;
+    s.damping_model.alpha_per_s = 0.05;
+    if (explicit_damping) s.damping = 0.01 * s.stiffness;
+    NewmarkOptions options;
+    options.pair_mass_kg = explicit_damping ? 0.3 : 0.0;
+    options.saturation_n = explicit_damping ? 0.05 : 0.0;
+    NewmarkPlant prepared(s, stations, options, 0.001);
+    NewmarkPlant full(s, stations, options, 0.001);
+    ASSERT_TRUE(prepared.jacobi());
+    ASSERT_TRUE(prepared.prepares());
+    const Eigen::VectorXd y0 = Pattern(n, 0.03, 0.011), v0 = Pattern(n, 0.02, 0.005);
+    prepared.Reset(y0, v0);
+    full.Reset(y0, v0);
+    Eigen::VectorXd rate(pairs), disp(pairs), u(pairs);
+    int clipped = 0;
+    g_allocations = 0;
+    for (int k = 0; k < 300; ++k) {
+      prepared.Outputs(rate, disp);
+      u = -2.0 * rate;
+      u(4) += std::sin(0.05 * k);
+      const Eigen::VectorXd y_before = prepared.y(), a_before = prepared.a();
+      g_counting = true;
+      prepared.Prepare();
+      prepared.Prepare();  // idempotent
+      g_counting = false;
+      ASSERT_TRUE(prepared.y() == y_before && prepared.a() == a_before) << "step " << k;
+      ASSERT_EQ(prepared.step(), k);
+      g_counting = true;
+      const StepStatus a = prepared.Step(u);
+      g_counting = false;
+      const StepStatus b = full.Step(u);
+      clipped += a.clipped;
+      ASSERT_EQ(a.clipped, b.clipped);
+      ASSERT_TRUE(prepared.y() == full.y()) << "step " << k;  // Bit for bit.
+      ASSERT_TRUE(prepared.v() == full.v()) << "step " << k;
+      ASSERT_TRUE(prepared.a() == full.a()) << "step " << k;
+    }
+    EXPECT_EQ(clipped > 0, explicit_damping);
+    EXPECT_GT(prepared.y().cwiseAbs().maxCoeff(), 0.0);
+    if (DOFC_COUNT_MALLOC) {
+      EXPECT_EQ(g_allocations.load(), 0);
+    }
+    // A Reset forgets a Prepare: the next Step is a full one from the new state.
+    prepared.Prepare();
+    prepared.Reset(y0, v0);
+    full.Reset(y0, v0);
+    u.setConstant(0.01);
+    prepared.Step(u);
+    full.Step(u);
+    EXPECT_TRUE(prepared.y() == full.y() && prepared.v() == full.v());
+  }
+  // Elsewhere Prepare is a no-op: the cubic Jacobi path and the direct path.
+  model::Structure s = RandomChain(n, 7);
+  NewmarkOptions cubic;
+  cubic.cubic_ratio = 2.0;
+  NewmarkPlant nonlinear(s, {3, 2500}, cubic, 0.001);
+  NewmarkOptions direct;
+  direct.solver = NewmarkOptions::Solver::kDirect;
+  NewmarkPlant factored(s, {3, 2500}, direct, 0.001);
+  EXPECT_TRUE(nonlinear.jacobi());
+  EXPECT_FALSE(nonlinear.prepares());
+  EXPECT_FALSE(factored.prepares());
+}
+
 // 4c. The cubic Jacobi path starts each step from the predictor 2 w_k-1 - w_k-2 and takes as
 // many sweeps as the Newton criterion needs (fewer once the last steps predict well, more after
 // a jump of the command, or a Reset that makes the history another trajectory's): the states
