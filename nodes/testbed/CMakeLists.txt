@@ -10,6 +10,7 @@ add_library(dofc_testbed
   node_common.cc
   node_summaries.cc
   pair_controller.cc
+  pair_health.cc
   output_estimate.cc
   plant_node.cc
   process_group.cc

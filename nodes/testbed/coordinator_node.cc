@@ -13,6 +13,7 @@
 
 #include "design/design_command.hpp"
 #include "testbed/node_summaries.hpp"
+#include "testbed/pair_health.hpp"
 #include "testbed/run_model.hpp"
 #include "transport/fault_plan.hpp"
 #include "transport/node_names.hpp"
@@ -206,7 +207,7 @@ int RunCoordinatorNode(const CoordinatorNodeOptions& o) {
   DataWait wait(participant.handle());
   wait.Attach(status_reader.handle());
   std::vector<std::pair<dofc_wire_NodeStatus, dds_sample_info_t>> got;
-  std::set<int> down;
+  PairHealth health(all);
   int64_t plant_step = -1, prev_plant_step = -1;
   auto plant_seen = Clock::now(), prev_plant_seen = Clock::now();
   auto heartbeat = Clock::now();
@@ -231,13 +232,10 @@ int RunCoordinatorNode(const CoordinatorNodeOptions& o) {
         continue;
       }
       const auto station = static_cast<int>(transport::StationOfNode(name));
-      if (station <= 0 || std::find(all.begin(), all.end(), station) == all.end()) continue;
-      const bool lost = !info.valid_data && info.instance_state != DDS_IST_ALIVE;
-      const bool failed = info.valid_data && s.state == dofc_wire_NODE_FAILED;
-      const bool ready = info.valid_data &&
-                         (s.state == dofc_wire_NODE_READY || s.state == dofc_wire_NODE_RUNNING);
-      if ((lost || failed) && !down.count(station)) {
-        down.insert(station);
+      const PairHealth::Event event =
+          health.Observe(station, info.valid_data, s.state, info.instance_state);
+      if (event == PairHealth::Event::kLost || event == PairHealth::Event::kFailed) {
+        const bool lost = event == PairHealth::Event::kLost;
         changed = true;
         summary.detections.push_back({.node = name,
                                       .event = lost ? "liveliness_lost" : "failed",
@@ -245,8 +243,7 @@ int RunCoordinatorNode(const CoordinatorNodeOptions& o) {
                                       .wall_ns = NowRealtimeNs()});
         std::cerr << fmt::format("dofc coordinator: {} {} (plant near step {})\n", name,
                                  lost ? "lost liveliness" : "failed", plant_step);
-      } else if (ready && down.count(station)) {
-        down.erase(station);
+      } else if (event == PairHealth::Event::kBack) {
         changed = restored = true;
         summary.detections.push_back(
             {.node = name, .event = "back", .plant_step = plant_step, .wall_ns = NowRealtimeNs()});
@@ -254,10 +251,8 @@ int RunCoordinatorNode(const CoordinatorNodeOptions& o) {
       }
     }
     if (changed && !done) {
-      std::vector<int> live;
-      for (int st : all) {
-        if (!down.count(st)) live.push_back(st);
-      }
+      const std::vector<int> live = health.Live();
+      const std::set<int>& down = health.down();
       if (live != current) {
         // The plant's step now, from its last two status samples, plus the margin.
         double steps_per_s = model.rate_hz;
