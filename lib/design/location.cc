@@ -110,14 +110,29 @@ std::vector<int> ConditioningPlacement(const modal::ModalBasis& basis, Eigen::In
       }
       z.row(static_cast<Eigen::Index>(slot)).setZero();
       const Eigen::JacobiSVD<Eigen::MatrixXd> zsvd(z, Eigen::ComputeFullV);
-      const Eigen::VectorXd x = zsvd.matrixV().col(n - 1);
+      const Eigen::MatrixXd& v = zsvd.matrixV();
+      const Eigen::VectorXd x = v.col(n - 1);
       const double zx2 = (z * x).squaredNorm();
       const double x2 = x.squaredNorm();
+      // The Gram matrix of a trial is Z^T Z + r r^T = V (diag(d) + c c^T) V^T with d_i = s_i^2
+      // (Z's singular values) and c = V^T r: its smallest eigenvalue lies in [d_n, d_n-1] and
+      // is below beta exactly when beta >= d_n-1, or beta in (d_n, d_n-1) and the secular
+      // function 1 + sum_i c_i^2 / (d_i - beta) is positive there (it increases from -inf to
+      // +inf on that interval). One evaluation, n divisions, instead of a trial's SVD. Used
+      // only while rounding in d (about eps d_1) is far below the margin.
+      Eigen::VectorXd d = zsvd.singularValues().cwiseAbs2(), cv(n);
       for (int c : candidates) {
         if (std::find(chosen.begin(), chosen.end(), c) != chosen.end()) continue;
+        const double threshold = best * (1.0 + 1e-12) * (1.0 - kBoundMargin);
         const double rx = basis.phi.row(c - 1).head(n).dot(x);
-        if (std::sqrt((zx2 + rx * rx) / x2) < best * (1.0 + 1e-12) * (1.0 - kBoundMargin)) {
-          continue;
+        if (std::sqrt((zx2 + rx * rx) / x2) < threshold) continue;
+        const double beta = threshold * threshold;
+        if (n >= 2 && beta > 1e-10 * d(0) && beta > d(n - 1)) {
+          if (beta >= d(n - 2)) continue;
+          cv.noalias() = v.transpose() * basis.phi.row(c - 1).head(n).transpose();
+          double f = 1.0;
+          for (Eigen::Index i = 0; i < n; ++i) f += cv(i) * cv(i) / (d(i) - beta);
+          if (f > 0.0) continue;
         }
         std::vector<int> trial = chosen;
         trial[slot] = c;

@@ -127,6 +127,24 @@ std::vector<int> ExchangeWithoutBound(const modal::ModalBasis& basis, Eigen::Ind
 }
 
 TEST(Location, ConditioningBoundChoosesWhatTheFullSearchChooses) {
+  // The exchange skips a trial's SVD by two bounds (a Rayleigh quotient, then the secular
+  // function of the rank-one update of the Gram matrix); neither may change a choice. Random
+  // bases (Gaussian rows, some rows repeated so that trials tie exactly) and chain modes.
+  for (const unsigned seed : {1u, 2u, 3u}) {
+    std::mt19937 rng(seed);
+    std::normal_distribution<double> g(0.0, 1.0);
+    modal::ModalBasis basis;
+    basis.phi.resize(500, 16);
+    for (Eigen::Index i = 0; i < basis.phi.rows(); ++i) {
+      for (Eigen::Index j = 0; j < basis.phi.cols(); ++j) basis.phi(i, j) = g(rng);
+    }
+    for (Eigen::Index i = 0; i < 40; ++i) basis.phi.row(2 * i + 1) = basis.phi.row(2 * i);
+    basis.omega_rad_s = Eigen::VectorXd::LinSpaced(16, 1.0, 16.0);
+    for (const Eigen::Index n : {2, 5, 8, 12}) {
+      SCOPED_TRACE(::testing::Message() << "seed " << seed << ", n = " << n);
+      EXPECT_EQ(PlaceStations(basis, n, Criterion::kConditioning), ExchangeWithoutBound(basis, n));
+    }
+  }
   for (const Eigen::Index big_n : {60, 300, 900}) {
     model::Structure s = model::MakeChain({big_n, {1.0}, {10.0}, ChainSpec::Boundary::kFixedFree});
     std::mt19937 rng(static_cast<unsigned>(big_n));
