@@ -340,32 +340,51 @@ ClosedLoop AnalyseClosedLoop(const model::Structure& structure, const modal::Mod
       for (Eigen::Index i = 0; i < r; ++i) share(k, i) = std::norm(v(i)) / plain;
     }
   }
-  // Greedy assignment in the order of decreasing share (ties: pole, then mode, ascending), taken
-  // lazily from a heap: the pairs are poles x modes (160,000 for 400 modes) and the assignment
-  // usually ends after a few per mode, so a full sort would be mostly wasted.
+  // Greedy assignment in the order of decreasing share (ties: pole, then mode, ascending). Each
+  // pole offers its best mode not yet taken and the best offer is taken next, from a heap of
+  // poles rather than of all poles x modes pairs (160,000 for 400 modes); a pole whose offer's
+  // mode was taken meanwhile offers its next best. An offer is never worse than its pole's
+  // best remaining pair, so the first offer that is still valid is the best valid pair of all:
+  // the pairs are taken in the full sort's order.
   struct Candidate {
     double share;
     Eigen::Index pole, mode;
   };
-  std::vector<Candidate> heap;
-  heap.reserve(static_cast<size_t>(poles_n * r));
-  for (Eigen::Index k = 0; k < poles_n; ++k) {
-    for (Eigen::Index i = 0; i < r; ++i) heap.push_back({share(k, i), k, i});
-  }
+  std::vector<Eigen::Index> of_mode(static_cast<size_t>(r), -1);
+  const auto best_mode = [&](Eigen::Index k) {
+    Eigen::Index best = -1;
+    for (Eigen::Index i = 0; i < r; ++i) {
+      if (of_mode[static_cast<size_t>(i)] < 0 && (best < 0 || share(k, i) > share(k, best))) {
+        best = i;
+      }
+    }
+    return best;
+  };
   const auto later = [](const Candidate& x, const Candidate& y) {
     if (x.share != y.share) return x.share < y.share;
     return x.pole != y.pole ? x.pole > y.pole : x.mode > y.mode;
   };
+  std::vector<Candidate> heap;
+  heap.reserve(static_cast<size_t>(poles_n));
+  for (Eigen::Index k = 0; k < poles_n && r > 0; ++k) {
+    const Eigen::Index m = best_mode(k);
+    heap.push_back({share(k, m), k, m});
+  }
   std::make_heap(heap.begin(), heap.end(), later);
-  std::vector<Eigen::Index> of_mode(static_cast<size_t>(r), -1);
   Eigen::Index assigned = 0;
   while (assigned < r && !heap.empty()) {
     std::pop_heap(heap.begin(), heap.end(), later);
     const Candidate c = heap.back();
     heap.pop_back();
-    auto& pole = out.poles[static_cast<size_t>(c.pole)];
-    if (pole.mode != 0 || of_mode[static_cast<size_t>(c.mode)] >= 0) continue;
-    pole.mode = static_cast<int>(c.mode) + 1;
+    if (of_mode[static_cast<size_t>(c.mode)] >= 0) {
+      const Eigen::Index next = best_mode(c.pole);
+      if (next >= 0) {
+        heap.push_back({share(c.pole, next), c.pole, next});
+        std::push_heap(heap.begin(), heap.end(), later);
+      }
+      continue;
+    }
+    out.poles[static_cast<size_t>(c.pole)].mode = static_cast<int>(c.mode) + 1;
     of_mode[static_cast<size_t>(c.mode)] = c.pole;
     ++assigned;
   }
