@@ -7,6 +7,7 @@
 #include <suitesparse/cholmod.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <optional>
 #include <stdexcept>
@@ -287,6 +288,17 @@ struct NewmarkPlant::Tridiagonal {
   int h1 = 0, h2 = 1, out = 2;
   int valid = 0;
   int steady_steps = kSteadySteps;  // Converged steps since the last failed pass.
+  // Cubic: the criterion sums of each chunk of the last pass (added in chunk order, as one
+  // pass adds them), the chunks a prepared step redoes, and the sweeps Prepare used.
+  std::vector<std::array<double, 5>> chunk_sums;
+  std::vector<char> chunk_redo;
+  int prepared_sweeps = 0;
+
+  void AddChunkSums(double sums[5]) const {
+    for (const auto& c : chunk_sums) {
+      for (int j = 0; j < 5; ++j) sums[j] += c[static_cast<size_t>(j)];
+    }
+  }
 
   void Allocate(int halo) {
     const auto size = static_cast<size_t>(kChunk + 2 * halo + 3);
@@ -295,6 +307,9 @@ struct NewmarkPlant::Tridiagonal {
       b->assign(size, 0.0);
     }
     for (auto& h : history) h = Eigen::VectorXd::Zero(cubic ? n : 0);
+    const auto chunks = static_cast<size_t>(cubic ? (n + kChunk - 1) / kChunk : 0);
+    chunk_sums.assign(chunks, {0.0, 0.0, 0.0, 0.0, 0.0});
+    chunk_redo.assign(chunks, 0);
   }
 
   // Forces 2 G of the internal springs l = 0..rows (joining local rows l - 1 and l) at iterate
@@ -642,14 +657,22 @@ void NewmarkPlant::Outputs(Eigen::VectorXd& rate, Eigen::VectorXd& displacement)
   }
 }
 
-bool NewmarkPlant::prepares() const { return tri_ != nullptr && !tri_->cubic; }
+bool NewmarkPlant::prepares() const { return tri_ != nullptr; }
 
 void NewmarkPlant::Prepare() {
   if (!prepares() || prepared_) return;
-  // The full pass without the commands: every row the commands cannot reach is final.
-  for (int b = 0; b < tri_->n; b += Tridiagonal::kChunk) {
-    JacobiRows(b, std::min(tri_->n, b + Tridiagonal::kChunk), tri_->sweeps, /*commands=*/false,
-               nullptr, nullptr, nullptr, nullptr);
+  // The full pass without the commands: every row the commands cannot reach is final. Cubic:
+  // the step's first pass (its predictor, sweep count and output buffer), with each chunk's
+  // criterion sums kept for StepJacobi.
+  Tridiagonal& t = *tri_;
+  if (!t.cubic) {
+    JacobiPass(t.sweeps, nullptr, nullptr, nullptr, nullptr, /*commands=*/false);
+  } else {
+    double unused[5] = {0.0, 0.0, 0.0, 0.0, 0.0};
+    JacobiPass(t.cubic_sweeps, t.valid >= 1 ? t.history[t.h1].data() : nullptr,
+               t.valid >= 2 ? t.history[t.h2].data() : nullptr, t.history[t.out].data(), unused,
+               /*commands=*/false);
+    t.prepared_sweeps = t.cubic_sweeps;
   }
   prepared_ = true;
 }
@@ -844,11 +867,14 @@ void NewmarkPlant::SetUpJacobi(bool damping) {
 }
 
 void NewmarkPlant::JacobiPass(int sweeps, const double* p1, const double* p2, double* out,
-                              double sums[5]) {
-  for (int b = 0; b < tri_->n; b += Tridiagonal::kChunk) {
-    JacobiRows(b, std::min(tri_->n, b + Tridiagonal::kChunk), sweeps, /*commands=*/true, p1, p2,
-               out, sums);
+                              double sums[5], bool commands) {
+  Tridiagonal& t = *tri_;
+  for (int b = 0, c = 0; b < t.n; b += Tridiagonal::kChunk, ++c) {
+    double* chunk = t.cubic ? t.chunk_sums[static_cast<size_t>(c)].data() : nullptr;
+    if (chunk != nullptr) std::fill(chunk, chunk + 5, 0.0);
+    JacobiRows(b, std::min(t.n, b + Tridiagonal::kChunk), sweeps, commands, p1, p2, out, chunk);
   }
+  if (t.cubic) t.AddChunkSums(sums);
 }
 
 void NewmarkPlant::JacobiRows(int b, int e, int sweeps, bool commands, const double* p1,
@@ -956,7 +982,35 @@ StepStatus NewmarkPlant::StepJacobi() {
   for (;;) {
     const int sweeps = t.cubic_sweeps;
     double sums[5] = {0.0, 0.0, 0.0, 0.0, 0.0};
-    JacobiPass(sweeps, p1, p2, t.history[out].data(), sums);
+    if (prepared_ && sweeps == t.prepared_sweeps) {
+      // Prepare did this pass without the commands: redo the chunks whose rows or criterion
+      // the commands reach (within sweeps + 1 rows of a station: the sweeps, then the residual),
+      // each exactly as the full pass does it, and add the chunks' sums in the same order, so
+      // the pass and its criterion are the full pass's to the bit.
+      const int reach = sweeps + 2;
+      for (const int st : stations_) {
+        const int c0 = std::max(0, st - reach) / Tridiagonal::kChunk;
+        const int c1 = std::min(t.n - 1, st + reach) / Tridiagonal::kChunk;
+        for (int c = c0; c <= c1; ++c) t.chunk_redo[static_cast<size_t>(c)] = 1;
+      }
+      for (const int st : stations_) {
+        const int c0 = std::max(0, st - reach) / Tridiagonal::kChunk;
+        const int c1 = std::min(t.n - 1, st + reach) / Tridiagonal::kChunk;
+        for (int c = c0; c <= c1; ++c) {
+          if (t.chunk_redo[static_cast<size_t>(c)] == 0) continue;  // done for another station
+          t.chunk_redo[static_cast<size_t>(c)] = 0;
+          double* chunk = t.chunk_sums[static_cast<size_t>(c)].data();
+          std::fill(chunk, chunk + 5, 0.0);
+          const int b = c * Tridiagonal::kChunk;
+          JacobiRows(b, std::min(t.n, b + Tridiagonal::kChunk), sweeps, /*commands=*/true, p1, p2,
+                     t.history[out].data(), chunk);
+        }
+      }
+      t.AddChunkSums(sums);
+    } else {
+      JacobiPass(sweeps, p1, p2, t.history[out].data(), sums);
+    }
+    prepared_ = false;
     total += sweeps;
     const double scale2 = std::max({sums[1], sums[2], sums[3]});
     status.iterations = total;

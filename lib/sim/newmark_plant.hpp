@@ -140,14 +140,16 @@ class NewmarkPlant {
   /// Station rate S v [m/s] and displacement S y [m] (resized to n; no allocation when sized).
   void Outputs(Eigen::VectorXd& rate, Eigen::VectorXd& displacement) const;
 
-  /// True when Prepare does the bulk of a step ahead of its command: the linear Jacobi path
-  /// (jacobi() and not nonlinear()). Elsewhere Prepare does nothing.
+  /// True when Prepare does the bulk of a step ahead of its command: the Jacobi path (jacobi()),
+  /// linear or cubic. Elsewhere Prepare does nothing.
   bool prepares() const;
   /// Does the part of the next Step that does not depend on its command, so that Step, once the
-  /// command is known, only redoes the rows within `sweeps` of each station (n (2 sweeps + 1)
-  /// rows instead of N). The state, a() and step() are unchanged until Step; Step's result is
-  /// the same to the bit with or without Prepare. Idempotent until the next Step or Reset;
-  /// a no-op unless prepares(). Never throws, does not allocate.
+  /// command is known, only redoes the rows the command reaches: linear, those within `sweeps`
+  /// of each station (n (2 sweeps + 1) rows instead of N); cubic, the chunks of 512 rows around
+  /// each station of the step's first pass (later passes, when the first does not converge,
+  /// are whole ones as without Prepare). The state, a() and step() are unchanged until Step;
+  /// Step's result is the same to the bit with or without Prepare. Idempotent until the next
+  /// Step or Reset; a no-op unless prepares(). Never throws, does not allocate.
   void Prepare();
 
   /// Advances one period holding `command` (n entries [N], saturated first). Never throws;
@@ -212,7 +214,8 @@ class NewmarkPlant {
   // One cache-blocked pass over the chain: right-hand side, `sweeps` sweeps (cubic: from the
   // predictor 2 p1 - p2, p1 or 0; the final iterate into `out` and the criterion's sums into
   // sums[0..4], see Tridiagonal::CubicSweeps) and the update into y_next_, v_next_, a_.
-  void JacobiPass(int sweeps, const double* p1, const double* p2, double* out, double sums[5]);
+  void JacobiPass(int sweeps, const double* p1, const double* p2, double* out, double sums[5],
+                  bool commands = true);
   // JacobiPass's work for rows [b, e) (e - b <= kChunk), with the commands in the right-hand
   // side or not.
   void JacobiRows(int b, int e, int sweeps, bool commands, const double* p1, const double* p2,

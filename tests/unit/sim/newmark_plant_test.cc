@@ -550,25 +550,44 @@ TEST(NewmarkPlant, JacobiPathMatchesTheDirectPath) {
   }
 }
 
-// 4b'. Prepare does the command-independent bulk of a linear Jacobi step ahead of the command
-// (the testbed plant runs it while the pairs compute), and Step then redoes only the rows near
-// the stations: the states are the unprepared plant's to the bit, whatever the stations (at the
-// chain's ends, across a chunk boundary, two within each other's reach, one repeated), with
+// 4b'. Prepare does the command-independent bulk of a Jacobi step ahead of the command (the
+// testbed plant runs it while the pairs compute), and Step then redoes only what the command
+// reaches: the states are the unprepared plant's to the bit, whatever the stations (at the
+// chain's ends, across a chunk boundary, two within each other's reach, one repeated), linear
+// or cubic (both forms; a command jump that makes the first pass fail and more follow), with
 // damping in the right-hand side or pair masses, saturation, and no allocation.
 TEST(NewmarkPlant, PreparedStepIsTheFullStepToTheBit) {
   const Eigen::Index n = 5000;
-  const std::vector<int> stations{1, 2, 512, 513, 1200, 1203, 2500, 2500, 4999, 5000};
+  // (1-based; chunks of 512 rows: 1536 is the last row of one whose neighbour has no station, 3074
+  // the second of one whose predecessor has none.)
+  const std::vector<int> stations{1, 2, 512, 513, 1200, 1203, 1536, 2500, 2500, 3074, 4999, 5000};
   const auto pairs = static_cast<Eigen::Index>(stations.size());
-  for (const bool explicit_damping : {false, true}) {
-    SCOPED_TRACE(explicit_damping ? "explicit D, pair masses, saturation" : "Rayleigh");
+  struct Case {
+    const char* name;
+    bool explicit_damping;
+    double cubic;
+    NewmarkOptions::CubicForce form;
+  };
+  const Case cases[] = {
+      {"linear, Rayleigh", false, 0.0, NewmarkOptions::CubicForce::kDiscreteGradient},
+      {"linear, explicit D, pair masses, saturation", true, 0.0,
+       NewmarkOptions::CubicForce::kDiscreteGradient},
+      {"cubic gradient, Rayleigh", false, 2.0, NewmarkOptions::CubicForce::kDiscreteGradient},
+      {"cubic trapezoidal, explicit D, pair masses, saturation", true, 2.0,
+       NewmarkOptions::CubicForce::kTrapezoidal},
+  };
+  for (const Case& c : cases) {
+    SCOPED_TRACE(c.name);
     model::Structure s = RandomChain(n, 7);
-    s.damping_model.kind = explicit_damping ? model::DampingModel::Kind::kExplicit
-                                            : model::DampingModel::Kind::kRayleigh;
+    s.damping_model.kind = c.explicit_damping ? model::DampingModel::Kind::kExplicit
+                                              : model::DampingModel::Kind::kRayleigh;
     s.damping_model.alpha_per_s = 0.05;
-    if (explicit_damping) s.damping = 0.01 * s.stiffness;
+    if (c.explicit_damping) s.damping = 0.01 * s.stiffness;
     NewmarkOptions options;
-    options.pair_mass_kg = explicit_damping ? 0.3 : 0.0;
-    options.saturation_n = explicit_damping ? 0.05 : 0.0;
+    options.pair_mass_kg = c.explicit_damping ? 0.3 : 0.0;
+    options.saturation_n = c.explicit_damping ? 0.05 : 0.0;
+    options.cubic_ratio = c.cubic;
+    options.cubic_force = c.form;
     NewmarkPlant prepared(s, stations, options, 0.001);
     NewmarkPlant full(s, stations, options, 0.001);
     ASSERT_TRUE(prepared.jacobi());
@@ -577,12 +596,12 @@ TEST(NewmarkPlant, PreparedStepIsTheFullStepToTheBit) {
     prepared.Reset(y0, v0);
     full.Reset(y0, v0);
     Eigen::VectorXd rate(pairs), disp(pairs), u(pairs);
-    int clipped = 0;
+    int clipped = 0, most_sweeps = 0;
     g_allocations = 0;
     for (int k = 0; k < 300; ++k) {
       prepared.Outputs(rate, disp);
       u = -2.0 * rate;
-      u(4) += std::sin(0.05 * k);
+      u(4) += std::sin(0.05 * k) + (k == 150 ? 40.0 : 0.0);  // a jump at step 150
       const Eigen::VectorXd y_before = prepared.y(), a_before = prepared.a();
       g_counting = true;
       prepared.Prepare();
@@ -595,12 +614,18 @@ TEST(NewmarkPlant, PreparedStepIsTheFullStepToTheBit) {
       g_counting = false;
       const StepStatus b = full.Step(u);
       clipped += a.clipped;
+      most_sweeps = std::max(most_sweeps, a.iterations);
       ASSERT_EQ(a.clipped, b.clipped);
+      ASSERT_EQ(a.iterations, b.iterations) << "step " << k;
+      ASSERT_EQ(a.residual, b.residual) << "step " << k;
       ASSERT_TRUE(prepared.y() == full.y()) << "step " << k;  // Bit for bit.
       ASSERT_TRUE(prepared.v() == full.v()) << "step " << k;
       ASSERT_TRUE(prepared.a() == full.a()) << "step " << k;
     }
-    EXPECT_EQ(clipped > 0, explicit_damping);
+    EXPECT_EQ(clipped > 0, c.explicit_damping);
+    if (c.cubic > 0.0) {
+      EXPECT_GT(most_sweeps, 3);  // the jump took more than one pass
+    }
     EXPECT_GT(prepared.y().cwiseAbs().maxCoeff(), 0.0);
     if (DOFC_COUNT_MALLOC) {
       EXPECT_EQ(g_allocations.load(), 0);
@@ -614,16 +639,10 @@ TEST(NewmarkPlant, PreparedStepIsTheFullStepToTheBit) {
     full.Step(u);
     EXPECT_TRUE(prepared.y() == full.y() && prepared.v() == full.v());
   }
-  // Elsewhere Prepare is a no-op: the cubic Jacobi path and the direct path.
-  model::Structure s = RandomChain(n, 7);
-  NewmarkOptions cubic;
-  cubic.cubic_ratio = 2.0;
-  NewmarkPlant nonlinear(s, {3, 2500}, cubic, 0.001);
+  // Elsewhere Prepare is a no-op: the direct path.
   NewmarkOptions direct;
   direct.solver = NewmarkOptions::Solver::kDirect;
-  NewmarkPlant factored(s, {3, 2500}, direct, 0.001);
-  EXPECT_TRUE(nonlinear.jacobi());
-  EXPECT_FALSE(nonlinear.prepares());
+  NewmarkPlant factored(RandomChain(n, 7), {3, 2500}, direct, 0.001);
   EXPECT_FALSE(factored.prepares());
 }
 
