@@ -14,6 +14,8 @@ add_library(dofc_transport
   qos.cc
   refusal_log.cc
   refusal_reason.cc
+  run_key.cc
+  run_membership.cc
   sensor_validator.cc
   status_validator.cc
   topics.cc

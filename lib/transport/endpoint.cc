@@ -2,6 +2,7 @@
 
 #include <fmt/format.h>
 
+#include "transport/run_key.hpp"
 #include "transport/transport_error.hpp"
 
 namespace dofc::transport::detail {
@@ -23,7 +24,16 @@ dds_entity_t CreateWriter(Participant& participant, dds_entity_t topic, const st
   if (where.empty() && PerStationTopic(name)) where = AnyStationPartition(participant.partition());
   const dds_entity_t publisher =
       where.empty() ? participant.publisher() : participant.PublisherIn(where);
-  const dds_entity_t writer = dds_create_writer(publisher, topic, qos.get(), nullptr);
+  dds_entity_t writer = 0;
+  if (participant.run_key().empty()) {
+    writer = dds_create_writer(publisher, topic, qos.get(), nullptr);
+  } else {
+    // The run's readers admit only writers with the run's key (RunMembership).
+    Qos keyed = qos;
+    const std::string data = RunKeyUserData(participant.run_key());
+    dds_qset_userdata(keyed.get(), data.data(), data.size());
+    writer = dds_create_writer(publisher, topic, keyed.get(), nullptr);
+  }
   if (writer == DDS_RETCODE_NOT_ALLOWED_BY_SECURITY) {
     throw TransportError(
         fmt::format("dds_create_writer({}, partition '{}'): not allowed by DDS Security: this "

@@ -17,6 +17,7 @@
 #include "transport/node_names.hpp"
 #include "transport/refusal_log.hpp"
 #include "transport/refusal_reason.hpp"
+#include "transport/run_membership.hpp"
 #include "transport/station_authority.hpp"
 
 namespace dofc::transport {
@@ -66,16 +67,20 @@ class InjectingReader {
   /// drops it or schedules its delivery); arrivals are recorded either way. Returns the number
   /// of samples taken from DDS.
   size_t Pull(size_t max) {
-    if (authority_ != nullptr || check_) {
-      // Only commands whose writer may command the station they name (StationAuthority), and
-      // only samples the validator accepts; the others are counted and never arrive.
+    if (membership_ != nullptr || authority_ != nullptr || check_) {
+      // Only samples of the run's own writers (RunMembership), only commands whose writer may
+      // command the station they name (StationAuthority), and only samples the validator
+      // accepts; the others are counted and never arrive.
       reader_.TakeWithInfo(raw_info_, max);
       raw_.clear();
       for (const auto& [sample, info] : raw_info_) {
         if (!info.valid_data) continue;
         if (only_station_ != 0 && sample.station != only_station_) continue;
         RefusalReason why = RefusalReason::kAccepted;
-        if (authority_ != nullptr) why = authority_->Check(info.publication_handle, sample.station);
+        if (membership_ != nullptr) why = membership_->Check(info.publication_handle);
+        if (why == RefusalReason::kAccepted && authority_ != nullptr) {
+          why = authority_->Check(info.publication_handle, sample.station);
+        }
         if (why == RefusalReason::kAccepted && check_) {
           why = check_(sample, info.publication_handle);
         }
@@ -143,6 +148,20 @@ class InjectingReader {
         std::make_unique<StationAuthority>(reader_.handle(), run_partition, allow_any_station);
     raw_info_.reserve(detail::kTakeBatch);
   }
+  /// Accept a sample only from a writer that carries the run's key `run_key` in its USER_DATA
+  /// (RunMembership), checked before everything else; refusals (kNotOfThisRun, kUnknownWriter)
+  /// are counted in the Validate log. Empty `run_key`: no check.
+  void RequireRunMembership(const std::string& run_key) {
+    if (run_key.empty()) {
+      membership_.reset();
+      return;
+    }
+    membership_ =
+        std::make_unique<RunMembership>(RunMembership::ForReader(reader_.handle(), run_key));
+    raw_info_.reserve(detail::kTakeBatch);
+  }
+  /// The run-membership check, or null if not required.
+  const RunMembership* membership() const { return membership_.get(); }
   /// Validates every sample before it arrives: `check(sample, writer)` (a CommandValidator,
   /// MeasurementValidator or SensorValidator bound to the node's state) returns kAccepted or the
   /// reason of a refusal, which is counted in `log` (may be null; must outlive the reader) under
@@ -229,6 +248,7 @@ class InjectingReader {
   uint32_t only_station_ = 0;
   std::vector<T> raw_;
   std::vector<std::pair<T, dds_sample_info_t>> raw_info_;
+  std::unique_ptr<RunMembership> membership_;
   std::unique_ptr<StationAuthority> authority_;
   std::function<RefusalReason(const T&, dds_instance_handle_t)> check_;
   RefusalLog* log_ = nullptr;

@@ -9,6 +9,7 @@
 #include <utility>
 
 #include "transport/qos.hpp"
+#include "transport/run_key.hpp"
 #include "transport/transport_error.hpp"
 
 namespace dofc::transport {
@@ -83,7 +84,13 @@ void ReleaseDomain(uint32_t domain_id) noexcept {
 }  // namespace
 
 Participant::Participant(const TransportOptions& options)
-    : domain_id_(options.domain_id), partition_(options.partition) {
+    : domain_id_(options.domain_id), partition_(options.partition), run_key_(options.run_key) {
+  if (!run_key_.empty() && !IsRunKey(run_key_)) {
+    throw TransportError(fmt::format(
+        "Participant: run key of {} characters is not a run key: expected {} hex digits "
+        "(NewRunKey)",
+        run_key_.size(), kRunKeyHexDigits));
+  }
   if (options.domain_id > kMaxDomainId) {
     throw TransportError(fmt::format(
         "Participant: domain id {} is above {}, the highest whose DDSI ports fit in 16 bits; "
@@ -169,6 +176,7 @@ Participant::Participant(Participant&& other) noexcept
       holds_domain_(std::exchange(other.holds_domain_, false)),
       secure_(other.secure_),
       partition_(std::move(other.partition_)),
+      run_key_(std::move(other.run_key_)),
       participant_(std::exchange(other.participant_, 0)),
       publisher_(std::exchange(other.publisher_, 0)),
       subscriber_(std::exchange(other.subscriber_, 0)),
@@ -182,6 +190,7 @@ Participant& Participant::operator=(Participant&& other) noexcept {
     holds_domain_ = std::exchange(other.holds_domain_, false);
     secure_ = other.secure_;
     partition_ = std::move(other.partition_);
+    run_key_ = std::move(other.run_key_);
     participant_ = std::exchange(other.participant_, 0);
     publisher_ = std::exchange(other.publisher_, 0);
     subscriber_ = std::exchange(other.subscriber_, 0);

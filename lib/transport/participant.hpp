@@ -61,6 +61,8 @@ class Participant {
   dds_entity_t SubscriberIn(const std::vector<std::string>& partitions);
   /// Whether this participant was created with DDS Security (TransportOptions::security).
   bool secure() const { return secure_; }
+  /// The run key its writers carry in USER_DATA (TransportOptions::run_key); empty: none.
+  const std::string& run_key() const { return run_key_; }
 
  private:
   void Reset() noexcept;
@@ -69,6 +71,7 @@ class Participant {
   bool holds_domain_ = false;
   bool secure_ = false;
   std::string partition_;
+  std::string run_key_;
   dds_entity_t participant_ = 0;
   dds_entity_t publisher_ = 0;
   dds_entity_t subscriber_ = 0;

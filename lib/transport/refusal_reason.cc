@@ -36,6 +36,8 @@ const char* ReasonName(RefusalReason reason) noexcept {
       return "inconsistent_epoch";
     case RefusalReason::kUnknownWriter:
       return "unknown_writer";
+    case RefusalReason::kNotOfThisRun:
+      return "foreign_writer";
   }
   return "unknown_reason";
 }

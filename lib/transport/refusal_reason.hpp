@@ -24,13 +24,18 @@ enum class RefusalReason : uint8_t {
   kActivationImplausible,  ///< A gain epoch's activation step outside its window.
   kNotSymmetricPsd,        ///< The epoch's C1 or C2 is not symmetric positive semidefinite.
   kInconsistentEpoch,      ///< The rows of one epoch disagree (stations, activation step).
-  /// The command's writer is not (yet) among the reader's matched publications, so its
-  /// partition cannot be checked (a sample that overtook discovery); looked up again next time.
+  /// The writer is not (yet) among the reader's matched publications, so its partition
+  /// (StationAuthority) or run key (RunMembership) cannot be checked (a sample that overtook
+  /// discovery); looked up again next time.
   kUnknownWriter,
+  /// The writer does not carry the run's key in its USER_DATA (RunMembership): not one of this
+  /// plain run's nodes (an intruder, a stale node of an earlier run, another testbed in the
+  /// same partition).
+  kNotOfThisRun,
 };
 
 /// Number of RefusalReason values (for tables indexed by reason).
-inline constexpr int kRefusalReasonCount = static_cast<int>(RefusalReason::kUnknownWriter) + 1;
+inline constexpr int kRefusalReasonCount = static_cast<int>(RefusalReason::kNotOfThisRun) + 1;
 
 /// The snake_case name of `reason` ("not_finite", "second_writer", ...). Never null.
 const char* ReasonName(RefusalReason reason) noexcept;

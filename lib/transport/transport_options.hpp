@@ -26,6 +26,10 @@ struct TransportOptions {
   /// DDS Security material of this participant (authentication, access control, encryption
   /// with Cyclone's builtin plugins). Default: none (security off).
   SecurityFiles security;
+  /// The run's key (run_key.hpp; 32 hex digits) or empty. Not empty: every writer of the
+  /// participant carries RunKeyUserData(run_key) in its USER_DATA QoS, by which the run's
+  /// readers (RunMembership) tell the run's own nodes from other writers in its partition.
+  std::string run_key;
 };
 
 /// Highest participant index handed out with ParticipantIndex=auto in loopback mode: indices

@@ -5,6 +5,7 @@ add_executable(dofc_transport_test
   exchange_test.cc
   fault_injector_test.cc
   liveliness_test.cc
+  run_membership_test.cc
   station_authority_test.cc
   validators_test.cc
   wait_set_test.cc)
