@@ -204,6 +204,9 @@ int RunCoordinatorNode(const CoordinatorNodeOptions& o) {
                                               dds_instance_handle_t w) {
     return transport::PublicationMatched(reader, w);
   });
+  // In a plain run only the run's own nodes count (RunMembership: the run's key).
+  transport::RunMembership status_members =
+      transport::RunMembership::ForReader(status_reader.handle(), participant.run_key());
   DataWait wait(participant.handle());
   wait.Attach(status_reader.handle());
   std::vector<std::pair<dofc_wire_NodeStatus, dds_sample_info_t>> got;
@@ -218,7 +221,9 @@ int RunCoordinatorNode(const CoordinatorNodeOptions& o) {
     bool changed = false;
     bool restored = false;
     for (const auto& [s, info] : got) {
-      if (!AcceptStatus(status_check, refusals, status_reader.handle(), s, info)) continue;
+      if (!AcceptStatus(status_check, &status_members, refusals, status_reader.handle(), s, info)) {
+        continue;
+      }
       const std::string name = s.name;
       if (name == transport::kPlantNode) {
         if (!info.valid_data) continue;

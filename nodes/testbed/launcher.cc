@@ -1,14 +1,18 @@
 #include "testbed/launcher.hpp"
 
+#include <fcntl.h>
 #include <fmt/format.h>
 #include <fmt/ranges.h>
 #include <signal.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <algorithm>
 #include <atomic>
+#include <cerrno>
 #include <chrono>
 #include <cmath>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
@@ -38,6 +42,8 @@
 #include "testbed/run_report.hpp"
 #include "transport/endpoint.hpp"
 #include "transport/node_names.hpp"
+#include "transport/run_key.hpp"
+#include "transport/run_membership.hpp"
 #include "transport/topics.hpp"
 
 namespace dofc::nodes {
@@ -54,6 +60,26 @@ std::pair<uint32_t, std::string> UniqueRunId() {
                       static_cast<uint64_t>(NowRealtimeNs()));
   const auto domain = static_cast<uint32_t>(1 + rng() % 200);
   return {domain, fmt::format("dofc-{}-{:08x}", getpid(), static_cast<uint32_t>(rng()))};
+}
+
+// Writes the run's key to `path`, readable by this user only (created 0600, never wider).
+// @throws std::runtime_error naming the file and the error.
+void WriteRunKeyFile(const fs::path& path, const std::string& key) {
+  const int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0600);
+  if (fd < 0 || ::fchmod(fd, 0600) != 0) {
+    const std::string why = std::strerror(errno);
+    if (fd >= 0) ::close(fd);
+    throw std::runtime_error(
+        fmt::format("dofc testbed run: cannot write {}: {}", path.string(), why));
+  }
+  const std::string line = key + "\n";
+  const ssize_t n = ::write(fd, line.data(), line.size());
+  const int err = errno;
+  ::close(fd);
+  if (n != static_cast<ssize_t>(line.size())) {
+    throw std::runtime_error(fmt::format("dofc testbed run: cannot write {}: {}", path.string(),
+                                         std::strerror(n < 0 ? err : EIO)));
+  }
 }
 
 // Checks the signal flag between the report's phases.
@@ -196,6 +222,14 @@ int RunTestbed(const LauncherOptions& o) {
   if (hosts.netns()) run["netns"] = described;
   run["expected_output"] = EstimateOutputs(model, recording);
   std::ofstream(out / "run.json") << run.dump(2) << '\n';
+  // The run's key (RunMembership), fresh for every run: every node it spawns inherits it and
+  // stamps its writers with it; the nodes' readers admit only writers that carry it, so a
+  // writer first on a link (an intruder, a stale node of an earlier run, another testbed in the
+  // same partition) is refused rather than pinned. Out of band: the environment, and run.key
+  // (0600) for a tool that joins the run deliberately (DOFC_RUN_KEY=$(cat run.key)).
+  const std::string run_key = transport::NewRunKey();
+  WriteRunKeyFile(out / "run.key", run_key);
+  setenv(transport::kRunKeyVariable, run_key.c_str(), 1);
 
   struct sigaction sa {};
   sa.sa_handler = OnLauncherSignal;
@@ -288,6 +322,7 @@ int RunTestbed(const LauncherOptions& o) {
   CrashSchedule crashes(model.network.crashes, model.rate_hz);
   std::unique_ptr<transport::Participant> watcher;
   std::unique_ptr<transport::Reader<dofc_wire_NodeStatus>> plant_status;
+  std::unique_ptr<transport::RunMembership> status_members;
   Progress progress(stderr, o.verbosity,
                     o.label.empty() ? model.problem.structure.name : o.label, model.steps(),
                     model.rate_hz);
@@ -299,15 +334,22 @@ int RunTestbed(const LauncherOptions& o) {
     hosts.ConfigureLauncher(jo);
     watcher = std::make_unique<transport::Participant>(jo.transport("launcher"));
     plant_status = std::make_unique<transport::Reader<dofc_wire_NodeStatus>>(*watcher);
+    status_members = std::make_unique<transport::RunMembership>(
+        transport::RunMembership::ForReader(plant_status->handle(), watcher->run_key()));
   }
-  std::vector<dofc_wire_NodeStatus> statuses;
+  std::vector<std::pair<dofc_wire_NodeStatus, dds_sample_info_t>> statuses;
   int64_t plant_step = -1;
   bool interrupted = false;
   while (true) {
     group.Poll();
     if (plant_status) {
-      plant_status->Take(statuses, 64);
-      for (const auto& st : statuses) {
+      plant_status->TakeWithInfo(statuses, 64);
+      for (const auto& [st, info] : statuses) {
+        // Only the run's own plant drives crashes, cuts and progress.
+        if (!info.valid_data ||
+            status_members->Check(info.publication_handle) != transport::RefusalReason::kAccepted) {
+          continue;
+        }
         if (std::string(st.name) == transport::kPlantNode && st.state == dofc_wire_NODE_RUNNING) {
           plant_step = std::max<int64_t>(plant_step, st.step);
           // The loop's statuses carry the live figures as JSON (not the start one).

@@ -7,13 +7,21 @@
 #include <cmath>
 #include <cstdio>
 #include <ctime>
+#include <optional>
 #include <stdexcept>
 
+#include "model/input_error.hpp"
 #include "runtime/realtime_priority.hpp"
 #include "transport/node_names.hpp"
+#include "transport/run_key.hpp"
 #include "transport/topics.hpp"
 
 namespace dofc::nodes {
+
+bool NeedsRunKey(const std::string& node) {
+  return node == transport::kPlantNode || node == transport::kCoordinatorNode ||
+         node.rfind(transport::kPairNodePrefix, 0) == 0;
+}
 
 transport::TransportOptions JoinOptions::transport(const std::string& self) const {
   transport::TransportOptions t;
@@ -54,6 +62,31 @@ transport::TransportOptions JoinOptions::transport(const std::string& self) cons
       throw std::invalid_argument("--secure " + secure_dir + ": no identity; pass --identity NAME");
     }
     t.security = transport::SecurityFilesFor(secure_dir, who);
+  }
+  // The run's key (RunMembership): this node's writers carry it, its loop readers admit only
+  // writers that do. Checked here, at the edge, before any DDS entity exists.
+  const std::string me = self.empty() ? std::string("tool") : self;
+  std::optional<std::string> key;
+  try {
+    key = transport::RunKeyFromEnvironment();
+  } catch (const std::invalid_argument& e) {
+    throw model::InputError(fmt::format("dofc {}: {}", me, e.what()));
+  }
+  if (key) {
+    t.run_key = *key;
+  } else if (secure_dir.empty() && !NeedsRunKey(self) && self != "launcher") {
+    std::fprintf(stderr,
+                 "dofc %s: note: %s is not set: a plain run's nodes refuse this process's "
+                 "samples as foreign_writer; set it to the run's key (<run dir>/run.key) to "
+                 "publish into a run\n",
+                 me.c_str(), transport::kRunKeyVariable);
+  } else if (secure_dir.empty() && NeedsRunKey(self)) {
+    throw model::InputError(fmt::format(
+        "dofc {}: {} is not set: in a plain (not --secure) run every node needs the run's key, "
+        "else the other nodes refuse its samples as foreign_writer; `dofc testbed run` sets it "
+        "for the nodes it starts; to start nodes yourself, export the same key to all of them "
+        "(e.g. export {}=$(od -An -N16 -tx1 /dev/urandom | tr -d ' \\n')), or run with --secure",
+        me, transport::kRunKeyVariable, transport::kRunKeyVariable));
   }
   return t;
 }
@@ -152,9 +185,17 @@ void StatusPublisher::Publish(dofc_wire_NodeState state, int64_t step, uint32_t 
   if (writer_.Write(s) != DDS_RETCODE_OK) ++failures_;
 }
 
-bool AcceptStatus(transport::StatusValidator& check, transport::RefusalLog& log,
-                  dds_entity_t reader, const dofc_wire_NodeStatus& s,
+bool AcceptStatus(transport::StatusValidator& check, transport::RunMembership* membership,
+                  transport::RefusalLog& log, dds_entity_t reader, const dofc_wire_NodeStatus& s,
                   const dds_sample_info_t& info) {
+  if (membership != nullptr) {
+    const transport::RefusalReason why = membership->Check(info.publication_handle);
+    if (why != transport::RefusalReason::kAccepted) {
+      // Not one of the run's writers: neither its data nor its liveliness counts.
+      if (info.valid_data) log.Count(transport::kStatusTopic, why, reader, info.publication_handle);
+      return false;
+    }
+  }
   if (!info.valid_data) {
     if (info.instance_state != DDS_IST_ALIVE) check.NotAlive(s, info.publication_handle);
     return true;

@@ -13,6 +13,7 @@
 #include "transport/fault_injector.hpp"
 #include "transport/participant.hpp"
 #include "transport/refusal_log.hpp"
+#include "transport/run_membership.hpp"
 #include "transport/status_validator.hpp"
 
 namespace dofc::nodes {
@@ -34,13 +35,22 @@ struct JoinOptions {
   /// The identity under secure_dir ("plant", "sa-2", …); empty: the node's own name.
   std::string identity;
   /// @param self the node's name, the default identity.
+  /// The run key comes from the environment (transport::kRunKeyVariable, DOFC_RUN_KEY), which
+  /// `dofc testbed run` sets for its nodes; a plain run's loop nodes (NeedsRunKey) need it.
   /// @throws std::invalid_argument if the security material of the identity is missing.
+  /// @throws model::InputError naming DOFC_RUN_KEY if it is set but malformed, or unset for a
+  ///   node that needs it without --secure.
   transport::TransportOptions transport(const std::string& self = "") const;
   /// The fault injector of node `self` from faults_path, or null when there is none.
   /// @throws std::invalid_argument naming the file and entry if the plan is bad.
   std::unique_ptr<transport::FaultInjector> MakeInjector(const std::string& self) const;
 };
 void AddJoinOptions(CLI::App* app, JoinOptions& o);
+
+/// Whether node `node` needs the run key in a plain run: the plant, the coordinator and the
+/// pairs (whose samples the others admit only with it). The recorder and tools may run without
+/// (they are told, on stderr, that a run's nodes refuse what they publish).
+bool NeedsRunKey(const std::string& node);
 
 /// Set by SIGINT/SIGTERM; loops poll it.
 std::atomic<bool>& StopRequested();
@@ -82,11 +92,13 @@ class StatusPublisher {
 
 /// Whether a node may act on the status sample `s`: a sample without data (liveliness lost,
 /// disposed) carries only its key and passes (a not-alive one from the pinned writer also
-/// releases the name's pin: StatusValidator::NotAlive); the others must pass `check`, and a refusal is
-/// counted in `log` under dofc/status and the writer (taken by `reader`). Never throws except
+/// releases the name's pin: StatusValidator::NotAlive); the others must pass `check`, and a refusal
+/// is counted in `log` under dofc/status and the writer (taken by `reader`). Before all that, if
+/// `membership` is not null, the writer must be one of the run's (RunMembership), or the sample,
+/// with or without data, is refused (counted only with data). Never throws except
 /// std::bad_alloc.
-bool AcceptStatus(transport::StatusValidator& check, transport::RefusalLog& log,
-                  dds_entity_t reader, const dofc_wire_NodeStatus& s,
+bool AcceptStatus(transport::StatusValidator& check, transport::RunMembership* membership,
+                  transport::RefusalLog& log, dds_entity_t reader, const dofc_wire_NodeStatus& s,
                   const dds_sample_info_t& info);
 
 /// Copies a string into a bounded IDL char array.

@@ -93,6 +93,8 @@ int RunPlantNode(const PlantNodeOptions& o) {
   // A command counts only from its station's partition (with DDS Security: its pair's
   // certificate); tools' station-less commands only in a run without security.
   commands.RequireStationAuthority(participant.partition(), !participant.secure());
+  // In a plain run only the run's own pairs count (their writers carry the run's key).
+  commands.RequireRunMembership(participant.run_key());
   transport::Reader<dofc_wire_NodeStatus> status_reader(participant);
   StatusPublisher status(participant, transport::kPlantNode);
   // Every command is validated before use (CommandValidator: finite, a pair's station, within
@@ -115,6 +117,8 @@ int RunPlantNode(const PlantNodeOptions& o) {
                                               dds_instance_handle_t w) {
     return transport::PublicationMatched(reader, w);
   });
+  transport::RunMembership status_members =
+      transport::RunMembership::ForReader(status_reader.handle(), participant.run_key());
   // With DDS Security: who was on the domain but never matched (refused participants).
   std::unique_ptr<transport::ParticipantCensus> census;
   if (participant.secure()) census = std::make_unique<transport::ParticipantCensus>(participant);
@@ -162,7 +166,7 @@ int RunPlantNode(const PlantNodeOptions& o) {
     wait.Wait(std::chrono::milliseconds(50));
     status_reader.TakeWithInfo(st, 64);
     for (const auto& [s, info] : st) {
-      if (!AcceptStatus(status_check, refusals, status_reader.handle(), s, info) ||
+      if (!AcceptStatus(status_check, &status_members, refusals, status_reader.handle(), s, info) ||
           !info.valid_data) {
         continue;
       }

@@ -104,6 +104,9 @@ int RunSaNode(const SaNodeOptions& o) {
   transport::InjectingReader<dofc_wire_SensorSample> sensors(participant, injector.get(),
                                                              reliability);
   sensors.OnlyStation(me);
+  // In a plain run only the run's own nodes count (their writers carry the run's key): an
+  // intruder first on the sensor link is refused, never pinned.
+  sensors.RequireRunMembership(participant.run_key());
   // Only the listened stations' measurements reach this pair (their partitions), and each
   // counts only from its station's partition (with DDS Security: its pair's certificate).
   transport::InjectingReader<dofc_wire_Measurement> peers(
@@ -112,6 +115,7 @@ int RunSaNode(const SaNodeOptions& o) {
   // Tools' station-less measurements (bag play, in the station-any partition, which only a
   // pair listening to every station subscribes to) count only in a run without security.
   peers.RequireStationAuthority(participant.partition(), !participant.secure());
+  peers.RequireRunMembership(participant.run_key());
   transport::Reader<dofc_wire_GainRow> gains(participant);
   transport::Reader<dofc_wire_NodeStatus> status_reader(participant);
   transport::Writer<dofc_wire_Measurement> measurement(
@@ -138,6 +142,10 @@ int RunSaNode(const SaNodeOptions& o) {
       &refusals);
   GainEpochValidator gain_check(me, matched_by(gains.handle()));
   transport::StatusValidator status_check(matched_by(status_reader.handle()));
+  transport::RunMembership gain_members =
+      transport::RunMembership::ForReader(gains.handle(), participant.run_key());
+  transport::RunMembership status_members =
+      transport::RunMembership::ForReader(status_reader.handle(), participant.run_key());
   // The cycle runs in Cyclone's receive thread (DataListener, below; the default), or,
   // DOFC_REACTION=waitset, in this thread, woken by a waitset on sensor samples and peers'
   // measurements.
@@ -170,7 +178,7 @@ int RunSaNode(const SaNodeOptions& o) {
   auto take_statuses = [&] {
     status_reader.TakeWithInfo(st, 16);
     for (const auto& [s, info] : st) {
-      if (!AcceptStatus(status_check, refusals, status_reader.handle(), s, info) ||
+      if (!AcceptStatus(status_check, &status_members, refusals, status_reader.handle(), s, info) ||
           !info.valid_data || std::string(s.name) != transport::kPlantNode) {
         continue;
       }
@@ -188,7 +196,10 @@ int RunSaNode(const SaNodeOptions& o) {
     const int64_t k = std::max({cycle, last_cycle, plant_step});
     for (const auto& g : rows) {
       const dds_instance_handle_t w = g.info().publication_handle;
-      const transport::RefusalReason why = gain_check.Offer(g.value(), w, k, row.epoch);
+      transport::RefusalReason why = gain_members.Check(w);
+      if (why == transport::RefusalReason::kAccepted) {
+        why = gain_check.Offer(g.value(), w, k, row.epoch);
+      }
       if (why == transport::RefusalReason::kAccepted) continue;
       refusals.Count(transport::kGainTopic, why, gains.handle(), w);
       if (g.value().epoch != last_refused_epoch) {

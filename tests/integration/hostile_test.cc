@@ -54,10 +54,24 @@ class HostileTest : public dofc::testing::TestbedFixture {
     ss << f.rdbuf();
     return ss.str();
   }
+  // The run's key the launcher wrote to `out`/run.key (at most 10 s after run.json); "" if none.
+  static std::string RunKey(const fs::path& out) {
+    const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(10);
+    while (std::chrono::steady_clock::now() < end) {
+      std::string key;
+      std::ifstream(out / "run.key") >> key;
+      if (key.size() == 32) return key;
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+    ADD_FAILURE() << "no run.key in " << out;
+    return "";
+  }
   // Runs the scenario with an intruder writing `attack` at step 200, once its writer matched
-  // `readers` readers (0: at once); returns report.json.
+  // `readers` readers (0: at once); returns report.json. `insider`: the intruder carries the
+  // run's key (a node of the run gone wrong, or someone who captured the key from discovery),
+  // so the nodes judge its samples by their content; else they refuse it as foreign_writer.
   json RunWith(const std::string& scenario, const std::vector<std::string>& attack,
-               int expected_exit = 0, int readers = 0) {
+               int expected_exit = 0, int readers = 0, bool insider = true) {
     Background run({"testbed", "run", scenario, "--out", Dir("run"), "-q"}, Dir("run.log"));
     const json info = WaitForRun(dir_ / "run");
     if (!info.is_object()) return json();
@@ -66,6 +80,7 @@ class HostileTest : public dofc::testing::TestbedFixture {
                                      "--at-step",   "200",
                                      "--readers",   std::to_string(readers),
                                      "--timeout",   "60"};
+    if (insider) args.insert(args.end(), {"--run-key", RunKey(dir_ / "run")});
     args.insert(args.end(), attack.begin(), attack.end());
     Background intruder(DOFC_INTRUDER, args, Dir("intruder.log"));
     EXPECT_EQ(run.Wait(std::chrono::seconds(120)), expected_exit) << Text(Dir("run.log"));

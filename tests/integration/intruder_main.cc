@@ -10,7 +10,7 @@
 // One sample (validation tests):
 //   dofc_intruder --domain D --partition P --topic command|measurement|sensor|gain|status
 //                 --at-step K [--readers R] [--station S] [--field F --value X]
-//                 [--timeout SECONDS]
+//                 [--timeout SECONDS] [--run-key KEY]
 // Follows the plant's step on dofc/sensor; at the first step >= K at which its writer has
 // matched at least R readers (default 0: no wait; a test gives the topic's reader count, so
 // that no reader misses the one sample for want of discovery) writes ONE sample of the topic,
@@ -21,7 +21,9 @@
 // (C1 = C2 = identity rows, activation 10 steps ahead; F: c1 sets C1[0], lengths drops the last
 // C1 entry, epoch); status "plant" DONE (F: state). Exit 4 if the plant never reached step K
 // within the timeout (default 60 s), 5 if fewer than R readers matched within it, 3 on a DDS
-// error.
+// error. --run-key KEY: its writers carry the run's key (an insider, or someone who captured
+// the key from discovery traffic), so the nodes judge its samples by content; without it they
+// refuse them as foreign_writer.
 #include <signal.h>
 
 #include <algorithm>
@@ -64,6 +66,7 @@ class OneSample {
     const double timeout_s = std::stod(Flag("timeout", "60"));
     field_ = Flag("field", "");
     value_ = std::stod(Flag("value", "0"));
+    t.run_key = Flag("run-key", "");
     dofc::transport::Participant p(t);
     dofc::transport::Reader<dofc_wire_SensorSample> sensors(p);
     if (topic == "command") {

@@ -9,6 +9,7 @@ namespace dofc::testing {
 namespace {
 
 TEST_F(RecordingTest, NodeFailedStatusKeepsTheRecordingWholeOutsideSnapshotMode) {
+  const ScopedRunKey run_key;  // the nodes started here are one plain run
   std::random_device rd;
   const unsigned v = rd();
   const std::string domain = std::to_string(1 + v % 200);

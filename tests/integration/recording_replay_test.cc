@@ -29,6 +29,7 @@ std::map<int64_t, std::string> Forces(const std::vector<std::vector<std::string>
 }
 
 TEST_F(RecordingTest, ReplayedMeasurementsReproduceTheRecordedCommandsExactly) {
+  const ScopedRunKey run_key;  // the nodes started here are one plain run
   const fs::path out = Dir("run");
   const auto r = RunDofc({"testbed", "run", Scenario("", 3), "--out", out.string()},
                          std::chrono::seconds(240));

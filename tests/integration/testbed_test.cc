@@ -23,6 +23,7 @@ using dofc::testing::Alive;
 using dofc::testing::Background;
 using dofc::testing::RunDofc;
 using dofc::testing::RunResult;
+using dofc::testing::ScopedRunKey;
 using nlohmann::json;
 using ::testing::HasSubstr;
 
@@ -143,6 +144,7 @@ TEST_F(TestbedTest, ReAnchoredScheduleKeepsEveryLateStepCounted) {
 // the plant gives up after --start-timeout and names who it still waits for and what each said
 // last; the coordinator, ready, is not named, and ends when the plant fails.
 TEST_F(TestbedTest, PlantStartGateNamesTheNodesItStillWaitsFor) {
+  const ScopedRunKey run_key;  // the nodes started here are one plain run
   std::random_device rd;
   const unsigned v = rd();
   const std::string domain = std::to_string(1 + v % 200);
@@ -164,6 +166,31 @@ TEST_F(TestbedTest, PlantStartGateNamesTheNodesItStillWaitsFor) {
   EXPECT_EQ(coordinator.Wait(std::chrono::seconds(30)), 0) << Slurp(coordinator_log);
   const std::string log = Slurp(coordinator_log);
   EXPECT_LT(log.find("epoch 1 (initial design)"), log.find("2 contingencies precomputed")) << log;
+}
+
+// A plain run's loop nodes need the run's key (DOFC_RUN_KEY, which `dofc testbed run` sets): a
+// node started without it, or with a malformed one, stops before joining DDS with a message that
+// names the variable and what to do (exit 2).
+TEST_F(TestbedTest, PlainNodesWithoutAValidRunKeyNameTheVariable) {
+  const ScopedRunKey scoped;  // restores the environment afterwards
+  unsetenv(ScopedRunKey::kVariable);
+  for (const std::vector<std::string>& node :
+       {std::vector<std::string>{"plant", "--domain", "7", "--partition", "nokey"},
+        std::vector<std::string>{"sa", "--station", "2", "--domain", "7", "--partition", "nokey"},
+        std::vector<std::string>{"coordinator", "--domain", "7", "--partition", "nokey"}}) {
+    std::vector<std::string> args = node;
+    args.insert(args.end(), {"--out", Dir("nokey-" + node[0])});
+    const RunResult r = RunDofc(args, std::chrono::seconds(60));
+    EXPECT_EQ(r.exit_code, 2) << r;
+    EXPECT_THAT(r.err, HasSubstr("DOFC_RUN_KEY is not set")) << r;
+    EXPECT_THAT(r.err, HasSubstr("dofc testbed run")) << r;
+  }
+  setenv(ScopedRunKey::kVariable, "abc", 1);
+  const RunResult bad =
+      RunDofc({"plant", "--domain", "7", "--partition", "badkey", "--out", Dir("badkey")},
+              std::chrono::seconds(60));
+  EXPECT_EQ(bad.exit_code, 2) << bad;
+  EXPECT_THAT(bad.err, HasSubstr("DOFC_RUN_KEY is set but is not a run key (3 characters")) << bad;
 }
 
 // The nodes' two reactions (Cyclone listener, the default; waitset, --reaction waitset) fly the

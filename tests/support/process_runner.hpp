@@ -12,10 +12,12 @@
 #include <unistd.h>
 
 #include <cerrno>
-#include <cstdio>
 #include <chrono>
+#include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <ostream>
+#include <random>
 #include <string>
 #include <thread>
 #include <vector>
@@ -193,5 +195,36 @@ inline bool Alive(pid_t pid) {
   fclose(f);
   return got == 1 && state != 'Z';
 }
+
+/// For a test that starts a plain run's nodes itself (not through `dofc testbed run`): sets
+/// DOFC_RUN_KEY, which every child inherits, to a fresh key of this test while in scope, so that
+/// the nodes (and a `dofc bag play` meant to feed them) recognise each other as one run.
+class ScopedRunKey {
+ public:
+  ScopedRunKey() {
+    if (const char* v = getenv(kVariable)) saved_ = v;
+    std::random_device rd;
+    char key[33];
+    std::snprintf(key, sizeof key, "%08x%08x%08x%08x", rd(), rd(), rd(), rd());
+    key_ = key;
+    setenv(kVariable, key_.c_str(), 1);
+  }
+  ~ScopedRunKey() {
+    if (saved_.empty()) {
+      unsetenv(kVariable);
+    } else {
+      setenv(kVariable, saved_.c_str(), 1);
+    }
+  }
+  ScopedRunKey(const ScopedRunKey&) = delete;
+  ScopedRunKey& operator=(const ScopedRunKey&) = delete;
+  const std::string& key() const { return key_; }
+
+  static constexpr const char* kVariable = "DOFC_RUN_KEY";
+
+ private:
+  std::string key_;
+  std::string saved_;
+};
 
 }  // namespace dofc::testing
