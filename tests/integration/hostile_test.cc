@@ -85,7 +85,7 @@ class HostileTest : public dofc::testing::TestbedFixture {
     Background intruder(DOFC_INTRUDER, args, Dir("intruder.log"));
     EXPECT_EQ(run.Wait(std::chrono::seconds(120)), expected_exit) << Text(Dir("run.log"));
     EXPECT_EQ(intruder.Wait(std::chrono::seconds(30)), 0) << Text(Dir("intruder.log"));
-    EXPECT_THAT(Text(Dir("intruder.log")), HasSubstr("wrote dofc/"));
+    EXPECT_THAT(Text(Dir("intruder.log")), ::testing::ContainsRegex("wrote dofc/|flooded dofc/"));
     if (!fs::exists(dir_ / "run" / "report.json")) return json();
     return Read(dir_ / "run" / "report.json");
   }
@@ -227,6 +227,45 @@ TEST_F(HostileTest, RealtimeCommandWithAFarStepLeavesTheLoopAsClean) {
   const auto clean = Csv(Dir("sim.csv"));
   EXPECT_LT(t.back()[2], 0.75 * t.front()[2]);
   EXPECT_LT(t.back()[2], 1.15 * clean.back()[2]);
+}
+
+// A plain run's first-comer hole, closed by the run's key (RunMembership): an intruder without
+// the key floods station 2's sensor samples from before the plant's first sample on. Writer pins
+// alone pinned the intruder (the first writer) and refused the real plant as second_writer as
+// long as it kept writing; now the pair refuses the intruder as foreign_writer, follows the
+// plant, and the loop damps as designed.
+TEST_F(HostileTest, ASensorWriterBeforeThePlantIsForeignAndThePairFollowsThePlant) {
+  const std::string sc = Scenario("run { mode: REALTIME rate_hz: 100 duration_s: 6 }");
+  // Samples of zero motion: a pair that followed them would not damp station 2.
+  const json report = RunWith(sc,
+                              {"--topic", "sensor", "--before-plant", "1", "--field", "rate",
+                               "--value", "0", "--at-step", "400"},
+                              0, /*readers=*/3, /*insider=*/false);
+  ASSERT_TRUE(report.is_object());
+  const std::string log = Text(Dir("intruder.log"));
+  EXPECT_THAT(log, HasSubstr("the first before the plant's first")) << log;
+  const json refused = report["network"]["refused"];
+  ASSERT_EQ(refused.size(), 1u) << refused.dump(2);
+  ASSERT_TRUE(refused.contains("dofc/sensor")) << refused.dump(2);
+  // Refused as foreign; a first sample that overtook the pair's discovery of the intruder's
+  // writer as unknown: refused either way, and never as the plant's second writer.
+  for (const auto& [reason, count] : refused["dofc/sensor"].items()) {
+    EXPECT_TRUE(reason == "foreign_writer" || reason == "unknown_writer") << reason;
+  }
+  ASSERT_TRUE(refused["dofc/sensor"].contains("foreign_writer")) << refused.dump(2);
+  // About 2 ms apart for 4 s: hundreds, all but the overtaking first.
+  EXPECT_GT(refused["dofc/sensor"]["foreign_writer"].get<int>(), 100) << refused.dump(2);
+  for (const auto& w : report["network"]["refused_writers"]) {
+    EXPECT_EQ(w["topic"], "dofc/sensor");
+    EXPECT_NE(w["reason"], "second_writer");
+  }
+  // The loop damps as designed: every mode's measured damping is there and near the prediction.
+  ASSERT_FALSE(report["modes"].empty());
+  for (const auto& m : report["modes"]) {
+    ASSERT_TRUE(m["measured_damping_ratio"].is_number()) << m.dump();
+    const double predicted = m["predicted_damping_ratio"].get<double>();
+    EXPECT_NEAR(m["measured_damping_ratio"].get<double>(), predicted, 0.25 * predicted) << m.dump();
+  }
 }
 
 // The death of a node no crash rule planned makes the launcher fail, naming it.

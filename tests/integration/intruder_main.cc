@@ -10,7 +10,7 @@
 // One sample (validation tests):
 //   dofc_intruder --domain D --partition P --topic command|measurement|sensor|gain|status
 //                 --at-step K [--readers R] [--station S] [--field F --value X]
-//                 [--timeout SECONDS] [--run-key KEY]
+//                 [--timeout SECONDS] [--run-key KEY] [--before-plant 1]
 // Follows the plant's step on dofc/sensor; at the first step >= K at which its writer has
 // matched at least R readers (default 0: no wait; a test gives the topic's reader count, so
 // that no reader misses the one sample for want of discovery) writes ONE sample of the topic,
@@ -24,6 +24,10 @@
 // error. --run-key KEY: its writers carry the run's key (an insider, or someone who captured
 // the key from discovery traffic), so the nodes judge its samples by content; without it they
 // refuse them as foreign_writer.
+// --before-plant 1 (sensor only): once R readers matched, writes a sensor sample of the station
+// every 2 ms (steps 0, 1, ...; F/X apply) before the plant's first sample and on, until it sees
+// the plant's step K from another writer; prints "flooded dofc/sensor: N samples, the first
+// before the plant's first" and exits 0, or 6 if the plant's first sample came before its own.
 #include <signal.h>
 
 #include <algorithm>
@@ -105,6 +109,7 @@ class OneSample {
     }
     if (topic == "sensor") {
       dofc::transport::Writer<dofc_wire_SensorSample> w(p);
+      if (Flag("before-plant", "0") == "1") return Flood(w, sensors, at_step, timeout_s);
       return Attack(w, sensors, at_step, timeout_s, [&](int64_t k) {
         dofc_wire_SensorSample s{};
         s.station = Station(2);
@@ -220,6 +225,70 @@ class OneSample {
                 static_cast<long long>(step), dds_strretcode(rc), dds_strretcode(acked),
                 w.Matched());
     return rc == DDS_RETCODE_OK ? 0 : 3;
+  }
+
+  // --before-plant: sensor samples every 2 ms from before the plant's first sample until the
+  // plant's step `at_step` (samples of other writers than `w` are the plant's).
+  int Flood(dofc::transport::Writer<dofc_wire_SensorSample>& w,
+            dofc::transport::Reader<dofc_wire_SensorSample>& r, int64_t at_step, double timeout_s) {
+    const auto deadline = std::chrono::steady_clock::now() +
+                          std::chrono::milliseconds(static_cast<int64_t>(timeout_s * 1e3));
+    dds_instance_handle_t self = 0;
+    if (dds_get_instance_handle(w.handle(), &self) != DDS_RETCODE_OK) {
+      std::printf("error: no instance handle of the sensor writer\n");
+      return 3;
+    }
+    std::vector<std::pair<dofc_wire_SensorSample, dds_sample_info_t>> got;
+    int64_t plant_first = -1, plant_step = -1;
+    auto take = [&] {
+      r.TakeWithInfo(got, 64);
+      for (const auto& [s, info] : got) {
+        if (!info.valid_data || info.publication_handle == self) continue;
+        if (plant_first < 0) plant_first = s.step;
+        plant_step = std::max(plant_step, s.step);
+      }
+    };
+    while (w.Matched() < readers_ && !g_stop) {
+      if (std::chrono::steady_clock::now() > deadline) {
+        std::printf("error: %u of %u readers of %s matched\n", w.Matched(), readers_,
+                    w.topic_name().c_str());
+        return 5;
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    }
+    take();
+    if (plant_first >= 0) {
+      std::printf("error: the plant wrote step %lld before the first flooded sample\n",
+                  static_cast<long long>(plant_first));
+      return 6;
+    }
+    int64_t written = 0;
+    while (plant_step < at_step && !g_stop) {
+      if (std::chrono::steady_clock::now() > deadline) {
+        std::printf("error: the plant did not reach step %lld (last seen %lld, %lld written)\n",
+                    static_cast<long long>(at_step), static_cast<long long>(plant_step),
+                    static_cast<long long>(written));
+        return 4;
+      }
+      dofc_wire_SensorSample s{};
+      s.station = Station(2);
+      s.step = written;
+      Apply("rate", &s.rate);
+      Apply("displacement", &s.displacement);
+      if (w.Write(s) == DDS_RETCODE_OK) ++written;
+      if (written == 1) {
+        std::printf("first flooded sample written\n");
+        std::fflush(stdout);
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(2));
+      take();
+    }
+    std::printf(
+        "flooded dofc/sensor: %lld samples for station %u, the first before the plant's "
+        "first (its step %lld), until its step %lld\n",
+        static_cast<long long>(written), Station(2), static_cast<long long>(plant_first),
+        static_cast<long long>(plant_step));
+    return 0;
   }
 
   std::map<std::string, std::string> flags_;
