@@ -206,7 +206,7 @@ int RunCoordinatorNode(const CoordinatorNodeOptions& o) {
   });
   // In a plain run only the run's own nodes count (RunMembership: the run's key).
   transport::RunMembership status_members =
-      transport::RunMembership::ForReader(status_reader.handle(), participant.run_key());
+      transport::RunMembership::ForReader(status_reader.handle(), MembershipKey(participant));
   DataWait wait(participant.handle());
   wait.Attach(status_reader.handle());
   std::vector<std::pair<dofc_wire_NodeStatus, dds_sample_info_t>> got;

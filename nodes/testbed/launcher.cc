@@ -335,7 +335,7 @@ int RunTestbed(const LauncherOptions& o) {
     watcher = std::make_unique<transport::Participant>(jo.transport("launcher"));
     plant_status = std::make_unique<transport::Reader<dofc_wire_NodeStatus>>(*watcher);
     status_members = std::make_unique<transport::RunMembership>(
-        transport::RunMembership::ForReader(plant_status->handle(), watcher->run_key()));
+        transport::RunMembership::ForReader(plant_status->handle(), MembershipKey(*watcher)));
   }
   std::vector<std::pair<dofc_wire_NodeStatus, dds_sample_info_t>> statuses;
   int64_t plant_step = -1;

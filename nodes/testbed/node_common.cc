@@ -63,8 +63,8 @@ transport::TransportOptions JoinOptions::transport(const std::string& self) cons
     }
     t.security = transport::SecurityFilesFor(secure_dir, who);
   }
-  // The run's key (RunMembership): this node's writers carry it, its loop readers admit only
-  // writers that do. Checked here, at the edge, before any DDS entity exists.
+  // The run's key (RunMembership): this node's writers carry it, and in a plain run its loop
+  // readers admit only writers that do. Checked here, at the edge, before any DDS entity exists.
   const std::string me = self.empty() ? std::string("tool") : self;
   std::optional<std::string> key;
   try {

@@ -52,6 +52,14 @@ void AddJoinOptions(CLI::App* app, JoinOptions& o);
 /// (they are told, on stderr, that a run's nodes refuse what they publish).
 bool NeedsRunKey(const std::string& node);
 
+/// The key a node's readers check writers against (RunMembership): the run's key in a plain
+/// run; empty (no check) with DDS Security, where the identities and partition permissions
+/// decide who may write (and a secure deployment's units carry no key).
+inline const std::string& MembershipKey(const transport::Participant& participant) {
+  static const std::string kNone;
+  return participant.secure() ? kNone : participant.run_key();
+}
+
 /// Set by SIGINT/SIGTERM; loops poll it.
 std::atomic<bool>& StopRequested();
 void InstallStopHandlers();

@@ -94,7 +94,7 @@ int RunPlantNode(const PlantNodeOptions& o) {
   // certificate); tools' station-less commands only in a run without security.
   commands.RequireStationAuthority(participant.partition(), !participant.secure());
   // In a plain run only the run's own pairs count (their writers carry the run's key).
-  commands.RequireRunMembership(participant.run_key());
+  commands.RequireRunMembership(MembershipKey(participant));
   transport::Reader<dofc_wire_NodeStatus> status_reader(participant);
   StatusPublisher status(participant, transport::kPlantNode);
   // Every command is validated before use (CommandValidator: finite, a pair's station, within
@@ -118,7 +118,7 @@ int RunPlantNode(const PlantNodeOptions& o) {
     return transport::PublicationMatched(reader, w);
   });
   transport::RunMembership status_members =
-      transport::RunMembership::ForReader(status_reader.handle(), participant.run_key());
+      transport::RunMembership::ForReader(status_reader.handle(), MembershipKey(participant));
   // With DDS Security: who was on the domain but never matched (refused participants).
   std::unique_ptr<transport::ParticipantCensus> census;
   if (participant.secure()) census = std::make_unique<transport::ParticipantCensus>(participant);

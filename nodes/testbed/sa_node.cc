@@ -106,7 +106,7 @@ int RunSaNode(const SaNodeOptions& o) {
   sensors.OnlyStation(me);
   // In a plain run only the run's own nodes count (their writers carry the run's key): an
   // intruder first on the sensor link is refused, never pinned.
-  sensors.RequireRunMembership(participant.run_key());
+  sensors.RequireRunMembership(MembershipKey(participant));
   // Only the listened stations' measurements reach this pair (their partitions), and each
   // counts only from its station's partition (with DDS Security: its pair's certificate).
   transport::InjectingReader<dofc_wire_Measurement> peers(
@@ -115,7 +115,7 @@ int RunSaNode(const SaNodeOptions& o) {
   // Tools' station-less measurements (bag play, in the station-any partition, which only a
   // pair listening to every station subscribes to) count only in a run without security.
   peers.RequireStationAuthority(participant.partition(), !participant.secure());
-  peers.RequireRunMembership(participant.run_key());
+  peers.RequireRunMembership(MembershipKey(participant));
   transport::Reader<dofc_wire_GainRow> gains(participant);
   transport::Reader<dofc_wire_NodeStatus> status_reader(participant);
   transport::Writer<dofc_wire_Measurement> measurement(
@@ -143,9 +143,9 @@ int RunSaNode(const SaNodeOptions& o) {
   GainEpochValidator gain_check(me, matched_by(gains.handle()));
   transport::StatusValidator status_check(matched_by(status_reader.handle()));
   transport::RunMembership gain_members =
-      transport::RunMembership::ForReader(gains.handle(), participant.run_key());
+      transport::RunMembership::ForReader(gains.handle(), MembershipKey(participant));
   transport::RunMembership status_members =
-      transport::RunMembership::ForReader(status_reader.handle(), participant.run_key());
+      transport::RunMembership::ForReader(status_reader.handle(), MembershipKey(participant));
   // The cycle runs in Cyclone's receive thread (DataListener, below; the default), or,
   // DOFC_REACTION=waitset, in this thread, woken by a waitset on sensor samples and peers'
   // measurements.

@@ -201,8 +201,9 @@ TEST_F(SecureTest, ParticipantsWithoutAValidCertificateNeverReachTheActuators) {
   EXPECT_THAT(page.str(), HasSubstr("participants refused (never matched)"));
 
   // Control experiment: the same plain intruder against a plain run. It did reach the actuator
-  // before issue 14; now the plant's CommandValidator refuses every one of its commands (they
-  // are stamped far ahead of the plant's step, and station 2's writer is pinned to sa-2's).
+  // before issue 14; now the plant refuses every one of its commands, first because its writer
+  // lacks the run's key (RunMembership: foreign_writer; the CommandValidator would refuse them
+  // too: they are stamped far ahead of the plant's step, and station 2's writer is sa-2's).
   {
     Background run({"testbed", "run", sc, "--out", Dir("plain"), "-q"}, Dir("plain.log"));
     const json info = WaitForRun(dir_ / "plain");
@@ -215,7 +216,7 @@ TEST_F(SecureTest, ParticipantsWithoutAValidCertificateNeverReachTheActuators) {
   }
   EXPECT_LT(MaxForce(dir_ / "plain"), 10.0);
   const json plain = Read(dir_ / "plain" / "report.json");
-  EXPECT_GT(plain["network"]["refused"]["dofc/command"]["step_out_of_window"].get<int>(), 100)
+  EXPECT_GT(plain["network"]["refused"]["dofc/command"]["foreign_writer"].get<int>(), 100)
       << plain["network"].dump(2);
 }
 
