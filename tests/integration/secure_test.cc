@@ -275,9 +275,12 @@ TEST_F(SecureTest, CaptureShowsCommandValuesOnAPlainRunAndNoneOnASecureOne) {
   const int port = 7400 + 250 * domain;
   auto capture = [&](const std::string& name, bool secure) {
     const std::string pcap = Dir(name + ".pcapng");
+    // To the domain's ports only: Cyclone sends from an ephemeral port (32768-60999 here), so
+    // "portrange" alone also caught other tests' secure traffic whose source port fell in this
+    // domain's range (seen once as 11 SEC_PREFIX frames in the plain run under ctest -j2).
     Background tshark(
         "tshark",
-        {"-i", "lo", "-f", fmt::format("udp portrange {}-{}", port, port + 249), "-w", pcap},
+        {"-i", "lo", "-f", fmt::format("udp dst portrange {}-{}", port, port + 249), "-w", pcap},
         Dir(name + ".tshark.log"));
     EXPECT_TRUE(WaitForText(Dir(name + ".tshark.log"), "Capturing on", std::chrono::seconds(30)));
     std::vector<std::string> args = {
