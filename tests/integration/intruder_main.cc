@@ -10,12 +10,13 @@
 // One sample (validation tests):
 //   dofc_intruder --domain D --partition P --topic command|measurement|sensor|gain|status
 //                 --at-step K [--readers R] [--station S] [--field F --value X]
-//                 [--timeout SECONDS] [--run-key KEY] [--before-plant 1]
+//                 [--timeout SECONDS] [--linger SECONDS] [--run-key KEY] [--before-plant 1]
 // Follows the plant's step on dofc/sensor; at the first step >= K at which its writer has
 // matched at least R readers (default 0: no wait; a test gives the topic's reader count, so
 // that no reader misses the one sample for want of discovery) writes ONE sample of the topic,
 // well-formed except that field F is set to X (a double; steps and stations are cast), waits
-// for its acknowledgement and prints "wrote TOPIC at step S". Defaults: command for
+// for its acknowledgement, prints "wrote TOPIC at step S" and stays (its writer matched) for
+// --linger seconds (default 2) before it exits. Defaults: command for
 // station 2 (force 1 N, step = the plant's step, in the partition of station 2); measurement of
 // station 9; sensor sample of station 2; gain row of station 2 for epoch 999 over stations 2, 9
 // (C1 = C2 = identity rows, activation 10 steps ahead; F: c1 sets C1[0], lengths drops the last
@@ -224,6 +225,16 @@ class OneSample {
     std::printf("wrote %s at step %lld (write %s, acks %s, %u readers)\n", w.topic_name().c_str(),
                 static_cast<long long>(step), dds_strretcode(rc), dds_strretcode(acked),
                 w.Matched());
+    std::fflush(stdout);
+    // Stay matched a while: a reader takes the sample some ms after acknowledging it, and a
+    // writer already gone by then can no longer be looked up (unknown_writer instead of the
+    // reason the row tests).
+    const auto linger_end =
+        std::chrono::steady_clock::now() +
+        std::chrono::milliseconds(static_cast<int64_t>(std::stod(Flag("linger", "2")) * 1e3));
+    while (!g_stop && std::chrono::steady_clock::now() < linger_end) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
     return rc == DDS_RETCODE_OK ? 0 : 3;
   }
 
