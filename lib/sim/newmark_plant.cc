@@ -79,6 +79,29 @@ void CheckOption(double value, const char* name) {
   }
 }
 
+// q_j += sum_i c_j[i] y[i] and qd_j += sum_i c_j[i] v[i] over i < len, for the r columns c_j of
+// a column-major block with leading dimension ld: each column read once for both sums.
+// Compiled for AVX2 and for baseline x86-64 like the sweeps; the lanes of the omp-simd sums
+// differ between the two, i.e. their rounding.
+#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__)
+__attribute__((target_clones("avx2", "default")))
+#endif
+void DualColumnSums(const double* __restrict m, Eigen::Index ld, Eigen::Index r, Eigen::Index len,
+                    const double* __restrict y, const double* __restrict v, double* __restrict q,
+                    double* __restrict qd) {
+  for (Eigen::Index j = 0; j < r; ++j) {
+    const double* __restrict c = m + j * ld;
+    double s1 = 0.0, s2 = 0.0;
+#pragma omp simd reduction(+ : s1, s2)
+    for (Eigen::Index i = 0; i < len; ++i) {
+      s1 += c[i] * y[i];
+      s2 += c[i] * v[i];
+    }
+    q[j] += s1;
+    qd[j] += s2;
+  }
+}
+
 }  // namespace
 
 // CHOLMOD workspace, the factor of A (or of the Newton tangent) and the reused solve buffers.
@@ -644,6 +667,7 @@ void NewmarkPlant::Reset(const Eigen::VectorXd& y0, const Eigen::VectorXd& v0, i
   a_.setZero();
   step_ = step;
   prepared_ = false;
+  modal_ready_ = false;
   if (tri_ != nullptr) tri_->valid = 0;  // The predictor's history is of another trajectory.
 }
 
@@ -665,20 +689,23 @@ void NewmarkPlant::Prepare() {
   // the step's first pass (its predictor, sweep count and output buffer), with each chunk's
   // criterion sums kept for StepJacobi.
   Tridiagonal& t = *tri_;
+  if (projection_ != nullptr) prepared_modal_.setZero();
   if (!t.cubic) {
-    JacobiPass(t.sweeps, nullptr, nullptr, nullptr, nullptr, /*commands=*/false);
+    JacobiPass(t.sweeps, nullptr, nullptr, nullptr, nullptr, /*commands=*/false, projection_);
   } else {
     double unused[5] = {0.0, 0.0, 0.0, 0.0, 0.0};
     JacobiPass(t.cubic_sweeps, t.valid >= 1 ? t.history[t.h1].data() : nullptr,
                t.valid >= 2 ? t.history[t.h2].data() : nullptr, t.history[t.out].data(), unused,
-               /*commands=*/false);
+               /*commands=*/false, projection_);
     t.prepared_sweeps = t.cubic_sweeps;
   }
+  modal_ready_ = projection_ != nullptr;
   prepared_ = true;
 }
 
 StepStatus NewmarkPlant::Step(const Eigen::VectorXd& command) {
   StepStatus status;
+  modal_ready_ = false;  // the projection was of the state this step leaves
   const double sat = options_.saturation_n;
   for (Eigen::Index i = 0; i < held_.size(); ++i) {
     double u = command(i);
@@ -867,12 +894,20 @@ void NewmarkPlant::SetUpJacobi(bool damping) {
 }
 
 void NewmarkPlant::JacobiPass(int sweeps, const double* p1, const double* p2, double* out,
-                              double sums[5], bool commands) {
+                              double sums[5], bool commands, const Eigen::MatrixXd* project) {
   Tridiagonal& t = *tri_;
+  static_assert(Tridiagonal::kChunk == kProjectionRows, "the projection's blocks are the chunks");
+  const Eigen::Index r = project != nullptr ? project->cols() : 0;
   for (int b = 0, c = 0; b < t.n; b += Tridiagonal::kChunk, ++c) {
     double* chunk = t.cubic ? t.chunk_sums[static_cast<size_t>(c)].data() : nullptr;
     if (chunk != nullptr) std::fill(chunk, chunk + 5, 0.0);
-    JacobiRows(b, std::min(t.n, b + Tridiagonal::kChunk), sweeps, commands, p1, p2, out, chunk);
+    const int e = std::min(t.n, b + Tridiagonal::kChunk);
+    JacobiRows(b, e, sweeps, commands, p1, p2, out, chunk);
+    // The state's modal projection over the same rows while they are in cache (ModalStateInto
+    // adds the same blocks in the same order).
+    if (project != nullptr) {
+      ProjectRows(*project, b, e, prepared_modal_.data(), prepared_modal_.data() + r);
+    }
   }
   if (t.cubic) t.AddChunkSums(sums);
 }
@@ -1090,43 +1125,56 @@ Eigen::VectorXd NewmarkPlant::ModalCoordinates(const Eigen::MatrixXd& phi_r) con
   return x;
 }
 
-namespace {
-
-// q_j += sum_i c_j[i] y[i] and qd_j += sum_i c_j[i] v[i] over i < len, for the r columns c_j of
-// a column-major block with leading dimension ld: each column read once for both sums.
-// Compiled for AVX2 and for baseline x86-64 like the sweeps; the lanes of the omp-simd sums
-// differ between the two, i.e. their rounding.
-#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__)
-__attribute__((target_clones("avx2", "default")))
-#endif
-void DualColumnSums(const double* __restrict m, Eigen::Index ld, Eigen::Index r, Eigen::Index len,
-                    const double* __restrict y, const double* __restrict v, double* __restrict q,
-                    double* __restrict qd) {
-  for (Eigen::Index j = 0; j < r; ++j) {
-    const double* __restrict c = m + j * ld;
-    double s1 = 0.0, s2 = 0.0;
-#pragma omp simd reduction(+ : s1, s2)
-    for (Eigen::Index i = 0; i < len; ++i) {
-      s1 += c[i] * y[i];
-      s2 += c[i] * v[i];
-    }
-    q[j] += s1;
-    qd[j] += s2;
+void NewmarkPlant::ModalStateInto(const Eigen::MatrixXd& mass_phi, Eigen::VectorXd& out) const {
+  const Eigen::Index r = mass_phi.cols();
+  if (out.size() != 2 * r) out.resize(2 * r);
+  if (modal_ready_ && &mass_phi == projection_) {
+    out = prepared_modal_;  // Prepare projected this state, with the same arithmetic
+    return;
+  }
+  out.setZero();
+  for (int at = 0; at < static_cast<int>(mass_phi.rows()); at += kProjectionRows) {
+    ProjectRows(mass_phi, at,
+                std::min<int>(static_cast<int>(mass_phi.rows()), at + kProjectionRows), out.data(),
+                out.data() + r);
   }
 }
 
-}  // namespace
+void NewmarkPlant::ProjectRows(const Eigen::MatrixXd& mass_phi, int b, int e, double* q,
+                               double* qd) const {
+  // Blocks of rows small enough that y, v and the block stay in cache across the r columns;
+  // the registered matrix from its copy with each block's columns contiguous (one stream per
+  // block for the prefetcher instead of r short ones). The sums do not depend on the layout.
+  const Eigen::Index r = mass_phi.cols();
+  if (&mass_phi == projection_) {
+    DualColumnSums(blocked_.data() + static_cast<Eigen::Index>(b) * r, e - b, r, e - b,
+                   y_.data() + b, v_.data() + b, q, qd);
+  } else {
+    DualColumnSums(mass_phi.data() + b, mass_phi.rows(), r, e - b, y_.data() + b, v_.data() + b, q,
+                   qd);
+  }
+}
 
-void NewmarkPlant::ModalStateInto(const Eigen::MatrixXd& mass_phi, Eigen::VectorXd& out) const {
-  const Eigen::Index r = mass_phi.cols(), n = mass_phi.rows();
-  if (out.size() != 2 * r) out.resize(2 * r);
-  out.setZero();
-  // Blocks of rows small enough that y, v and the block stay in cache across the r columns.
-  constexpr Eigen::Index kRows = 2048;
-  for (Eigen::Index at = 0; at < n; at += kRows) {
-    const Eigen::Index len = std::min(kRows, n - at);
-    DualColumnSums(mass_phi.data() + at, n, r, len, y_.data() + at, v_.data() + at, out.data(),
-                   out.data() + r);
+void NewmarkPlant::SetProjection(const Eigen::MatrixXd* mass_phi) {
+  if (mass_phi != nullptr && mass_phi->rows() != dof()) {
+    throw std::invalid_argument(
+        fmt::format("NewmarkPlant::SetProjection: mass_phi has {} rows, expected N = {}",
+                    mass_phi->rows(), dof()));
+  }
+  projection_ = mass_phi;
+  modal_ready_ = false;
+  prepared_modal_ = Eigen::VectorXd::Zero(mass_phi != nullptr ? 2 * mass_phi->cols() : 0);
+  blocked_.clear();
+  if (mass_phi == nullptr) return;
+  const Eigen::Index n = mass_phi->rows(), r = mass_phi->cols();
+  blocked_.resize(static_cast<size_t>(n * r));
+  for (Eigen::Index b = 0; b < n; b += kProjectionRows) {
+    const Eigen::Index len = std::min<Eigen::Index>(kProjectionRows, n - b);
+    for (Eigen::Index j = 0; j < r; ++j) {
+      for (Eigen::Index i = 0; i < len; ++i) {
+        blocked_[static_cast<size_t>(b * r + j * len + i)] = (*mass_phi)(b + i, j);
+      }
+    }
   }
 }
 

@@ -152,6 +152,15 @@ class NewmarkPlant {
   /// Step or Reset; a no-op unless prepares(). Never throws, does not allocate.
   void Prepare();
 
+  /// Registers M_s phi_r (N x r, from MassTimes; must outlive the plant or the next call) as the
+  /// projection ModalStateInto will be asked for: Prepare then also computes the current
+  /// state's modal state, over the same rows of its pass while they are in cache, and
+  /// ModalStateInto(*mass_phi, out) returns it until the state changes (the same arithmetic as
+  /// computing it there, so the same bits). Null: none. Keeps a copy of mass_phi laid out
+  /// block by block (N r doubles) and 2 r doubles, allocated here only.
+  /// @throws std::invalid_argument when mass_phi does not have N rows.
+  void SetProjection(const Eigen::MatrixXd* mass_phi);
+
   /// Advances one period holding `command` (n entries [N], saturated first). Never throws;
   /// a failed Newton solve (or factorisation) is reported in the status and the state is
   /// advanced with the last iterate. The linear path does not allocate (checked for CHOLMOD
@@ -215,7 +224,11 @@ class NewmarkPlant {
   // predictor 2 p1 - p2, p1 or 0; the final iterate into `out` and the criterion's sums into
   // sums[0..4], see Tridiagonal::CubicSweeps) and the update into y_next_, v_next_, a_.
   void JacobiPass(int sweeps, const double* p1, const double* p2, double* out, double sums[5],
-                  bool commands = true);
+                  bool commands = true, const Eigen::MatrixXd* project = nullptr);
+  // Rows of a modal projection block: the Jacobi path's chunks.
+  static constexpr int kProjectionRows = 512;
+  // q += (M_s phi)[b, e)^T y[b, e), qd the same with v (ModalStateInto's blocks).
+  void ProjectRows(const Eigen::MatrixXd& mass_phi, int b, int e, double* q, double* qd) const;
   // JacobiPass's work for rows [b, e) (e - b <= kChunk), with the commands in the right-hand
   // side or not.
   void JacobiRows(int b, int e, int sweeps, bool commands, const double* p1, const double* p2,
@@ -248,6 +261,10 @@ class NewmarkPlant {
   // The Jacobi path writes the new state here, then swaps.
   Eigen::VectorXd y_next_, v_next_, a_next_;
   bool prepared_ = false;  // Prepare ran for the coming Step.
+  const Eigen::MatrixXd* projection_ = nullptr;  // SetProjection's M_s phi_r
+  std::vector<double> blocked_;     // its copy: per block of kProjectionRows rows, r columns
+  Eigen::VectorXd prepared_modal_;  // its projection of the state, by Prepare
+  bool modal_ready_ = false;        // prepared_modal_ is of the current state
   int64_t step_ = 0;
 };
 

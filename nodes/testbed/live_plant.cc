@@ -29,11 +29,13 @@ class NewmarkLive final : public LivePlant {
       : p_(std::move(p)), mass_phi_(p_->MassTimes(phi)) {
     const Eigen::Index r = phi.cols();
     p_->Reset(phi * x0.head(r), phi * x0.segment(r, r));
+    p_->SetProjection(&mass_phi_);  // Prepare projects the state in its own pass
   }
   void Outputs(Eigen::VectorXd& rate, Eigen::VectorXd& disp) const override {
     p_->Outputs(rate, disp);
   }
-  // The linear Jacobi path (a large chain): all but the stations' neighbourhoods.
+  // The Jacobi path (a large chain): all but the stations' neighbourhoods, and the modal
+  // state of the current state in the same pass.
   void Prepare() override { p_->Prepare(); }
   int Step(const Eigen::VectorXd& command) override {
     const sim::StepStatus s = p_->Step(command);

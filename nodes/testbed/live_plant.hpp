@@ -16,8 +16,9 @@ class LivePlant {
   /// Measurements at the current step (n each).
   virtual void Outputs(Eigen::VectorXd& rate, Eigen::VectorXd& displacement) const = 0;
   /// Does what of the next Step does not depend on its command, ahead of it (the plant node
-  /// calls it while the pairs compute): Step's result is the same with or without it. A no-op
-  /// for the plants that cannot (the default). Never throws, does not allocate.
+  /// calls it while the pairs compute), and may compute the current modal state on the way
+  /// (ModalStateInto then returns it): results are the same with or without it. A no-op for
+  /// the plants that cannot (the default). Never throws, does not allocate.
   virtual void Prepare() {}
   /// Advances one period holding `command`; returns the clipped count, or -1 if the step's
   /// nonlinear solve did not converge (the state is the best iterate).

@@ -342,12 +342,13 @@ int RunPlantNode(const PlantNodeOptions& o) {
     }
     dds_write_flush(sensor.handle());  // void in Cyclone 0.10: nothing to check
     {
-      // While the pairs compute: the last step's state check, and the part of this step that
-      // does not need its commands (for a large chain all of it but the stations' rows), so
-      // that little is left between the commands and the next step.
+      // While the pairs compute: the part of this step that does not need its commands (for a
+      // large chain all of it but the stations' rows, with the modal state of the last step's
+      // result in the same pass), so that little is left between the commands and the next
+      // step; then the last step's state check.
       lock.unlock();  // the command listener may deliver meanwhile
+      plant->Prepare();
       const bool ok = !state_pending || check_state(k);
-      if (ok) plant->Prepare();
       lock.lock();
       if (!ok) break;
     }

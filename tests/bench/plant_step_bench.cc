@@ -22,8 +22,9 @@
 //   CHOLMOD) interleaved the same way.
 // - newmark_loop (--loop-sizes, linear and cubic): the same chain stepped as the testbed's plant
 //   node does it, with the modal state of --loop-modes analytic modes each step (the record and
-//   the interlock) and Prepare before Step; the parts' p50s, "after_command_us" the Step after
-//   Prepare (what is left once the commands are in), the real-time factor of the whole.
+//   the interlock, projected in Prepare's pass) and Prepare before Step; the parts' p50s
+//   ("prepare_us" includes the projection), "after_command_us" the Step after Prepare (what is
+//   left once the commands are in), the real-time factor of the whole.
 // - modal: DiscretePlant (exact ZOH, dense Ad of dim 2r) on the chain's analytic modes
 //   (phi_ij = sqrt(2/(N+1)) sin(i j pi/(N+1)), omega_j = 2 sqrt(10) sin(j pi/(2(N+1))), modal
 //   damping 0.005): all N modes for --modal-sizes (the testbed's default for N <= 2000), the
@@ -301,9 +302,10 @@ double P50(std::vector<double>& v) {
   return v[v.size() / 2];
 }
 
-// What the testbed's plant does per step with a Newmark plant, in its order: the outputs, the
-// modal state of the last step's result for the record and the interlock (ModalStateInto over
-// M_s phi, N x r), Prepare (while the pairs compute), then Step once the commands are there.
+// What the testbed's plant does per step with a Newmark plant, in its order: the outputs,
+// Prepare (while the pairs compute; with the modal state of the last step's result for the
+// record and the interlock projected in its pass, SetProjection), ModalStateInto (which then
+// only copies it), then Step once the commands are there.
 // The timing is the whole; the parts are reported, "after_command_us" being what is left
 // between the commands' arrival and the next step's samples.
 Case LoopCase(long n, const Args& a, double cubic_ratio) {
@@ -311,6 +313,7 @@ Case LoopCase(long n, const Args& a, double cubic_ratio) {
   const double period = 1.0 / a.rate_hz;
   dofc::sim::NewmarkPlant p = MakeNewmark(n, a, cubic_ratio, Solver::kAuto);
   const Eigen::MatrixXd mass_phi = p.MassTimes(ChainModes(n, a.loop_modes));
+  p.SetProjection(&mass_phi);  // as the testbed's LivePlant does
   Eigen::VectorXd rate(a.pairs), disp(a.pairs), u(a.pairs), x(2 * a.loop_modes);
   std::vector<double> outputs, modal, prepare, after;
   const int steps = a.steps;
@@ -318,16 +321,16 @@ Case LoopCase(long n, const Args& a, double cubic_ratio) {
     const auto t0 = Clock::now();
     p.Outputs(rate, disp);
     const auto t1 = Clock::now();
-    p.ModalStateInto(mass_phi, x);
+    p.Prepare();  // with the modal state of the current state in its pass
     const auto t2 = Clock::now();
-    p.Prepare();
+    p.ModalStateInto(mass_phi, x);
     const auto t3 = Clock::now();
     u = -0.5 * rate;
     p.Step(u);
     const auto t4 = Clock::now();
     outputs.push_back(Seconds(t0, t1) * 1e6);
-    modal.push_back(Seconds(t1, t2) * 1e6);
-    prepare.push_back(Seconds(t2, t3) * 1e6);
+    prepare.push_back(Seconds(t1, t2) * 1e6);
+    modal.push_back(Seconds(t2, t3) * 1e6);
     after.push_back(Seconds(t3, t4) * 1e6);
   });
   // The step's traffic (as NewmarkCases' Jacobi estimate, ~11 passes of 8 N) plus M_s phi and

@@ -592,6 +592,15 @@ TEST(NewmarkPlant, PreparedStepIsTheFullStepToTheBit) {
     NewmarkPlant full(s, stations, options, 0.001);
     ASSERT_TRUE(prepared.jacobi());
     ASSERT_TRUE(prepared.prepares());
+    // The prepared plant also projects its state in Prepare's pass (SetProjection); the full
+    // one computes ModalStateInto directly: the same bits.
+    std::mt19937 rng(5);
+    std::normal_distribution<double> normal(0.0, 1.0);
+    Eigen::MatrixXd phi(n, 5);
+    for (Eigen::Index i = 0; i < phi.size(); ++i) phi.data()[i] = normal(rng);
+    const Eigen::MatrixXd mass_phi = prepared.MassTimes(phi);
+    prepared.SetProjection(&mass_phi);
+    Eigen::VectorXd q_prepared(10), q_full(10);
     const Eigen::VectorXd y0 = Pattern(n, 0.03, 0.011), v0 = Pattern(n, 0.02, 0.005);
     prepared.Reset(y0, v0);
     full.Reset(y0, v0);
@@ -609,6 +618,9 @@ TEST(NewmarkPlant, PreparedStepIsTheFullStepToTheBit) {
       g_counting = false;
       ASSERT_TRUE(prepared.y() == y_before && prepared.a() == a_before) << "step " << k;
       ASSERT_EQ(prepared.step(), k);
+      prepared.ModalStateInto(mass_phi, q_prepared);
+      full.ModalStateInto(mass_phi, q_full);
+      ASSERT_TRUE(q_prepared == q_full) << "step " << k;
       g_counting = true;
       const StepStatus a = prepared.Step(u);
       g_counting = false;

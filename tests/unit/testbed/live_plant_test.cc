@@ -1,5 +1,6 @@
 // The live Newmark plant's modal state, computed from M_s phi kept from the start in blocks of
-// rows, against NewmarkPlant::ModalCoordinates (phi^T (M_s y), a sparse product per call).
+// rows (on every other step within Prepare's pass), against NewmarkPlant::ModalCoordinates
+// (phi^T (M_s y), a sparse product per call).
 #include "testbed/live_plant.hpp"
 
 #include <gtest/gtest.h>
@@ -38,6 +39,7 @@ TEST(LivePlant, NewmarkModalStateIsPhiTransposeMassTimesTheState) {
   const Eigen::VectorXd f = Eigen::Vector3d(0.3, -0.2, 0.1);
   for (int k = 0; k < 50; ++k) {
     const Eigen::VectorXd want = reference->ModalCoordinates(basis.phi);
+    if (k % 2 == 1) live->Prepare();  // then the modal state comes from Prepare's pass
     live->ModalStateInto(into);
     ASSERT_EQ(into.size(), 2 * r);
     EXPECT_LT((into - want).norm(), 1e-12 * want.norm()) << "step " << k;
