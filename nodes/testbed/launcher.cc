@@ -282,12 +282,13 @@ int RunTestbed(const LauncherOptions& o) {
     const std::string name = transport::PairNodeName(s);
     const std::vector<int> listen = model.ListenTo(s);
     spawn(name,
-          args(name, with({"sa", "--station", std::to_string(s), "--mode", mode, "--out",
-                           out.string(), "--peer-deadline", fmt::format("{}", peer_deadline_s),
-                           "--listen-to",
-                           listen.empty() ? std::string("none")
-                                          : fmt::format("{}", fmt::join(listen, ","))},
-                          loop_flags)));
+          args(name,
+               with({"sa", "--station", std::to_string(s), "--mode", mode, "--out", out.string(),
+                     "--peer-deadline", fmt::format("{}", peer_deadline_s), "--listen-to",
+                     listen.empty() ? std::string("none")
+                                    : fmt::format("{}", fmt::join(listen, ","))},
+                    with(loop_flags, recorder_on ? std::vector<std::string>{"--expect-recorder"}
+                                                 : std::vector<std::string>{}))));
   }
   spawn(transport::kPlantNode,
         args(transport::kPlantNode,

@@ -247,13 +247,22 @@ int RunSaNode(const SaNodeOptions& o) {
   have_next = false;
   epoch_stations();
   // Before saying READY (the plant starts on it): the peers of the row matched both ways, so
-  // their measurements of step 0 are not lost to discovery still in progress.
+  // their measurements of step 0 are not lost to discovery still in progress; with a recorder,
+  // its readers too (the recorder's READY says it matched this pair's writers, not that they
+  // matched it).
+  const uint32_t recorder_n = o.expect_recorder ? 1 : 0;
+  const auto match_deadline = Clock::now() + std::chrono::seconds(20);
+  if (!transport::WaitForMatched(command, 1 + recorder_n, match_deadline)) {
+    std::cerr << fmt::format(
+        "dofc sa: {}: the command writer matched {} of {} readers (plant{}) "
+        "after 20 s; starting anyway\n",
+        name, command.Matched(), 1 + recorder_n, recorder_n ? ", recorder" : "");
+  }
   if (!row.stations.empty()) {
     // Symmetric graphs: the pairs this one listens to listen to it.
     const auto peers_n =
         static_cast<uint32_t>(o.listen_to ? o.listen_to->size() : row.stations.size() - 1);
-    const auto match_deadline = Clock::now() + std::chrono::seconds(20);
-    if (!transport::WaitForMatched(measurement, peers_n, match_deadline) ||
+    if (!transport::WaitForMatched(measurement, peers_n + recorder_n, match_deadline) ||
         !transport::WaitForMatched(peers.reader(), peers_n, match_deadline)) {
       std::cerr << fmt::format(
           "dofc sa: {}: only {} of {} peers matched after 20 s; "

@@ -27,6 +27,11 @@ struct SaNodeOptions {
   /// need a station outside this set are reported (status detail, stderr, sa-<i>.json).
   std::optional<std::vector<int>> listen_to;
   double gain_timeout_s = 60.0;  ///< Wait this long for the gain row.
+  /// A recorder is part of the run: before READY, the command and measurement writers also wait
+  /// (at most 20 s) until they have matched its readers, so that the recording has this pair's
+  /// samples from step 0 (volatile writers send nothing to a reader they have not matched yet).
+  /// Default false.
+  bool expect_recorder = false;
 };
 
 /// Parses `--listen-to`: "all" (nullopt: every station), "none" (an empty set: a

@@ -220,6 +220,8 @@ void AddTestbedCommands(CLI::App& app, std::function<int()>& run) {
                       .description(""))
       ->type_name("lockstep|realtime");
   sap->add_option("--out", sa->out_dir, "Directory for sa-<station>.json (counters)");
+  sap->add_flag("--expect-recorder", sa->expect_recorder,
+                "A recorder records the run: match its readers before READY");
   auto listen_text = std::make_shared<std::string>("all");
   sap->add_option("--listen-to", *listen_text,
                   "Stations whose measurements this pair subscribes to: comma-separated "
