@@ -152,7 +152,8 @@ class NewmarkPlant {
   /// Step or Reset; a no-op unless prepares(). Never throws, does not allocate.
   void Prepare();
 
-  /// Registers M_s phi_r (N x r, from MassTimes; must outlive the plant or the next call) as the
+  /// Registers M_s phi_r (N x r, from MassTimes; must outlive the plant or the next call, and
+  /// not change: the plant projects with its own copy whenever it is passed) as the
   /// projection ModalStateInto will be asked for: Prepare then also computes the current
   /// state's modal state, over the same rows of its pass while they are in cache, and
   /// ModalStateInto(*mass_phi, out) returns it until the state changes (the same arithmetic as
