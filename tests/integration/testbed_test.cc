@@ -27,7 +27,15 @@ using dofc::testing::ScopedRunKey;
 using nlohmann::json;
 using ::testing::HasSubstr;
 
-class TestbedTest : public dofc::testing::TestbedFixture {};
+class TestbedTest : public dofc::testing::TestbedFixture {
+ protected:
+  // Writes `text` to dir_/file and returns the path.
+  fs::path WriteScenario(const std::string& file, const std::string& text) {
+    const fs::path path = dir_ / file;
+    std::ofstream(path) << text;
+    return path;
+  }
+};
 
 std::string Slurp(const fs::path& p) {
   std::stringstream text;
@@ -313,20 +321,18 @@ TEST_F(TestbedTest, CubicSpringsOnNewmarkDecayAndMatchTheOfflineLoop) {
   // Theorem 2.2: hardening springs h(y) = grad H, H >= 0, keep the DOFC loop stable. The plant
   // integrates the physical model with Newmark (Newton per step); the recorded modal energy
   // decays and the lockstep run equals `dofc simulate` with the same integrator.
-  const fs::path scenario = dir_ / "cubic.pbtxt";
-  {
-    std::ofstream f(scenario);
-    f << "name: \"cubic\"\n"
-         "structure {\n"
-         "  chain { dof: 10 masses: [1] springs: [10] boundary: FIXED_FIXED }\n"
-         "  rayleigh { alpha: 0.005 beta: 0.0005 }\n"
-         "  cubic_ratio: 5\n"
-         "}\n"
-         "pairs { stations: [2, 9] }\n"
-         "design { added_damping: [0.05, 0.025] }\n"
-         "initial { modal_displacement: [2.0, 1.0] }\n"
-         "run { mode: LOCKSTEP rate_hz: 100 duration_s: 15 }\n";
-  }
+  const fs::path scenario =
+      WriteScenario("cubic.pbtxt",
+                    "name: \"cubic\"\n"
+                    "structure {\n"
+                    "  chain { dof: 10 masses: [1] springs: [10] boundary: FIXED_FIXED }\n"
+                    "  rayleigh { alpha: 0.005 beta: 0.0005 }\n"
+                    "  cubic_ratio: 5\n"
+                    "}\n"
+                    "pairs { stations: [2, 9] }\n"
+                    "design { added_damping: [0.05, 0.025] }\n"
+                    "initial { modal_displacement: [2.0, 1.0] }\n"
+                    "run { mode: LOCKSTEP rate_hz: 100 duration_s: 15 }\n");
   const auto r = RunDofc({"testbed", "run", scenario.string(), "--out", Dir("nl")},
                          std::chrono::seconds(240));
   ASSERT_EQ(r.exit_code, 0) << r;
@@ -347,21 +353,19 @@ TEST_F(TestbedTest, LargeNewmarkChainPreparedAheadOfTheCommandsIsTheOfflineLoopT
   // pairs compute, and only the stations' rows once the commands are in. `dofc simulate` steps
   // without Prepare, so equal trajectory files show the split changes nothing (every column,
   // time_s included: both write k / rate).
-  const fs::path scenario = dir_ / "long.pbtxt";
-  {
-    std::ofstream f(scenario);
-    // 2100 DOF: above 2000 the design keeps n + max(n, 10) modes, not all N (whose sampled
-    // certificate would be a dense 4000-state problem).
-    f << "name: \"long\"\n"
-         "structure {\n"
-         "  chain { dof: 2100 masses: [1] springs: [10] boundary: FIXED_FIXED }\n"
-         "  rayleigh { alpha: 0.01 beta: 0 }\n"
-         "}\n"
-         "pairs { stations: [400, 1300] }\n"
-         "design { added_damping: [0.05, 0.05] }\n"
-         "initial { modal_displacement: [1.0, 0.5] }\n"
-         "run { mode: LOCKSTEP rate_hz: 100 duration_s: 3 integrator: NEWMARK }\n";
-  }
+  // 2100 DOF: above 2000 the design keeps n + max(n, 10) modes, not all N (whose sampled
+  // certificate would be a dense 4000-state problem).
+  const fs::path scenario =
+      WriteScenario("long.pbtxt",
+                    "name: \"long\"\n"
+                    "structure {\n"
+                    "  chain { dof: 2100 masses: [1] springs: [10] boundary: FIXED_FIXED }\n"
+                    "  rayleigh { alpha: 0.01 beta: 0 }\n"
+                    "}\n"
+                    "pairs { stations: [400, 1300] }\n"
+                    "design { added_damping: [0.05, 0.05] }\n"
+                    "initial { modal_displacement: [1.0, 0.5] }\n"
+                    "run { mode: LOCKSTEP rate_hz: 100 duration_s: 3 integrator: NEWMARK }\n");
   const auto r = RunDofc({"testbed", "run", scenario.string(), "--out", Dir("long")},
                          std::chrono::seconds(240));
   ASSERT_EQ(r.exit_code, 0) << r;
