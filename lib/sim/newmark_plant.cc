@@ -8,6 +8,7 @@
 
 #include <algorithm>
 #include <array>
+#include <atomic>
 #include <cmath>
 #include <optional>
 #include <stdexcept>
@@ -301,9 +302,32 @@ struct NewmarkPlant::Tridiagonal {
   std::vector<int> ground_rows;   // The DOF with a ground spring, ascending
   bool cubic = false;
   bool gradient = true;
-  // Chunk buffers with one padding entry before and after (index -1 and `rows`).
-  std::vector<double> y_buf, v_buf, work_buf, rhs_buf, w_buf, w_next_buf, force_buf, g_buf,
-      tangent_buf, t_buf, work_spring_buf;
+  // A thread's chunk buffers, with one padding entry before and after (index -1 and `rows`).
+  struct Scratch {
+    std::vector<double> y_buf, v_buf, work_buf, rhs_buf, w_buf, w_next_buf, force_buf, g_buf,
+        tangent_buf, t_buf, work_spring_buf;
+  };
+  std::vector<Scratch> scratch;  // [0]: the caller's; [i]: helper thread i's
+  // A pass's arguments (JacobiPass), read by every thread taking its chunks.
+  struct Pass {
+    int sweeps = 0;
+    const double* p1 = nullptr;
+    const double* p2 = nullptr;
+    double* out = nullptr;
+    bool commands = true;
+    const Eigen::MatrixXd* project = nullptr;
+  };
+  Pass pass;
+  // Chunks per grab: 4 x 512 rows, long enough runs for the prefetcher.
+  static constexpr int kBatch = 4;
+  std::atomic<int> next_chunk{0};  // the first chunk not yet taken
+  // The context of each helper thread's task (HelperTask).
+  struct Helper {
+    NewmarkPlant* plant = nullptr;
+    int thread = 0;
+    int64_t chunks = 0;  // taken so far (written by its thread, read after Wait)
+  };
+  std::vector<Helper> helpers;
   // Cubic: the increments w of the last two steps (the predictor 2 w_k-1 - w_k-2) and the
   // current pass's iterate, all N rows, in three buffers: history[h1] = w_k-1, history[h2] =
   // w_k-2 (valid: how many of the two are known), history[out] written by the pass.
@@ -323,12 +347,19 @@ struct NewmarkPlant::Tridiagonal {
     }
   }
 
-  void Allocate(int halo) {
+  int chunks() const { return (n + kChunk - 1) / kChunk; }
+
+  void Allocate(int halo, int threads) {
     const auto size = static_cast<size_t>(kChunk + 2 * halo + 3);
-    for (auto* b : {&y_buf, &v_buf, &work_buf, &rhs_buf, &w_buf, &w_next_buf, &force_buf, &g_buf,
-                    &tangent_buf, &t_buf, &work_spring_buf}) {
-      b->assign(size, 0.0);
+    scratch.resize(static_cast<size_t>(threads));
+    for (Scratch& s : scratch) {
+      for (auto* b : {&s.y_buf, &s.v_buf, &s.work_buf, &s.rhs_buf, &s.w_buf, &s.w_next_buf,
+                      &s.force_buf, &s.g_buf, &s.tangent_buf, &s.t_buf, &s.work_spring_buf}) {
+        b->assign(size, 0.0);
+      }
     }
+    helpers.assign(static_cast<size_t>(threads - 1), Helper{});
+    for (int i = 1; i < threads; ++i) helpers[static_cast<size_t>(i - 1)].thread = i;
     for (auto& h : history) h = Eigen::VectorXd::Zero(cubic ? n : 0);
     const auto chunks = static_cast<size_t>(cubic ? (n + kChunk - 1) / kChunk : 0);
     chunk_sums.assign(chunks, {0.0, 0.0, 0.0, 0.0, 0.0});
@@ -394,20 +425,20 @@ struct NewmarkPlant::Tridiagonal {
   __attribute__((target_clones("avx2", "default")))
 #endif
   double*
-  CubicSweeps(int lo, int rows, int own0, int own1, int count, double h, const double* rhs,
-              const double* p1, const double* p2, double sums[5]) {
-    const double* __restrict yl = y_buf.data() + 1;
-    const double* __restrict vl = v_buf.data() + 1;
-    double* w = w_buf.data() + 1;
-    double* wn = w_next_buf.data() + 1;
+  CubicSweeps(Scratch& s, int lo, int rows, int own0, int own1, int count, double h,
+              const double* rhs, const double* p1, const double* p2, double sums[5]) {
+    const double* __restrict yl = s.y_buf.data() + 1;
+    const double* __restrict vl = s.v_buf.data() + 1;
+    double* w = s.w_buf.data() + 1;
+    double* wn = s.w_next_buf.data() + 1;
     const double* __restrict ad = a_diag.data() + lo;
     const double* __restrict as = a_sub.data() + lo;
     const double* __restrict k3s = k3_spring.data() + lo;
-    double* __restrict f = force_buf.data() + 1;
-    double* __restrict e0s = tangent_buf.data() + 1;      // per spring: e0
-    double* __restrict e0h = work_spring_buf.data() + 1;  // per spring: e0 + h (v_l - v_l-1)
-    double* __restrict ts = g_buf.data() + 1;             // per spring: its tangent
-    double* __restrict tinv = t_buf.data() + 1;
+    double* __restrict f = s.force_buf.data() + 1;
+    double* __restrict e0s = s.tangent_buf.data() + 1;      // per spring: e0
+    double* __restrict e0h = s.work_spring_buf.data() + 1;  // per spring: e0 + h (v_l - v_l-1)
+    double* __restrict ts = s.g_buf.data() + 1;             // per spring: its tangent
+    double* __restrict tinv = s.t_buf.data() + 1;
     if (p2 != nullptr) {
       for (int l = 0; l < rows; ++l) w[l] = 2.0 * p1[lo + l] - p2[lo + l];
     } else if (p1 != nullptr) {
@@ -510,6 +541,10 @@ NewmarkPlant::NewmarkPlant(const model::Structure& structure, std::vector<int> s
         fmt::format("NewmarkPlant: newton_tolerance = {} must be > 0 and newton_max_iterations "
                     "= {} >= 1",
                     options.newton_tolerance, options.newton_max_iterations));
+  }
+  if (options.threads < 1 || options.threads > kMaxThreads) {
+    throw std::invalid_argument(fmt::format("NewmarkPlant: option threads = {} must be in [1, {}]",
+                                            options.threads, kMaxThreads));
   }
   const std::string& name = structure.name;
   if (n < 1 || structure.mass.cols() != n || structure.stiffness.rows() != n ||
@@ -886,7 +921,9 @@ void NewmarkPlant::SetUpJacobi(bool damping) {
     }
   }
   std::sort(t->ground_rows.begin(), t->ground_rows.end());
-  t->Allocate(Tridiagonal::kMaxCubicSweeps + 3);
+  t->Allocate(Tridiagonal::kMaxCubicSweeps + 3, options_.threads);
+  workers_.clear();
+  for (int i = 1; i < options_.threads; ++i) workers_.push_back(std::make_unique<PassWorker>());
   y_next_ = Eigen::VectorXd::Zero(n);
   v_next_ = Eigen::VectorXd::Zero(n);
   a_next_ = Eigen::VectorXd::Zero(n);
@@ -897,23 +934,72 @@ void NewmarkPlant::JacobiPass(int sweeps, const double* p1, const double* p2, do
                               double sums[5], bool commands, const Eigen::MatrixXd* project) {
   Tridiagonal& t = *tri_;
   static_assert(Tridiagonal::kChunk == kProjectionRows, "the projection's blocks are the chunks");
-  const Eigen::Index r = project != nullptr ? project->cols() : 0;
-  for (int b = 0, c = 0; b < t.n; b += Tridiagonal::kChunk, ++c) {
-    double* chunk = t.cubic ? t.chunk_sums[static_cast<size_t>(c)].data() : nullptr;
-    if (chunk != nullptr) std::fill(chunk, chunk + 5, 0.0);
-    const int e = std::min(t.n, b + Tridiagonal::kChunk);
-    JacobiRows(b, e, sweeps, commands, p1, p2, out, chunk);
-    // The state's modal projection over the same rows while they are in cache (ModalStateInto
-    // adds the same blocks in the same order).
-    if (project != nullptr) {
-      ProjectRows(*project, b, e, prepared_modal_.data(), prepared_modal_.data() + r);
+  t.pass = {sweeps, p1, p2, out, commands, project};
+  t.next_chunk.store(0, std::memory_order_relaxed);
+  // Helpers only when each thread gets a batch; every chunk writes its own rows, criterion sums
+  // and projection terms, so who takes which does not change a bit.
+  const bool helped = !workers_.empty() && t.chunks() > Tridiagonal::kBatch;
+  if (helped) {
+    for (size_t i = 0; i < workers_.size(); ++i) {
+      t.helpers[i].plant = this;
+      workers_[i]->Start(&NewmarkPlant::HelperTask, &t.helpers[i]);
+    }
+  }
+  PassChunks(0);
+  if (helped) {
+    for (auto& w : workers_) w->Wait();
+  }
+  if (project != nullptr) {
+    // The blocks' terms in block order (ModalStateInto adds the same blocks in the same order).
+    const auto r2 = static_cast<size_t>(2 * project->cols());
+    for (size_t c = 0; c < static_cast<size_t>(t.chunks()); ++c) {
+      for (size_t j = 0; j < r2; ++j)
+        prepared_modal_[static_cast<Eigen::Index>(j)] += block_modal_[c * r2 + j];
     }
   }
   if (t.cubic) t.AddChunkSums(sums);
 }
 
+void NewmarkPlant::HelperTask(void* context) {
+  auto* helper = static_cast<Tridiagonal::Helper*>(context);
+  helper->chunks += helper->plant->PassChunks(helper->thread);
+}
+
+int64_t NewmarkPlant::helper_chunks() const {
+  int64_t sum = 0;
+  if (tri_ != nullptr) {
+    for (const auto& h : tri_->helpers) sum += h.chunks;
+  }
+  return sum;
+}
+
+int NewmarkPlant::PassChunks(int thread) {
+  Tridiagonal& t = *tri_;
+  const Tridiagonal::Pass& p = t.pass;
+  const int chunks = t.chunks();
+  const Eigen::Index r = p.project != nullptr ? p.project->cols() : 0;
+  int taken = 0;
+  for (;;) {
+    const int first = t.next_chunk.fetch_add(Tridiagonal::kBatch, std::memory_order_relaxed);
+    if (first >= chunks) return taken;
+    for (int c = first; c < std::min(chunks, first + Tridiagonal::kBatch); ++c, ++taken) {
+      double* chunk = t.cubic ? t.chunk_sums[static_cast<size_t>(c)].data() : nullptr;
+      if (chunk != nullptr) std::fill(chunk, chunk + 5, 0.0);
+      const int b = c * Tridiagonal::kChunk;
+      const int e = std::min(t.n, b + Tridiagonal::kChunk);
+      JacobiRows(b, e, p.sweeps, p.commands, p.p1, p.p2, p.out, chunk, thread);
+      // The state's modal projection over the same rows while they are in cache.
+      if (p.project != nullptr) {
+        double* q = block_modal_.data() + static_cast<size_t>(c) * static_cast<size_t>(2 * r);
+        std::fill(q, q + 2 * r, 0.0);
+        ProjectRows(*p.project, b, e, q, q + r);
+      }
+    }
+  }
+}
+
 void NewmarkPlant::JacobiRows(int b, int e, int sweeps, bool commands, const double* p1,
-                              const double* p2, double* out, double sums[5]) {
+                              const double* p2, double* out, double sums[5], int thread) {
   Tridiagonal& t = *tri_;
   const int n = t.n;
   const double h = period_s_;
@@ -926,10 +1012,11 @@ void NewmarkPlant::JacobiRows(int b, int e, int sweeps, bool commands, const dou
   double* y_out = y_next_.data();
   double* v_out = v_next_.data();
   double* a_out = a_next_.data();
-  double* yl = t.y_buf.data() + 1;
-  double* vl = t.v_buf.data() + 1;
-  double* work = t.work_buf.data() + 1;
-  double* rhs = t.rhs_buf.data() + 1;
+  Tridiagonal::Scratch& scratch = t.scratch[static_cast<size_t>(thread)];
+  double* yl = scratch.y_buf.data() + 1;
+  double* vl = scratch.v_buf.data() + 1;
+  double* work = scratch.work_buf.data() + 1;
+  double* rhs = scratch.rhs_buf.data() + 1;
   {
     const int lo = std::max(0, b - halo);
     const int hi = std::min(n, e + halo);
@@ -959,8 +1046,8 @@ void NewmarkPlant::JacobiRows(int b, int e, int sweeps, bool commands, const dou
     }
     const double* ai = t.a_inv.data() + lo;
     const double* as = t.a_sub.data() + lo;
-    double* w = t.w_buf.data() + 1;
-    double* wn = t.w_next_buf.data() + 1;
+    double* w = scratch.w_buf.data() + 1;
+    double* wn = scratch.w_next_buf.data() + 1;
     w[-1] = w[rows] = wn[-1] = wn[rows] = 0.0;
     if (!t.cubic) {
       for (int l = 0; l < rows; ++l) w[l] = ai[l] * rhs[l];
@@ -971,8 +1058,10 @@ void NewmarkPlant::JacobiRows(int b, int e, int sweeps, bool commands, const dou
         std::swap(w, wn);
       }
     } else {
-      w = t.gradient ? t.CubicSweeps<true>(lo, rows, b - lo, e - lo, sweeps, h, rhs, p1, p2, sums)
-                     : t.CubicSweeps<false>(lo, rows, b - lo, e - lo, sweeps, h, rhs, p1, p2, sums);
+      w = t.gradient
+              ? t.CubicSweeps<true>(scratch, lo, rows, b - lo, e - lo, sweeps, h, rhs, p1, p2, sums)
+              : t.CubicSweeps<false>(scratch, lo, rows, b - lo, e - lo, sweeps, h, rhs, p1, p2,
+                                     sums);
       for (int l = b - lo; l < e - lo; ++l) out[lo + l] = w[l];
     }
     // y += h v + w, a = 2/h^2 w, v += 2/h w (Advance), into the next state.
@@ -1165,9 +1254,12 @@ void NewmarkPlant::SetProjection(const Eigen::MatrixXd* mass_phi) {
   modal_ready_ = false;
   prepared_modal_ = Eigen::VectorXd::Zero(mass_phi != nullptr ? 2 * mass_phi->cols() : 0);
   blocked_.clear();
+  block_modal_.clear();
   if (mass_phi == nullptr) return;
   const Eigen::Index n = mass_phi->rows(), r = mass_phi->cols();
   blocked_.resize(static_cast<size_t>(n * r));
+  block_modal_.assign(static_cast<size_t>((n + kProjectionRows - 1) / kProjectionRows * 2 * r),
+                      0.0);
   for (Eigen::Index b = 0; b < n; b += kProjectionRows) {
     const Eigen::Index len = std::min<Eigen::Index>(kProjectionRows, n - b);
     for (Eigen::Index j = 0; j < r; ++j) {

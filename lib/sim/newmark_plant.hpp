@@ -5,6 +5,7 @@
 #include <vector>
 
 #include "model/structure.hpp"
+#include "sim/pass_worker.hpp"
 
 namespace dofc::sim {
 
@@ -52,8 +53,15 @@ struct NewmarkOptions {
     kDirect,
   };
   Solver solver = Solver::kAuto;
+  /// Threads of the Jacobi path's passes (Prepare's, and a Step's whole passes): the caller's
+  /// and threads - 1 helper threads (PassWorker), started with the plant, which take the
+  /// pass's chunks of rows as they come. The results are the same to the bit for every count.
+  /// Elsewhere (the direct path, the few rows a prepared Step redoes) only the caller's. 1..16.
+  int threads = 1;
 };
 
+/// Largest NewmarkOptions::threads.
+inline constexpr int kMaxThreads = 16;
 /// Smallest N for the Jacobi path (smaller chains are as fast with the direct solve).
 inline constexpr long kJacobiMinDof = 1024;
 /// Largest diagonal-dominance ratio rho for the Jacobi path (at most 6 sweeps when linear).
@@ -96,7 +104,8 @@ struct StepStatus {
 /// K_aa + sum_b K_ab > 1e-12 K_aa a ground spring of that row sum and elongation y_a. Positive
 /// off-diagonal entries (finite-element stiffness) get no cubic companion.
 ///
-/// Not copyable (owns a CHOLMOD factor); movable. Not thread-safe.
+/// Not copyable (owns a CHOLMOD factor); movable. Not thread-safe (its helper threads, if any,
+/// work only inside the call that uses them).
 class NewmarkPlant {
  public:
   /// @param structure M, K (N x N, symmetric, both triangles stored, M + K SPD on the
@@ -106,8 +115,9 @@ class NewmarkPlant {
   /// @param period_s step h > 0 [s].
   /// @throws std::invalid_argument for modal damping (not representable as a sparse physical D;
   ///   use Rayleigh), an explicit damping model without a matrix, mismatched matrix sizes, a
-  ///   station outside 1..N, a negative or non-finite option, a non-positive period, or an
-  ///   effective matrix A that CHOLMOD finds not positive definite.
+  ///   station outside 1..N, a negative or non-finite option, threads outside 1..kMaxThreads,
+  ///   a non-positive period, or an effective matrix A that CHOLMOD finds not positive
+  ///   definite; std::system_error when a helper thread cannot be started.
   NewmarkPlant(const model::Structure& structure, std::vector<int> stations,
                const NewmarkOptions& options, double period_s);
   ~NewmarkPlant();
@@ -132,6 +142,10 @@ class NewmarkPlant {
   bool jacobi() const { return tri_ != nullptr; }
   /// Diagonal-dominance ratio rho of A when it is tridiagonal (else 0).
   double dominance() const { return dominance_; }
+  /// Chunks of 512 rows of the Jacobi passes that the helper threads took so far
+  /// (NewmarkOptions::threads > 1; else 0): how much of the work they did, for benchmarks and
+  /// tests. Not to be called during a Prepare or Step.
+  int64_t helper_chunks() const;
 
   /// Sets displacement y0 [m] and velocity v0 [m/s] (N entries each) and the step counter;
   /// a() becomes 0. @throws std::invalid_argument on a size mismatch.
@@ -223,17 +237,23 @@ class NewmarkPlant {
   StepStatus StepJacobi();
   // One cache-blocked pass over the chain: right-hand side, `sweeps` sweeps (cubic: from the
   // predictor 2 p1 - p2, p1 or 0; the final iterate into `out` and the criterion's sums into
-  // sums[0..4], see Tridiagonal::CubicSweeps) and the update into y_next_, v_next_, a_.
+  // sums[0..4], see Tridiagonal::CubicSweeps) and the update into y_next_, v_next_, a_; its
+  // chunks on options_.threads threads.
   void JacobiPass(int sweeps, const double* p1, const double* p2, double* out, double sums[5],
                   bool commands = true, const Eigen::MatrixXd* project = nullptr);
+  // The chunks of the pass JacobiPass set up that thread `thread` takes, until none is left;
+  // returns how many it took.
+  int PassChunks(int thread);
+  // PassWorker task: PassChunks of a helper thread (context: a Tridiagonal::Helper).
+  static void HelperTask(void* context);
   // Rows of a modal projection block: the Jacobi path's chunks.
   static constexpr int kProjectionRows = 512;
   // q += (M_s phi)[b, e)^T y[b, e), qd the same with v (ModalStateInto's blocks).
   void ProjectRows(const Eigen::MatrixXd& mass_phi, int b, int e, double* q, double* qd) const;
   // JacobiPass's work for rows [b, e) (e - b <= kChunk), with the commands in the right-hand
-  // side or not.
+  // side or not, in the chunk buffers of thread `thread` (0: the caller's).
   void JacobiRows(int b, int e, int sweeps, bool commands, const double* p1, const double* p2,
-                  double* out, double sums[5]);
+                  double* out, double sums[5], int thread = 0);
   // y += h v + w, a = 2/h^2 w, v += 2/h w.
   void Advance(const Eigen::Ref<const Eigen::VectorXd>& w);
 
@@ -253,6 +273,7 @@ class NewmarkPlant {
   Eigen::Index spring_count_ = 0;
   std::unique_ptr<Cholmod> cholmod_;
   std::unique_ptr<Tridiagonal> tri_;
+  std::vector<std::unique_ptr<PassWorker>> workers_;  // options_.threads - 1, Jacobi path only
   double dominance_ = 0.0;
 
   Eigen::VectorXd y_, v_, a_;
@@ -264,6 +285,7 @@ class NewmarkPlant {
   bool prepared_ = false;  // Prepare ran for the coming Step.
   const Eigen::MatrixXd* projection_ = nullptr;  // SetProjection's M_s phi_r
   std::vector<double> blocked_;     // its copy: per block of kProjectionRows rows, r columns
+  std::vector<double> block_modal_;  // per block, its [q; q'] terms (2 r), added in block order
   Eigen::VectorXd prepared_modal_;  // its projection of the state, by Prepare
   bool modal_ready_ = false;        // prepared_modal_ is of the current state
   int64_t step_ = 0;

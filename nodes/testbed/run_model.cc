@@ -12,6 +12,7 @@
 
 #include "model/input_checks.hpp"
 #include "model/input_error.hpp"
+#include "sim/newmark_plant.hpp"
 #include "testbed/trajectory_reader.hpp"
 #include "testbed/trajectory_stream.hpp"
 
@@ -48,6 +49,7 @@ std::unique_ptr<LivePlant> RunModel::MakeLivePlant() const {
   o.pair_mass_kg = plant_options.pair_mass_kg;
   o.cubic_ratio = cubic_ratio;
   o.saturation_n = saturation_n;
+  o.threads = plant_threads;
   auto p = std::make_unique<sim::NewmarkPlant>(problem.structure, design.stations, o,
                                                1.0 / rate_hz);
   return MakeNewmarkPlant(std::move(p), design.basis.phi, initial_state);
@@ -133,6 +135,15 @@ RunModel LoadRunModel(const std::string& path, const std::string& mode, double r
         "{}: structure.cubic_ratio = {}: expected >= 0, and cubic springs need run {{ integrator: "
         "NEWMARK }} (the exact integrator is linear)",
         s.Where("structure.cubic_ratio"), m.cubic_ratio));
+  }
+  if (run.plant_threads() != 0) {
+    if (run.plant_threads() < 1 || run.plant_threads() > sim::kMaxThreads || !m.newmark) {
+      throw model::InputError(fmt::format(
+          "{}: run.plant_threads = {}: expected 1..{} with run {{ integrator: NEWMARK }} (the "
+          "threads of the Newmark plant's passes; 0 or absent: 1)",
+          s.Where("run.plant_threads"), run.plant_threads(), sim::kMaxThreads));
+    }
+    m.plant_threads = run.plant_threads();
   }
   if (m.newmark && (m.plant_options.has_lag() || m.plant_options.has_actuator())) {
     throw model::InputError(fmt::format(

@@ -39,6 +39,7 @@ struct RunModel {
   Eigen::VectorXd initial_state;      ///< Of the exact plant below ([q, q', extra states]).
   bool newmark = false;               ///< Integrate with Newmark on the physical model.
   double cubic_ratio = 0.0;           ///< Cubic hardening springs (Thm 2.2), Newmark only.
+  int plant_threads = 1;              ///< NewmarkOptions::threads (run.plant_threads).
   scenario::NetworkScenario network;  ///< Fault injection, crashes, data-age limit.
   sim::InterlockLimits safety;        ///< The plant interlock (scenario `safety`).
   /// Cap on trajectory.csv [bytes] (scenario `trajectory { max_size_mb }`); 0: none.

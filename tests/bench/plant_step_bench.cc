@@ -68,6 +68,7 @@ struct Args {
   std::vector<long> direct_sizes{100000};
   std::vector<long> loop_sizes{100000};
   long loop_modes = 12;
+  std::vector<int> loop_threads{1, 2};
   int pairs = 4;
   double rate_hz = 1000.0;
   int steps = 500;
@@ -93,6 +94,10 @@ void AddOptions(CLI::App& app, Args& a) {
       ->delimiter(',');
   app.add_option("--loop-modes", a.loop_modes,
                  "modes of the loop cases' modal state (the testbed's for 4 pairs: 12)");
+  app.add_option("--loop-threads", a.loop_threads,
+                 "NewmarkOptions::threads of the loop cases, each count a case")
+      ->delimiter(',')
+      ->check(CLI::Range(1, dofc::sim::kMaxThreads));
   app.add_option("--pairs", a.pairs, "S/A pairs spread along the chain");
   app.add_option("--rate", a.rate_hz, "step rate [Hz] for the real-time factor");
   app.add_option("--steps", a.steps, "timed steps per case");
@@ -170,13 +175,14 @@ dofc::model::Structure Chain(long n) {
 }
 
 dofc::sim::NewmarkPlant MakeNewmark(long n, const Args& a, double cubic_ratio,
-                                    dofc::sim::NewmarkOptions::Solver solver) {
+                                    dofc::sim::NewmarkOptions::Solver solver, int threads = 1) {
   dofc::model::Structure s = Chain(n);
   s.damping_model.kind = dofc::model::DampingModel::Kind::kRayleigh;
   s.damping_model.alpha_per_s = 0.01;
   dofc::sim::NewmarkOptions o;
   o.cubic_ratio = cubic_ratio;
   o.solver = solver;
+  o.threads = threads;
   dofc::sim::NewmarkPlant p(s, Stations(n, a.pairs), o, 1.0 / a.rate_hz);
   Eigen::VectorXd y0(n), v0 = Eigen::VectorXd::Zero(n);
   // A smooth start that vanishes at both fixed ends: 0.5 sin(j pi x), x = (i + 1) / (N + 1),
@@ -308,15 +314,16 @@ double P50(std::vector<double>& v) {
 // only copies it), then Step once the commands are there.
 // The timing is the whole; the parts are reported, "after_command_us" being what is left
 // between the commands' arrival and the next step's samples.
-Case LoopCase(long n, const Args& a, double cubic_ratio) {
+Case LoopCase(long n, const Args& a, double cubic_ratio, int threads) {
   using Solver = dofc::sim::NewmarkOptions::Solver;
   const double period = 1.0 / a.rate_hz;
-  dofc::sim::NewmarkPlant p = MakeNewmark(n, a, cubic_ratio, Solver::kAuto);
+  dofc::sim::NewmarkPlant p = MakeNewmark(n, a, cubic_ratio, Solver::kAuto, threads);
   const Eigen::MatrixXd mass_phi = p.MassTimes(ChainModes(n, a.loop_modes));
   p.SetProjection(&mass_phi);  // as the testbed's LivePlant does
   Eigen::VectorXd rate(a.pairs), disp(a.pairs), u(a.pairs), x(2 * a.loop_modes);
   std::vector<double> outputs, modal, prepare, after;
   const int steps = a.steps;
+  const int64_t helped_before = p.helper_chunks();
   const Timing t = TimeSteps(steps, [&] {
     const auto t0 = Clock::now();
     p.Outputs(rate, disp);
@@ -333,17 +340,22 @@ Case LoopCase(long n, const Args& a, double cubic_ratio) {
     modal.push_back(Seconds(t2, t3) * 1e6);
     after.push_back(Seconds(t3, t4) * 1e6);
   });
+  // The share of the passes' chunks the helper threads took (TimeSteps runs 10 more steps).
+  const double chunks = std::ceil(static_cast<double>(n) / 512.0) * (steps + 10);
+  const double helper_share = static_cast<double>(p.helper_chunks() - helped_before) / chunks;
   // The step's traffic (as NewmarkCases' Jacobi estimate, ~11 passes of 8 N) plus M_s phi and
   // y, v once for the modal state.
   const double bytes =
       11.0 * 8.0 * static_cast<double>(n) + 8.0 * static_cast<double>(n * a.loop_modes + 2 * n);
   return {fmt::format("\"integrator\": \"newmark_loop\", \"dof\": {}, \"pairs\": {}, "
-                      "\"modes\": {}, \"steps\": {}, \"jacobi\": {}, \"prepares\": {}, "
+                      "\"modes\": {}, \"threads\": {}, \"helper_share\": {:.3f}, "
+                      "\"steps\": {}, \"jacobi\": {}, "
+                      "\"prepares\": {}, "
                       "\"cubic_ratio\": {:g}, \"outputs_us\": {:.2f}, \"modal_state_us\": "
                       "{:.2f}, \"prepare_us\": {:.2f}, \"after_command_us\": {:.2f}",
-                      n, a.pairs, a.loop_modes, steps, p.jacobi() ? "true" : "false",
-                      p.prepares() ? "true" : "false", cubic_ratio, P50(outputs), P50(modal),
-                      P50(prepare), P50(after)),
+                      n, a.pairs, a.loop_modes, threads, helper_share, steps,
+                      p.jacobi() ? "true" : "false", p.prepares() ? "true" : "false", cubic_ratio,
+                      P50(outputs), P50(modal), P50(prepare), P50(after)),
           t, period, bytes};
 }
 
@@ -426,8 +438,10 @@ int main(int argc, char** argv) {
     }
     for (long n : a.loop_sizes) {
       if (n <= 0) continue;
-      add(LoopCase(n, a, 0.0));
-      add(LoopCase(n, a, a.cubic_ratio));
+      for (int threads : a.loop_threads) {
+        add(LoopCase(n, a, 0.0, threads));
+        add(LoopCase(n, a, a.cubic_ratio, threads));
+      }
     }
     for (long n : a.modal_sizes) {
       if (n > 0) add(ModalCase(n, n, a));

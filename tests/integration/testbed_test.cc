@@ -350,23 +350,25 @@ TEST_F(TestbedTest, CubicSpringsOnNewmarkDecayAndMatchTheOfflineLoop) {
 TEST_F(TestbedTest, LargeNewmarkChainPreparedAheadOfTheCommandsIsTheOfflineLoopToTheBit) {
   // A chain long enough for the Newmark plant's Jacobi path (N >= 1024, h = 10 ms resolves its
   // highest mode): the plant node runs each step's command-independent part (Prepare) while the
-  // pairs compute, and only the stations' rows once the commands are in. `dofc simulate` steps
-  // without Prepare, so equal trajectory files show the split changes nothing (every column,
-  // time_s included: both write k / rate).
+  // pairs compute, and only the stations' rows once the commands are in; with
+  // run.plant_threads 3 its passes also on two helper threads. `dofc simulate` steps without
+  // Prepare, on one thread (the same scenario without plant_threads), so equal trajectory files
+  // show the split changes nothing (every column, time_s included: both write k / rate).
   // 2100 DOF: above 2000 the design keeps n + max(n, 10) modes, not all N (whose sampled
   // certificate would be a dense 4000-state problem).
-  const fs::path scenario =
-      WriteScenario("long.pbtxt",
-                    "name: \"long\"\n"
-                    "structure {\n"
-                    "  chain { dof: 2100 masses: [1] springs: [10] boundary: FIXED_FIXED }\n"
-                    "  rayleigh { alpha: 0.01 beta: 0 }\n"
-                    "}\n"
-                    "pairs { stations: [400, 1300] }\n"
-                    "design { added_damping: [0.05, 0.05] }\n"
-                    "initial { modal_displacement: [1.0, 0.5] }\n"
-                    "run { mode: LOCKSTEP rate_hz: 100 duration_s: 3 integrator: NEWMARK }\n");
-  const auto r = RunDofc({"testbed", "run", scenario.string(), "--out", Dir("long")},
+  const std::string text =
+      "name: \"long\"\n"
+      "structure {\n"
+      "  chain { dof: 2100 masses: [1] springs: [10] boundary: FIXED_FIXED }\n"
+      "  rayleigh { alpha: 0.01 beta: 0 }\n"
+      "}\n"
+      "pairs { stations: [400, 1300] }\n"
+      "design { added_damping: [0.05, 0.05] }\n"
+      "initial { modal_displacement: [1.0, 0.5] }\n"
+      "run { mode: LOCKSTEP rate_hz: 100 duration_s: 3 integrator: NEWMARK";
+  const fs::path threaded = WriteScenario("long3.pbtxt", text + " plant_threads: 3 }\n");
+  const fs::path scenario = WriteScenario("long.pbtxt", text + " }\n");
+  const auto r = RunDofc({"testbed", "run", threaded.string(), "--out", Dir("long")},
                          std::chrono::seconds(240));
   ASSERT_EQ(r.exit_code, 0) << r;
   const json plant = Read(dir_ / "long" / "plant.json");

@@ -1,5 +1,6 @@
 #include "sim/newmark_plant.hpp"
 
+#include <fmt/format.h>
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
@@ -467,6 +468,15 @@ model::Structure Lattice(int side);
 // 4b. Issue 19: the tridiagonal Jacobi path against the direct path it replaces on large chains:
 // the same states after 300 steps of a forced, fed-back loop (1e-10 of the state's size), linear
 // and cubic (both cubic forms), with Rayleigh or explicit (tridiagonal) damping and pair masses.
+// rows x cols standard normal entries (a stand-in for mode shapes in projection tests).
+Eigen::MatrixXd NormalMatrix(Eigen::Index rows, Eigen::Index cols, unsigned seed) {
+  std::mt19937 rng(seed);
+  std::normal_distribution<double> normal(0.0, 1.0);
+  Eigen::MatrixXd m(rows, cols);
+  for (Eigen::Index i = 0; i < m.size(); ++i) m.data()[i] = normal(rng);
+  return m;
+}
+
 model::Structure RandomChain(Eigen::Index n, unsigned seed) {
   model::Structure s = Ex21Chain(n);
   std::mt19937 rng(seed);
@@ -594,11 +604,7 @@ TEST(NewmarkPlant, PreparedStepIsTheFullStepToTheBit) {
     ASSERT_TRUE(prepared.prepares());
     // The prepared plant also projects its state in Prepare's pass (SetProjection); the full
     // one computes ModalStateInto directly: the same bits.
-    std::mt19937 rng(5);
-    std::normal_distribution<double> normal(0.0, 1.0);
-    Eigen::MatrixXd phi(n, 5);
-    for (Eigen::Index i = 0; i < phi.size(); ++i) phi.data()[i] = normal(rng);
-    const Eigen::MatrixXd mass_phi = prepared.MassTimes(phi);
+    const Eigen::MatrixXd mass_phi = prepared.MassTimes(NormalMatrix(n, 5, 5));
     prepared.SetProjection(&mass_phi);
     Eigen::VectorXd q_prepared(10), q_full(10);
     const Eigen::VectorXd y0 = Pattern(n, 0.03, 0.011), v0 = Pattern(n, 0.02, 0.005);
@@ -656,6 +662,63 @@ TEST(NewmarkPlant, PreparedStepIsTheFullStepToTheBit) {
   direct.solver = NewmarkOptions::Solver::kDirect;
   NewmarkPlant factored(RandomChain(n, 7), {3, 2500}, direct, 0.001);
   EXPECT_FALSE(factored.prepares());
+}
+
+// 4b''. With threads > 1 the passes' chunks go to whichever thread takes them first; each chunk
+// writes only its own rows, criterion sums and projection terms, so the states, the step
+// statuses and the modal state are the one-thread plant's to the bit. The chain is long enough
+// (196 chunks, a pass of a few hundred microseconds) that the helpers, woken per pass, take part
+// of it; the test checks that they did, so that it compares concurrent passes.
+TEST(NewmarkPlant, PassesOnHelperThreadsAreTheOneThreadPassesToTheBit) {
+  const Eigen::Index n = 100000;
+  const std::vector<int> stations{1, 20000, 51200, 51201, 99999};
+  const auto pairs = static_cast<Eigen::Index>(stations.size());
+  for (const double cubic : {0.0, 2.0}) {
+    SCOPED_TRACE(fmt::format("cubic ratio {}", cubic));
+    model::Structure s = RandomChain(n, 11);
+    s.damping_model.kind = model::DampingModel::Kind::kRayleigh;
+    s.damping_model.alpha_per_s = 0.05;
+    NewmarkOptions options;
+    options.cubic_ratio = cubic;
+    NewmarkPlant one(s, stations, options, 0.001);
+    options.threads = 3;
+    NewmarkPlant three(s, stations, options, 0.001);
+    ASSERT_TRUE(three.jacobi());
+    const Eigen::MatrixXd mass_phi = one.MassTimes(NormalMatrix(n, 4, 3));
+    one.SetProjection(&mass_phi);
+    three.SetProjection(&mass_phi);
+    const Eigen::VectorXd y0 = Pattern(n, 0.03, 0.011), v0 = Pattern(n, 0.02, 0.005);
+    one.Reset(y0, v0);
+    three.Reset(y0, v0);
+    Eigen::VectorXd rate(pairs), disp(pairs), u(pairs), q_one(8), q_three(8);
+    // Until the helpers took chunks in 20 passes, at least 50 steps (a deadline of 3000).
+    int helped_steps = 0, k = 0;
+    for (; k < 3000 && (k < 50 || helped_steps < 20); ++k) {
+      one.Outputs(rate, disp);
+      u = -2.0 * rate;
+      u(1) += (k == 30 ? 40.0 : 0.0);   // a jump: a cubic step of several passes
+      const bool prepare = k % 3 != 0;  // every third step a whole pass in Step
+      const int64_t before = three.helper_chunks();
+      if (prepare) {
+        one.Prepare();
+        three.Prepare();
+      }
+      one.ModalStateInto(mass_phi, q_one);
+      three.ModalStateInto(mass_phi, q_three);
+      ASSERT_TRUE(q_one == q_three) << "step " << k;
+      const StepStatus a = one.Step(u);
+      const StepStatus b = three.Step(u);
+      if (three.helper_chunks() > before) ++helped_steps;
+      ASSERT_EQ(a.iterations, b.iterations) << "step " << k;
+      ASSERT_EQ(a.residual, b.residual) << "step " << k;
+      ASSERT_TRUE(one.y() == three.y()) << "step " << k;  // Bit for bit.
+      ASSERT_TRUE(one.v() == three.v()) << "step " << k;
+      ASSERT_TRUE(one.a() == three.a()) << "step " << k;
+    }
+    EXPECT_GE(helped_steps, 20) << "the helper threads took no part in " << k << " steps";
+    EXPECT_EQ(one.helper_chunks(), 0);
+    EXPECT_GT(three.y().cwiseAbs().maxCoeff(), 0.0);
+  }
 }
 
 // 4c. The cubic Jacobi path starts each step from the predictor 2 w_k-1 - w_k-2 and takes as
@@ -838,6 +901,12 @@ TEST(NewmarkPlant, InvalidConstructionThrowsWithTheProblemNamed) {
   NewmarkOptions negative;
   negative.pair_mass_kg = -1.0;
   EXPECT_THAT(ConstructionError(s, {2}, 0.01, negative), HasSubstr("pair_mass_kg"));
+  for (const int threads : {0, kMaxThreads + 1}) {
+    NewmarkOptions o;
+    o.threads = threads;
+    EXPECT_THAT(ConstructionError(s, {2}, 0.01, o),
+                HasSubstr(fmt::format("option threads = {} must be in [1, 16]", threads)));
+  }
   s.damping_model.kind = model::DampingModel::Kind::kModal;
   s.damping_model.ratios = {0.005};
   const std::string modal = ConstructionError(s, {2, 9});

@@ -151,5 +151,39 @@ TEST_F(PhysicalInitialScenario, BadEntriesNameTheField) {
   }
 }
 
+// run.plant_threads: the Newmark plant's thread count, checked where it is read.
+class RunScenario : public TrajectoryCsv {};  // a temp dir for the scenario file
+
+TEST_F(RunScenario, PlantThreadsAreTheNewmarkPlantsAndCheckedWithTheirLine) {
+  auto write = [&](const std::string& run) {
+    const std::string path = Path("threads.pbtxt");
+    std::ofstream(path) << "name: \"threads\"\n"
+                           "structure {\n"
+                           "  chain { dof: 20 masses: [1] springs: [10] boundary: FIXED_FIXED }\n"
+                           "  rayleigh { alpha: 0.01 beta: 0 }\n"
+                           "}\n"
+                           "pairs { stations: [3, 17] }\n"
+                           "design { rate_diag: [0.5, 0.5] displacement_diag: [0.2, 0.2] }\n"
+                        << run << "\n";
+    return path;
+  };
+  EXPECT_EQ(LoadRunModel(write("run { integrator: NEWMARK }"), "", 0, 0).plant_threads, 1);
+  const RunModel m = LoadRunModel(write("run { integrator: NEWMARK plant_threads: 2 }"), "", 0, 0);
+  EXPECT_EQ(m.plant_threads, 2);
+  for (const std::string run : {"run { integrator: NEWMARK\n  plant_threads: 17 }",
+                                "run { integrator: NEWMARK\n  plant_threads: -1 }",
+                                "run { integrator: EXACT\n  plant_threads: 2 }"}) {
+    SCOPED_TRACE(run);
+    try {
+      LoadRunModel(write(run), "", 0, 0);
+      ADD_FAILURE() << "no error";
+    } catch (const model::InputError& e) {
+      EXPECT_THAT(e.what(), HasSubstr("threads.pbtxt:9"));
+      EXPECT_THAT(e.what(), HasSubstr("run.plant_threads = "));
+      EXPECT_THAT(e.what(), HasSubstr("expected 1..16 with run { integrator: NEWMARK }"));
+    }
+  }
+}
+
 }  // namespace
 }  // namespace dofc::nodes
