@@ -935,6 +935,7 @@ void NewmarkPlant::JacobiPass(int sweeps, const double* p1, const double* p2, do
   Tridiagonal& t = *tri_;
   static_assert(Tridiagonal::kChunk == kProjectionRows, "the projection's blocks are the chunks");
   t.pass = {sweeps, p1, p2, out, commands, project};
+  pass_chunks_ += t.chunks();
   t.next_chunk.store(0, std::memory_order_relaxed);
   // Helpers only when each thread gets a batch; every chunk writes its own rows, criterion sums
   // and projection terms, so who takes which does not change a bit.

@@ -146,6 +146,10 @@ class NewmarkPlant {
   /// (NewmarkOptions::threads > 1; else 0): how much of the work they did, for benchmarks and
   /// tests. Not to be called during a Prepare or Step.
   int64_t helper_chunks() const;
+  /// Chunks of all Jacobi passes so far, whichever thread took them (0 off the Jacobi path).
+  int64_t pass_chunks() const { return pass_chunks_; }
+  /// NewmarkOptions::threads.
+  int threads() const { return options_.threads; }
 
   /// Sets displacement y0 [m] and velocity v0 [m/s] (N entries each) and the step counter;
   /// a() becomes 0. @throws std::invalid_argument on a size mismatch.
@@ -283,6 +287,7 @@ class NewmarkPlant {
   // The Jacobi path writes the new state here, then swaps.
   Eigen::VectorXd y_next_, v_next_, a_next_;
   bool prepared_ = false;  // Prepare ran for the coming Step.
+  int64_t pass_chunks_ = 0;                      // chunks of all JacobiPass calls
   const Eigen::MatrixXd* projection_ = nullptr;  // SetProjection's M_s phi_r
   std::vector<double> blocked_;     // its copy: per block of kProjectionRows rows, r columns
   std::vector<double> block_modal_;  // per block, its [q; q'] terms (2 r), added in block order

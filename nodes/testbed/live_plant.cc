@@ -56,6 +56,11 @@ class NewmarkLive final : public LivePlant {
     return p_->nonlinear() ? "Newmark average acceleration, cubic springs (Newton)"
                            : "Newmark average acceleration";
   }
+  int threads() const override { return p_->threads(); }
+  std::optional<double> helper_share() const override {
+    if (p_->threads() < 2 || p_->pass_chunks() == 0) return std::nullopt;
+    return static_cast<double>(p_->helper_chunks()) / static_cast<double>(p_->pass_chunks());
+  }
 
  private:
   std::unique_ptr<sim::NewmarkPlant> p_;

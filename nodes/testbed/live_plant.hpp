@@ -1,6 +1,7 @@
 #pragma once
 
 #include <memory>
+#include <optional>
 
 #include "sim/discrete_plant.hpp"
 #include "sim/newmark_plant.hpp"
@@ -30,6 +31,11 @@ class LivePlant {
   virtual void ModalStateInto(Eigen::VectorXd& out) const { out = ModalState(); }
   virtual Eigen::Index modes() const = 0;
   virtual const char* integrator() const = 0;
+  /// Threads of the plant's passes (NewmarkOptions::threads; 1 for the exact plant).
+  virtual int threads() const { return 1; }
+  /// The share of the passes' chunks the helper threads took so far [0, 1]; nullopt with one
+  /// thread or before any pass. Not during Prepare or Step.
+  virtual std::optional<double> helper_share() const { return std::nullopt; }
 };
 
 /// The exact ZOH plant.

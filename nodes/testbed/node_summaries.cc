@@ -272,9 +272,9 @@ DOFC_SUMMARY(ScheduleSummary, policy, overruns, after_deadline, slips, slipped_m
 namespace {
 DOFC_SUMMARY_KEYS(PlantSummary, mode, rate_hz, steps, interrupted, stop_reason, trajectory,
                   write_failures, interlock, saturated, overruns, schedule, unconverged_steps,
-                  integrator, reaction, realtime_priority, watchdog_s, max_age_steps, injection,
-                  dds_sample_lost, command_authority, refused, refused_writers, validation, secure,
-                  security, dds_sample_rejected)
+                  integrator, plant_threads, helper_share, reaction, realtime_priority, watchdog_s,
+                  max_age_steps, injection, dds_sample_lost, command_authority, refused,
+                  refused_writers, validation, secure, security, dds_sample_rejected)
 }  // namespace
 
 void to_json(json& j, const PlantSummary& s) {

@@ -160,6 +160,10 @@ struct PlantSummary {
   std::optional<ScheduleSummary> schedule;  ///< Realtime: the schedule's counters; else null.
   int64_t unconverged_steps = 0;     ///< Steps whose implicit integrator did not converge.
   std::string integrator;            ///< The plant integrator's name.
+  int plant_threads = 1;             ///< Threads of its passes (run.plant_threads).
+  /// With plant_threads > 1: the share of the passes' rows its helper threads did [0, 1];
+  /// nullopt (null) with one thread or when no pass ran (the exact plant, a short chain).
+  std::optional<double> helper_share;
   std::string reaction;              ///< How the loop wakes on commands ("listener", "waitset").
   std::optional<int> realtime_priority;  ///< SCHED_FIFO priority in use; nullopt (null): none.
   double watchdog_s = 0.0;               ///< Actuator watchdog [s].

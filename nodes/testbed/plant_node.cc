@@ -497,6 +497,8 @@ int RunPlantNode(const PlantNodeOptions& o) {
   }
   summary.unconverged_steps = unconverged;
   summary.integrator = plant->integrator();
+  summary.plant_threads = plant->threads();
+  summary.helper_share = plant->helper_share();
   summary.reaction = runtime::DataListener::Name(reaction);
   if (rt_on) summary.realtime_priority = rt.priority;
   summary.watchdog_s = o.watchdog_s;

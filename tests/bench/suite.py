@@ -342,7 +342,10 @@ def line3(b: dict, a, work: Path) -> tuple[list[dict], dict]:
         n = c["dof"]
         if c["integrator"] == "newmark_loop":
             cubic = f", cubic k3/k = {c['cubic_ratio']:g}" if c.get("cubic_ratio") else ""
-            kind = (f"plant loop (Newmark{cubic} + modal state of {c['modes']} modes; "
+            threads = c.get("threads", 1)
+            on = (f"{threads} threads, helpers took {100 * c.get('helper_share', 0):.0f} %"
+                  if threads > 1 else "1 thread")
+            kind = (f"plant loop (Newmark{cubic} + modal state of {c['modes']} modes, {on}; "
                     f"after the commands {us(c['after_command_us'])} us)")
         elif c["integrator"] == "newmark":
             path = ("Jacobi" if c.get("jacobi") else

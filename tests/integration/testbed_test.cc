@@ -374,6 +374,11 @@ TEST_F(TestbedTest, LargeNewmarkChainPreparedAheadOfTheCommandsIsTheOfflineLoopT
   const json plant = Read(dir_ / "long" / "plant.json");
   EXPECT_EQ(plant["integrator"], "Newmark average acceleration");
   EXPECT_EQ(plant["steps"], 300);
+  EXPECT_EQ(plant["plant_threads"], 3);
+  // 5 chunks a pass: the caller takes the first batch of 4, so a helper at most the fifth.
+  ASSERT_TRUE(plant["helper_share"].is_number()) << plant["helper_share"];
+  EXPECT_GE(plant["helper_share"].get<double>(), 0.0);
+  EXPECT_LE(plant["helper_share"].get<double>(), 0.2);
   const auto sim = RunDofc({"simulate", scenario.string(), "--out", Dir("long.csv")});
   ASSERT_EQ(sim.exit_code, 0) << sim;
   EXPECT_EQ(Slurp(dir_ / "long" / "trajectory.csv"), Slurp(dir_ / "long.csv"));

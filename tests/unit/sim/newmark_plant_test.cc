@@ -717,6 +717,8 @@ TEST(NewmarkPlant, PassesOnHelperThreadsAreTheOneThreadPassesToTheBit) {
     }
     EXPECT_GE(helped_steps, 20) << "the helper threads took no part in " << k << " steps";
     EXPECT_EQ(one.helper_chunks(), 0);
+    EXPECT_EQ(three.pass_chunks(), one.pass_chunks());
+    EXPECT_LT(three.helper_chunks(), three.pass_chunks());
     EXPECT_GT(three.y().cwiseAbs().maxCoeff(), 0.0);
   }
 }

@@ -93,6 +93,8 @@ PlantSummary SomePlant() {
                                .max_behind_ms = 7.25};
   s.unconverged_steps = 0;
   s.integrator = "exact_zoh";
+  s.plant_threads = 2;
+  s.helper_share = 0.44;
   s.reaction = "listener";
   s.realtime_priority = 40;
   s.watchdog_s = 0.5;
@@ -146,6 +148,7 @@ TEST_F(NodeSummariesTest, PlantJsonKeepsItsKeys) {
                                               "epochs",
                                               "events",
                                               "held",
+                                              "helper_share",
                                               "injection",
                                               "integrator",
                                               "interlock",
@@ -158,6 +161,7 @@ TEST_F(NodeSummariesTest, PlantJsonKeepsItsKeys) {
                                               "missing",
                                               "mode",
                                               "overruns",
+                                              "plant_threads",
                                               "rate_hz",
                                               "reaction",
                                               "realtime_priority",
