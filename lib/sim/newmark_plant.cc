@@ -14,6 +14,8 @@
 #include <stdexcept>
 #include <vector>
 
+#include "sim/pass_worker.hpp"
+
 namespace dofc::sim {
 namespace {
 
@@ -71,6 +73,12 @@ int ValueIndex(const SparseMatrix& m, int row, int col) {
   const int* at = std::lower_bound(begin, end, row);
   if (at == end || *at != row) return -1;
   return static_cast<int>(at - m.innerIndexPtr());
+}
+
+void CpuRelax() {
+#if defined(__x86_64__)
+  __builtin_ia32_pause();
+#endif
 }
 
 void CheckOption(double value, const char* name) {
@@ -310,6 +318,7 @@ struct NewmarkPlant::Tridiagonal {
   std::vector<Scratch> scratch;  // [0]: the caller's; [i]: helper thread i's
   // A pass's arguments (JacobiPass), read by every thread taking its chunks.
   struct Pass {
+    NewmarkPlant* plant = nullptr;  // the plant running it (its address changes with a move)
     int sweeps = 0;
     const double* p1 = nullptr;
     const double* p2 = nullptr;
@@ -320,14 +329,21 @@ struct NewmarkPlant::Tridiagonal {
   Pass pass;
   // Chunks per grab: 4 x 512 rows, long enough runs for the prefetcher.
   static constexpr int kBatch = 4;
-  std::atomic<int> next_chunk{0};  // the first chunk not yet taken
+  // The open pass: its number (high 32 bits) and its first chunk not yet taken (low 32 bits).
+  // A thread takes a batch by a compare-exchange of both, so a helper that wakes late takes
+  // nothing of a later pass, and the pass's arguments stay put while any of its batches runs.
+  std::atomic<uint64_t> grab{0};
+  uint32_t pass_number = 0;
+  std::atomic<int> done{0};  // chunks of the open pass finished, by every thread
   // The context of each helper thread's task (HelperTask).
   struct Helper {
-    NewmarkPlant* plant = nullptr;
+    Tridiagonal* t = nullptr;
     int thread = 0;
-    int64_t chunks = 0;  // taken so far (written by its thread, read after Wait)
+    std::atomic<int64_t> chunks{0};  // taken so far
   };
-  std::vector<Helper> helpers;
+  std::vector<std::unique_ptr<Helper>> helpers;
+  // The helper threads (options threads - 1): last, so joined before anything they use goes.
+  std::vector<std::unique_ptr<PassWorker>> workers;
   // Cubic: the increments w of the last two steps (the predictor 2 w_k-1 - w_k-2) and the
   // current pass's iterate, all N rows, in three buffers: history[h1] = w_k-1, history[h2] =
   // w_k-2 (valid: how many of the two are known), history[out] written by the pass.
@@ -358,8 +374,12 @@ struct NewmarkPlant::Tridiagonal {
         b->assign(size, 0.0);
       }
     }
-    helpers.assign(static_cast<size_t>(threads - 1), Helper{});
-    for (int i = 1; i < threads; ++i) helpers[static_cast<size_t>(i - 1)].thread = i;
+    helpers.clear();
+    for (int i = 1; i < threads; ++i) {
+      helpers.push_back(std::make_unique<Helper>());
+      helpers.back()->t = this;
+      helpers.back()->thread = i;
+    }
     for (auto& h : history) h = Eigen::VectorXd::Zero(cubic ? n : 0);
     const auto chunks = static_cast<size_t>(cubic ? (n + kChunk - 1) / kChunk : 0);
     chunk_sums.assign(chunks, {0.0, 0.0, 0.0, 0.0, 0.0});
@@ -922,8 +942,9 @@ void NewmarkPlant::SetUpJacobi(bool damping) {
   }
   std::sort(t->ground_rows.begin(), t->ground_rows.end());
   t->Allocate(Tridiagonal::kMaxCubicSweeps + 3, options_.threads);
-  workers_.clear();
-  for (int i = 1; i < options_.threads; ++i) workers_.push_back(std::make_unique<PassWorker>());
+  for (auto& helper : t->helpers) {
+    t->workers.push_back(std::make_unique<PassWorker>(&NewmarkPlant::HelperTask, helper.get()));
+  }
   y_next_ = Eigen::VectorXd::Zero(n);
   v_next_ = Eigen::VectorXd::Zero(n);
   a_next_ = Eigen::VectorXd::Zero(n);
@@ -934,28 +955,35 @@ void NewmarkPlant::JacobiPass(int sweeps, const double* p1, const double* p2, do
                               double sums[5], bool commands, const Eigen::MatrixXd* project) {
   Tridiagonal& t = *tri_;
   static_assert(Tridiagonal::kChunk == kProjectionRows, "the projection's blocks are the chunks");
-  t.pass = {sweeps, p1, p2, out, commands, project};
-  pass_chunks_ += t.chunks();
-  t.next_chunk.store(0, std::memory_order_relaxed);
-  // Helpers only when each thread gets a batch; every chunk writes its own rows, criterion sums
-  // and projection terms, so who takes which does not change a bit.
-  const bool helped = !workers_.empty() && t.chunks() > Tridiagonal::kBatch;
-  if (helped) {
-    for (size_t i = 0; i < workers_.size(); ++i) {
-      t.helpers[i].plant = this;
-      workers_[i]->Start(&NewmarkPlant::HelperTask, &t.helpers[i]);
-    }
+  const int chunks = t.chunks();
+  pass_chunks_ += chunks;
+  t.pass = {this, sweeps, p1, p2, out, commands, project};
+  t.done.store(0, std::memory_order_relaxed);
+  // Open the pass (release: its arguments are visible to whoever takes a batch of it).
+  t.grab.store(static_cast<uint64_t>(++t.pass_number) << 32, std::memory_order_release);
+  // Helpers only when there is more than one batch. Every chunk writes its own rows, criterion
+  // sums and projection terms, so who takes which does not change a bit.
+  if (chunks > Tridiagonal::kBatch) {
+    for (auto& w : t.workers) w->Wake();
   }
-  PassChunks(0);
-  if (helped) {
-    for (auto& w : workers_) w->Wait();
+  PassChunks(t, 0);
+  // Every batch is taken; wait for those a helper is still doing (acquire: their rows).
+  int finished = t.done.load(std::memory_order_acquire);
+  for (int spins = 0; finished != chunks; ++spins) {
+    if (spins < 4096) {
+      CpuRelax();
+    } else {
+      t.done.wait(finished, std::memory_order_acquire);
+    }
+    finished = t.done.load(std::memory_order_acquire);
   }
   if (project != nullptr) {
     // The blocks' terms in block order (ModalStateInto adds the same blocks in the same order).
     const auto r2 = static_cast<size_t>(2 * project->cols());
-    for (size_t c = 0; c < static_cast<size_t>(t.chunks()); ++c) {
-      for (size_t j = 0; j < r2; ++j)
+    for (size_t c = 0; c < static_cast<size_t>(chunks); ++c) {
+      for (size_t j = 0; j < r2; ++j) {
         prepared_modal_[static_cast<Eigen::Index>(j)] += block_modal_[c * r2 + j];
+      }
     }
   }
   if (t.cubic) t.AddChunkSums(sums);
@@ -963,39 +991,53 @@ void NewmarkPlant::JacobiPass(int sweeps, const double* p1, const double* p2, do
 
 void NewmarkPlant::HelperTask(void* context) {
   auto* helper = static_cast<Tridiagonal::Helper*>(context);
-  helper->chunks += helper->plant->PassChunks(helper->thread);
+  const int taken = PassChunks(*helper->t, helper->thread);
+  helper->chunks.fetch_add(taken, std::memory_order_relaxed);
 }
 
 int64_t NewmarkPlant::helper_chunks() const {
   int64_t sum = 0;
   if (tri_ != nullptr) {
-    for (const auto& h : tri_->helpers) sum += h.chunks;
+    for (const auto& h : tri_->helpers) sum += h->chunks.load(std::memory_order_relaxed);
   }
   return sum;
 }
 
-int NewmarkPlant::PassChunks(int thread) {
+int NewmarkPlant::PassChunks(Tridiagonal& t, int thread) {
+  const int chunks = t.chunks();
+  int taken = 0;
+  uint64_t open = t.grab.load(std::memory_order_acquire);
+  for (;;) {
+    const auto first = static_cast<int>(open & 0xffffffffu);
+    if (first >= chunks) return taken;  // all taken (or no pass open)
+    const uint64_t next = open + Tridiagonal::kBatch;
+    if (!t.grab.compare_exchange_weak(open, next, std::memory_order_acq_rel,
+                                      std::memory_order_acquire)) {
+      continue;  // another thread took it, or a new pass opened: `open` is the new value
+    }
+    const int last = std::min(chunks, first + Tridiagonal::kBatch);
+    for (int c = first; c < last; ++c) t.pass.plant->PassChunk(c, thread);
+    taken += last - first;
+    t.done.fetch_add(last - first, std::memory_order_release);
+    t.done.notify_one();
+    open = t.grab.load(std::memory_order_acquire);
+  }
+}
+
+void NewmarkPlant::PassChunk(int c, int thread) {
   Tridiagonal& t = *tri_;
   const Tridiagonal::Pass& p = t.pass;
-  const int chunks = t.chunks();
-  const Eigen::Index r = p.project != nullptr ? p.project->cols() : 0;
-  int taken = 0;
-  for (;;) {
-    const int first = t.next_chunk.fetch_add(Tridiagonal::kBatch, std::memory_order_relaxed);
-    if (first >= chunks) return taken;
-    for (int c = first; c < std::min(chunks, first + Tridiagonal::kBatch); ++c, ++taken) {
-      double* chunk = t.cubic ? t.chunk_sums[static_cast<size_t>(c)].data() : nullptr;
-      if (chunk != nullptr) std::fill(chunk, chunk + 5, 0.0);
-      const int b = c * Tridiagonal::kChunk;
-      const int e = std::min(t.n, b + Tridiagonal::kChunk);
-      JacobiRows(b, e, p.sweeps, p.commands, p.p1, p.p2, p.out, chunk, thread);
-      // The state's modal projection over the same rows while they are in cache.
-      if (p.project != nullptr) {
-        double* q = block_modal_.data() + static_cast<size_t>(c) * static_cast<size_t>(2 * r);
-        std::fill(q, q + 2 * r, 0.0);
-        ProjectRows(*p.project, b, e, q, q + r);
-      }
-    }
+  double* chunk = t.cubic ? t.chunk_sums[static_cast<size_t>(c)].data() : nullptr;
+  if (chunk != nullptr) std::fill(chunk, chunk + 5, 0.0);
+  const int b = c * Tridiagonal::kChunk;
+  const int e = std::min(t.n, b + Tridiagonal::kChunk);
+  JacobiRows(b, e, p.sweeps, p.commands, p.p1, p.p2, p.out, chunk, thread);
+  // The state's modal projection over the same rows while they are in cache.
+  if (p.project != nullptr) {
+    const Eigen::Index r = p.project->cols();
+    double* q = block_modal_.data() + static_cast<size_t>(c) * static_cast<size_t>(2 * r);
+    std::fill(q, q + 2 * r, 0.0);
+    ProjectRows(*p.project, b, e, q, q + r);
   }
 }
 

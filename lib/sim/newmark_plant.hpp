@@ -5,7 +5,6 @@
 #include <vector>
 
 #include "model/structure.hpp"
-#include "sim/pass_worker.hpp"
 
 namespace dofc::sim {
 
@@ -54,8 +53,10 @@ struct NewmarkOptions {
   };
   Solver solver = Solver::kAuto;
   /// Threads of the Jacobi path's passes (Prepare's, and a Step's whole passes): the caller's
-  /// and threads - 1 helper threads (PassWorker), started with the plant, which take the
-  /// pass's chunks of rows as they come. The results are the same to the bit for every count.
+  /// and threads - 1 helper threads (PassWorker), started with the plant and woken per pass,
+  /// which take the pass's chunks of rows as they come; the caller waits only for the chunks a
+  /// helper is doing, so a helper that wakes late costs nothing but its own wake-up. The
+  /// results are the same to the bit for every count.
   /// Elsewhere (the direct path, the few rows a prepared Step redoes) only the caller's. 1..16.
   int threads = 1;
 };
@@ -245,11 +246,13 @@ class NewmarkPlant {
   // chunks on options_.threads threads.
   void JacobiPass(int sweeps, const double* p1, const double* p2, double* out, double sums[5],
                   bool commands = true, const Eigen::MatrixXd* project = nullptr);
-  // The chunks of the pass JacobiPass set up that thread `thread` takes, until none is left;
-  // returns how many it took.
-  int PassChunks(int thread);
+  // Takes batches of the pass JacobiPass opened on t for thread `thread` (0: the caller),
+  // until none is left; returns the chunks it did.
+  static int PassChunks(Tridiagonal& t, int thread);
   // PassWorker task: PassChunks of a helper thread (context: a Tridiagonal::Helper).
   static void HelperTask(void* context);
+  // Chunk c of the open pass (rows, criterion sums, projection terms) in thread's buffers.
+  void PassChunk(int c, int thread);
   // Rows of a modal projection block: the Jacobi path's chunks.
   static constexpr int kProjectionRows = 512;
   // q += (M_s phi)[b, e)^T y[b, e), qd the same with v (ModalStateInto's blocks).
@@ -277,7 +280,6 @@ class NewmarkPlant {
   Eigen::Index spring_count_ = 0;
   std::unique_ptr<Cholmod> cholmod_;
   std::unique_ptr<Tridiagonal> tri_;
-  std::vector<std::unique_ptr<PassWorker>> workers_;  // options_.threads - 1, Jacobi path only
   double dominance_ = 0.0;
 
   Eigen::VectorXd y_, v_, a_;

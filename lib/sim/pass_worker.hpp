@@ -6,43 +6,40 @@
 
 namespace dofc::sim {
 
-/// One helper thread that runs a task on request while its caller does a share of the same
-/// work, e.g. half of the chunks of a NewmarkPlant pass. Start hands it the task; Wait returns
-/// once the task has returned. The thread sleeps (a futex wait, no CPU) between tasks; Wait
-/// spins for up to `spin_ns` before it sleeps too, since the task usually ends about when the
-/// caller's share does and a sleeping caller wakes tens of microseconds late on a VM.
+/// A helper thread that runs one fixed task each time it is woken, e.g. "take chunks of the
+/// open NewmarkPlant pass while any are left". It sleeps (a futex wait, no CPU) between runs.
+/// Every Wake is followed by a run that starts after it; wakes that arrive while a run is under
+/// way are merged into one more run. The caller never waits for the thread: whatever the task
+/// does must be synchronised by the task's own data (NewmarkPlant counts finished chunks).
 ///
-/// Not copyable or movable (the thread refers to the object). One caller thread at a time.
+/// Not copyable or movable (the thread refers to the object).
 class PassWorker {
  public:
   /// Task signature: `task(context)`; it must not throw (an exception there ends the process,
   /// as from any thread function).
   using Task = void (*)(void* context);
 
-  /// Starts the thread. @param spin_ns how long Wait spins before sleeping [ns], >= 0.
+  /// Starts the thread, asleep until the first Wake. `context` must outlive the worker.
   /// @throws std::system_error when the thread cannot be created.
-  explicit PassWorker(int64_t spin_ns = 50'000);
-  /// Stops and joins the thread (after a running task returns).
+  PassWorker(Task task, void* context);
+  /// Stops and joins the thread (after a run under way returns).
   ~PassWorker();
   PassWorker(const PassWorker&) = delete;
   PassWorker& operator=(const PassWorker&) = delete;
 
-  /// Runs task(context) on the helper thread. Precondition: the last Start was waited for.
-  /// Never blocks, does not allocate.
-  void Start(Task task, void* context);
-  /// Returns once the task of the last Start has returned (at once when there is none).
-  /// Everything the task wrote is visible to the caller afterwards.
-  void Wait();
+  /// Has the thread run the task (again) after this call. Never blocks, does not allocate (a
+  /// futex wake when the thread sleeps).
+  void Wake();
+  /// Runs of the task so far (for tests and benchmarks).
+  uint64_t runs() const { return runs_.load(std::memory_order_acquire); }
 
  private:
   void Loop();
 
-  Task task_ = nullptr;
-  void* context_ = nullptr;
-  int64_t spin_ns_ = 0;
-  // Tasks requested and finished; Start increments requested_, the thread finished_.
-  std::atomic<uint32_t> requested_{0};
-  std::atomic<uint32_t> finished_{0};
+  Task task_;
+  void* context_;
+  std::atomic<uint32_t> wakes_{0};  // incremented by Wake; the thread runs until it has seen all
+  std::atomic<uint64_t> runs_{0};
   std::atomic<bool> stop_{false};
   std::thread thread_;  // last: starts once the members above exist
 };

@@ -691,9 +691,9 @@ TEST(NewmarkPlant, PassesOnHelperThreadsAreTheOneThreadPassesToTheBit) {
     one.Reset(y0, v0);
     three.Reset(y0, v0);
     Eigen::VectorXd rate(pairs), disp(pairs), u(pairs), q_one(8), q_three(8);
-    // Until the helpers took chunks in 20 passes, at least 50 steps (a deadline of 3000).
+    // Until the helpers took chunks in 60 passes, at least 50 steps (a deadline of 3000).
     int helped_steps = 0, k = 0;
-    for (; k < 3000 && (k < 50 || helped_steps < 20); ++k) {
+    for (; k < 3000 && (k < 50 || helped_steps < 60); ++k) {
       one.Outputs(rate, disp);
       u = -2.0 * rate;
       u(1) += (k == 30 ? 40.0 : 0.0);   // a jump: a cubic step of several passes
@@ -715,7 +715,7 @@ TEST(NewmarkPlant, PassesOnHelperThreadsAreTheOneThreadPassesToTheBit) {
       ASSERT_TRUE(one.v() == three.v()) << "step " << k;
       ASSERT_TRUE(one.a() == three.a()) << "step " << k;
     }
-    EXPECT_GE(helped_steps, 20) << "the helper threads took no part in " << k << " steps";
+    EXPECT_GE(helped_steps, 60) << "the helper threads took no part in " << k << " steps";
     EXPECT_EQ(one.helper_chunks(), 0);
     EXPECT_EQ(three.pass_chunks(), one.pass_chunks());
     EXPECT_LT(three.helper_chunks(), three.pass_chunks());

@@ -2,60 +2,71 @@
 
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <chrono>
-#include <stdexcept>
 #include <thread>
-#include <vector>
 
 namespace dofc::sim {
 namespace {
 
-// What a task writes (plain memory, no atomics) is what the caller reads after Wait, over many
-// rounds, whether Wait spins (the default) or sleeps at once (spin 0) or the task outlasts the
-// spin (it sleeps 2 ms).
-struct Round {
-  std::vector<long> data;
-  long round = 0;
-  bool slow = false;
+// The task copies what the caller published last; every Wake is followed by a run that starts
+// after it, so the last value published before the last Wake is always seen in the end, however
+// the wakes bunch up (some while a run is under way, some while the thread sleeps).
+struct Mailbox {
+  std::atomic<long> published{0};
+  std::atomic<long> seen{0};
+  std::atomic<bool> slow{false};
+  std::atomic<bool> started{false};
 };
 
-void Fill(void* context) {
-  auto* r = static_cast<Round*>(context);
-  if (r->slow) std::this_thread::sleep_for(std::chrono::milliseconds(2));
-  for (size_t i = 0; i < r->data.size(); ++i) r->data[i] = r->round * 1000 + static_cast<long>(i);
+void Copy(void* context) {
+  auto* m = static_cast<Mailbox*>(context);
+  m->started.store(true);
+  if (m->slow.load()) std::this_thread::sleep_for(std::chrono::microseconds(200));
+  m->seen.store(m->published.load());
 }
 
-TEST(PassWorker, WaitSeesEverythingTheTaskWrote) {
-  for (const int64_t spin_ns : {int64_t{50'000}, int64_t{0}}) {
-    SCOPED_TRACE(spin_ns);
-    PassWorker worker(spin_ns);
-    worker.Wait();  // nothing started: returns at once
-    Round r;
-    r.data.assign(4096, -1);
-    for (long k = 1; k <= 2000; ++k) {
-      r.round = k;
-      r.slow = k % 500 == 0;
-      worker.Start(&Fill, &r);
-      worker.Wait();
-      ASSERT_EQ(r.data.front(), k * 1000) << "round " << k;
-      ASSERT_EQ(r.data.back(), k * 1000 + 4095) << "round " << k;
+// Polls until `done` holds or 10 s pass; returns whether it held.
+template <typename Done>
+bool Eventually(Done done) {
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(10);
+  while (!done()) {
+    if (std::chrono::steady_clock::now() > deadline) return false;
+    std::this_thread::sleep_for(std::chrono::microseconds(50));
+  }
+  return true;
+}
+
+TEST(PassWorker, EveryWakeIsFollowedByARunThatSeesIt) {
+  Mailbox m;
+  PassWorker worker(&Copy, &m);
+  EXPECT_EQ(worker.runs(), 0u);  // asleep until woken
+  for (long k = 1; k <= 3000; ++k) {
+    m.slow.store(k % 100 == 0);
+    m.published.store(k);
+    worker.Wake();
+    if (k % 500 == 0) {
+      ASSERT_TRUE(Eventually([&] { return m.seen.load() == k; })) << "wake " << k;
+      std::this_thread::sleep_for(std::chrono::milliseconds(2));  // let it fall asleep
     }
   }
+  ASSERT_TRUE(Eventually([&] { return m.seen.load() == 3000; }));
+  EXPECT_GE(worker.runs(), 6u);
+  EXPECT_LE(worker.runs(), 3000u);  // wakes during a run merge into one more run
 }
 
-TEST(PassWorker, DestructorWaitsForTheRunningTask) {
-  Round r;
-  r.data.assign(16, -1);
-  r.round = 7;
-  r.slow = true;
+TEST(PassWorker, DestructorJoinsARunUnderWay) {
+  Mailbox m;
+  m.slow.store(true);
+  m.published.store(7);
   {
-    PassWorker worker;
-    worker.Start(&Fill, &r);
-  }  // joins after the task
-  EXPECT_EQ(r.data.back(), 7015);
-}
+    PassWorker worker(&Copy, &m);
+    worker.Wake();
+    ASSERT_TRUE(Eventually([&] { return m.started.load(); }));
+  }  // joins the run, which is sleeping for 200 us before it writes
 
-TEST(PassWorker, NegativeSpinThrows) { EXPECT_THROW(PassWorker(-1), std::invalid_argument); }
+  EXPECT_EQ(m.seen.load(), 7);
+}
 
 }  // namespace
 }  // namespace dofc::sim
