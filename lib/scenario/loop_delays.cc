@@ -6,6 +6,7 @@
 
 #include "model/input_error.hpp"
 #include "transport/node_names.hpp"
+#include "transport/topic_names.hpp"
 
 namespace dofc::scenario {
 
@@ -40,11 +41,11 @@ Eigen::MatrixXi LoopDelays(const transport::FaultPlan& plan, const std::vector<i
   Eigen::MatrixXi d(n, n);
   for (Eigen::Index i = 0; i < n; ++i) {
     const std::string pi = transport::PairNodeName(stations[static_cast<size_t>(i)]);
-    const int command = link_ms(pi, "plant", "dofc/command");
+    const int command = link_ms(pi, transport::kPlantNode, transport::kCommandTopic);
     for (Eigen::Index j = 0; j < n; ++j) {
       const std::string pj = transport::PairNodeName(stations[static_cast<size_t>(j)]);
-      const int sensor = link_ms("plant", pj, "dofc/sensor");
-      d(i, j) = sensor + command + (i == j ? 0 : link_ms(pj, pi, "dofc/measurement"));
+      const int sensor = link_ms(transport::kPlantNode, pj, transport::kSensorTopic);
+      d(i, j) = sensor + command + (i == j ? 0 : link_ms(pj, pi, transport::kMeasurementTopic));
     }
   }
   return d;

@@ -9,6 +9,7 @@
 
 #include "model/input_checks.hpp"
 #include "model/input_error.hpp"
+#include "transport/node_names.hpp"
 
 namespace dofc::scenario {
 namespace {
@@ -122,7 +123,7 @@ NetworkScenario LoadNetwork(const LoadedScenario& s, const std::vector<int>& sta
     const std::string where = s.Where("network.crash", i);
     const std::string field = fmt::format("network.crash[{}]", i);
     CheckInRun(c.node(), where, field + ".node", stations);
-    if (c.node().empty() || c.node() == "plant") {
+    if (c.node().empty() || c.node() == transport::kPlantNode) {
       throw InputError(fmt::format(
           "{}: {}.node = \"{}\": expected a pair (sa-<station>), the coordinator or the "
           "recorder; the plant is the structure itself and cannot crash",

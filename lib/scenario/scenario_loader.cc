@@ -6,6 +6,7 @@
 #include <google/protobuf/io/zero_copy_stream_impl_lite.h>
 #include <google/protobuf/text_format.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cstring>
 #include <filesystem>
@@ -22,6 +23,7 @@
 #include "model/input_checks.hpp"
 #include "model/input_error.hpp"
 #include "model/matrix_market.hpp"
+#include "transport/topic_names.hpp"
 
 namespace dofc::scenario {
 
@@ -467,11 +469,9 @@ void ValidateRecording(const LoadedScenario& s) {
     throw InputError(fmt::format("{}: recording.compression: '{}' is not zstd, lz4 or none",
                                  s.Where("recording.compression"), r.compression()));
   }
-  static const std::set<std::string> kTopics = {"dofc/sensor", "dofc/measurement",
-                                                "dofc/command", "dofc/gain",
-                                                "dofc/status", "dofc/plant_state"};
   for (int i = 0; i < r.topics_size(); ++i) {
-    if (!kTopics.count(r.topics(i))) {
+    if (std::none_of(std::begin(transport::kAllTopics), std::end(transport::kAllTopics),
+                     [&](const char* t) { return r.topics(i) == t; })) {
       throw InputError(fmt::format("{}: recording.topics[{}] = '{}' is not a dofc topic (dofc/"
                                    "sensor, measurement, command, gain, status, plant_state)",
                                    s.Where("recording.topics", i), i + 1, r.topics(i)));

@@ -1,5 +1,4 @@
 #include "transport/fault_plan.hpp"
-#include "transport/node_names.hpp"
 
 #include <fmt/format.h>
 
@@ -9,6 +8,9 @@
 #include <fstream>
 #include <sstream>
 #include <stdexcept>
+
+#include "transport/node_names.hpp"
+#include "transport/topic_names.hpp"
 
 namespace dofc::transport {
 namespace {
@@ -111,9 +113,9 @@ void ValidateFaultPlan(const FaultPlan& plan) {
                                          std::end(kInjectableTopics),
                                          [&](const char* t) { return r.topic == t; })) {
       throw std::invalid_argument(fmt::format(
-          "{}: topic = \"{}\" cannot be injected; expected dofc/sensor, dofc/measurement or "
-          "dofc/command (or none: all three)",
-          where, r.topic));
+          "{}: topic = \"{}\" cannot be injected; expected {}, {} or {} (or none: "
+          "all three)",
+          where, r.topic, kInjectableTopics[0], kInjectableTopics[1], kInjectableTopics[2]));
     }
     if (!(r.delay_ms >= 0.0) || !std::isfinite(r.delay_ms)) {
       throw std::invalid_argument(

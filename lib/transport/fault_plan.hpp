@@ -6,12 +6,13 @@
 #include <string>
 #include <vector>
 
+#include "transport/topic_names.hpp"
+
 namespace dofc::transport {
 
 /// Topics the fault injector acts on: the control loop's cycle topics. Gain rows, status and
 /// plant state are not injected (status liveliness is DDS's own; see README.md).
-inline constexpr const char* kInjectableTopics[] = {"dofc/sensor", "dofc/measurement",
-                                                    "dofc/command"};
+inline constexpr const char* kInjectableTopics[] = {kSensorTopic, kMeasurementTopic, kCommandTopic};
 
 /// Extra delay added to a rule's fixed delay, drawn per sample.
 struct JitterSpec {

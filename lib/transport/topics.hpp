@@ -8,16 +8,9 @@
 
 #include "dofc.h"  // idlc-generated wire types (idl/dofc.idl)
 #include "transport/qos.hpp"
+#include "transport/topic_names.hpp"  // kSensorTopic, ..., kAllTopics
 
 namespace dofc::transport {
-
-// Topic names (DESIGN.md §5). Runs are isolated by domain id or partition, never by renaming.
-inline constexpr char kSensorTopic[] = "dofc/sensor";
-inline constexpr char kMeasurementTopic[] = "dofc/measurement";
-inline constexpr char kCommandTopic[] = "dofc/command";
-inline constexpr char kGainTopic[] = "dofc/gain";
-inline constexpr char kStatusTopic[] = "dofc/status";
-inline constexpr char kPlantStateTopic[] = "dofc/plant_state";
 
 /// Commands and measurements are published per station, in the partition
 /// "<run partition>/station-<i>": a pair subscribes to the stations its gain row needs (its

@@ -14,6 +14,7 @@
 #include "model/input_error.hpp"
 #include "recorder/bag_export.hpp"
 #include "report/html_report.hpp"
+#include "transport/topic_names.hpp"
 
 namespace dofc::nodes {
 namespace {
@@ -43,9 +44,9 @@ int RunPlot(const std::string& file, const std::string& out_dir) {
   const fs::path scratch = fs::temp_directory_path() / fmt::format("dofc-plot-{}", ::getpid());
   fs::create_directories(scratch);
   std::vector<std::string> missing;
-  const json states = Messages(file, "dofc/plant_state", scratch, missing);
-  const json commands = Messages(file, "dofc/command", scratch, missing);
-  const json gains = Messages(file, "dofc/gain", scratch, missing);
+  const json states = Messages(file, transport::kPlantStateTopic, scratch, missing);
+  const json commands = Messages(file, transport::kCommandTopic, scratch, missing);
+  const json gains = Messages(file, transport::kGainTopic, scratch, missing);
   fs::remove_all(scratch);
 
   report::RunData d;

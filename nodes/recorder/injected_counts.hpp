@@ -8,9 +8,10 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <nlohmann/json.hpp>
 #include <string>
 
-#include <nlohmann/json.hpp>
+#include "transport/node_names.hpp"
 
 namespace dofc::recorder {
 
@@ -43,9 +44,12 @@ inline InjectedCounts ReadInjectedCounts(const std::filesystem::path& dir) {
   std::error_code ec;
   if (!dir.empty() && fs::is_directory(dir, ec)) {
     for (const auto& entry : fs::directory_iterator(dir, ec)) {
+      // <node>.json of the plant, the coordinator and the pairs.
       const std::string name = entry.path().filename().string();
-      if (!(name == "plant.json" || name == "coordinator.json" ||
-            (name.rfind("sa-", 0) == 0 && entry.path().extension() == ".json"))) {
+      const std::string node = entry.path().stem().string();
+      if (entry.path().extension() != ".json" ||
+          !(node == transport::kPlantNode || node == transport::kCoordinatorNode ||
+            node.rfind(transport::kPairNodePrefix, 0) == 0)) {
         continue;
       }
       nlohmann::json j;

@@ -13,6 +13,7 @@
 #include "recorder/bag_info.hpp"
 #include "recorder/bag_play.hpp"
 #include "recorder/recorder_node.hpp"
+#include "transport/topic_names.hpp"
 
 namespace dofc::recorder {
 namespace {
@@ -101,8 +102,9 @@ void AddRecorderCommands(CLI::App& app, std::function<int()>& run) {
   rec->add_option("--split-size", ro->split_size_mb, "New file every MB (0: one file)");
   rec->add_option("--split-duration", ro->split_duration_s, "New file every S seconds");
   rec->add_option("--snapshot", ro->snapshot_s,
-                  "Keep only the last S seconds in memory; write them on SIGUSR1 or a "
-                  "dofc/status FAILED/'snapshot' sample");
+                  fmt::format("Keep only the last S seconds in memory; write them on SIGUSR1 "
+                              "or a {} FAILED/'snapshot' sample",
+                              transport::kStatusTopic));
   rec->add_option("--buffer-mb", ro->buffer_mb, "Queue bound before the recorder drops [MiB]");
   rec->add_option("--expect-pairs", ro->expect_pairs,
                   "Pairs whose writers to wait for before READY (default: run.json stations)");

@@ -6,6 +6,7 @@
 #include <fstream>
 
 #include "recorder/injected_counts.hpp"
+#include "transport/node_names.hpp"
 
 namespace dofc::recorder {
 namespace {
@@ -53,7 +54,8 @@ bool SpawnRecorder(nodes::ProcessGroup& group, const std::string& self, const st
       argv.push_back(join[i]);
     }
   }
-  group.Spawn("recorder", argv, (fs::path(out) / "recorder.log").string());
+  group.Spawn(transport::kRecorderNode, argv,
+              (fs::path(out) / fmt::format("{}.log", transport::kRecorderNode)).string());
   return true;
 }
 

@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 #include <signal.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdlib>
 #include <filesystem>
@@ -13,14 +14,14 @@
 #include <nlohmann/json.hpp>
 #include <set>
 
-#include <algorithm>
-
 #include "model/input_error.hpp"
 #include "record/record_error.hpp"
 #include "recorder/completeness.hpp"
 #include "recorder/raw_reader.hpp"
 #include "recorder/recording_writer.hpp"
 #include "testbed/node_common.hpp"
+#include "transport/node_names.hpp"
+#include "transport/topic_names.hpp"
 
 namespace dofc::recorder {
 namespace {
@@ -75,8 +76,8 @@ Run Resolve(const RecorderOptions& o) {
 // Writers the recorder waits for before READY, by topic, for n pairs.
 uint32_t ExpectedWriters(const std::string& topic, int n) {
   const auto pairs = static_cast<uint32_t>(n);
-  if (topic == "dofc/measurement" || topic == "dofc/command") return pairs;
-  if (topic == "dofc/status") return pairs + 2;  // plant, coordinator, the pairs
+  if (topic == transport::kMeasurementTopic || topic == transport::kCommandTopic) return pairs;
+  if (topic == transport::kStatusTopic) return pairs + 2;  // plant, coordinator, the pairs
   return 1;                                      // sensor, gain, plant_state
 }
 
@@ -137,7 +138,7 @@ int RunRecorder(const RecorderOptions& o) {
   join.interface_address = o.interface_address;
   join.peers = o.peers;
   join.secure_dir = o.secure_dir;
-  transport::TransportOptions to = join.transport("recorder");
+  transport::TransportOptions to = join.transport(transport::kRecorderNode);
   // A larger socket receive buffer than Linux's default 208 KB (Cyclone asks for up to 4 MB,
   // the usual net.core.rmem_max): a recorder starved of CPU for tens of milliseconds must not
   // lose packets in its socket; with keep-last writers they could not be repaired.
@@ -153,7 +154,7 @@ int RunRecorder(const RecorderOptions& o) {
                                                   t->TopicQos(), t->RecorderQos()));
     wait.Attach(readers.back()->handle());
   }
-  nodes::StatusPublisher status(participant, "recorder");
+  nodes::StatusPublisher status(participant, transport::kRecorderNode);
   // The plant's DONE ends the recording even when dofc/status itself is not recorded.
   const bool status_recorded = FindTopic(transport::kStatusTopic) != nullptr &&
                                std::find(topics.begin(), topics.end(),
@@ -234,7 +235,7 @@ int RunRecorder(const RecorderOptions& o) {
             const bool finished = facts.status_state == dofc_wire_NODE_DONE ||
                                   facts.status_state == dofc_wire_NODE_FAILED;
             if (finished) done_nodes.insert(facts.status_name);
-            if (facts.status_name == "plant" && finished && !plant_done) {
+            if (facts.status_name == transport::kPlantNode && finished && !plant_done) {
               plant_done = true;
               stopped_by = fmt::format("plant {}", facts.status_state == dofc_wire_NODE_DONE
                                                        ? "NODE_DONE"
@@ -258,7 +259,7 @@ int RunRecorder(const RecorderOptions& o) {
       for (const auto& st : watched) {
         const bool finished = st.state == dofc_wire_NODE_DONE || st.state == dofc_wire_NODE_FAILED;
         if (finished) done_nodes.insert(st.name);
-        if (finished && std::string(st.name) == "plant" && !plant_done) {
+        if (finished && std::string(st.name) == transport::kPlantNode && !plant_done) {
           plant_done = true;
           stopped_by = st.state == dofc_wire_NODE_DONE ? "plant NODE_DONE" : "plant NODE_FAILED";
           drain_until = Clock::now() + std::chrono::duration_cast<Clock::duration>(
@@ -314,7 +315,8 @@ int RunRecorder(const RecorderOptions& o) {
   // The nodes write their summaries right after DONE: give the plant's a moment to appear.
   if (!o.join_dir.empty() && plant_done) {
     const auto until = Clock::now() + std::chrono::seconds(3);
-    while (!fs::exists(fs::path(o.join_dir) / "plant.json") && Clock::now() < until) {
+    while (!fs::exists(fs::path(o.join_dir) / transport::SummaryFileName(transport::kPlantNode)) &&
+           Clock::now() < until) {
       std::this_thread::sleep_for(std::chrono::milliseconds(20));
     }
   }

@@ -1,7 +1,9 @@
 #include "security/security_documents.hpp"
-#include "transport/node_names.hpp"
 
 #include <fmt/format.h>
+
+#include "transport/node_names.hpp"
+#include "transport/topic_names.hpp"
 
 namespace dofc::nodes {
 namespace {
@@ -44,23 +46,23 @@ std::string Topics(const std::vector<std::string>& topics) {
 }  // namespace
 
 std::vector<Grant> RunGrants(const std::vector<int>& stations) {
-  const std::vector<std::string> all = {"dofc/sensor", "dofc/measurement", "dofc/command",
-                                        "dofc/gain",   "dofc/status",      "dofc/plant_state"};
+  namespace t = transport;  // the node and topic names
+  const std::vector<std::string> all(std::begin(t::kAllTopics), std::end(t::kAllTopics));
   std::vector<Grant> g;
-  g.push_back({"plant",
-               {"dofc/sensor", "dofc/plant_state", "dofc/status"},
-               {"dofc/command", "dofc/status"},
+  g.push_back({t::kPlantNode,
+               {t::kSensorTopic, t::kPlantStateTopic, t::kStatusTopic},
+               {t::kCommandTopic, t::kStatusTopic},
                {}});
-  g.push_back({"coordinator", {"dofc/gain", "dofc/status"}, {"dofc/status"}, {}});
-  g.push_back({"recorder", {"dofc/status"}, all, {}});
-  g.push_back({"observer", {}, all, {}});
-  g.push_back({"launcher", {}, {"dofc/status"}, {}});
+  g.push_back({t::kCoordinatorNode, {t::kGainTopic, t::kStatusTopic}, {t::kStatusTopic}, {}});
+  g.push_back({t::kRecorderNode, {t::kStatusTopic}, all, {}});
+  g.push_back({t::kObserverIdentity, {}, all, {}});
+  g.push_back({t::kLauncherNode, {}, {t::kStatusTopic}, {}});
   for (int s : stations) {
-    g.push_back({transport::PairNodeName(s),
-                 {"dofc/status"},
-                 {"dofc/sensor", "dofc/measurement", "dofc/gain", "dofc/status"},
-                 {{"dofc/command", fmt::format("*/station-{}", s)},
-                  {"dofc/measurement", fmt::format("*/station-{}", s)}}});
+    g.push_back({t::PairNodeName(s),
+                 {t::kStatusTopic},
+                 {t::kSensorTopic, t::kMeasurementTopic, t::kGainTopic, t::kStatusTopic},
+                 {{t::kCommandTopic, fmt::format("*/station-{}", s)},
+                  {t::kMeasurementTopic, fmt::format("*/station-{}", s)}}});
   }
   return g;
 }
@@ -81,10 +83,10 @@ std::string GovernanceXml(int domain_min, int domain_max) {
        "      <topic_access_rules>\n";
   // First match wins: the actuation path (commands, and the plant state that carries the
   // applied forces) and the gains encrypted, the rest signed.
-  x += TopicRule("dofc/command", "ENCRYPT", "ENCRYPT");
-  x += TopicRule("dofc/plant_state", "ENCRYPT", "ENCRYPT");
-  x += TopicRule("dofc/gain", "ENCRYPT", "ENCRYPT");
-  x += TopicRule("dofc/*", "SIGN", "NONE");
+  x += TopicRule(transport::kCommandTopic, "ENCRYPT", "ENCRYPT");
+  x += TopicRule(transport::kPlantStateTopic, "ENCRYPT", "ENCRYPT");
+  x += TopicRule(transport::kGainTopic, "ENCRYPT", "ENCRYPT");
+  x += TopicRule(fmt::format("{}*", transport::kTopicPrefix), "SIGN", "NONE");
   x += "      </topic_access_rules>\n    </domain_rule>\n  </domain_access_rules>\n</dds>\n";
   return x;
 }

@@ -295,7 +295,8 @@ int RunCoordinatorNode(const CoordinatorNodeOptions& o) {
     summary.refused_writers = refusals.WritersJson();
     summary.contingencies_ms = contingency_ms;
     summary.status_lease_s = std::chrono::duration<double>(transport::kDefaultStatusLease).count();
-    WriteSummary(o.out_dir + "/coordinator.json", summary);
+    WriteSummary(o.out_dir + "/" + transport::SummaryFileName(transport::kCoordinatorNode),
+                 summary);
   }
   return 0;
 }

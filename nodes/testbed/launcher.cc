@@ -333,7 +333,7 @@ int RunTestbed(const LauncherOptions& o) {
     jo.domain_id = domain;
     jo.partition = partition;
     hosts.ConfigureLauncher(jo);
-    watcher = std::make_unique<transport::Participant>(jo.transport("launcher"));
+    watcher = std::make_unique<transport::Participant>(jo.transport(transport::kLauncherNode));
     plant_status = std::make_unique<transport::Reader<dofc_wire_NodeStatus>>(*watcher);
     status_members = std::make_unique<transport::RunMembership>(
         transport::RunMembership::ForReader(plant_status->handle(), MembershipKey(*watcher)));
@@ -397,13 +397,14 @@ int RunTestbed(const LauncherOptions& o) {
     group.Stop(std::chrono::milliseconds(2000));
   }
   const int plant_exit = group.Find(transport::kPlantNode)->exit_code;
-  const bool outputs = fs::exists(out / "trajectory.csv") && fs::exists(out / "plant.json");
+  const fs::path plant_json = out / transport::SummaryFileName(transport::kPlantNode);
+  const bool outputs = fs::exists(out / "trajectory.csv") && fs::exists(plant_json);
   // plant.json read once, for what follows, the report and report.html.
   std::optional<PlantSummary> plant;
   std::string plant_damage;
   if (outputs) {
     try {
-      plant = ReadPlantSummary(out / "plant.json");
+      plant = ReadPlantSummary(plant_json);
     } catch (const SummaryError& e) {
       plant_damage = e.what();
     }

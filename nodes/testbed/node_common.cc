@@ -74,7 +74,7 @@ transport::TransportOptions JoinOptions::transport(const std::string& self) cons
   }
   if (key) {
     t.run_key = *key;
-  } else if (secure_dir.empty() && !NeedsRunKey(self) && self != "launcher") {
+  } else if (secure_dir.empty() && !NeedsRunKey(self) && self != transport::kLauncherNode) {
     std::fprintf(stderr,
                  "dofc %s: note: %s is not set: a plain run's nodes refuse this process's "
                  "samples as foreign_writer; set it to the run's key (<run dir>/run.key) to "

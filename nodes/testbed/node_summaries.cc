@@ -9,6 +9,8 @@
 #include <type_traits>
 #include <utility>
 
+#include "transport/node_names.hpp"
+
 namespace dofc::nodes {
 namespace {
 
@@ -349,7 +351,7 @@ void WriteSummary(const fs::path& file, const json& summary) {
 }
 
 PlantSummary ReadPlantSummary(const fs::path& file) {
-  return ReadSummary<PlantSummary>(file, "plant");
+  return ReadSummary<PlantSummary>(file, transport::kPlantNode);
 }
 
 PairSummary ReadPairSummary(const fs::path& file) {
@@ -357,7 +359,7 @@ PairSummary ReadPairSummary(const fs::path& file) {
 }
 
 CoordinatorSummary ReadCoordinatorSummary(const fs::path& file) {
-  return ReadSummary<CoordinatorSummary>(file, "coordinator");
+  return ReadSummary<CoordinatorSummary>(file, transport::kCoordinatorNode);
 }
 
 }  // namespace dofc::nodes

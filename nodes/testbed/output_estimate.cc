@@ -4,6 +4,7 @@
 #include <string>
 
 #include "testbed/trajectory_stream.hpp"
+#include "transport/topic_names.hpp"
 
 namespace dofc::nodes {
 namespace {
@@ -53,11 +54,12 @@ json EstimateOutputs(const RunModel& model, const recorder::RecorderLaunchConfig
   } else {
     const auto steps = static_cast<uint64_t>(model.steps());
     uint64_t per_step = 0;
-    for (const char* t : {"dofc/sensor", "dofc/measurement", "dofc/command"}) {
+    for (const char* t :
+         {transport::kSensorTopic, transport::kMeasurementTopic, transport::kCommandTopic}) {
       if (Recorded(recording, t))
         per_step += pairs * (kSmallMessageBytes + kMcapMessageOverheadBytes);
     }
-    if (Recorded(recording, "dofc/plant_state")) {
+    if (Recorded(recording, transport::kPlantStateTopic)) {
       per_step += 48 + 8 * (2 * modes + pairs) + kMcapMessageOverheadBytes;
     }
     const uint64_t bytes = steps * per_step;

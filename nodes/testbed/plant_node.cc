@@ -515,7 +515,7 @@ int RunPlantNode(const PlantNodeOptions& o) {
   summary.security = census ? census->Report() : nlohmann::json{{"enabled", false}};
   if (census) summary.security["enabled"] = true;
   summary.dds_sample_rejected = commands.reader().SampleRejected().total_count;
-  WriteSummary(o.out_dir + "/plant.json", summary);
+  WriteSummary(o.out_dir + "/" + transport::SummaryFileName(transport::kPlantNode), summary);
   // Let the DONE status reach everyone before the participant goes away.
   status.Flush(std::chrono::seconds(2));
   return tripped       ? kExitInterlocked

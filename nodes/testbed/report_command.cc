@@ -17,6 +17,7 @@
 #include "testbed/node_common.hpp"
 #include "testbed/node_summaries.hpp"
 #include "testbed/run_report.hpp"
+#include "transport/node_names.hpp"
 
 namespace dofc::nodes {
 namespace {
@@ -87,9 +88,10 @@ int RebuildReport(const std::string& dir, bool quiet) {
       model.MakePlant(), model.design.gains, delays, model.max_age_steps());
   // plant.json read once (none: the plant was killed with the launcher).
   std::optional<PlantSummary> plant;
-  if (fs::exists(out / "plant.json")) {
+  const fs::path plant_json = out / transport::SummaryFileName(transport::kPlantNode);
+  if (fs::exists(plant_json)) {
     try {
-      plant = ReadPlantSummary(out / "plant.json");
+      plant = ReadPlantSummary(plant_json);
     } catch (const SummaryError& e) {
       throw model::InputError(e.what());
     }

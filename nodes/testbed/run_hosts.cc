@@ -8,6 +8,7 @@
 #include <stdexcept>
 
 #include "model/input_error.hpp"
+#include "transport/node_names.hpp"
 #include "transport/security_files.hpp"
 #include "transport/transport_options.hpp"
 
@@ -29,7 +30,7 @@ RunHosts::RunHosts(const std::string& mode, const std::string& secure_dir,
     // Every node's material must be there before anything starts.
     try {
       for (const auto& name : nodes_) transport::SecurityFilesFor(secure_dir_, name);
-      transport::SecurityFilesFor(secure_dir_, "launcher");
+      transport::SecurityFilesFor(secure_dir_, transport::kLauncherNode);
     } catch (const std::invalid_argument& e) {
       throw model::InputError(fmt::format("dofc testbed run --secure: {}", e.what()));
     }

@@ -92,7 +92,7 @@ json NetworkReport(const RunModel& m, const fs::path& out, const std::optional<P
   if (plant) add(plant->injection);
   json pairs = json::array();
   for (int st : m.design.stations) {
-    const fs::path f = out / fmt::format("sa-{}.json", st);
+    const fs::path f = out / transport::SummaryFileName(transport::PairNodeName(st));
     if (!fs::exists(f)) continue;
     try {
       const PairSummary sa = ReadPairSummary(f);
@@ -231,9 +231,10 @@ json RunReport(const RunModel& m, const fs::path& out, const std::optional<Plant
   report["stations"] = m.design.stations;
   // coordinator.json, when there is one to read (a damaged one is left out, as a missing one).
   std::optional<CoordinatorSummary> coordinator;
-  if (fs::exists(out / "coordinator.json")) {
+  const fs::path coordinator_json = out / transport::SummaryFileName(transport::kCoordinatorNode);
+  if (fs::exists(coordinator_json)) {
     try {
-      coordinator = ReadCoordinatorSummary(out / "coordinator.json");
+      coordinator = ReadCoordinatorSummary(coordinator_json);
     } catch (const SummaryError&) {
     }
   }

@@ -439,7 +439,7 @@ int RunSaNode(const SaNodeOptions& o) {
     summary.refused = refusals.Json();
     summary.refused_writers = refusals.WritersJson();
     summary.injection = injector ? injector->CountersJson() : nlohmann::json();
-    WriteSummary(fmt::format("{}/{}.json", o.out_dir, name), summary);
+    WriteSummary(o.out_dir + "/" + transport::SummaryFileName(name), summary);
   }
   return 0;
 }

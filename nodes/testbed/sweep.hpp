@@ -5,6 +5,7 @@
 #include <vector>
 
 #include "testbed/launcher.hpp"
+#include "transport/node_names.hpp"
 
 namespace dofc::nodes {
 
@@ -15,7 +16,7 @@ struct SweepOptions {
   std::string delay = "0";    ///< "a:b:step" with unit ms or s ("0:40ms:5ms"), or one value.
   std::string loss = "0";     ///< "a:b:step" probabilities, or one value.
   std::string from;           ///< Rule selectors of the swept rule. Default: any publisher ...
-  std::string to = "plant";   ///< ... to the plant ...
+  std::string to = transport::kPlantNode;  ///< ... to the plant ...
   std::string topic;          ///< ... on any topic.
 };
 
