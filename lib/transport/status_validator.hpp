@@ -12,7 +12,9 @@ namespace dofc::transport {
 
 /// Every node's check of a dofc/status sample before it acts on it, in this order:
 ///  1. `name` non-empty and terminated within its bound, `state` a NodeState (kInvalidValue);
-///  2. the writer is the one pinned for the name: the first writer a name's status came from,
+///  2. `progress`: latency_p50_us, latency_p99_us and energy finite (kNotFinite) and >= 0,
+///     steps >= 0 (kInvalidValue); the counts are unsigned on the wire;
+///  3. the writer is the one pinned for the name: the first writer a name's status came from,
 ///     re-pinned only after it is gone: unmatched, or its own writer's instance not alive any
 ///     more (NotAlive: liveliness lost within about one status lease after a crash) — a
 ///     restarted node (WriterPins; kSecondWriter). With DDS Security the permissions bind the

@@ -15,7 +15,7 @@ inline constexpr char kMeasurementTopic[] = "dofc/measurement";
 inline constexpr char kCommandTopic[] = "dofc/command";
 /// Coordinator -> pairs: each station's row of the gain matrices, per gain epoch.
 inline constexpr char kGainTopic[] = "dofc/gain";
-/// Every node -> the other nodes and the launcher: its state and step (liveliness: its lease).
+/// Every node -> the others and the launcher: state, step, the plant's live progress.
 inline constexpr char kStatusTopic[] = "dofc/status";
 /// Plant -> recorder and analysis: the modal state, energy and applied forces of each step.
 inline constexpr char kPlantStateTopic[] = "dofc/plant_state";

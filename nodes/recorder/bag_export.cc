@@ -4,11 +4,13 @@
 #include <google/protobuf/descriptor.pb.h>
 #include <google/protobuf/dynamic_message.h>
 
+#include <algorithm>
 #include <fstream>
 #include <iostream>
 #include <map>
 #include <memory>
 #include <nlohmann/json.hpp>
+#include <vector>
 
 #include "model/input_error.hpp"
 #include "record/byte_io.hpp"
@@ -149,6 +151,83 @@ std::string ColumnName(const gp::Descriptor& type, const std::string& field) {
   return type.file()->package() == "dofc.recording" ? ExportedName(field) : field;
 }
 
+// A CSV column: a scalar or repeated field of the message, or of a message nested in it through
+// singular message fields (NodeStatus.progress.late), the outermost field first.
+using FieldPath = std::vector<const gp::FieldDescriptor*>;
+
+// The columns of `type`, nested singular messages flattened; a message type already being
+// expanded on the path (a recursive schema) is not expanded again (its column stays empty).
+void AddColumns(const gp::Descriptor& type, std::vector<const gp::Descriptor*>& expanding,
+                FieldPath& path, std::vector<FieldPath>& out) {
+  expanding.push_back(&type);
+  for (int i = 0; i < type.field_count(); ++i) {
+    const gp::FieldDescriptor* f = type.field(i);
+    path.push_back(f);
+    if (f->cpp_type() == gp::FieldDescriptor::CPPTYPE_MESSAGE && !f->is_repeated() &&
+        std::find(expanding.begin(), expanding.end(), f->message_type()) == expanding.end()) {
+      AddColumns(*f->message_type(), expanding, path, out);
+    } else {
+      out.push_back(path);
+    }
+    path.pop_back();
+  }
+  expanding.pop_back();
+}
+
+std::vector<FieldPath> Columns(const gp::Descriptor& type) {
+  std::vector<const gp::Descriptor*> expanding;
+  FieldPath path;
+  std::vector<FieldPath> out;
+  AddColumns(type, expanding, path, out);
+  return out;
+}
+
+// "progress.latency_p50_us": the path's names (with their units), joined by '.'.
+std::string ColumnName(const FieldPath& path) {
+  std::string name;
+  for (const gp::FieldDescriptor* f : path) {
+    if (!name.empty()) name += '.';
+    name += ColumnName(*f->containing_type(), f->name());
+  }
+  return name;
+}
+
+// The message holding the path's last field, or null where a nested message is absent (a
+// recording made before the field existed): its cells stay empty.
+const gp::Message* Holder(const gp::Message& m, const FieldPath& path) {
+  const gp::Message* holder = &m;
+  for (size_t i = 0; i + 1 < path.size(); ++i) {
+    if (!holder->GetReflection()->HasField(*holder, path[i])) return nullptr;
+    holder = &holder->GetReflection()->GetMessage(*holder, path[i]);
+  }
+  return holder;
+}
+
+// `m` as a JSON object: one key per field (ColumnName), repeated fields as arrays, nested
+// messages as objects (null when absent).
+json MessageJson(const gp::Message& m) {
+  const gp::Descriptor& type = *m.GetDescriptor();
+  const gp::Reflection* r = m.GetReflection();
+  json row = json::object();
+  for (int i = 0; i < type.field_count(); ++i) {
+    const gp::FieldDescriptor* f = type.field(i);
+    const bool message = f->cpp_type() == gp::FieldDescriptor::CPPTYPE_MESSAGE;
+    json& v = row[ColumnName(type, f->name())];
+    if (f->is_repeated()) {
+      v = json::array();
+      const int n = r->FieldSize(m, f);
+      for (int k = 0; k < n; ++k) {
+        v.push_back(message ? MessageJson(r->GetRepeatedMessage(m, f, k)) : JsonScalar(m, f, k));
+      }
+    } else if (message) {
+      v = r->HasField(m, f) ? MessageJson(r->GetMessage(m, f)) : json(nullptr);
+    } else {
+      v = JsonScalar(m, f, 0);
+    }
+  }
+  return row;
+}
+
 }  // namespace
 
 std::string ExportedName(const std::string& field) {
@@ -200,57 +279,49 @@ int RunBagExport(const std::string& file, const std::string& topic, bool as_json
       if (m.channel_id != id) return;
       const auto msg = decoder.Decode(m);
       json row = {{"log_time_ns", m.log_time_ns}, {"publish_time_ns", m.publish_time_ns}};
-      for (int i = 0; i < type->field_count(); ++i) {
-        const gp::FieldDescriptor* f = type->field(i);
-        if (f->is_repeated()) {
-          json a = json::array();
-          const int n = msg->GetReflection()->FieldSize(*msg, f);
-          for (int k = 0; k < n; ++k) a.push_back(JsonScalar(*msg, f, k));
-          row[ColumnName(*type, f->name())] = a;
-        } else {
-          row[ColumnName(*type, f->name())] = JsonScalar(*msg, f, 0);
-        }
-      }
+      row.update(MessageJson(*msg));
       os << (rows++ == 0 ? "\n" : ",\n") << row.dump();
     });
     os << "\n]\n";
   } else {
     // Pass 1: the longest occurrence of each repeated field, for the header.
-    std::vector<int> width(static_cast<size_t>(type->field_count()), 0);
+    const std::vector<FieldPath> columns = Columns(*type);
+    std::vector<int> width(columns.size(), 0);
     reader.ReadMessages([&](const record::MessageView& m, const record::Channel&) {
       if (m.channel_id != id) return;
       const auto msg = decoder.Decode(m);
-      for (int i = 0; i < type->field_count(); ++i) {
-        if (!type->field(i)->is_repeated()) continue;
-        auto& w = width[static_cast<size_t>(i)];
-        w = std::max(w, msg->GetReflection()->FieldSize(*msg, type->field(i)));
+      for (size_t i = 0; i < columns.size(); ++i) {
+        const gp::Message* holder = Holder(*msg, columns[i]);
+        if (holder == nullptr || !columns[i].back()->is_repeated()) continue;
+        width[i] =
+            std::max(width[i], holder->GetReflection()->FieldSize(*holder, columns[i].back()));
       }
     });
     os << "log_time_ns,publish_time_ns";
-    for (int i = 0; i < type->field_count(); ++i) {
-      const gp::FieldDescriptor* f = type->field(i);
-      if (!f->is_repeated()) {
-        os << ',' << ColumnName(*type, f->name());
+    for (size_t i = 0; i < columns.size(); ++i) {
+      if (!columns[i].back()->is_repeated()) {
+        os << ',' << ColumnName(columns[i]);
         continue;
       }
-      for (int k = 0; k < width[static_cast<size_t>(i)]; ++k)
-        os << ',' << ColumnName(*type, f->name()) << '[' << k << ']';
+      for (int k = 0; k < width[i]; ++k) os << ',' << ColumnName(columns[i]) << '[' << k << ']';
     }
     os << '\n';
     reader.ReadMessages([&](const record::MessageView& m, const record::Channel&) {
       if (m.channel_id != id) return;
       const auto msg = decoder.Decode(m);
       os << m.log_time_ns << ',' << m.publish_time_ns;
-      for (int i = 0; i < type->field_count(); ++i) {
-        const gp::FieldDescriptor* f = type->field(i);
+      for (size_t i = 0; i < columns.size(); ++i) {
+        const gp::Message* holder = Holder(*msg, columns[i]);
+        const gp::FieldDescriptor* f = columns[i].back();
         if (!f->is_repeated()) {
-          os << ',' << CsvCell(Scalar(*msg, f, 0));
+          os << ',';
+          if (holder != nullptr) os << CsvCell(Scalar(*holder, f, 0));
           continue;
         }
-        const int n = msg->GetReflection()->FieldSize(*msg, f);
-        for (int k = 0; k < width[static_cast<size_t>(i)]; ++k) {
+        const int n = holder == nullptr ? 0 : holder->GetReflection()->FieldSize(*holder, f);
+        for (int k = 0; k < width[i]; ++k) {
           os << ',';
-          if (k < n) os << CsvCell(Scalar(*msg, f, k));
+          if (k < n) os << CsvCell(Scalar(*holder, f, k));
         }
       }
       os << '\n';

@@ -9,7 +9,10 @@ namespace dofc::recorder {
 /// order, named after the field (with its SI unit for dofc's own messages: ExportedName); a
 /// repeated field becomes field[0], field[1], … (CSV, as many
 /// columns as its longest occurrence, empty cells where a row has fewer) or a JSON array
-/// (JSON: an array of objects). Enums are written by name. Doubles are written in the shortest
+/// (JSON: an array of objects). A singular message field is flattened into its fields
+/// (NodeStatus.progress: CSV columns progress.late, progress.energy_J, ...; in JSON a nested
+/// object, null where the message is absent, as in recordings made before it existed; its CSV
+/// cells are then empty). Enums are written by name. Doubles are written in the shortest
 /// form that reads back to the same bits. protobuf channels are decoded with the file's own
 /// FileDescriptorSet; cdr channels with dofc's wire types.
 /// Returns 0. @throws model::InputError for an unknown topic (naming the file's topics) and

@@ -107,6 +107,14 @@ void ToProto(const dofc_wire_NodeStatus& s, pb::NodeStatus& p) {
   p.set_epoch(s.epoch);
   p.set_source_time_ns(s.source_time_ns);
   p.set_detail(s.detail);
+  pb::NodeProgress& q = *p.mutable_progress();
+  q.set_latency_p50_us(s.progress.latency_p50_us);
+  q.set_latency_p99_us(s.progress.latency_p99_us);
+  q.set_latency_samples(s.progress.latency_samples);
+  q.set_late(s.progress.late);
+  q.set_missing(s.progress.missing);
+  q.set_energy(s.progress.energy);
+  q.set_steps(s.progress.steps);
 }
 void FromProto(pb::NodeStatus& p, dofc_wire_NodeStatus& s) {
   const size_t n = std::min(p.name().size(), sizeof s.name - 1);
@@ -120,6 +128,14 @@ void FromProto(pb::NodeStatus& p, dofc_wire_NodeStatus& s) {
   const size_t d = std::min(p.detail().size(), sizeof s.detail - 1);
   std::memcpy(s.detail, p.detail().data(), d);
   s.detail[d] = '\0';
+  const pb::NodeProgress& q = p.progress();  // all zero when absent
+  s.progress.latency_p50_us = q.latency_p50_us();
+  s.progress.latency_p99_us = q.latency_p99_us();
+  s.progress.latency_samples = q.latency_samples();
+  s.progress.late = q.late();
+  s.progress.missing = q.missing();
+  s.progress.energy = q.energy();
+  s.progress.steps = q.steps();
 }
 void ToProto(const dofc_wire_PlantState& s, pb::PlantState& p) {
   p.set_step(s.step);

@@ -42,14 +42,20 @@
 #include "testbed/run_report.hpp"
 #include "transport/endpoint.hpp"
 #include "transport/node_names.hpp"
+#include "transport/refusal_log.hpp"  // PublicationMatched
 #include "transport/run_key.hpp"
 #include "transport/run_membership.hpp"
+#include "transport/status_validator.hpp"
 #include "transport/topics.hpp"
 
 namespace dofc::nodes {
 namespace {
 
 namespace fs = std::filesystem;
+
+// History per node name of the launcher's dofc/status reader: 8 samples, 40 ms of the plant's
+// statuses at their fastest (one per 5 ms), against the 2 ms between the launcher's polls.
+constexpr int32_t kStatusWatchDepth = 8;
 using nlohmann::json;
 
 // A domain id and partition nobody else on this host uses now (two testbeds, or CI jobs, at
@@ -324,6 +330,8 @@ int RunTestbed(const LauncherOptions& o) {
   std::unique_ptr<transport::Participant> watcher;
   std::unique_ptr<transport::Reader<dofc_wire_NodeStatus>> plant_status;
   std::unique_ptr<transport::RunMembership> status_members;
+  std::unique_ptr<transport::StatusValidator> status_check;
+  bool warned_refusal = false;  // a refused plant status is reported once
   Progress progress(stderr, o.verbosity,
                     o.label.empty() ? model.problem.structure.name : o.label, model.steps(),
                     model.rate_hz);
@@ -334,9 +342,20 @@ int RunTestbed(const LauncherOptions& o) {
     jo.partition = partition;
     hosts.ConfigureLauncher(jo);
     watcher = std::make_unique<transport::Participant>(jo.transport(transport::kLauncherNode));
-    plant_status = std::make_unique<transport::Reader<dofc_wire_NodeStatus>>(*watcher);
+    // A deeper history than the writers' 1 per node name: the instance "plant" is shared by
+    // every writer of the name, so with depth 1 the plant's next status could displace a forged
+    // one before the launcher takes (and refuses) it. It takes everything at each poll anyway.
+    transport::Qos watch_qos = transport::StatusQos();
+    dds_qset_history(watch_qos.get(), DDS_HISTORY_KEEP_LAST, kStatusWatchDepth);
+    plant_status = std::make_unique<transport::Reader<dofc_wire_NodeStatus>>(
+        *watcher, transport::kStatusTopic, &dofc_wire_NodeStatus_desc, transport::StatusQos(),
+        watch_qos);
     status_members = std::make_unique<transport::RunMembership>(
         transport::RunMembership::ForReader(plant_status->handle(), MembershipKey(*watcher)));
+    status_check = std::make_unique<transport::StatusValidator>(
+        [reader = plant_status->handle()](dds_instance_handle_t w) {
+          return transport::PublicationMatched(reader, w);
+        });
   }
   std::vector<std::pair<dofc_wire_NodeStatus, dds_sample_info_t>> statuses;
   int64_t plant_step = -1;
@@ -346,17 +365,34 @@ int RunTestbed(const LauncherOptions& o) {
     if (plant_status) {
       plant_status->TakeWithInfo(statuses, 64);
       for (const auto& [st, info] : statuses) {
-        // Only the run's own plant drives crashes, cuts and progress.
-        if (!info.valid_data ||
-            status_members->Check(info.publication_handle) != transport::RefusalReason::kAccepted) {
+        // Only the run's own plant drives crashes, cuts and progress: a writer of the run
+        // (RunMembership) whose sample passes the status checks (StatusValidator: the name's
+        // pinned writer; finite, non-negative progress).
+        if (status_members->Check(info.publication_handle) != transport::RefusalReason::kAccepted) {
           continue;
         }
-        if (std::string(st.name) == transport::kPlantNode && st.state == dofc_wire_NODE_RUNNING) {
+        if (!info.valid_data) {
+          if (info.instance_state != DDS_IST_ALIVE) {
+            status_check->NotAlive(st, info.publication_handle);
+          }
+          continue;
+        }
+        const std::string name(st.name, strnlen(st.name, sizeof st.name));
+        const transport::RefusalReason why = status_check->Check(st, info.publication_handle);
+        if (why != transport::RefusalReason::kAccepted) {
+          if (name == transport::kPlantNode && !warned_refusal) {
+            warned_refusal = true;
+            std::cerr << fmt::format(
+                "dofc testbed: warning: refused a {} sample of '{}' ({}); refused samples "
+                "drive neither the progress line nor the crash and link-cut schedules\n",
+                transport::kStatusTopic, name, transport::ReasonName(why));
+          }
+          continue;
+        }
+        if (name == transport::kPlantNode && st.state == dofc_wire_NODE_RUNNING) {
           plant_step = std::max<int64_t>(plant_step, st.step);
-          // The loop's statuses carry the live figures as JSON (not the start one).
-          const json live =
-              json::parse(std::string(st.detail), nullptr, /*allow_exceptions=*/false);
-          if (live.is_object()) progress.Update(st.step, st.epoch, live);
+          // The loop's statuses carry the live figures (not the start one: steps == 0).
+          if (st.progress.steps > 0) progress.Update(st.step, st.epoch, st.progress);
         }
       }
       if (plant_step >= 0 && !crashes.empty()) {

@@ -173,7 +173,7 @@ StatusPublisher::StatusPublisher(transport::Participant& p, std::string name)
     : writer_(p), name_(std::move(name)) {}
 
 void StatusPublisher::Publish(dofc_wire_NodeState state, int64_t step, uint32_t epoch,
-                              const std::string& detail) {
+                              const std::string& detail, const dofc_wire_NodeProgress& progress) {
   dofc_wire_NodeStatus s{};
   CopyBounded(s.name, name_);
   s.pid = static_cast<int32_t>(::getpid());
@@ -182,6 +182,7 @@ void StatusPublisher::Publish(dofc_wire_NodeState state, int64_t step, uint32_t 
   s.epoch = epoch;
   s.source_time_ns = NowRealtimeNs();
   CopyBounded(s.detail, detail);
+  s.progress = progress;
   if (writer_.Write(s) != DDS_RETCODE_OK) ++failures_;
 }
 

@@ -85,7 +85,10 @@ class DataWait {
 class StatusPublisher {
  public:
   StatusPublisher(transport::Participant& p, std::string name);
-  void Publish(dofc_wire_NodeState state, int64_t step, uint32_t epoch, const std::string& detail);
+  /// Publishes this node's status; `detail` is cut to its 255-byte bound. `progress`: the
+  /// plant's live figures (its loop's statuses); zero, the default, in every other status.
+  void Publish(dofc_wire_NodeState state, int64_t step, uint32_t epoch, const std::string& detail,
+               const dofc_wire_NodeProgress& progress = {});
   /// Waits until every matched reader acknowledged what was published, or `timeout`.
   void Flush(std::chrono::nanoseconds timeout) { writer_.WaitForAcks(timeout); }
   dds_entity_t handle() const { return writer_.handle(); }

@@ -406,18 +406,18 @@ int RunPlantNode(const PlantNodeOptions& o) {
     if (k % status_every == 0 && MonotonicNs() - last_status_ns >= 5'000'000) {
       last_status_ns = MonotonicNs();
       // Live progress for the launcher: latency so far, counts, energy.
-      nlohmann::json live;
+      dofc_wire_NodeProgress live{};
       {
         std::lock_guard<std::mutex> stats_lock(mu);
-        live = {{"lat50", collector.latency().QuantileNs(0.5) / 1e3},
-                {"lat99", collector.latency().QuantileNs(0.99) / 1e3},
-                {"lat_samples", collector.latency().count()},
-                {"late", collector.late()},
-                {"missing", collector.missing()},
-                {"e", energy},
-                {"steps", steps}};
+        live.latency_p50_us = collector.latency().QuantileNs(0.5) / 1e3;
+        live.latency_p99_us = collector.latency().QuantileNs(0.99) / 1e3;
+        live.latency_samples = collector.latency().count();
+        live.late = static_cast<uint64_t>(collector.late());
+        live.missing = static_cast<uint64_t>(collector.missing());
+        live.energy = energy;
+        live.steps = steps;
       }
-      status.Publish(dofc_wire_NODE_RUNNING, k, epoch_k, live.dump());
+      status.Publish(dofc_wire_NODE_RUNNING, k, epoch_k, realtime ? "realtime" : "lockstep", live);
       if (census && last_status_ns - last_census_ns >= 250'000'000) {
         last_census_ns = last_status_ns;
         census->Poll(census_readers, census_writers);

@@ -22,12 +22,9 @@ namespace {
 
 // A latency [us] from the plant's live status, or "n/a" when there is no sample (no command
 // reached the plant for its own step yet, e.g. under a delay rule): never a made-up 0.
-std::string Latency(const nlohmann::json& live, const char* key) {
-  const nlohmann::json v = live.value(key, nlohmann::json());
-  const bool none = live.contains("lat_samples") && live["lat_samples"].is_number() &&
-                    live["lat_samples"].get<double>() <= 0.0;
-  if (none || !v.is_number() || !(v.get<double>() > 0.0)) return "n/a";
-  return fmt::format("{:.0f}", v.get<double>());
+std::string Latency(const dofc_wire_NodeProgress& live, double us) {
+  if (live.latency_samples == 0 || !(us > 0.0)) return "n/a";
+  return fmt::format("{:.0f}", us);
 }
 
 }  // namespace
@@ -35,16 +32,16 @@ std::string Latency(const nlohmann::json& live, const char* key) {
 std::string Progress::Line() const {
   const double frac =
       std::clamp(static_cast<double>(step_) / static_cast<double>(steps_), 0.0, 1.0);
-  const double e = live_.value("e", 0.0);
-  const std::string p50 = Latency(live_, "lat50"), p99 = Latency(live_, "lat99");
+  const double e = live_.energy;
+  const std::string p50 = Latency(live_, live_.latency_p50_us);
+  const std::string p99 = Latency(live_, live_.latency_p99_us);
   // Fits 80 columns: the scenario label gets what the numbers leave (cut with '~').
   const std::string body = fmt::format(
       "t {:.2f}/{:.2f}s {:3.0f}% {}Hz lat {} late {} miss {} ep {} E/E0 {}",
       static_cast<double>(step_) / rate_hz_, static_cast<double>(steps_) / rate_hz_, 100 * frac,
       achieved_hz_ > 0.0 ? fmt::format("{:.0f}", achieved_hz_) : std::string("--"),
-      p50 == "n/a" && p99 == "n/a" ? std::string("n/a") : p50 + "/" + p99 + "us",
-      live_.value("late", 0), live_.value("missing", 0), epoch_,
-      e0_ > 0 ? fmt::format("{:.2g}", e / e0_) : std::string("n/a"));
+      p50 == "n/a" && p99 == "n/a" ? std::string("n/a") : p50 + "/" + p99 + "us", live_.late,
+      live_.missing, epoch_, e0_ > 0 ? fmt::format("{:.2g}", e / e0_) : std::string("n/a"));
   constexpr size_t kColumns = 80;
   std::string label = label_;
   const size_t room = body.size() + 3 < kColumns ? kColumns - body.size() - 3 : 0;
@@ -54,16 +51,14 @@ std::string Progress::Line() const {
   return line;
 }
 
-void Progress::Update(int64_t step, uint32_t epoch, const nlohmann::json& live) {
+void Progress::Update(int64_t step, uint32_t epoch, const dofc_wire_NodeProgress& live) {
   if (verbosity_ == Verbosity::kQuiet) return;
   const auto now = std::chrono::steady_clock::now();
   if (step < step_) return;
   step_ = step;
   epoch_ = epoch;
-  if (live.is_object()) {
-    live_ = live;
-    if (e0_ == 0.0 && live.contains("e")) e0_ = live["e"].get<double>();
-  }
+  live_ = live;
+  if (e0_ == 0.0) e0_ = live.energy;
   const double since = std::chrono::duration<double>(now - rate_since_).count();
   if (since >= 0.5) {
     achieved_hz_ = static_cast<double>(step_ - rate_step_) / since;

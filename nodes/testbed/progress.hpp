@@ -3,8 +3,9 @@
 #include <chrono>
 #include <cstdint>
 #include <cstdio>
-#include <nlohmann/json.hpp>
 #include <string>
+
+#include "dofc.h"  // dofc_wire_NodeProgress
 
 namespace dofc::nodes {
 
@@ -22,9 +23,9 @@ class Progress {
   /// @param out where to print (stderr); a terminal is detected with isatty.
   Progress(std::FILE* out, Verbosity verbosity, std::string label, int64_t steps,
            double rate_hz);
-  /// The plant's status: its step, epoch and the live JSON of its status detail (lat50, lat99,
-  /// late, missing, e). Cheap when nothing is due.
-  void Update(int64_t step, uint32_t epoch, const nlohmann::json& live);
+  /// The plant's status: its step, epoch and live figures (NodeStatus.progress, checked by
+  /// StatusValidator). Cheap when nothing is due.
+  void Update(int64_t step, uint32_t epoch, const dofc_wire_NodeProgress& live);
   /// Ends the line (terminal) or prints the last one, at the run's last step `step`.
   void Finish(int64_t step);
   /// A phase after the loop (the report's steps), on its own line with the label; nothing when
@@ -43,7 +44,7 @@ class Progress {
   double rate_hz_;
   int64_t step_ = 0;
   uint32_t epoch_ = 0;
-  nlohmann::json live_ = nlohmann::json::object();
+  dofc_wire_NodeProgress live_{};
   double e0_ = 0.0;
   int last_decile_ = -1;
   bool printed_ = false;

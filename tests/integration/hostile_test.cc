@@ -71,8 +71,9 @@ class HostileTest : public dofc::testing::TestbedFixture {
   // run's key (a node of the run gone wrong, or someone who captured the key from discovery),
   // so the nodes judge its samples by their content; else they refuse it as foreign_writer.
   json RunWith(const std::string& scenario, const std::vector<std::string>& attack,
-               int expected_exit = 0, int readers = 0, bool insider = true) {
-    Background run({"testbed", "run", scenario, "--out", Dir("run"), "-q"}, Dir("run.log"));
+               int expected_exit = 0, int readers = 0, bool insider = true,
+               const char* verbosity = "-q") {
+    Background run({"testbed", "run", scenario, "--out", Dir("run"), verbosity}, Dir("run.log"));
     const json info = WaitForRun(dir_ / "run");
     if (!info.is_object()) return json();
     std::vector<std::string> args = {"--domain",    std::to_string(info["domain"].get<int>()),
@@ -203,6 +204,31 @@ INSTANTIATE_TEST_SUITE_P(Table, HostileRow, ::testing::ValuesIn(kRows),
                          [](const ::testing::TestParamInfo<Attack>& i) {
                            return std::string(i.param.name);
                          });
+
+// The launcher follows the plant's live figures (its progress line) and step (crash and link-cut
+// schedules) from dofc/status: a forged running-plant status with a negative latency is refused
+// there too (said once on stderr), as by the nodes, and the run goes on.
+TEST_F(HostileTest, TheLauncherRefusesAForgedProgressAndKeepsItsLine) {
+  const std::string sc = Scenario("run { mode: LOCKSTEP rate_hz: 100 duration_s: 100 }");
+  // -v: the launcher watches dofc/status (a fifth reader of the intruder's status).
+  const json report =
+      RunWith(sc, {"--topic", "status", "--field", "latency_p50_us", "--value", "-5"}, 0,
+              /*readers=*/5, /*insider=*/true, "-v");
+  ASSERT_TRUE(report.is_object());
+  // The coordinator and the pairs refuse it too, each that takes it: their status readers keep
+  // one sample per name, so the plant's next status may displace it first (not the launcher's,
+  // which keeps eight).
+  const json refused = report["network"]["refused"];
+  if (!refused.empty()) {
+    EXPECT_EQ(refused.size(), 1u) << refused.dump(2);
+    EXPECT_EQ(refused["dofc/status"].size(), 1u) << refused.dump(2);
+    EXPECT_LE(refused["dofc/status"]["invalid_value"].get<int>(), 3) << refused.dump(2);
+  }
+  const std::string log = Text(Dir("run.log"));
+  EXPECT_THAT(log, HasSubstr("warning: refused a dofc/status sample of 'plant' (invalid_value)"))
+      << log;
+  EXPECT_THAT(log, HasSubstr("t 100.00/100.00s 100%")) << log;
+}
 
 // Realtime: a command stamped step 1e18 used to make the watchdog zero actuator 2 for good.
 TEST_F(HostileTest, RealtimeCommandWithAFarStepLeavesTheLoopAsClean) {

@@ -153,6 +153,13 @@ class OneSample {
           const int state = static_cast<int>(value_);
           std::memcpy(&s.state, &state, sizeof state);  // also values that are no NodeState
         }
+        if (field_ == "latency_p50_us") {
+          // The forged live figures of a running plant (NodeStatus.progress).
+          s.state = dofc_wire_NODE_RUNNING;
+          s.progress.steps = 10000;
+          s.progress.latency_samples = 1;
+        }
+        Apply("latency_p50_us", &s.progress.latency_p50_us);
         s.step = k;
         return s;
       });

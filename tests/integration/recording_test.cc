@@ -78,6 +78,28 @@ TEST_F(RecordingTest, LockstepRecordingIsCompleteAndReadableByTheMcapJsLibrary) 
   EXPECT_LT(worst, 1e-12);
   EXPECT_EQ(std::stod(rows[1][col["energy_J"]]), report["energy"]["initial"].get<double>());
   EXPECT_EQ(std::stod(rows.back()[col["energy_J"]]), report["energy"]["final"].get<double>());
+
+  // The plant's live figures are typed fields of its status (NodeStatus.progress), flattened
+  // into CSV columns.
+  const auto st = RunDofc(
+      {"bag", "export", (out / "recording.mcap").string(), "--topic", "dofc/status", "--csv"});
+  ASSERT_EQ(st.exit_code, 0) << st;
+  const auto srows = Csv(st.out);
+  auto scol = Columns(srows[0]);
+  ASSERT_TRUE(scol.count("progress.steps") && scol.count("progress.energy_J") &&
+              scol.count("progress.latency_p50_us") && scol.count("progress.late"))
+      << st.out.substr(0, 400);
+  int live = 0;
+  for (size_t k = 1; k < srows.size(); ++k) {
+    if (srows[k][scol["name"]] != "plant" || srows[k][scol["state"]] != "NODE_RUNNING" ||
+        std::stoll(srows[k][scol["progress.steps"]]) == 0) {
+      continue;
+    }
+    ++live;
+    EXPECT_EQ(std::stoll(srows[k][scol["progress.steps"]]), steps);
+    EXPECT_GT(std::stod(srows[k][scol["progress.energy_J"]]), 0.0);
+  }
+  EXPECT_GT(live, 0) << st.out.substr(0, 2000);
 }
 
 TEST_F(RecordingTest, CdrEncodingStoresTheWireBytesWithTheIdlSchema) {
@@ -128,6 +150,21 @@ TEST_F(RecordingTest, CdrEncodingStoresTheWireBytesWithTheIdlSchema) {
     ASSERT_EQ(jrows[k - 1]["energy_J"].get<double>(), std::stod(rows[k][col["energy_J"]])) << k;
     ASSERT_EQ(jrows[k - 1]["force_N"][1].get<double>(), std::stod(rows[k][col["force_N[1]"]])) << k;
   }
+  // Status decoded from CDR: the plant's progress, a nested object in JSON.
+  const auto sj = RunDofc(
+      {"bag", "export", (out / "recording.mcap").string(), "--topic", "dofc/status", "--json"});
+  ASSERT_EQ(sj.exit_code, 0) << sj;
+  const json statuses = json::parse(sj.out);
+  const int64_t steps = Read(out / "plant.json")["steps"];
+  int live = 0;
+  for (const json& s : statuses) {
+    ASSERT_TRUE(s["progress"].is_object()) << s.dump();
+    if (s["name"] != "plant" || s["progress"]["steps"].get<int64_t>() == 0) continue;
+    ++live;
+    EXPECT_EQ(s["progress"]["steps"].get<int64_t>(), steps) << s.dump();
+    EXPECT_GT(s["progress"]["energy_J"].get<double>(), 0.0) << s.dump();
+  }
+  EXPECT_GT(live, 0) << sj.out.substr(0, 2000);
 }
 
 }  // namespace

@@ -185,6 +185,17 @@ async function checkComplete(dir) {
   // The plant's last status says DONE.
   const plantDone = t["dofc/status"].some((x) => x.msg.name === "plant" && x.msg.state === "NODE_DONE");
   check(plantDone, "no NODE_DONE status of the plant in the recording");
+  // The plant's loop statuses carry its live figures, typed (NodeStatus.progress).
+  const live = t["dofc/status"].filter(
+      (x) => x.msg.name === "plant" && x.msg.progress && Number(x.msg.progress.steps) > 0);
+  check(live.length > 0, "no plant status with progress (NodeStatus.progress.steps > 0)");
+  for (const {msg} of live) {
+    const p = msg.progress;
+    check(Number(p.steps) === steps, `plant status step ${msg.step}: progress.steps ${p.steps}, expected ${steps}`);
+    check(Number.isFinite(p.energy) && p.energy > 0, `plant status step ${msg.step}: progress.energy ${p.energy}`);
+    check(Number(p.late) + Number(p.missing) <= n * (Number(msg.step) + 1),
+          `plant status step ${msg.step}: late ${p.late} + missing ${p.missing} above n (k + 1)`);
+  }
   return {file, messages: messages.length, chunks: reader.chunkIndexes.length, compared,
           counts: Object.fromEntries(Object.entries(t).map(([k, v]) => [k, v.length]))};
 }

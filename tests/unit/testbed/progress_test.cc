@@ -14,6 +14,18 @@ namespace {
 using ::testing::HasSubstr;
 using ::testing::Not;
 
+// The plant's live figures as NodeStatus.progress carries them.
+dofc_wire_NodeProgress Live(double p50, double p99, uint64_t late, uint64_t missing, double energy,
+                            uint64_t samples = 1) {
+  return {.latency_p50_us = p50,
+          .latency_p99_us = p99,
+          .latency_samples = samples,
+          .late = late,
+          .missing = missing,
+          .energy = energy,
+          .steps = 3'000'000};
+}
+
 class ProgressLine : public ::testing::Test {
  protected:
   void SetUp() override { out_ = std::tmpfile(); }
@@ -23,9 +35,7 @@ class ProgressLine : public ::testing::Test {
 
 TEST_F(ProgressLine, FitsEightyColumnsAndShowsTheLateCount) {
   Progress p(out_, Progress::Verbosity::kNormal, "ex21-test", 3'000'000, 100.0);
-  p.Update(
-      1'234'567, 12,
-      {{"lat50", 868.0}, {"lat99", 123456.0}, {"late", 98765}, {"missing", 43210}, {"e", 0.5}});
+  p.Update(1'234'567, 12, Live(868.0, 123456.0, 98765, 43210, 0.5));
   const std::string line = p.Line();
   EXPECT_LE(line.size(), 80u) << line;
   EXPECT_THAT(line, HasSubstr("late 98765"));
@@ -35,7 +45,7 @@ TEST_F(ProgressLine, FitsEightyColumnsAndShowsTheLateCount) {
   EXPECT_THAT(line, HasSubstr("t 12345.67/30000.00s"));
   // A long label is cut, never the numbers.
   Progress q(out_, Progress::Verbosity::kNormal, std::string(100, 'x'), 3'000'000, 100.0);
-  q.Update(1'234'567, 12, {{"lat50", 868.0}, {"lat99", 2000.0}, {"late", 3}, {"missing", 1}});
+  q.Update(1'234'567, 12, Live(868.0, 2000.0, 3, 1, 0.0));
   EXPECT_LE(q.Line().size(), 80u) << q.Line();
   EXPECT_THAT(q.Line(), HasSubstr("~] t 12345.67"));
   EXPECT_THAT(q.Line(), HasSubstr("late 3"));
@@ -43,7 +53,7 @@ TEST_F(ProgressLine, FitsEightyColumnsAndShowsTheLateCount) {
 
 TEST_F(ProgressLine, NoSampleIsNotAZero) {
   Progress p(out_, Progress::Verbosity::kNormal, "ex21", 800, 100.0);
-  p.Update(10, 1, {{"lat50", 0.0}, {"lat99", 0.0}, {"late", 0}, {"missing", 0}, {"e", 1.0}});
+  p.Update(10, 1, Live(0.0, 0.0, 0, 0, 1.0));
   const std::string line = p.Line();
   EXPECT_THAT(line, HasSubstr("lat n/a late"));
   EXPECT_THAT(line, Not(HasSubstr(" 0us")));
@@ -51,8 +61,11 @@ TEST_F(ProgressLine, NoSampleIsNotAZero) {
   EXPECT_THAT(line, Not(HasSubstr(" 0Hz")));
   EXPECT_THAT(line, HasSubstr("E/E0 1"));
   // The plant may say how many samples it has: none means n/a whatever the quantiles say.
-  p.Update(11, 1, {{"lat50", 5.0}, {"lat99", 7.0}, {"lat_samples", 0}});
+  p.Update(11, 1, Live(5.0, 7.0, 0, 0, 1.0, /*samples=*/0));
   EXPECT_THAT(p.Line(), HasSubstr("lat n/a late"));
+  p.Update(12, 1, Live(5.0, 7.0, 0, 0, 0.5));
+  EXPECT_THAT(p.Line(), HasSubstr("lat 5/7us late"));
+  EXPECT_THAT(p.Line(), HasSubstr("E/E0 0.5"));  // relative to the first figure, 1
 }
 
 }  // namespace

@@ -214,6 +214,53 @@ TEST(StatusValidator, ANamesStateCountsOnlyFromItsPinnedWriter) {
   EXPECT_EQ(v.Check(s, 2), R::kInvalidValue);
 }
 
+// NodeStatus.progress is network input too: the launcher's progress line and crash schedule
+// follow it, so a forged NaN or negative figure is refused before anyone acts on it.
+TEST(StatusValidator, ProgressMustBeFiniteAndNonNegative) {
+  dofc_wire_NodeStatus s{};
+  std::snprintf(s.name, sizeof s.name, "plant");
+  s.state = dofc_wire_NODE_RUNNING;
+  s.progress = {.latency_p50_us = 850.0,
+                .latency_p99_us = 1900.0,
+                .latency_samples = 40,
+                .late = 2,
+                .missing = 1,
+                .energy = 0.41,
+                .steps = 800};
+  EXPECT_EQ(StatusValidator().Check(s, 1), R::kAccepted);
+  dofc_wire_NodeStatus pair{};
+  std::snprintf(pair.name, sizeof pair.name, "sa-2");
+  EXPECT_EQ(StatusValidator().Check(pair, 1), R::kAccepted)
+      << "all-zero progress (every status but the plant's loop ones) is valid";
+  struct Case {
+    const char* what;
+    double dofc_wire_NodeProgress::*field;
+    double value;
+    RefusalReason expected;
+  };
+  for (const Case& c : {
+           Case{"NaN p50", &dofc_wire_NodeProgress::latency_p50_us, kNan, R::kNotFinite},
+           Case{"inf p99", &dofc_wire_NodeProgress::latency_p99_us, kInf, R::kNotFinite},
+           Case{"NaN energy", &dofc_wire_NodeProgress::energy, kNan, R::kNotFinite},
+           Case{"-inf energy", &dofc_wire_NodeProgress::energy, -kInf, R::kNotFinite},
+           Case{"negative p50", &dofc_wire_NodeProgress::latency_p50_us, -1.0, R::kInvalidValue},
+           Case{"negative energy", &dofc_wire_NodeProgress::energy, -1e-9, R::kInvalidValue},
+       }) {
+    dofc_wire_NodeStatus bad = s;
+    bad.progress.*c.field = c.value;
+    StatusValidator v;
+    const RefusalReason why = v.Check(bad, 1);
+    EXPECT_EQ(why, c.expected) << c.what << ": " << ReasonName(why);
+    // A refused sample pins nothing: the plant's real writer is still admitted.
+    EXPECT_EQ(v.Check(s, 2), R::kAccepted) << c.what;
+  }
+  dofc_wire_NodeStatus bad = s;
+  bad.progress.steps = -1;
+  EXPECT_EQ(StatusValidator().Check(bad, 1), R::kInvalidValue);
+  EXPECT_STREQ(ReasonName(R::kNotFinite), "not_finite");
+  EXPECT_STREQ(ReasonName(R::kInvalidValue), "invalid_value");
+}
+
 TEST(RefusalLog, CountsByTopicReasonAndWriter) {
   RefusalLog log;
   log.Count("dofc/command", R::kNotFinite, 0, 5);
