@@ -107,6 +107,9 @@ void ToProto(const dofc_wire_NodeStatus& s, pb::NodeStatus& p) {
   p.set_epoch(s.epoch);
   p.set_source_time_ns(s.source_time_ns);
   p.set_detail(s.detail);
+  // steps 0: the status carries no progress (every status but the plant loop's, and those
+  // recorded before NodeStatus had it): absent, so exports show null / empty cells.
+  if (s.progress.steps == 0) return;
   pb::NodeProgress& q = *p.mutable_progress();
   q.set_latency_p50_us(s.progress.latency_p50_us);
   q.set_latency_p99_us(s.progress.latency_p99_us);
@@ -320,6 +323,28 @@ std::vector<uint8_t> RecordingFileDescriptorSet() {
   return std::vector<uint8_t>(bytes.begin(), bytes.end());
 }
 
+namespace {
+
+// A dofc/status payload recorded before NodeStatus had `progress` (main before 2026-12-24
+// 09:00 UTC) ends after `detail`. It is taken as today's type with the progress absent (all
+// zero, steps 0: "no progress") only if it is exactly that: `body` padded to the member's
+// alignment plus a zero NodeProgress normalizes and ends where the zeros end. Appends the
+// zeros to `body` when it is; leaves it as it was otherwise.
+template <typename Normalize>
+bool LegacyNodeStatus(std::vector<char>& body, uint32_t xcdr, uint32_t& used, Normalize normalize) {
+  const size_t old_size = body.size();
+  const size_t align = xcdr == 1 ? 8 : 4;  // of the struct's 8-byte members
+  const size_t padded = (old_size + align - 1) / align * align;
+  constexpr size_t kProgressBytes = 7 * 8;  // seven 8-byte members, no padding between them
+  static_assert(sizeof(dofc_wire_NodeProgress) == kProgressBytes);
+  body.resize(padded + kProgressBytes, 0);
+  if (normalize() && used == body.size()) return true;
+  body.resize(old_size);
+  return false;
+}
+
+}  // namespace
+
 void DecodeCdr(const dds_topic_descriptor_t* descriptor, const uint8_t* data, size_t size,
                void* sample) {
   if (size < 4) {
@@ -348,8 +373,13 @@ void DecodeCdr(const dds_topic_descriptor_t* descriptor, const uint8_t* data, si
   // Normalize (bounds- and validity-check) a copy first: dds_stream_read trusts its input.
   std::vector<char> body(data + 4, data + size);
   uint32_t used = 0;
-  if (dds_stream_normalize_data(body.data(), &used, static_cast<uint32_t>(body.size()), false,
-                                xcdr, descriptor->m_ops) == nullptr) {
+  auto normalize = [&] {
+    used = 0;
+    return dds_stream_normalize_data(body.data(), &used, static_cast<uint32_t>(body.size()), false,
+                                     xcdr, descriptor->m_ops) != nullptr;
+  };
+  if (!normalize() && !(descriptor == &dofc_wire_NodeStatus_desc &&
+                        LegacyNodeStatus(body, xcdr, used, normalize))) {
     throw std::invalid_argument(fmt::format("{}: CDR payload of {} bytes is truncated or invalid",
                                             descriptor->m_typename, size));
   }

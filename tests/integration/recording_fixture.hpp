@@ -66,6 +66,7 @@ class RecordingTest : public ::testing::Test {
       std::stringstream ls(line);
       std::string cell;
       while (std::getline(ls, cell, ',')) row.push_back(cell);
+      if (!line.empty() && line.back() == ',') row.emplace_back();  // a trailing empty cell
       rows.push_back(row);
     }
     return rows;

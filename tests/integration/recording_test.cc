@@ -80,7 +80,7 @@ TEST_F(RecordingTest, LockstepRecordingIsCompleteAndReadableByTheMcapJsLibrary) 
   EXPECT_EQ(std::stod(rows.back()[col["energy_J"]]), report["energy"]["final"].get<double>());
 
   // The plant's live figures are typed fields of its status (NodeStatus.progress), flattened
-  // into CSV columns.
+  // into CSV columns, empty in its start status.
   const auto st = RunDofc(
       {"bag", "export", (out / "recording.mcap").string(), "--topic", "dofc/status", "--csv"});
   ASSERT_EQ(st.exit_code, 0) << st;
@@ -91,10 +91,10 @@ TEST_F(RecordingTest, LockstepRecordingIsCompleteAndReadableByTheMcapJsLibrary) 
       << st.out.substr(0, 400);
   int live = 0;
   for (size_t k = 1; k < srows.size(); ++k) {
-    if (srows[k][scol["name"]] != "plant" || srows[k][scol["state"]] != "NODE_RUNNING" ||
-        std::stoll(srows[k][scol["progress.steps"]]) == 0) {
-      continue;
-    }
+    // (Only the plant's rows: another node's detail may hold a quoted comma, which Csv splits.)
+    if (srows[k][scol["name"]] != "plant" || srows[k][scol["state"]] != "NODE_RUNNING") continue;
+    ASSERT_EQ(srows[k].size(), srows[0].size()) << "row " << k;
+    if (srows[k][scol["progress.steps"]].empty()) continue;  // the loop's start status
     ++live;
     EXPECT_EQ(std::stoll(srows[k][scol["progress.steps"]]), steps);
     EXPECT_GT(std::stod(srows[k][scol["progress.energy_J"]]), 0.0);
@@ -150,7 +150,8 @@ TEST_F(RecordingTest, CdrEncodingStoresTheWireBytesWithTheIdlSchema) {
     ASSERT_EQ(jrows[k - 1]["energy_J"].get<double>(), std::stod(rows[k][col["energy_J"]])) << k;
     ASSERT_EQ(jrows[k - 1]["force_N"][1].get<double>(), std::stod(rows[k][col["force_N[1]"]])) << k;
   }
-  // Status decoded from CDR: the plant's progress, a nested object in JSON.
+  // Status decoded from CDR: the plant's progress, a nested object in JSON; null in the
+  // statuses without one (steps 0 on the wire: every node's but the plant loop's).
   const auto sj = RunDofc(
       {"bag", "export", (out / "recording.mcap").string(), "--topic", "dofc/status", "--json"});
   ASSERT_EQ(sj.exit_code, 0) << sj;
@@ -158,8 +159,11 @@ TEST_F(RecordingTest, CdrEncodingStoresTheWireBytesWithTheIdlSchema) {
   const int64_t steps = Read(out / "plant.json")["steps"];
   int live = 0;
   for (const json& s : statuses) {
-    ASSERT_TRUE(s["progress"].is_object()) << s.dump();
-    if (s["name"] != "plant" || s["progress"]["steps"].get<int64_t>() == 0) continue;
+    if (s["name"] != "plant" || s["state"] != "NODE_RUNNING") {
+      EXPECT_TRUE(s["progress"].is_null()) << s.dump();
+      continue;
+    }
+    if (s["progress"].is_null()) continue;  // the loop's start status
     ++live;
     EXPECT_EQ(s["progress"]["steps"].get<int64_t>(), steps) << s.dump();
     EXPECT_GT(s["progress"]["energy_J"].get<double>(), 0.0) << s.dump();
