@@ -69,6 +69,12 @@ Qos StatusQos(std::chrono::nanoseconds lease) {
   return qos;
 }
 
+Qos StatusReaderQos(std::chrono::nanoseconds lease) {
+  Qos qos = StatusQos(lease);
+  dds_qset_history(qos.get(), DDS_HISTORY_KEEP_LAST, kStatusReaderHistoryDepth);
+  return qos;
+}
+
 Qos PlantStateQos(int32_t depth) {
   RequireDepth(depth, "PlantStateQos");
   Qos qos;

@@ -98,6 +98,16 @@ Qos GainQos();
 /// node's writer loses liveliness after `lease` (reader: liveliness-changed status, and the
 /// instance becomes NOT_ALIVE_NO_WRITERS).
 Qos StatusQos(std::chrono::nanoseconds lease = kDefaultStatusLease);
+/// Per-name history of the nodes' dofc/status readers (plant, coordinator, pairs, launcher).
+/// The instance of a node name is shared by every writer of the name, so with the writers'
+/// depth 1 a forged status could displace the node's real one (its final DONE included) before
+/// the reader takes it, or the real one the forged before it is refused. The readers take all
+/// of it each cycle and act on each accepted sample in order; 8 samples are 40 ms of the
+/// plant's statuses at their fastest (one per 5 ms), against the launcher's 2 ms polls.
+inline constexpr int32_t kStatusReaderHistoryDepth = 8;
+/// StatusQos(lease) with KEEP_LAST(kStatusReaderHistoryDepth): the nodes' status readers (the
+/// topic itself keeps StatusQos). @throws as StatusQos.
+Qos StatusReaderQos(std::chrono::nanoseconds lease = kDefaultStatusLease);
 
 /// dofc/plant_state (plant -> recorder/analysis): RELIABLE, KEEP_LAST(depth), VOLATILE.
 /// The recorder must not miss a step: reliable with a deep history absorbs `depth` samples of

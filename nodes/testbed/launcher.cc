@@ -53,9 +53,6 @@ namespace {
 
 namespace fs = std::filesystem;
 
-// History per node name of the launcher's dofc/status reader: 8 samples, 40 ms of the plant's
-// statuses at their fastest (one per 5 ms), against the 2 ms between the launcher's polls.
-constexpr int32_t kStatusWatchDepth = 8;
 using nlohmann::json;
 
 // A domain id and partition nobody else on this host uses now (two testbeds, or CI jobs, at
@@ -342,14 +339,11 @@ int RunTestbed(const LauncherOptions& o) {
     jo.partition = partition;
     hosts.ConfigureLauncher(jo);
     watcher = std::make_unique<transport::Participant>(jo.transport(transport::kLauncherNode));
-    // A deeper history than the writers' 1 per node name: the instance "plant" is shared by
-    // every writer of the name, so with depth 1 the plant's next status could displace a forged
-    // one before the launcher takes (and refuses) it. It takes everything at each poll anyway.
-    transport::Qos watch_qos = transport::StatusQos();
-    dds_qset_history(watch_qos.get(), DDS_HISTORY_KEEP_LAST, kStatusWatchDepth);
+    // A deeper history than the writers' 1 per node name (kStatusReaderHistoryDepth): it takes
+    // everything at each poll.
     plant_status = std::make_unique<transport::Reader<dofc_wire_NodeStatus>>(
         *watcher, transport::kStatusTopic, &dofc_wire_NodeStatus_desc, transport::StatusQos(),
-        watch_qos);
+        transport::StatusReaderQos());
     status_members = std::make_unique<transport::RunMembership>(
         transport::RunMembership::ForReader(plant_status->handle(), MembershipKey(*watcher)));
     status_check = std::make_unique<transport::StatusValidator>(

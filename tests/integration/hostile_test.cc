@@ -215,15 +215,11 @@ TEST_F(HostileTest, TheLauncherRefusesAForgedProgressAndKeepsItsLine) {
       RunWith(sc, {"--topic", "status", "--field", "latency_p50_us", "--value", "-5"}, 0,
               /*readers=*/5, /*insider=*/true, "-v");
   ASSERT_TRUE(report.is_object());
-  // The coordinator and the pairs refuse it too, each that takes it: their status readers keep
-  // one sample per name, so the plant's next status may displace it first (not the launcher's,
-  // which keeps eight).
+  // The coordinator and both pairs refuse it too: their status readers keep 8 samples per name
+  // (kStatusReaderHistoryDepth), so the plant's next status cannot displace it before they take
+  // it (with depth 1 they refused it 0 to 3 times).
   const json refused = report["network"]["refused"];
-  if (!refused.empty()) {
-    EXPECT_EQ(refused.size(), 1u) << refused.dump(2);
-    EXPECT_EQ(refused["dofc/status"].size(), 1u) << refused.dump(2);
-    EXPECT_LE(refused["dofc/status"]["invalid_value"].get<int>(), 3) << refused.dump(2);
-  }
+  EXPECT_EQ(refused, json({{"dofc/status", {{"invalid_value", 3}}}})) << refused.dump(2);
   const std::string log = Text(Dir("run.log"));
   EXPECT_THAT(log, HasSubstr("warning: refused a dofc/status sample of 'plant' (invalid_value)"))
       << log;
