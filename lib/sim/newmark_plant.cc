@@ -381,9 +381,9 @@ struct NewmarkPlant::Tridiagonal {
       helpers.back()->thread = i;
     }
     for (auto& h : history) h = Eigen::VectorXd::Zero(cubic ? n : 0);
-    const auto chunks = static_cast<size_t>(cubic ? (n + kChunk - 1) / kChunk : 0);
-    chunk_sums.assign(chunks, {0.0, 0.0, 0.0, 0.0, 0.0});
-    chunk_redo.assign(chunks, 0);
+    const auto count = static_cast<size_t>(cubic ? chunks() : 0);
+    chunk_sums.assign(count, {0.0, 0.0, 0.0, 0.0, 0.0});
+    chunk_redo.assign(count, 0);
   }
 
   // Forces 2 G of the internal springs l = 0..rows (joining local rows l - 1 and l) at iterate

@@ -170,14 +170,27 @@ class Reader {
       throw;
     }
   }
-  /// A reader on WireTopic<T>::kName with WireTopic<T>'s default QoS.
+  /// A reader on WireTopic<T>::kName with WireTopic<T>'s default QoS for the topic and its
+  /// ReaderQos(), where it has one, for the reader (else the default too).
   explicit Reader(Participant& participant) requires requires {
     WireTopic<T>::kName;
   } : Reader(participant, WireTopic<T>::kName, WireTopic<T>::descriptor(),
-             WireTopic<T>::DefaultQos()) {
+             WireTopic<T>::DefaultQos(), DefaultReaderQos()) {
   }
 
   ~Reader() { Reset(); }
+
+ private:
+  static Qos DefaultReaderQos() requires requires { WireTopic<T>::kName; }
+  {
+    if constexpr (requires { WireTopic<T>::ReaderQos(); }) {
+      return WireTopic<T>::ReaderQos();
+    } else {
+      return WireTopic<T>::DefaultQos();
+    }
+  }
+
+ public:
   Reader(const Reader&) = delete;
   Reader& operator=(const Reader&) = delete;
   Reader(Reader&& other) noexcept

@@ -105,8 +105,9 @@ Qos StatusQos(std::chrono::nanoseconds lease = kDefaultStatusLease);
 /// of it each cycle and act on each accepted sample in order; 8 samples are 40 ms of the
 /// plant's statuses at their fastest (one per 5 ms), against the launcher's 2 ms polls.
 inline constexpr int32_t kStatusReaderHistoryDepth = 8;
-/// StatusQos(lease) with KEEP_LAST(kStatusReaderHistoryDepth): the nodes' status readers (the
-/// topic itself keeps StatusQos). @throws as StatusQos.
+/// StatusQos(lease) with KEEP_LAST(kStatusReaderHistoryDepth): WireTopic<NodeStatus>'s reader
+/// QoS, so every Reader<dofc_wire_NodeStatus>(participant) has it (the topic itself keeps
+/// StatusQos). @throws as StatusQos.
 Qos StatusReaderQos(std::chrono::nanoseconds lease = kDefaultStatusLease);
 
 /// dofc/plant_state (plant -> recorder/analysis): RELIABLE, KEEP_LAST(depth), VOLATILE.
@@ -164,6 +165,7 @@ struct WireTopic<dofc_wire_NodeStatus> {
   static const dds_topic_descriptor_t* descriptor() { return &dofc_wire_NodeStatus_desc; }
   static Qos DefaultQos() { return StatusQos(); }
   static Qos WriterQos() { return DefaultQos(); }
+  static Qos ReaderQos() { return StatusReaderQos(); }  // deeper per-name history
 };
 
 template <>

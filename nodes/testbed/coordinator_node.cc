@@ -117,9 +117,7 @@ int RunCoordinatorNode(const CoordinatorNodeOptions& o) {
     return kExitNotCertified;
   }
   transport::Writer<dofc_wire_GainRow> writer(participant);
-  transport::Reader<dofc_wire_NodeStatus> status_reader(
-      participant, transport::kStatusTopic, &dofc_wire_NodeStatus_desc, transport::StatusQos(),
-      transport::StatusReaderQos());
+  transport::Reader<dofc_wire_NodeStatus> status_reader(participant);
   const std::vector<int>& all = model.design.stations;
 
   CoordinatorSummary summary;

@@ -339,11 +339,9 @@ int RunTestbed(const LauncherOptions& o) {
     jo.partition = partition;
     hosts.ConfigureLauncher(jo);
     watcher = std::make_unique<transport::Participant>(jo.transport(transport::kLauncherNode));
-    // A deeper history than the writers' 1 per node name (kStatusReaderHistoryDepth): it takes
+    // A deeper history than the writers' 1 per node name (StatusReaderQos): it takes
     // everything at each poll.
-    plant_status = std::make_unique<transport::Reader<dofc_wire_NodeStatus>>(
-        *watcher, transport::kStatusTopic, &dofc_wire_NodeStatus_desc, transport::StatusQos(),
-        transport::StatusReaderQos());
+    plant_status = std::make_unique<transport::Reader<dofc_wire_NodeStatus>>(*watcher);
     status_members = std::make_unique<transport::RunMembership>(
         transport::RunMembership::ForReader(plant_status->handle(), MembershipKey(*watcher)));
     status_check = std::make_unique<transport::StatusValidator>(

@@ -95,9 +95,7 @@ int RunPlantNode(const PlantNodeOptions& o) {
   commands.RequireStationAuthority(participant.partition(), !participant.secure());
   // In a plain run only the run's own pairs count (their writers carry the run's key).
   commands.RequireRunMembership(MembershipKey(participant));
-  transport::Reader<dofc_wire_NodeStatus> status_reader(
-      participant, transport::kStatusTopic, &dofc_wire_NodeStatus_desc, transport::StatusQos(),
-      transport::StatusReaderQos());
+  transport::Reader<dofc_wire_NodeStatus> status_reader(participant);
   StatusPublisher status(participant, transport::kPlantNode);
   // Every command is validated before use (CommandValidator: finite, a pair's station, within
   // the command limit, step in [k - max_age, k], the station's pinned writer); every status

@@ -117,9 +117,7 @@ int RunSaNode(const SaNodeOptions& o) {
   peers.RequireStationAuthority(participant.partition(), !participant.secure());
   peers.RequireRunMembership(MembershipKey(participant));
   transport::Reader<dofc_wire_GainRow> gains(participant);
-  transport::Reader<dofc_wire_NodeStatus> status_reader(
-      participant, transport::kStatusTopic, &dofc_wire_NodeStatus_desc, transport::StatusQos(),
-      transport::StatusReaderQos());
+  transport::Reader<dofc_wire_NodeStatus> status_reader(participant);
   transport::Writer<dofc_wire_Measurement> measurement(
       participant, transport::StationPartition(participant.partition(), o.station));
   transport::Writer<dofc_wire_Command> command(

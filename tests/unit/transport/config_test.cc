@@ -153,6 +153,29 @@ TEST(TransportConfigTest, ParticipantsShareADomainAndMove) {
   EXPECT_EQ(writer.Matched(), 1u);
 }
 
+// The history depth of an endpoint's QoS, read back from Cyclone.
+int32_t HistoryDepth(dds_entity_t entity) {
+  Qos q;
+  EXPECT_EQ(dds_get_qos(entity, q.get()), DDS_RETCODE_OK);
+  dds_history_kind_t kind{};
+  int32_t depth = 0;
+  EXPECT_TRUE(dds_qget_history(q.get(), &kind, &depth));
+  EXPECT_EQ(kind, DDS_HISTORY_KEEP_LAST);
+  return depth;
+}
+
+// Status readers keep kStatusReaderHistoryDepth per node name (WireTopic's ReaderQos), the
+// writers one; a topic without a reader QoS of its own reads with its default.
+TEST(TransportConfigTest, StatusReadersKeepMoreThanTheWriters) {
+  Participant p(UniqueOptions("reader-qos"));
+  Reader<dofc_wire_NodeStatus> status_reader(p);
+  Writer<dofc_wire_NodeStatus> status_writer(p);
+  Reader<dofc_wire_SensorSample> sensor_reader(p);
+  EXPECT_EQ(HistoryDepth(status_reader.handle()), kStatusReaderHistoryDepth);
+  EXPECT_EQ(HistoryDepth(status_writer.handle()), 1);
+  EXPECT_EQ(HistoryDepth(sensor_reader.handle()), kCycleHistoryDepth);
+}
+
 TEST(TransportConfigTest, QosParametersAreChecked) {
   EXPECT_THROW(SensorQos(0), std::invalid_argument);
   EXPECT_THROW(PlantStateQos(-1), std::invalid_argument);
