@@ -9,12 +9,26 @@
 #include <algorithm>
 #include <array>
 #include <atomic>
+#include <bit>
 #include <cmath>
+#include <cstring>
 #include <optional>
 #include <stdexcept>
 #include <vector>
 
 #include "sim/pass_worker.hpp"
+
+// The pass's kernels compiled three times, for AVX-512 (x86-64-v4), AVX2 and baseline x86-64,
+// the one the CPU supports picked at load time (GCC target_clones, an ifunc). newmark_plant.cc
+// is compiled with -ffp-contract=off: GCC contracts a * b + c into an FMA in C++ by default,
+// which only the x86-64-v4 clone could, and it would round differently from the other two.
+// Measured on a 2-vCPU AMD EPYC (AVX-512) VM, 100,000-DOF chain: the linear plant loop 11 %
+// faster with the x86-64-v4 clone than with AVX2, the cubic one the same within noise.
+#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__)
+#define DOFC_SIM_KERNEL __attribute__((target_clones("arch=x86-64-v4", "avx2", "default")))
+#else
+#define DOFC_SIM_KERNEL
+#endif
 
 namespace dofc::sim {
 namespace {
@@ -88,27 +102,55 @@ void CheckOption(double value, const char* name) {
   }
 }
 
+// Four doubles in one AVX2 register, or two SSE2 ones (GCC vector extensions: the same lanes and
+// the same arithmetic on either ISA).
+using Lanes = double __attribute__((vector_size(32)));
+
+// DualColumnSums for kCols columns c_k = m + k ld at once: y and v are loaded once for all of
+// them, and each of the 2 kCols sums is kept in four lanes (row i in lane i mod 4), so no add
+// waits for the previous one's result (a single accumulator made the sums latency-bound: 3 of
+// every 4 cycles waiting on the add). The lanes are added as (l0 + l1) + (l2 + l3).
+template <int kCols>
+inline void ColumnGroupSums(const double* __restrict m, Eigen::Index ld, Eigen::Index len,
+                            const double* __restrict y, const double* __restrict v,
+                            double* __restrict q, double* __restrict qd) {
+  Lanes s[kCols], sd[kCols];
+  for (int k = 0; k < kCols; ++k) s[k] = sd[k] = Lanes{0.0, 0.0, 0.0, 0.0};
+  Eigen::Index i = 0;
+  for (; i + 4 <= len; i += 4) {
+    Lanes yi, vi;
+    std::memcpy(&yi, y + i, sizeof yi);
+    std::memcpy(&vi, v + i, sizeof vi);
+    for (int k = 0; k < kCols; ++k) {
+      Lanes c;
+      std::memcpy(&c, m + k * ld + i, sizeof c);
+      s[k] += c * yi;
+      sd[k] += c * vi;
+    }
+  }
+  for (; i < len; ++i) {
+    for (int k = 0; k < kCols; ++k) {
+      const double c = m[k * ld + i];
+      s[k][i % 4] += c * y[i];
+      sd[k][i % 4] += c * v[i];
+    }
+  }
+  for (int k = 0; k < kCols; ++k) {
+    q[k] += (s[k][0] + s[k][1]) + (s[k][2] + s[k][3]);
+    qd[k] += (sd[k][0] + sd[k][1]) + (sd[k][2] + sd[k][3]);
+  }
+}
+
 // q_j += sum_i c_j[i] y[i] and qd_j += sum_i c_j[i] v[i] over i < len, for the r columns c_j of
-// a column-major block with leading dimension ld: each column read once for both sums.
-// Compiled for AVX2 and for baseline x86-64 like the sweeps; the lanes of the omp-simd sums
-// differ between the two, i.e. their rounding.
-#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__)
-__attribute__((target_clones("avx2", "default")))
-#endif
+// a column-major block with leading dimension ld: columns four at a time (ColumnGroupSums), then
+// one at a time. A DOFC_SIM_KERNEL, with the same bits on every ISA.
+DOFC_SIM_KERNEL
 void DualColumnSums(const double* __restrict m, Eigen::Index ld, Eigen::Index r, Eigen::Index len,
                     const double* __restrict y, const double* __restrict v, double* __restrict q,
                     double* __restrict qd) {
-  for (Eigen::Index j = 0; j < r; ++j) {
-    const double* __restrict c = m + j * ld;
-    double s1 = 0.0, s2 = 0.0;
-#pragma omp simd reduction(+ : s1, s2)
-    for (Eigen::Index i = 0; i < len; ++i) {
-      s1 += c[i] * y[i];
-      s2 += c[i] * v[i];
-    }
-    q[j] += s1;
-    qd[j] += s2;
-  }
+  Eigen::Index j = 0;
+  for (; j + 4 <= r; j += 4) ColumnGroupSums<4>(m + j * ld, ld, len, y, v, q + j, qd + j);
+  for (; j < r; ++j) ColumnGroupSums<1>(m + j * ld, ld, len, y, v, q + j, qd + j);
 }
 
 }  // namespace
@@ -305,7 +347,15 @@ struct NewmarkPlant::Tridiagonal {
   std::vector<double> k_diag, k_sub;         // K
   std::vector<double> d_diag, d_sub;         // rhs_damping_ (2 alpha M_s or 2 D), if any
   bool damping = false;
-  std::vector<double> k3_spring;  // N + 1: k3 of the spring joining DOF i - 1 and i (else 0)
+  bool damping_diagonal = false;  // d_sub is zero throughout
+  // The cubic pass computes these from K's sub-diagonal rows (in cache from the right-hand side)
+  // instead of reading two more arrays: k3 of the spring joining DOF i - 1 and i (0 if none) is
+  // K3Of(k_sub[i]) by construction, and a_sub[i] = SubOfA(k_sub[i]) to the bit when
+  // a_sub_from_k (Rayleigh or no damping, a diagonal M); else a_sub is read.
+  bool a_sub_from_k = false;
+  double a_sub_c2 = 0.0, a_sub_beta = 0.0, neg_cubic_ratio = 0.0;
+  double SubOfA(double ks) const { return ks + a_sub_c2 * (a_sub_beta * ks); }
+  double K3Of(double ks) const { return ks < 0.0 ? neg_cubic_ratio * ks : 0.0; }
   std::vector<double> k3_ground;  // N: k3 of the ground spring at DOF i (else 0)
   std::vector<int> ground_rows;   // The DOF with a ground spring, ascending
   bool cubic = false;
@@ -313,7 +363,7 @@ struct NewmarkPlant::Tridiagonal {
   // A thread's chunk buffers, with one padding entry before and after (index -1 and `rows`).
   struct Scratch {
     std::vector<double> y_buf, v_buf, work_buf, rhs_buf, w_buf, w_next_buf, force_buf, g_buf,
-        tangent_buf, t_buf, work_spring_buf;
+        tangent_buf, t_buf, work_spring_buf, a_sub_buf, k3_buf;
   };
   std::vector<Scratch> scratch;  // [0]: the caller's; [i]: helper thread i's
   // A pass's arguments (JacobiPass), read by every thread taking its chunks.
@@ -369,8 +419,9 @@ struct NewmarkPlant::Tridiagonal {
     const auto size = static_cast<size_t>(kChunk + 2 * halo + 3);
     scratch.resize(static_cast<size_t>(threads));
     for (Scratch& s : scratch) {
-      for (auto* b : {&s.y_buf, &s.v_buf, &s.work_buf, &s.rhs_buf, &s.w_buf, &s.w_next_buf,
-                      &s.force_buf, &s.g_buf, &s.tangent_buf, &s.t_buf, &s.work_spring_buf}) {
+      for (auto* b :
+           {&s.y_buf, &s.v_buf, &s.work_buf, &s.rhs_buf, &s.w_buf, &s.w_next_buf, &s.force_buf,
+            &s.g_buf, &s.tangent_buf, &s.t_buf, &s.work_spring_buf, &s.a_sub_buf, &s.k3_buf}) {
         b->assign(size, 0.0);
       }
     }
@@ -400,11 +451,20 @@ struct NewmarkPlant::Tridiagonal {
     }
   }
 
-  // y_out = y + (h v + w), a_out = acceleration w, v_out = v + velocity w over `rows` rows.
+  // y_out = y + (h v + w), a_out = acceleration w (unless a_out is null), v_out = v + velocity w
+  // over `rows` rows.
   static void Update(int rows, double h, double acceleration, double velocity,
                      const double* __restrict y, const double* __restrict v,
                      const double* __restrict w, double* __restrict y_out, double* __restrict a_out,
                      double* __restrict v_out) {
+    if (a_out == nullptr) {
+      for (int l = 0; l < rows; ++l) {
+        const double wi = w[l];
+        y_out[l] = y[l] + (h * v[l] + wi);
+        v_out[l] = v[l] + velocity * wi;
+      }
+      return;
+    }
     for (int l = 0; l < rows; ++l) {
       const double wi = w[l];
       y_out[l] = y[l] + (h * v[l] + wi);
@@ -436,24 +496,22 @@ struct NewmarkPlant::Tridiagonal {
   // |R|^2, |b|^2, |A w|^2, |2 G|^2 are added to sums[0..3]; sums[4] gets |R|^2 of the iterate
   // before the last (count > 1), which tells whether one sweep fewer would have done. The
   // predictor is 2 p1 - p2 (p2 != nullptr), p1, or 0 (p1 == nullptr), p1 and p2 global rows.
-  // Returns the final iterate (w_buf or w_next_buf). Compiled twice, for AVX2 and for the
-  // baseline x86-64 (SSE2), the one the CPU supports picked at load time (GCC target_clones,
-  // an ifunc); the arithmetic is the same (no FMA contraction in ISO C++ mode), only the
-  // lanes of the criterion's omp-simd sums differ, i.e. their rounding.
+  // Returns the final iterate (w_buf or w_next_buf). A DOFC_SIM_KERNEL: the arithmetic is the
+  // same on each ISA (no FMA contraction), only the lanes of the criterion's omp-simd sums
+  // differ, i.e. their rounding. K's and A's sub-diagonal rows and the springs' k3 come as
+  // as_rows and k3_rows (local rows 0..rows).
   template <bool kGradient>
-#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__)
-  __attribute__((target_clones("avx2", "default")))
-#endif
-  double*
-  CubicSweeps(Scratch& s, int lo, int rows, int own0, int own1, int count, double h,
-              const double* rhs, const double* p1, const double* p2, double sums[5]) {
+  DOFC_SIM_KERNEL double* CubicSweeps(Scratch& s, int lo, int rows, int own0, int own1, int count,
+                                      double h, const double* rhs, const double* as_rows,
+                                      const double* k3_rows, const double* p1, const double* p2,
+                                      double sums[5]) {
     const double* __restrict yl = s.y_buf.data() + 1;
     const double* __restrict vl = s.v_buf.data() + 1;
     double* w = s.w_buf.data() + 1;
     double* wn = s.w_next_buf.data() + 1;
     const double* __restrict ad = a_diag.data() + lo;
-    const double* __restrict as = a_sub.data() + lo;
-    const double* __restrict k3s = k3_spring.data() + lo;
+    const double* __restrict as = as_rows;
+    const double* __restrict k3s = k3_rows;
     double* __restrict f = s.force_buf.data() + 1;
     double* __restrict e0s = s.tangent_buf.data() + 1;      // per spring: e0
     double* __restrict e0h = s.work_spring_buf.data() + 1;  // per spring: e0 + h (v_l - v_l-1)
@@ -695,7 +753,8 @@ NewmarkPlant::NewmarkPlant(const model::Structure& structure, std::vector<int> s
   held_ = Eigen::VectorXd::Zero(pairs());
   // The linear path solves with a copy of the (constant) factor; the Newton path refactorises.
   if (!nonlinear()) cholmod_->Freeze();
-  SetUpJacobi(rhs_damping_.nonZeros() > 0);
+  SetUpJacobi(rhs_damping_.nonZeros() > 0,
+              dm.kind == model::DampingModel::Kind::kRayleigh ? dm.beta_s : 0.0);
   // A first solve allocates CHOLMOD's solution and workspace buffers; Step reuses them.
   if (!cholmod_->Solve(rhs_)) {
     throw std::runtime_error(fmt::format("NewmarkPlant '{}': CHOLMOD solve failed (status {})",
@@ -720,10 +779,21 @@ void NewmarkPlant::Reset(const Eigen::VectorXd& y0, const Eigen::VectorXd& v0, i
   y_ = y0;
   v_ = v0;
   a_.setZero();
+  a_from_increment_ = false;
   step_ = step;
   prepared_ = false;
   modal_ready_ = false;
   if (tri_ != nullptr) tri_->valid = 0;  // The predictor's history is of another trajectory.
+}
+
+const Eigen::VectorXd& NewmarkPlant::a() const {
+  if (a_from_increment_) {
+    // As Tridiagonal::Update would have written it: acceleration * w_i per row.
+    const double acceleration = 2.0 / (period_s_ * period_s_);
+    a_ = acceleration * tri_->history[tri_->h1];
+    a_from_increment_ = false;
+  }
+  return a_;
 }
 
 void NewmarkPlant::Outputs(Eigen::VectorXd& rate, Eigen::VectorXd& displacement) const {
@@ -735,6 +805,8 @@ void NewmarkPlant::Outputs(Eigen::VectorXd& rate, Eigen::VectorXd& displacement)
     displacement(i) = y_(s);
   }
 }
+
+bool NewmarkPlant::jacobi_a_from_stiffness() const { return tri_ != nullptr && tri_->a_sub_from_k; }
 
 bool NewmarkPlant::prepares() const { return tri_ != nullptr; }
 
@@ -813,6 +885,7 @@ void NewmarkPlant::Advance(const Eigen::Ref<const Eigen::VectorXd>& w) {
   const double h = period_s_;
   y_ += h * v_ + w;
   a_ = (2.0 / (h * h)) * w;
+  a_from_increment_ = false;
   v_ += (2.0 / h) * w;
 }
 
@@ -885,7 +958,7 @@ StepStatus NewmarkPlant::SolveNonlinear(bool from_increment) {
   return status;
 }
 
-void NewmarkPlant::SetUpJacobi(bool damping) {
+void NewmarkPlant::SetUpJacobi(bool damping, double beta_s) {
   const Eigen::Index n = dof();
   if (options_.solver != NewmarkOptions::Solver::kAuto) return;
   // Row i of a tridiagonal full matrix into diag[i], sub[i] (= X_i,i-1), sub[i + 1]; false when
@@ -912,6 +985,8 @@ void NewmarkPlant::SetUpJacobi(bool damping) {
   if (!split(effective_, t->a_diag, t->a_sub) || !split(stiffness_, t->k_diag, t->k_sub)) return;
   t->damping = damping;
   if (damping && !split(rhs_damping_, t->d_diag, t->d_sub)) return;
+  t->damping_diagonal =
+      std::all_of(t->d_sub.begin(), t->d_sub.end(), [](double d) { return d == 0.0; });
   double rho = 0.0;
   t->a_inv.resize(static_cast<size_t>(n));
   for (Eigen::Index i = 0; i < n; ++i) {
@@ -928,19 +1003,36 @@ void NewmarkPlant::SetUpJacobi(bool damping) {
   t->cubic = nonlinear();
   t->gradient = options_.cubic_force == NewmarkOptions::CubicForce::kDiscreteGradient;
   t->cubic_sweeps = t->sweeps;
-  t->k3_spring.assign(static_cast<size_t>(n) + 1, 0.0);
+  t->neg_cubic_ratio = -options_.cubic_ratio;
+  std::vector<double> k3_spring(static_cast<size_t>(n) + 1, 0.0);
   t->k3_ground.assign(static_cast<size_t>(n), 0.0);
   for (const Spring& sp : springs_) {
     if (sp.b < 0) {
       if (t->k3_ground[static_cast<size_t>(sp.a)] == 0.0) t->ground_rows.push_back(sp.a);
       t->k3_ground[static_cast<size_t>(sp.a)] += sp.k3;
     } else if (sp.a == sp.b + 1) {
-      t->k3_spring[static_cast<size_t>(sp.a)] += sp.k3;
+      k3_spring[static_cast<size_t>(sp.a)] += sp.k3;
     } else {
       return;  // Not a chain spring (cannot happen with a tridiagonal K).
     }
   }
   std::sort(t->ground_rows.begin(), t->ground_rows.end());
+  // The springs' k3 as the pass computes them (K3Of), and A's sub-diagonal if it is
+  // K + 2/h (alpha M + beta K) + 4/h^2 M's with M diagonal, to the bit; a spring that is not
+  // what K3Of gives (it cannot be: both come from K_i,i-1) would leave the direct path in charge.
+  auto same = [](double a, double b) {
+    return std::bit_cast<uint64_t>(a) == std::bit_cast<uint64_t>(b);
+  };
+  t->a_sub_c2 = 2.0 / period_s_;
+  t->a_sub_beta = beta_s;
+  // Only on the cubic path: the linear one measured 4 % slower computing a_sub (its several
+  // sweeps keep it nearer compute-bound than memory-bound).
+  t->a_sub_from_k = t->cubic;
+  for (size_t i = 0; i <= static_cast<size_t>(n); ++i) {
+    const double ks = t->k_sub[i];
+    if (t->cubic && !same(k3_spring[i], t->K3Of(ks))) return;
+    t->a_sub_from_k = t->a_sub_from_k && same(t->a_sub[i], t->SubOfA(ks));
+  }
   t->Allocate(Tridiagonal::kMaxCubicSweeps + 3, options_.threads);
   for (auto& helper : t->helpers) {
     t->workers.push_back(std::make_unique<PassWorker>(&NewmarkPlant::HelperTask, helper.get()));
@@ -1041,8 +1133,9 @@ void NewmarkPlant::PassChunk(int c, int thread) {
   }
 }
 
-void NewmarkPlant::JacobiRows(int b, int e, int sweeps, bool commands, const double* p1,
-                              const double* p2, double* out, double sums[5], int thread) {
+DOFC_SIM_KERNEL void NewmarkPlant::JacobiRows(int b, int e, int sweeps, bool commands,
+                                              const double* p1, const double* p2, double* out,
+                                              double sums[5], int thread) {
   Tridiagonal& t = *tri_;
   const int n = t.n;
   const double h = period_s_;
@@ -1054,7 +1147,8 @@ void NewmarkPlant::JacobiRows(int b, int e, int sweeps, bool commands, const dou
   const double* v = v_.data();
   double* y_out = y_next_.data();
   double* v_out = v_next_.data();
-  double* a_out = a_next_.data();
+  // The cubic path keeps w (history) instead, from which a() computes the acceleration.
+  double* a_out = t.cubic ? nullptr : a_next_.data();
   Tridiagonal::Scratch& scratch = t.scratch[static_cast<size_t>(thread)];
   double* yl = scratch.y_buf.data() + 1;
   double* vl = scratch.v_buf.data() + 1;
@@ -1078,9 +1172,14 @@ void NewmarkPlant::JacobiRows(int b, int e, int sweeps, bool commands, const dou
     }
     if (t.damping) {
       const double* dd = t.d_diag.data() + lo;
-      const double* ds = t.d_sub.data() + lo;
-      for (int l = 0; l < rows; ++l) {
-        rhs[l] -= ds[l] * vl[l - 1] + dd[l] * vl[l] + ds[l + 1] * vl[l + 1];
+      if (t.damping_diagonal) {
+        // Rayleigh's 2 alpha M_s: a zero sub-diagonal, not read.
+        for (int l = 0; l < rows; ++l) rhs[l] -= dd[l] * vl[l];
+      } else {
+        const double* ds = t.d_sub.data() + lo;
+        for (int l = 0; l < rows; ++l) {
+          rhs[l] -= ds[l] * vl[l - 1] + dd[l] * vl[l] + ds[l + 1] * vl[l + 1];
+        }
       }
     }
     for (Eigen::Index k = 0; commands && k < held_.size(); ++k) {
@@ -1089,6 +1188,11 @@ void NewmarkPlant::JacobiRows(int b, int e, int sweeps, bool commands, const dou
     }
     const double* ai = t.a_inv.data() + lo;
     const double* as = t.a_sub.data() + lo;
+    if (t.a_sub_from_k) {
+      double* asl = scratch.a_sub_buf.data() + 1;
+      for (int l = 0; l <= rows; ++l) asl[l] = t.SubOfA(ks[l]);
+      as = asl;
+    }
     double* w = scratch.w_buf.data() + 1;
     double* wn = scratch.w_next_buf.data() + 1;
     w[-1] = w[rows] = wn[-1] = wn[rows] = 0.0;
@@ -1101,15 +1205,17 @@ void NewmarkPlant::JacobiRows(int b, int e, int sweeps, bool commands, const dou
         std::swap(w, wn);
       }
     } else {
-      w = t.gradient
-              ? t.CubicSweeps<true>(scratch, lo, rows, b - lo, e - lo, sweeps, h, rhs, p1, p2, sums)
-              : t.CubicSweeps<false>(scratch, lo, rows, b - lo, e - lo, sweeps, h, rhs, p1, p2,
-                                     sums);
+      double* k3s = scratch.k3_buf.data() + 1;
+      for (int l = 0; l <= rows; ++l) k3s[l] = t.K3Of(ks[l]);
+      w = t.gradient ? t.CubicSweeps<true>(scratch, lo, rows, b - lo, e - lo, sweeps, h, rhs, as,
+                                           k3s, p1, p2, sums)
+                     : t.CubicSweeps<false>(scratch, lo, rows, b - lo, e - lo, sweeps, h, rhs, as,
+                                            k3s, p1, p2, sums);
       for (int l = b - lo; l < e - lo; ++l) out[lo + l] = w[l];
     }
     // y += h v + w, a = 2/h^2 w, v += 2/h w (Advance), into the next state.
     Tridiagonal::Update(e - b, h, acceleration, velocity, y + b, v + b, w + (b - lo), y_out + b,
-                        a_out + b, v_out + b);
+                        a_out != nullptr ? a_out + b : nullptr, v_out + b);
   }
 }
 
@@ -1221,7 +1327,7 @@ StepStatus NewmarkPlant::StepJacobi() {
   } else {
     y_.swap(y_next_);
     v_.swap(v_next_);
-    a_.swap(a_next_);
+    a_from_increment_ = true;  // history[out], w_k, becomes history[h1] below
   }
   // w_k is history[out]; w_k-1 becomes w_k-2; the third buffer is the next pass's output.
   const int old_h1 = t.h1;

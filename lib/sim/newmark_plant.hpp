@@ -143,6 +143,9 @@ class NewmarkPlant {
   bool jacobi() const { return tri_ != nullptr; }
   /// Diagonal-dominance ratio rho of A when it is tridiagonal (else 0).
   double dominance() const { return dominance_; }
+  /// True when the cubic Jacobi pass computes A's sub-diagonal from K's instead of reading it
+  /// (it is that function of K to the bit: Rayleigh or no damping, a diagonal M). Same results.
+  bool jacobi_a_from_stiffness() const;
   /// Chunks of 512 rows of the Jacobi passes that the helper threads took so far
   /// (NewmarkOptions::threads > 1; else 0): how much of the work they did, for benchmarks and
   /// tests. Not to be called during a Prepare or Step.
@@ -191,8 +194,10 @@ class NewmarkPlant {
   const Eigen::VectorXd& y() const { return y_; }  ///< Displacement [m], N.
   const Eigen::VectorXd& v() const { return v_; }  ///< Velocity [m/s], N.
   /// Mean acceleration over the last step, (v_k+1 - v_k) / h [m/s^2], N: the constant
-  /// acceleration the average-acceleration rule assumes over the step; 0 after Reset.
-  const Eigen::VectorXd& a() const { return a_; }
+  /// acceleration the average-acceleration rule assumes over the step; 0 after Reset. The cubic
+  /// Jacobi path keeps the step's increment w and computes 2/h^2 w here on the first call after
+  /// a step (not in the step: nothing in a cycle reads it), with the same bits.
+  const Eigen::VectorXd& a() const;
 
   /// Total energy 1/2 v^T M v + 1/2 y^T K y + H(y) [J], M with the pair masses: the Lyapunov
   /// function of Thms 2.1/2.2 without the feedback terms. Does not allocate.
@@ -236,8 +241,9 @@ class NewmarkPlant {
   void AssembleTangent(const Eigen::VectorXd& dy);
   // Newton on A w + 2 G(h v + w) = rhs_ into increment_, from w = 0 or from increment_.
   StepStatus SolveNonlinear(bool from_increment = false);
-  // Sets up tri_ when the Jacobi path applies (see NewmarkOptions::Solver::kAuto).
-  void SetUpJacobi(bool damping);
+  // Sets up tri_ when the Jacobi path applies (see NewmarkOptions::Solver::kAuto); beta_s is
+  // Rayleigh's stiffness factor of D (0 for other damping models).
+  void SetUpJacobi(bool damping, double beta_s);
   // One step on the Jacobi path (tri_); the command is in held_.
   StepStatus StepJacobi();
   // One cache-blocked pass over the chain: right-hand side, `sweeps` sweeps (cubic: from the
@@ -282,7 +288,9 @@ class NewmarkPlant {
   std::unique_ptr<Tridiagonal> tri_;
   double dominance_ = 0.0;
 
-  Eigen::VectorXd y_, v_, a_;
+  Eigen::VectorXd y_, v_;
+  mutable Eigen::VectorXd a_;
+  mutable bool a_from_increment_ = false;  // a() is 2/h^2 of the cubic Jacobi step's increment
   Eigen::VectorXd rhs_, increment_, delta_, residual_, work_, cubic_force_;
   Eigen::VectorXd e0_;  // Spring elongations at the start of the step.
   Eigen::VectorXd held_;

@@ -800,6 +800,46 @@ TEST(NewmarkPlant, CubicJacobiPredictorKeepsTheDirectPathsStates) {
   }
 }
 
+// 4e. The cubic pass computes A's sub-diagonal from K's when set-up finds it to be exactly that
+// (Rayleigh damping), and reads it otherwise (the same D given explicitly, whose A is built
+// another way): the two plants agree to rounding, over steps with the predictor, a command
+// jump and the prepared step, and a() too.
+TEST(NewmarkPlant, CubicPassWithASubDiagonalFromKIsThePassThatReadsIt) {
+  const Eigen::Index n = 5000;
+  const std::vector<int> stations{3, 1200, 2500, 4999};
+  model::Structure rayleigh = RandomChain(n, 11);
+  rayleigh.damping_model.kind = model::DampingModel::Kind::kRayleigh;
+  rayleigh.damping_model.alpha_per_s = 0.05;
+  rayleigh.damping_model.beta_s = 1e-4;
+  model::Structure explicit_d = rayleigh;
+  explicit_d.damping_model.kind = model::DampingModel::Kind::kExplicit;
+  explicit_d.damping = 0.05 * rayleigh.mass + 1e-4 * rayleigh.stiffness;
+  NewmarkOptions options;
+  options.cubic_ratio = 2.0;
+  NewmarkPlant derived(rayleigh, stations, options, 0.001);
+  NewmarkPlant read(explicit_d, stations, options, 0.001);
+  ASSERT_TRUE(derived.jacobi() && read.jacobi());
+  EXPECT_TRUE(derived.jacobi_a_from_stiffness());
+  EXPECT_FALSE(read.jacobi_a_from_stiffness());
+  const Eigen::VectorXd y0 = 3.0 * Pattern(n, 0.03, 0.011), v0 = Pattern(n, 0.02, 0.005);
+  derived.Reset(y0, v0);
+  read.Reset(y0, v0);
+  Eigen::VectorXd rate(4), disp(4), u(4);
+  for (int k = 0; k < 200; ++k) {
+    for (NewmarkPlant* p : {&derived, &read}) {
+      p->Outputs(rate, disp);
+      if (k % 2 == 0) p->Prepare();
+      u = -2.0 * rate;
+      if (k >= 100) u(1) += 20.0;
+      ASSERT_TRUE(p->Step(u).converged) << "step " << k;
+    }
+  }
+  EXPECT_LT(RelativeDifference(derived.y(), read.y()), 1e-12);
+  EXPECT_LT(RelativeDifference(derived.v(), read.v()), 1e-12);
+  EXPECT_LT(RelativeDifference(derived.a(), read.a()), 1e-12);
+  EXPECT_GT(derived.y().norm(), 0.0);
+}
+
 TEST(NewmarkPlant, JacobiPathOnlyWhereItApplies) {
   // Too small, too coarse a period (rho > 1e-3), not tridiagonal: the direct path.
   EXPECT_FALSE(NewmarkPlant(Ex21Chain(500), {2}, {}, 0.001).jacobi());
