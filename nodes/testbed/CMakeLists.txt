@@ -12,7 +12,10 @@ add_library(dofc_testbed
   pair_controller.cc
   pair_health.cc
   output_estimate.cc
+  plant_endpoints.cc
+  plant_loop.cc
   plant_node.cc
+  plant_state_check.cc
   process_group.cc
   progress.cc
   run_hosts.cc
@@ -23,6 +26,7 @@ add_library(dofc_testbed
   sa_node.cc
   step_schedule.cc
   simulate.cc
+  start_gate.cc
   sweep.cc
   testbed_commands.cc
   trajectory_digest.cc

@@ -112,6 +112,12 @@ bool AcceptStatus(transport::StatusValidator& check, transport::RunMembership* m
                   transport::RefusalLog& log, dds_entity_t reader, const dofc_wire_NodeStatus& s,
                   const dds_sample_info_t& info);
 
+/// The still-matched test of a validator's writer pins (transport::WriterPins) for the writers
+/// of `reader`: whether writer `w` is still matched with it (transport::PublicationMatched).
+inline auto MatchedBy(dds_entity_t reader) {
+  return [reader](dds_instance_handle_t w) { return transport::PublicationMatched(reader, w); };
+}
+
 /// Copies a string into a bounded IDL char array.
 template <size_t N>
 void CopyBounded(char (&dst)[N], const std::string& src) {
