@@ -10,6 +10,9 @@ add_library(dofc_testbed
   node_common.cc
   node_summaries.cc
   pair_controller.cc
+  pair_endpoints.cc
+  pair_epochs.cc
+  pair_loop.cc
   pair_health.cc
   output_estimate.cc
   plant_endpoints.cc
