@@ -11,7 +11,10 @@ add_library(dofc_recorder
   completeness.cc
   raw_reader.cc
   recorder_commands.cc
+  recorder_lifecycle.cc
+  recorder_loop.cc
   recorder_node.cc
+  recorder_setup.cc
   recording_writer.cc
   topic_codec.cc
   ${CMAKE_CURRENT_BINARY_DIR}/wire_idl.cc)
