@@ -20,10 +20,7 @@ void OnSnapshotSignal(int) { g_snapshot.store(true); }
 
 int RunRecorder(const RecorderOptions& o) {
   nodes::InstallStopHandlers();
-  struct sigaction sa {};
-  sa.sa_handler = OnSnapshotSignal;
-  sigemptyset(&sa.sa_mask);
-  sigaction(SIGUSR1, &sa, nullptr);
+  nodes::InstallSignalHandler(OnSnapshotSignal, {SIGUSR1});
 
   const RecorderRun run = ResolveRun(o);
   std::vector<const TopicCodec*> topics = SelectTopics(o);

@@ -3,6 +3,7 @@ add_library(dofc_testbed
   coordinator_node.cc
   crash_schedule.cc
   gain_epoch_validator.cc
+  launch_plan.cc
   launcher.cc
   link_cut_schedule.cc
   live_plant.cc
@@ -26,6 +27,8 @@ add_library(dofc_testbed
   run_analysis.cc
   run_model.cc
   run_report.cc
+  run_reporter.cc
+  run_supervisor.cc
   sa_node.cc
   step_schedule.cc
   simulate.cc

@@ -127,12 +127,15 @@ namespace {
 void OnSignal(int) { StopRequested().store(true); }
 }  // namespace
 
-void InstallStopHandlers() {
+void InstallSignalHandler(void (*handler)(int), std::initializer_list<int> signals) {
   struct sigaction sa {};
-  sa.sa_handler = OnSignal;
+  sa.sa_handler = handler;
   sigemptyset(&sa.sa_mask);
-  sigaction(SIGINT, &sa, nullptr);
-  sigaction(SIGTERM, &sa, nullptr);
+  for (int sig : signals) sigaction(sig, &sa, nullptr);
+}
+
+void InstallStopHandlers() {
+  InstallSignalHandler(OnSignal, {SIGINT, SIGTERM});
   // A file-size limit (RLIMIT_FSIZE) makes write() fail with EFBIG, handled like a full disk,
   // instead of killing the node.
   signal(SIGXFSZ, SIG_IGN);

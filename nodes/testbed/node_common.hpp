@@ -4,6 +4,7 @@
 #include <atomic>
 #include <chrono>
 #include <cstdint>
+#include <initializer_list>
 #include <memory>
 #include <string>
 #include <vector>
@@ -63,6 +64,8 @@ inline const std::string& MembershipKey(const transport::Participant& participan
 /// Set by SIGINT/SIGTERM; loops poll it.
 std::atomic<bool>& StopRequested();
 void InstallStopHandlers();
+/// Installs `handler` for each of `signals` (sigaction: empty mask, no flags). Never throws.
+void InstallSignalHandler(void (*handler)(int), std::initializer_list<int> signals);
 
 int64_t NowRealtimeNs();
 

@@ -8,7 +8,8 @@ add_executable(dofc_testbed_unit_test gain_epoch_validator_test.cc command_colle
                                       pair_controller_test.cc progress_test.cc listen_to_test.cc
                                       node_summaries_test.cc live_plant_test.cc step_schedule_test.cc
                                       pair_health_test.cc start_gate_test.cc
-                                      plant_state_check_test.cc pair_epochs_test.cc)
+                                      plant_state_check_test.cc pair_epochs_test.cc
+                                      run_reporter_test.cc)
 target_link_libraries(dofc_testbed_unit_test PRIVATE dofc::testbed GTest::gtest_main GTest::gmock)
 dofc_target_defaults(dofc_testbed_unit_test)
 gtest_discover_tests(dofc_testbed_unit_test TEST_PREFIX "testbed_unit." PROPERTIES TIMEOUT 60)
