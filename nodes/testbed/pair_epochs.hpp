@@ -44,7 +44,7 @@ class PairEpochs {
  private:
   Row row_, next_;
   bool has_next_ = false;
-  uint32_t last_refused_epoch_ = 0;
+  std::optional<uint32_t> last_refused_epoch_;  // none yet: the first refusal is always said
 };
 
 /// The stations of `needed` (a row's peers with a nonzero gain) that a pair listening to

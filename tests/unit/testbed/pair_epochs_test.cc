@@ -65,8 +65,9 @@ TEST(PairEpochs, ARefusedEpochIsReportedOncePerRunOfItsRows) {
   EXPECT_FALSE(e.FirstRefusalOf(4));  // its other rows
   EXPECT_TRUE(e.FirstRefusalOf(5));
   EXPECT_TRUE(e.FirstRefusalOf(4));  // again after another epoch's refusal
-  // Epoch 0 (a row without an epoch) counts as already reported at the start.
+  // Epoch 0 too: the first refusal of a run is said whatever its epoch.
   PairEpochs fresh;
+  EXPECT_TRUE(fresh.FirstRefusalOf(0));
   EXPECT_FALSE(fresh.FirstRefusalOf(0));
 }
 
