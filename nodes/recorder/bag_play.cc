@@ -2,12 +2,12 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <chrono>
 #include <cstdlib>
 #include <ctime>
 #include <iostream>
-#include <algorithm>
 #include <map>
 #include <memory>
 #include <thread>
@@ -15,9 +15,10 @@
 #include "model/input_error.hpp"
 #include "record/byte_io.hpp"
 #include "record/mcap_reader.hpp"
+#include "recorder/recorder_setup.hpp"
 #include "recorder/topic_codec.hpp"
-#include "transport/topics.hpp"
 #include "testbed/node_common.hpp"
+#include "transport/topics.hpp"
 
 namespace dofc::recorder {
 namespace {
@@ -61,12 +62,9 @@ int RunBagPlay(const PlayOptions& o) {
   const record::RecordingInfo& info = reader.info();
 
   nodes::JoinOptions join;
-  const char* env_domain = std::getenv("DOFC_DOMAIN");
   const char* env_partition = std::getenv("DOFC_PARTITION");
-  join.domain_id = o.domain_id >= 0 ? static_cast<uint32_t>(o.domain_id)
-                   : env_domain != nullptr
-                       ? static_cast<uint32_t>(std::strtoul(env_domain, nullptr, 10))
-                       : 0;
+  join.domain_id =
+      o.domain_id >= 0 ? static_cast<uint32_t>(o.domain_id) : DomainFromEnvironment().value_or(0);
   join.partition = !o.partition.empty() ? o.partition
                    : env_partition != nullptr ? env_partition
                                               : "";

@@ -2,20 +2,39 @@
 
 #include <fmt/format.h>
 
+#include <charconv>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <stdexcept>
+#include <string>
 
 #include "model/input_error.hpp"
 #include "record/mcap_types.hpp"
+#include "transport/transport_options.hpp"
 
 namespace dofc::recorder {
 
 namespace fs = std::filesystem;
 using model::InputError;
 using nlohmann::json;
+
+std::optional<uint32_t> DomainFromEnvironment() {
+  const char* text = std::getenv("DOFC_DOMAIN");
+  if (text == nullptr) return std::nullopt;
+  const std::string value(text);
+  uint64_t domain = 0;
+  const auto [end, ec] = std::from_chars(value.data(), value.data() + value.size(), domain);
+  if (value.empty() || ec != std::errc() || end != value.data() + value.size() ||
+      domain > transport::kMaxDomainId) {
+    throw model::InputError(fmt::format(
+        "$DOFC_DOMAIN = '{}': expected a DDS domain id, an integer 0..{}; set it to the run's "
+        "domain, unset it for domain 0, or pass --domain",
+        value, transport::kMaxDomainId));
+  }
+  return static_cast<uint32_t>(domain);
+}
 
 RecorderRun ResolveRun(const RecorderOptions& o) {
   RecorderRun r;
@@ -41,10 +60,8 @@ RecorderRun ResolveRun(const RecorderOptions& o) {
                       run_json.string(), e.what()));
     }
   } else {
-    const char* env_domain = std::getenv("DOFC_DOMAIN");
     const char* env_partition = std::getenv("DOFC_PARTITION");
-    if (env_domain != nullptr)
-      r.domain = static_cast<uint32_t>(std::strtoul(env_domain, nullptr, 10));
+    if (const auto domain = DomainFromEnvironment()) r.domain = *domain;
     if (env_partition != nullptr) r.partition = env_partition;
   }
   if (o.domain_id >= 0) r.domain = static_cast<uint32_t>(o.domain_id);

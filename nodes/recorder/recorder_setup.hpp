@@ -1,6 +1,7 @@
 #pragma once
 
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -17,10 +18,16 @@ struct RecorderRun {
   int pairs = -1;  ///< The run's pairs; -1: unknown (READY at once).
 };
 
+/// $DOFC_DOMAIN as a DDS domain id, or nullopt when it is not set.
+/// @throws model::InputError when it is set but not an integer 0..transport::kMaxDomainId
+///   ("got X, expected ...").
+std::optional<uint32_t> DomainFromEnvironment();
+
 /// The run from `dofc record` options: --join DIR's run.json (domain, partition, the number of
 /// stations), else $DOFC_DOMAIN and $DOFC_PARTITION; --domain, --partition and --expect-pairs
 /// override either.
-/// @throws model::InputError naming DIR/run.json if it is missing or not a testbed run.json.
+/// @throws model::InputError naming DIR/run.json if it is missing or not a testbed run.json,
+///   or a bad $DOFC_DOMAIN (DomainFromEnvironment).
 RecorderRun ResolveRun(const RecorderOptions& options);
 
 /// The topics to record: options.topics by name, or every dofc topic when empty.

@@ -66,6 +66,21 @@ TEST(ResolveRun, FromTheEnvironmentWithoutJoin) {
   EXPECT_EQ(r.pairs, -1);
 }
 
+TEST(ResolveRun, ADomainFromTheEnvironmentThatIsNotAnIdIsRefused) {
+  for (const char* bad : {"abc", "", "7x", "-1", "233", "99999999999999999999"}) {
+    SCOPED_TRACE(bad);
+    setenv("DOFC_DOMAIN", bad, 1);
+    const std::string m = MessageOf([] { ResolveRun(RecorderOptions{}); });
+    EXPECT_EQ(m, std::string("$DOFC_DOMAIN = '") + bad +
+                     "': expected a DDS domain id, an integer 0..232; set it to the run's "
+                     "domain, unset it for domain 0, or pass --domain");
+  }
+  setenv("DOFC_DOMAIN", "232", 1);
+  EXPECT_EQ(ResolveRun(RecorderOptions{}).domain, 232u);
+  unsetenv("DOFC_DOMAIN");
+  EXPECT_EQ(DomainFromEnvironment(), std::nullopt);
+}
+
 TEST(ResolveRun, AMissingOrForeignRunJsonIsRefusedWithItsPath) {
   const fs::path dir = TempDir("bad");
   RecorderOptions o;
