@@ -8,6 +8,7 @@
 #include <fstream>
 #include <iostream>
 #include <nlohmann/json.hpp>
+#include <string_view>
 #include <thread>
 #include <utility>
 
@@ -19,6 +20,13 @@ namespace dofc::recorder {
 namespace {
 
 namespace fs = std::filesystem;
+
+// A status that triggers a snapshot (snapshot mode): a FAILED one, or one whose detail starts
+// with "snapshot".
+bool TriggersSnapshot(int state, std::string_view detail) {
+  return state == dofc_wire_NODE_FAILED || detail.rfind("snapshot", 0) == 0;
+}
+
 using Clock = RecorderLifecycle::Clock;
 using nlohmann::json;
 
@@ -194,10 +202,7 @@ bool RecorderLoop::TakeTopic(size_t i) {
       completeness_.Observe(i, s.info.publication_handle, facts);
       if (facts.status_state >= 0) {
         lifecycle_.ObserveStatus(facts.status_name, facts.status_state, Clock::now());
-        if (facts.status_state == dofc_wire_NODE_FAILED ||
-            facts.status_detail.rfind("snapshot", 0) == 0) {
-          writer_->TriggerSnapshot();
-        }
+        if (TriggersSnapshot(facts.status_state, facts.status_detail)) writer_->TriggerSnapshot();
       }
       batch_.push_back(std::move(m));
     }
@@ -209,7 +214,12 @@ bool RecorderLoop::TakeTopic(size_t i) {
 
 void RecorderLoop::TakeWatchedStatuses() {
   if (status_watch_->Take(watched_, 64) <= 0) return;
-  for (const auto& st : watched_) lifecycle_.ObserveStatus(st.name, st.state, Clock::now());
+  // dofc/status is not recorded (--topics): its statuses still drive the lifecycle and the
+  // snapshot trigger, as RecorderOptions documents.
+  for (const auto& st : watched_) {
+    lifecycle_.ObserveStatus(st.name, st.state, Clock::now());
+    if (TriggersSnapshot(st.state, st.detail)) writer_->TriggerSnapshot();
+  }
 }
 
 int RecorderLoop::Finish() {

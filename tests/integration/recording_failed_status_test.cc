@@ -40,5 +40,32 @@ TEST_F(RecordingTest, NodeFailedStatusKeepsTheRecordingWholeOutsideSnapshotMode)
   EXPECT_THAT(status.out, AllOf(HasSubstr("plant"), HasSubstr("start timeout"))) << status.out;
 }
 
+// Snapshot mode with dofc/status left out of --topics: the recorder still watches the statuses
+// (its lifecycle), and a node's FAILED one still triggers the snapshot, as `dofc record` says.
+// Before, only a recorded status did, so this run ended without one.
+TEST_F(RecordingTest, NodeFailedStatusTriggersTheSnapshotWhenStatusIsNotRecorded) {
+  const ScopedRunKey run_key;
+  std::random_device rd;
+  const unsigned v = rd();
+  const std::string domain = std::to_string(1 + v % 200);
+  const std::string partition =
+      "dofc-snapfail-" + std::to_string(getpid()) + "-" + std::to_string(v);
+  const fs::path mcap = Dir("recording.mcap");
+  Background recorder(
+      {"record", "--domain", domain, "--partition", partition, "--out", mcap.string(), "--snapshot",
+       "5", "--topics", "dofc/sensor", "--max-duration", "20"},
+      Dir("recorder.log").string());
+  const RunResult plant = RunDofc({"plant", "--domain", domain, "--partition", partition,
+                                   "--start-timeout", "3", "--out", Dir("plant").string()},
+                                  std::chrono::seconds(60));
+  EXPECT_NE(plant.exit_code, 0) << plant;
+  ASSERT_EQ(recorder.Wait(std::chrono::seconds(60)), 0) << Slurp(Dir("recorder.log"));
+  const fs::path snapshot = Dir("recording-snapshot-0.mcap");
+  ASSERT_TRUE(fs::exists(snapshot)) << Slurp(Dir("recorder.log"));
+  const RunResult info = RunDofc({"bag", "info", snapshot.string(), "--json"});
+  ASSERT_EQ(info.exit_code, 0) << info;
+  EXPECT_TRUE(json::parse(info.out)["complete"].get<bool>()) << info.out;
+}
+
 }  // namespace
 }  // namespace dofc::testing
