@@ -199,10 +199,12 @@ RunSupervisor::End RunSupervisor::Watch(Progress& progress) {
       return End::kInterrupted;
     }
     if (std::chrono::steady_clock::now() > deadline) {
+      // The plant writes what it has on SIGTERM; `dofc report` builds the report from that.
       std::cerr << fmt::format(
           "dofc testbed: error: the plant did not finish within {:.0f} s; "
-          "stopping all nodes (see {}/plant.log)\n",
-          budget_s, launch_.out.string());
+          "stopping all nodes (see {}/plant.log); no report.json was written: "
+          "`dofc report {}` builds it from what the nodes wrote\n",
+          budget_s, launch_.out.string(), launch_.out.string());
       group_.Stop(std::chrono::milliseconds(3000));
       return End::kTimedOut;
     }
