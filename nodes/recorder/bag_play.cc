@@ -18,28 +18,10 @@
 #include "recorder/recorder_setup.hpp"
 #include "recorder/topic_codec.hpp"
 #include "testbed/node_common.hpp"
+#include "transport/clock.hpp"
 #include "transport/topics.hpp"
 
 namespace dofc::recorder {
-namespace {
-
-int64_t MonotonicNs() {
-  timespec ts{};
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return static_cast<int64_t>(ts.tv_sec) * 1000000000 + ts.tv_nsec;
-}
-
-void SleepUntil(int64_t t_ns) {
-  timespec ts{};
-  ts.tv_sec = t_ns / 1000000000;
-  ts.tv_nsec = t_ns % 1000000000;
-  while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
-    if (nodes::StopRequested()) return;
-  }
-}
-
-}  // namespace
-
 int RunBagPlay(const PlayOptions& o) {
   if (!(o.rate > 0.0)) {
     throw model::InputError(fmt::format("dofc bag play --rate {}: must be > 0", o.rate));
@@ -136,7 +118,7 @@ int RunBagPlay(const PlayOptions& o) {
   const auto start_ns = first + static_cast<uint64_t>(o.start_s * 1e9);
   const uint64_t end_ns =
       o.end_s < 0.0 ? UINT64_MAX : first + static_cast<uint64_t>(o.end_s * 1e9);
-  const int64_t t0 = MonotonicNs();
+  const int64_t t0 = transport::NowMonotonicNs();
   uint64_t played = 0, failed = 0;
   // Step of a sensor or measurement payload (the loop step k), else -1.
   auto step_of = [&](const record::Channel& c, const record::MessageView& m) -> int64_t {
@@ -151,7 +133,7 @@ int RunBagPlay(const PlayOptions& o) {
       const auto it = out.find(m.channel_id);
       if (it == out.end() || m.log_time_ns < start_ns || m.log_time_ns > end_ns) return;
       const double offset_ns = static_cast<double>(m.log_time_ns - start_ns) / o.rate;
-      SleepUntil(t0 + static_cast<int64_t>(offset_ns));
+      nodes::SleepUntilMonotonicNs(t0 + static_cast<int64_t>(offset_ns));
       if (it->second->Write(c.message_encoding, m.data, m.size) < 0) ++failed;
       ++played;
     });
@@ -199,10 +181,11 @@ int RunBagPlay(const PlayOptions& o) {
                              "(a consumer did not answer)\n",
                              gate_timeouts, o.gate_timeout_s);
   }
-  std::cerr << fmt::format("dofc bag play: {} messages republished in {:.3f} s ({} write "
-                           "errors), domain {} partition '{}'\n",
-                           played, static_cast<double>(MonotonicNs() - t0) / 1e9, failed,
-                           join.domain_id, join.partition);
+  std::cerr << fmt::format(
+      "dofc bag play: {} messages republished in {:.3f} s ({} write "
+      "errors), domain {} partition '{}'\n",
+      played, static_cast<double>(transport::NowMonotonicNs() - t0) / 1e9, failed, join.domain_id,
+      join.partition);
   return failed == 0 && gate_timeouts == 0 ? 0 : 1;
 }
 

@@ -141,10 +141,13 @@ void InstallStopHandlers() {
   signal(SIGXFSZ, SIG_IGN);
 }
 
-int64_t NowRealtimeNs() {
+void SleepUntilMonotonicNs(int64_t t_ns) {
   timespec ts{};
-  clock_gettime(CLOCK_REALTIME, &ts);
-  return static_cast<int64_t>(ts.tv_sec) * 1000000000 + ts.tv_nsec;
+  ts.tv_sec = t_ns / 1000000000;
+  ts.tv_nsec = t_ns % 1000000000;
+  while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
+    if (StopRequested()) return;
+  }
 }
 
 DataWait::DataWait(dds_entity_t participant) {

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "dofc.h"
+#include "transport/clock.hpp"
 #include "transport/endpoint.hpp"
 #include "transport/fault_injector.hpp"
 #include "transport/participant.hpp"
@@ -67,7 +68,11 @@ void InstallStopHandlers();
 /// Installs `handler` for each of `signals` (sigaction: empty mask, no flags). Never throws.
 void InstallSignalHandler(void (*handler)(int), std::initializer_list<int> signals);
 
-int64_t NowRealtimeNs();
+/// The wall clock stamped into samples (transport/clock.hpp).
+using transport::NowRealtimeNs;
+/// Sleeps until `t_ns` on CLOCK_MONOTONIC (transport::NowMonotonicNs), or until a signal arrives
+/// with StopRequested() set.
+void SleepUntilMonotonicNs(int64_t t_ns);
 
 /// Blocks until `reader` has data or `timeout` passes (a DDS waitset on a read condition).
 class DataWait {

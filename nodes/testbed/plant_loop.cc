@@ -13,6 +13,7 @@
 #include "design/design_command.hpp"
 #include "sim/plant_state_space.hpp"
 #include "testbed/node_summaries.hpp"
+#include "transport/clock.hpp"
 #include "transport/node_names.hpp"
 #include "transport/topics.hpp"
 
@@ -20,22 +21,6 @@ namespace dofc::nodes {
 namespace {
 
 using Clock = std::chrono::steady_clock;
-
-// Sleeps until an absolute CLOCK_MONOTONIC time [ns].
-void SleepUntil(int64_t t_ns) {
-  timespec ts{};
-  ts.tv_sec = t_ns / 1000000000;
-  ts.tv_nsec = t_ns % 1000000000;
-  while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
-    if (StopRequested()) return;
-  }
-}
-
-int64_t MonotonicNs() {
-  timespec ts{};
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return static_cast<int64_t>(ts.tv_sec) * 1000000000 + ts.tv_nsec;
-}
 
 // Whether a trajectory.csv status stops the run: a full disk, or another write error.
 bool StopsRun(TrajectoryStream::Status s) {
@@ -83,8 +68,8 @@ PlantLoop::PlantLoop(const PlantNodeOptions& o, const RunModel& model, LivePlant
       watchdog_ns_(static_cast<int64_t>(o.watchdog_s * 1e9)),
       // Realtime: step 0 is due now, once every node is ready (the start gate: the pairs hold
       // their gains, the coordinator has its contingencies); overruns by o.schedule.
-      schedule_(MonotonicNs(), static_cast<int64_t>(1.0 / model.rate_hz * 1e9), o.deadline_fraction,
-                o.schedule),
+      schedule_(transport::NowMonotonicNs(), static_cast<int64_t>(1.0 / model.rate_hz * 1e9),
+                o.deadline_fraction, o.schedule),
       status_every_(std::max<int64_t>(1, std::llround(0.01 * model.rate_hz))),
       // The interlock: commands checked before they act, the state after each step.
       state_(plant, model.design.basis.omega_rad_s, model.safety) {
@@ -110,7 +95,7 @@ void PlantLoop::Run() {
 // One step k; false ends the run (a trip, a full disk), leaving k at the step the teardown
 // reports (one back when the state of step k - 1 was not finite).
 bool PlantLoop::Step(int64_t& k) {
-  if (realtime_) SleepUntil(schedule_.Begin(k, MonotonicNs()));
+  if (realtime_) SleepUntilMonotonicNs(schedule_.Begin(k, transport::NowMonotonicNs()));
   std::unique_lock<std::mutex> lock(mu_);
   io_.current_step = k;
   plant_.Outputs(rate_, disp_);
@@ -119,7 +104,7 @@ bool PlantLoop::Step(int64_t& k) {
     return false;
   }
   const int64_t sample_ns = NowRealtimeNs();
-  const int64_t sample_mono = MonotonicNs();
+  const int64_t sample_mono = transport::NowMonotonicNs();
   // Collect step k. Lockstep waits until every pair not given up on by the watchdog has
   // *sent* its command of step k (the injector may delay or drop it), then applies the
   // newest delivered command of each station. Realtime collects until the step's deadline.
@@ -142,7 +127,7 @@ bool PlantLoop::Step(int64_t& k) {
   // Apply: the newest delivered command of each station if young enough (data-age
   // discipline); realtime also requires it within the watchdog; else zero force.
   const size_t events_before = collector_.events().size();
-  const uint32_t epoch_k = collector_.Apply(MonotonicNs(), arrived_, u_);
+  const uint32_t epoch_k = collector_.Apply(transport::NowMonotonicNs(), arrived_, u_);
   lock.unlock();
   ReportEvents(events_before);
   if (!state_.CheckCommand(k, u_)) {
@@ -165,7 +150,7 @@ bool PlantLoop::Step(int64_t& k) {
   state_.Stepped();  // checked at the next step's start
   // At most every 5 ms of wall time too (a fast lockstep run would otherwise publish one per
   // step).
-  if (k % status_every_ == 0 && MonotonicNs() - last_status_ns_ >= 5'000'000) {
+  if (k % status_every_ == 0 && transport::NowMonotonicNs() - last_status_ns_ >= 5'000'000) {
     PublishProgress(k, epoch_k);
   }
   return true;
@@ -190,7 +175,7 @@ void PlantLoop::Collect(int64_t k, int64_t collect_until, std::unique_lock<std::
   collecting_ = true;
   for (bool first = true; !StopRequested(); first = false) {
     if (!first) {
-      const int64_t before = MonotonicNs();
+      const int64_t before = transport::NowMonotonicNs();
       if (before >= collect_until) break;
       int64_t wait_ns = std::min<int64_t>(collect_until - before, 10'000'000);
       wait_ns = std::min(wait_ns, std::max<int64_t>(0, io_.commands.NextReleaseNs() - before));
@@ -208,7 +193,7 @@ void PlantLoop::WaitForCommands(std::unique_lock<std::mutex>& lock, int64_t unti
     collected_.wait_until(lock, Clock::time_point(std::chrono::nanoseconds(until_ns)));
   } else {
     lock.unlock();
-    io_.command_wait.Wait(std::chrono::nanoseconds(until_ns - MonotonicNs()));
+    io_.command_wait.Wait(std::chrono::nanoseconds(until_ns - transport::NowMonotonicNs()));
     lock.lock();
   }
 }
@@ -216,8 +201,8 @@ void PlantLoop::WaitForCommands(std::unique_lock<std::mutex>& lock, int64_t unti
 // Delivered commands go to the collector with the time they were taken. Under mu_.
 void PlantLoop::Deliver(int64_t k) {
   io_.commands.Pull(64);
-  io_.commands.Release(got_, {k, MonotonicNs()});
-  const int64_t recv_mono = MonotonicNs();
+  io_.commands.Release(got_, {k, transport::NowMonotonicNs()});
+  const int64_t recv_mono = transport::NowMonotonicNs();
   for (const auto& c : got_) collector_.Deliver(c, recv_mono);
   for (size_t i = 0; i < arrived_.size(); ++i) {
     arrived_[i] = io_.commands.ArrivedStep(static_cast<uint32_t>(collector_.station(i)));
@@ -263,15 +248,15 @@ void PlantLoop::PublishState(int64_t k, const Eigen::VectorXd& f) {
 
 // A full disk stops the run (whole rows kept); a reached cap only ends the file.
 void PlantLoop::AppendRow(int64_t k, const Eigen::VectorXd& f) {
-  const auto written = traj_.Append(k, static_cast<double>(k) / model_.rate_hz,
-                                    sim::ModalEnergy(state_.omega(), state_.x()), state_.x(), f);
+  const auto written =
+      traj_.Append(k, static_cast<double>(k) / model_.rate_hz, state_.energy(), state_.x(), f);
   disk_full_ = disk_full_ || StopsRun(written);
 }
 
 // Live progress for the launcher: latency so far, counts, energy; and, in a secure run, the
 // census at most every 250 ms.
 void PlantLoop::PublishProgress(int64_t k, uint32_t epoch) {
-  last_status_ns_ = MonotonicNs();
+  last_status_ns_ = transport::NowMonotonicNs();
   dofc_wire_NodeProgress live{};
   {
     std::lock_guard<std::mutex> stats_lock(mu_);
