@@ -1051,13 +1051,20 @@ void NewmarkPlant::JacobiPass(int sweeps, const double* p1, const double* p2, do
   pass_chunks_ += chunks;
   t.pass = {this, sweeps, p1, p2, out, commands, project};
   t.done.store(0, std::memory_order_relaxed);
-  // Open the pass (release: its arguments are visible to whoever takes a batch of it).
-  t.grab.store(static_cast<uint64_t>(++t.pass_number) << 32, std::memory_order_release);
+  // Open the pass with its first batch already the caller's (release: its arguments are visible
+  // to whoever takes a batch of it). A helper woken now can take only the second batch on, so the
+  // caller never waits for a helper that won the first batch and then lost its core, and the
+  // helpers' share of a pass is at most (chunks - kBatch) / chunks whatever the scheduling.
+  const int first_batch = std::min(chunks, Tridiagonal::kBatch);
+  t.grab.store((static_cast<uint64_t>(++t.pass_number) << 32) | static_cast<uint64_t>(first_batch),
+               std::memory_order_release);
   // Helpers only when there is more than one batch. Every chunk writes its own rows, criterion
   // sums and projection terms, so who takes which does not change a bit.
   if (chunks > Tridiagonal::kBatch) {
     for (auto& w : t.workers) w->Wake();
   }
+  for (int c = 0; c < first_batch; ++c) PassChunk(c, 0);
+  t.done.fetch_add(first_batch, std::memory_order_relaxed);  // the caller's own: no one waits
   PassChunks(t, 0);
   // Every batch is taken; wait for those a helper is still doing (acquire: their rows).
   int finished = t.done.load(std::memory_order_acquire);

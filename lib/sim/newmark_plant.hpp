@@ -54,8 +54,9 @@ struct NewmarkOptions {
   Solver solver = Solver::kAuto;
   /// Threads of the Jacobi path's passes (Prepare's, and a Step's whole passes): the caller's
   /// and threads - 1 helper threads (PassWorker), started with the plant and woken per pass,
-  /// which take the pass's chunks of rows as they come; the caller waits only for the chunks a
-  /// helper is doing, so a helper that wakes late costs nothing but its own wake-up. The
+  /// which take the pass's chunks of rows as they come, after the first 4 (always the
+  /// caller's); the caller waits only for the chunks a helper is doing, so a helper that wakes
+  /// late costs nothing but its own wake-up. The
   /// results are the same to the bit for every count.
   /// Elsewhere (the direct path, the few rows a prepared Step redoes) only the caller's. 1..16.
   int threads = 1;

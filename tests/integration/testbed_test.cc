@@ -375,7 +375,9 @@ TEST_F(TestbedTest, LargeNewmarkChainPreparedAheadOfTheCommandsIsTheOfflineLoopT
   EXPECT_EQ(plant["integrator"], "Newmark average acceleration");
   EXPECT_EQ(plant["steps"], 300);
   EXPECT_EQ(plant["plant_threads"], 3);
-  // 5 chunks a pass: the caller takes the first batch of 4, so a helper at most the fifth.
+  // 5 chunks a pass: the first batch of 4 is the caller's before the helpers are woken, so they
+  // do at most the fifth, however the threads are scheduled (CI once saw 0.224 when a helper
+  // could win the first batch).
   ASSERT_TRUE(plant["helper_share"].is_number()) << plant["helper_share"];
   EXPECT_GE(plant["helper_share"].get<double>(), 0.0);
   EXPECT_LE(plant["helper_share"].get<double>(), 0.2);

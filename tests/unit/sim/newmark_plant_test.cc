@@ -719,6 +719,10 @@ TEST(NewmarkPlant, PassesOnHelperThreadsAreTheOneThreadPassesToTheBit) {
     EXPECT_EQ(one.helper_chunks(), 0);
     EXPECT_EQ(three.pass_chunks(), one.pass_chunks());
     EXPECT_LT(three.helper_chunks(), three.pass_chunks());
+    // Each pass's first batch (4 chunks of 512 rows) is the caller's before the helpers wake, so
+    // they do at most 192 of its 196 chunks, however the threads are scheduled.
+    const int64_t per_pass = (n + 511) / 512;
+    EXPECT_LE(three.helper_chunks() * per_pass, three.pass_chunks() * (per_pass - 4));
     EXPECT_GT(three.y().cwiseAbs().maxCoeff(), 0.0);
   }
 }
