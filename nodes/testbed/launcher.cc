@@ -118,6 +118,10 @@ json WriteRunFiles(const LauncherOptions& o, const RunModel& model, const Launch
 
 }  // namespace
 
+double DefaultTimeLimitS(double duration_s, bool realtime) {
+  return 90.0 + duration_s * (realtime ? 2.0 : 50.0);
+}
+
 int RunTestbed(const LauncherOptions& o) {
   // Everything is validated before any process starts.
   const RunModel model = LoadRunModel(o.scenario, o.mode, o.rate_hz, o.duration_s);
@@ -133,10 +137,9 @@ int RunTestbed(const LauncherOptions& o) {
                     o.label.empty() ? model.problem.structure.name : o.label, model.steps(),
                     model.rate_hz);
   const RunSupervisor::End end = supervisor.Watch(progress);
-  if (end == RunSupervisor::End::kTimedOut) return 1;
   supervisor.StopTheRest();
   RunReporter reporter(o, model, launch, hosts, described, g_signal);
-  return reporter.Report(supervisor, end == RunSupervisor::End::kInterrupted, progress);
+  return reporter.Report(supervisor, end, progress);
 }
 
 }  // namespace dofc::nodes

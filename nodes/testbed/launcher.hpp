@@ -50,7 +50,16 @@ struct LauncherOptions {
   /// Realtime: the plant's policy for a step a whole period late (StepSchedule::Policy,
   /// passed as the plant's --schedule): "catch-up" or "re-anchor"; "" (default): the plant's.
   std::string schedule;
+  /// Wall-clock limit on the run [s], from the start of the nodes to the plant's exit; past it
+  /// every node is stopped, report.json says how far the run got (verdict "interrupted") and
+  /// the launcher exits 1. 0 (default): kDefaultTimeLimit's 90 s + duration x (2 realtime,
+  /// 50 lockstep).
+  double time_limit_s = 0.0;
 };
+
+/// The default of LauncherOptions::time_limit_s [s] for a run of `duration_s` simulated
+/// seconds: 90 + duration x 2 in realtime, 90 + duration x 50 in lockstep.
+double DefaultTimeLimitS(double duration_s, bool realtime);
 
 /// `dofc testbed run`: validates the scenario (refusing before any process starts), starts the
 /// coordinator, one `sa` per station and the plant as separate processes in one process group

@@ -112,21 +112,30 @@ int RunReporter::InterruptExit() const {
 
 // The plant left no outputs: report.json with the nodes and the verdict only.
 int RunReporter::ReportFailedStart(const RunSupervisor& supervisor, bool interrupted,
-                                   int plant_exit) {
+                                   bool timed_out, int plant_exit) {
   std::cerr << fmt::format("dofc testbed: error: the plant exited with {} (see {}/plant.log)\n",
                            plant_exit, launch_.out.string());
   json failed = {{"nodes", NodesJson(supervisor.group().children())}};
   Verdict v;
   v.predicted_stable = model_.design.certificate.stable && launch_.predicted.stable();
   v.observed = interrupted ? "interrupted" : "not_started";
-  v.reason = interrupted ? "interrupted before the plant wrote its outputs"
-                         : fmt::format("the plant exited with {} without its outputs", plant_exit);
+  v.reason = timed_out ? fmt::format(
+                             "the time limit of {:g} s (--time-limit) passed before the "
+                             "plant wrote its outputs; every node was stopped",
+                             supervisor.time_limit_s())
+             : interrupted
+                 ? "interrupted before the plant wrote its outputs"
+                 : fmt::format("the plant exited with {} without its outputs", plant_exit);
   failed["verdict"] = v.ToJson();
   std::ofstream(launch_.out / "report.json") << failed.dump(2) << '\n';
-  return interrupted ? InterruptExit() : kExitFailure;
+  return interrupted && !timed_out ? InterruptExit() : kExitFailure;
 }
 
-int RunReporter::Report(const RunSupervisor& supervisor, bool interrupted, Progress& progress) {
+int RunReporter::Report(const RunSupervisor& supervisor, RunSupervisor::End end,
+                        Progress& progress) {
+  // A time-out stopped every node as a signal does: the report is of what ran before.
+  const bool timed_out = end == RunSupervisor::End::kTimedOut;
+  const bool interrupted = end != RunSupervisor::End::kPlantExited;
   const fs::path& out = launch_.out;
   const int plant_exit = supervisor.plant_exit_code();
   const fs::path plant_json = out / transport::SummaryFileName(transport::kPlantNode);
@@ -144,11 +153,11 @@ int RunReporter::Report(const RunSupervisor& supervisor, bool interrupted, Progr
   // A plant stopped by a full disk wrote its outputs (whole rows): report what is there.
   const bool disk_full = plant && plant->stop_reason.has_value();
   if (PlantFailedWithoutOutputs(outputs, interrupted, disk_full, plant_exit)) {
-    return ReportFailedStart(supervisor, interrupted, plant_exit);
+    return ReportFailedStart(supervisor, interrupted, timed_out, plant_exit);
   }
   // Outputs, but a damaged plant.json: nothing to report from.
   if (!plant) throw SummaryError(plant_damage);
-  progress.Finish(model_.steps());
+  progress.Finish(static_cast<int64_t>(plant->steps));
   TrajectoryDigest trajectory = ReadRunTrajectory(out, progress);
   json report =
       RunReport(model_, out, plant, trajectory, NodesJson(supervisor.group().children()),
@@ -172,12 +181,20 @@ int RunReporter::Report(const RunSupervisor& supervisor, bool interrupted, Progr
                                         supervisor.stopped()),
                         interrupted, disk_full);
   report["unplanned_exits"] = NodesJson(deaths);
+  json& verdict = report["verdict"];
+  if (timed_out && verdict["observed"] == "interrupted" && !plant->stop_reason) {
+    verdict["reason"] = fmt::format(
+        "the time limit of {:g} s (--time-limit) passed after {} of {} steps; every node was "
+        "stopped",
+        supervisor.time_limit_s(), plant->steps, model_.steps());
+  }
   std::ofstream(out / "report.json") << report.dump(2) << '\n';
   if (!interrupted) progress.Note("report: writing report.html");
   WriteRunHtml(report, plant, out, std::move(trajectory));
-  const json& verdict = report["verdict"];
   int exit_code = VerdictExitCode(disk_full, interrupted, verdict["observed"].get<std::string>(),
                                   InterruptExit());
+  // Not the user's interrupt: the run failed to finish (unless it diverged first).
+  if (timed_out && exit_code != kExitInterlocked) exit_code = kExitFailure;
   if (exit_code != kExitOk) {
     std::cerr << fmt::format("dofc testbed: {}: {} (exit {})\n",
                              verdict["observed"].get<std::string>(),

@@ -58,17 +58,20 @@ class RunReporter {
               const RunHosts& hosts, const nlohmann::json& described,
               const std::atomic<int>& signal);
 
-  /// Reports the run the supervisor watched (`interrupted`: by a signal). Returns the exit
-  /// code (VerdictExitCode, or kExitFailure for an unplanned death; kExitFailure or the interrupt's
-  /// when the plant left no outputs).
+  /// Reports the run the supervisor watched, as its watch ended: kInterrupted (a signal) and
+  /// kTimedOut (the time limit) report what ran before the nodes were stopped, with the verdict
+  /// "interrupted" and, timed out, a reason that names the limit. Returns the exit code
+  /// (VerdictExitCode, or kExitFailure for an unplanned death or a time-out; kExitFailure or
+  /// the interrupt's when the plant left no outputs).
   /// @throws SummaryError if plant.json is there but damaged.
-  int Report(const RunSupervisor& supervisor, bool interrupted, Progress& progress);
+  int Report(const RunSupervisor& supervisor, RunSupervisor::End end, Progress& progress);
 
   /// 143 after SIGTERM, else 130.
   int InterruptExit() const;
 
  private:
-  int ReportFailedStart(const RunSupervisor& supervisor, bool interrupted, int plant_exit);
+  int ReportFailedStart(const RunSupervisor& supervisor, bool interrupted, bool timed_out,
+                        int plant_exit);
 
   const LauncherOptions& o_;
   const RunModel& model_;

@@ -180,8 +180,7 @@ void RunSupervisor::TakePlantStatuses(Progress& progress) {
 
 RunSupervisor::End RunSupervisor::Watch(Progress& progress) {
   // Wait for the plant; the others stop when it reports DONE.
-  const double budget_s =
-      90.0 + model_.duration_s * (model_.mode == ClockMode::kRealtime ? 2.0 : 50.0);
+  const double budget_s = time_limit_s();
   const auto deadline = std::chrono::steady_clock::now() +
                         std::chrono::duration_cast<std::chrono::steady_clock::duration>(
                             std::chrono::duration<double>(budget_s));
@@ -199,17 +198,22 @@ RunSupervisor::End RunSupervisor::Watch(Progress& progress) {
       return End::kInterrupted;
     }
     if (std::chrono::steady_clock::now() > deadline) {
-      // The plant writes what it has on SIGTERM; `dofc report` builds the report from that.
+      // The plant writes what it has on SIGTERM; the report is of that.
       std::cerr << fmt::format(
-          "dofc testbed: error: the plant did not finish within {:.0f} s; "
-          "stopping all nodes (see {}/plant.log); no report.json was written: "
-          "`dofc report {}` builds it from what the nodes wrote\n",
-          budget_s, launch_.out.string(), launch_.out.string());
+          "dofc testbed: error: the plant did not finish within the time limit of {:g} s "
+          "(--time-limit); stopping all nodes (see {}/plant.log)\n",
+          budget_s, launch_.out.string());
       group_.Stop(std::chrono::milliseconds(3000));
       return End::kTimedOut;
     }
     std::this_thread::sleep_for(std::chrono::milliseconds(plant_status_ ? 2 : 20));
   }
+}
+
+double RunSupervisor::time_limit_s() const {
+  return o_.time_limit_s > 0.0
+             ? o_.time_limit_s
+             : DefaultTimeLimitS(model_.duration_s, model_.mode == ClockMode::kRealtime);
 }
 
 int RunSupervisor::plant_exit_code() const {

@@ -34,7 +34,7 @@ class RunSupervisor {
   enum class End {
     kPlantExited,  ///< The plant's process exited.
     kInterrupted,  ///< SIGINT or SIGTERM: every node was stopped (3 s grace).
-    kTimedOut,     ///< The run's budget passed: every node was stopped (3 s grace), and said.
+    kTimedOut,     ///< The time limit passed: every node was stopped (3 s grace), and said.
   };
 
   /// @param options, model, launch, hosts, signal must outlive the supervisor; `signal` is the
@@ -51,15 +51,17 @@ class RunSupervisor {
   /// @throws std::runtime_error if a process cannot be started (ProcessGroup::Spawn).
   void Spawn();
 
-  /// Polls the processes until the plant's exits, a signal, or the budget of
-  /// 90 s + duration x (2 realtime, 50 lockstep) passes; `progress` shows the plant's live
-  /// figures. Precondition: Spawn ran.
+  /// Polls the processes until the plant's exits, a signal, or time_limit_s() passes;
+  /// `progress` shows the plant's live figures. Precondition: Spawn ran.
   /// @throws transport::TransportError if the status watcher cannot join the run.
   End Watch(Progress& progress);
 
   /// After the plant exited: gives the others 5 s to exit on its DONE, then stops those still
   /// running (2 s grace) and remembers their pids (stopped()).
   void StopTheRest();
+
+  /// The run's wall-clock limit [s]: LauncherOptions::time_limit_s, or DefaultTimeLimitS.
+  double time_limit_s() const;
 
   const ProcessGroup& group() const { return group_; }
   /// The exit code of the plant's (last) process; -1 while it runs. Precondition: Spawn ran.

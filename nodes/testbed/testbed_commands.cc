@@ -31,7 +31,9 @@ struct RunFlags {
   CLI::Option* rate = nullptr;
   CLI::Option* duration = nullptr;
   CLI::Option* watchdog = nullptr;
-  void Check(double rate_hz, double duration_s, double watchdog_s) const {
+  CLI::Option* time_limit = nullptr;
+  void Check(double rate_hz, double duration_s, double watchdog_s,
+             double time_limit_s = 0.0) const {
     const model::Origin rate_origin{"Command line", "--rate"};
     const model::Origin duration_origin{"Command line", "--duration"};
     if (rate != nullptr && rate->count() > 0) model::CheckRateHz(rate_hz, rate_origin);
@@ -42,7 +44,12 @@ struct RunFlags {
       model::CheckNonNegative(watchdog_s, {"Command line", "--watchdog"}, "s", 3600.0,
                               /*strict=*/true);
     }
+    if (time_limit != nullptr && time_limit->count() > 0) {
+      model::CheckNonNegative(time_limit_s, {"Command line", "--time-limit"}, "s", kMaxTimeLimitS,
+                              /*strict=*/true);
+    }
   }
+  static constexpr double kMaxTimeLimitS = 30.0 * 86400.0;  // 30 days
 };
 
 RunFlags AddRunFlags(CLI::App* app, double& rate_hz, double& duration_s, const char* rate_help,
@@ -76,6 +83,10 @@ void AddTestbedCommands(CLI::App& app, std::function<int()>& run) {
   run_flags.watchdog =
       trun->add_option("--watchdog", lo->watchdog_s,
                        "Actuator watchdog [s]: older commands mean zero force (default 0.5)");
+  run_flags.time_limit = trun->add_option(
+      "--time-limit", lo->time_limit_s,
+      "Wall-clock limit on the run [s]: past it every node is stopped, report.json says how far "
+      "it got, exit 1 (default: 90 + duration x 2 realtime, x 50 lockstep)");
   auto verbosity = std::make_shared<std::pair<bool, bool>>(false, false);
   trun->add_option("--hosts", lo->hosts,
                    "loopback (default) or netns: every node in its own network namespace and "
@@ -108,7 +119,7 @@ void AddTestbedCommands(CLI::App& app, std::function<int()>& run) {
     if (verbosity->first) lo->verbosity = Progress::Verbosity::kQuiet;
     if (verbosity->second) lo->verbosity = Progress::Verbosity::kVerbose;
     run = [lo, run_flags] {
-      run_flags.Check(lo->rate_hz, lo->duration_s, lo->watchdog_s);
+      run_flags.Check(lo->rate_hz, lo->duration_s, lo->watchdog_s, lo->time_limit_s);
       lo->self = SelfPath();
       return RunTestbed(*lo);
     };

@@ -732,6 +732,8 @@ TEST_F(CliTest, RunFlagsGetTheScenarioChecks) {
                    {"Command line: --duration = inf"});
   EXPECT_BAD_INPUT(RunDofc({"testbed", "run", ex21, "--out", Path("tb"), "--watchdog", "nan"}),
                    {"Command line: --watchdog = nan"});
+  EXPECT_BAD_INPUT(RunDofc({"testbed", "run", ex21, "--out", Path("tb"), "--time-limit", "0"}),
+                   {"Command line: --time-limit = 0: expected a finite value in (0, 2592000] s"});
   EXPECT_BAD_INPUT(RunDofc({"coordinator", "--scenario", ex21, "--domain", "7", "--rate", "-5"}),
                    {"Command line: --rate = -5"});
   EXPECT_BAD_INPUT(RunDofc({"plant", "--scenario", ex21, "--domain", "7", "--duration", "nan"}),

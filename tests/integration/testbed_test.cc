@@ -297,6 +297,45 @@ TEST_F(TestbedTest, CtrlCStopsEveryNode) {
   ExpectNoneAlive(pids);
 }
 
+TEST_F(TestbedTest, ARunPastItsTimeLimitIsReportedAsFarAsItGotAndFails) {
+  // Lockstep at 100 Hz for 3000 s: 300,000 steps, far more than 10 s of wall clock gives on
+  // any machine this runs on. Past --time-limit every node is stopped, report.json judges what
+  // ran (the verdict "interrupted", the limit and the steps named) and the launcher exits 1:
+  // not 0 (it did not finish), not 130 (nobody interrupted it).
+  const fs::path out = dir_ / "tl";
+  const auto r = RunDofc({"testbed", "run", "--out", out.string(), "--mode", "lockstep",
+                          "--duration", "3000", "--time-limit", "10", "-q"},
+                         std::chrono::seconds(120));
+  EXPECT_EQ(r.exit_code, 1) << r;
+  EXPECT_THAT(r.err, HasSubstr("did not finish within the time limit of 10 s (--time-limit)"));
+  const json plant = Read(out / "plant.json");
+  const auto steps = plant["steps"].get<int64_t>();
+  ASSERT_GT(steps, 0);
+  EXPECT_LT(steps, 300000);
+  const json report = Read(out / "report.json");
+  EXPECT_EQ(report["verdict"]["observed"], "interrupted");
+  EXPECT_EQ(report["verdict"]["reason"], "the time limit of 10 s (--time-limit) passed after " +
+                                             std::to_string(steps) +
+                                             " of 300000 steps; every node was stopped");
+  EXPECT_TRUE(fs::exists(out / "report.html"));
+  ExpectNoneAlive(NodePids(out));
+  // What ran is the start of the offline loop: its rows 0..steps-1 whole, then the state the
+  // run stopped in, with the actuators at zero (the last two columns: u1, u2).
+  auto run = Csv(out / "trajectory.csv");
+  ASSERT_EQ(run.size(), static_cast<size_t>(steps + 1));
+  const auto sim =
+      RunDofc({"simulate", "--out", Dir("tl.csv"), "--duration", std::to_string(steps / 100 + 1)});
+  ASSERT_EQ(sim.exit_code, 0) << sim;
+  auto offline = Csv(dir_ / "tl.csv");
+  ASSERT_GT(offline.size(), run.size());
+  offline.resize(run.size());
+  ASSERT_GT(run.back().size(), 2u);
+  EXPECT_EQ(run.back()[run.back().size() - 1], 0.0);
+  EXPECT_EQ(run.back()[run.back().size() - 2], 0.0);
+  for (auto* rows : {&run, &offline}) rows->back().resize(rows->back().size() - 2);
+  EXPECT_LT(MaxDifference(run, offline), 1e-12);
+}
+
 TEST_F(TestbedTest, TwoTestbedsAtOnceDoNotInterfere) {
   // Both in lockstep: each must reproduce the offline loop exactly, which any cross-talk
   // (a command or sample from the other run) would break.
