@@ -44,12 +44,9 @@ int RunBagPlay(const PlayOptions& o) {
   const record::RecordingInfo& info = reader.info();
 
   nodes::JoinOptions join;
-  const char* env_partition = std::getenv("DOFC_PARTITION");
   join.domain_id =
       o.domain_id >= 0 ? static_cast<uint32_t>(o.domain_id) : DomainFromEnvironment().value_or(0);
-  join.partition = !o.partition.empty() ? o.partition
-                   : env_partition != nullptr ? env_partition
-                                              : "";
+  join.partition = !o.partition.empty() ? o.partition : PartitionFromEnvironment();
   join.all_interfaces = o.all_interfaces;
   transport::Participant participant(join.transport());
 

@@ -36,6 +36,11 @@ std::optional<uint32_t> DomainFromEnvironment() {
   return static_cast<uint32_t>(domain);
 }
 
+std::string PartitionFromEnvironment() {
+  const char* text = std::getenv("DOFC_PARTITION");
+  return text != nullptr ? text : "";
+}
+
 RecorderRun ResolveRun(const RecorderOptions& o) {
   RecorderRun r;
   if (!o.join_dir.empty()) {
@@ -60,9 +65,8 @@ RecorderRun ResolveRun(const RecorderOptions& o) {
                       run_json.string(), e.what()));
     }
   } else {
-    const char* env_partition = std::getenv("DOFC_PARTITION");
     if (const auto domain = DomainFromEnvironment()) r.domain = *domain;
-    if (env_partition != nullptr) r.partition = env_partition;
+    r.partition = PartitionFromEnvironment();
   }
   if (o.domain_id >= 0) r.domain = static_cast<uint32_t>(o.domain_id);
   if (!o.partition.empty()) r.partition = o.partition;

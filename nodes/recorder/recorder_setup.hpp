@@ -23,6 +23,10 @@ struct RecorderRun {
 ///   ("got X, expected ...").
 std::optional<uint32_t> DomainFromEnvironment();
 
+/// $DOFC_PARTITION, or "" (the default partition) when it is not set. Any text is a partition
+/// name (DDS wildcards '*' and '?' included: a recorder may listen to several runs).
+std::string PartitionFromEnvironment();
+
 /// The run from `dofc record` options: --join DIR's run.json (domain, partition, the number of
 /// stations), else $DOFC_DOMAIN and $DOFC_PARTITION; --domain, --partition and --expect-pairs
 /// override either.
