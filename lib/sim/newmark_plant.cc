@@ -1039,7 +1039,8 @@ void NewmarkPlant::SetUpJacobi(bool damping, double beta_s) {
   }
   y_next_ = Eigen::VectorXd::Zero(n);
   v_next_ = Eigen::VectorXd::Zero(n);
-  a_next_ = Eigen::VectorXd::Zero(n);
+  // The cubic path writes no acceleration (a() derives it from the kept increment).
+  if (!t->cubic) a_next_ = Eigen::VectorXd::Zero(n);
   tri_ = std::move(t);
 }
 
