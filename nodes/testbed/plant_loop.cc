@@ -124,6 +124,10 @@ bool PlantLoop::Step(int64_t& k) {
     if (!ok) return false;
   }
   Collect(k, collect_until, lock);
+  // Stopped while collecting (SIGINT, SIGTERM): step k's commands never act, and the teardown
+  // writes state k with the actuators at zero. Applying what had arrived would count the rest
+  // as missing (watchdog events for commands nobody failed to send) and step once more.
+  if (StopRequested()) return false;
   // Apply: the newest delivered command of each station if young enough (data-age
   // discipline); realtime also requires it within the watchdog; else zero force.
   const size_t events_before = collector_.events().size();

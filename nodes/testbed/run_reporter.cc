@@ -121,7 +121,7 @@ int RunReporter::ReportFailedStart(const RunSupervisor& supervisor, bool interru
   v.observed = interrupted ? "interrupted" : "not_started";
   v.reason = timed_out ? fmt::format(
                              "the time limit of {:g} s (--time-limit) passed before the "
-                             "plant wrote its outputs; every node was stopped",
+                             "plant wrote its outputs; it was stopped, then the other nodes",
                              supervisor.time_limit_s())
              : interrupted
                  ? "interrupted before the plant wrote its outputs"
@@ -184,8 +184,8 @@ int RunReporter::Report(const RunSupervisor& supervisor, RunSupervisor::End end,
   json& verdict = report["verdict"];
   if (timed_out && verdict["observed"] == "interrupted" && !plant->stop_reason) {
     verdict["reason"] = fmt::format(
-        "the time limit of {:g} s (--time-limit) passed after {} of {} steps; every node was "
-        "stopped",
+        "the time limit of {:g} s (--time-limit) passed after {} of {} steps; the plant was "
+        "stopped, then the other nodes",
         supervisor.time_limit_s(), plant->steps, model_.steps());
   }
   std::ofstream(out / "report.json") << report.dump(2) << '\n';

@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <csignal>
 #include <cstring>
 #include <fstream>
 #include <iostream>
@@ -198,15 +199,33 @@ RunSupervisor::End RunSupervisor::Watch(Progress& progress) {
       return End::kInterrupted;
     }
     if (std::chrono::steady_clock::now() > deadline) {
-      // The plant writes what it has on SIGTERM; the report is of that.
+      // The plant first: it ends its loop on SIGTERM at a step whose commands the pairs, still
+      // running, sent, writes what it has and says DONE, on which the others stop
+      // (StopTheRest). Stopping all at once would leave its last steps without commands.
       std::cerr << fmt::format(
           "dofc testbed: error: the plant did not finish within the time limit of {:g} s "
-          "(--time-limit); stopping all nodes (see {}/plant.log)\n",
+          "(--time-limit); stopping it, then the other nodes (see {}/plant.log)\n",
           budget_s, launch_.out.string());
-      group_.Stop(std::chrono::milliseconds(3000));
+      StopPlant(std::chrono::milliseconds(3000));
       return End::kTimedOut;
     }
     std::this_thread::sleep_for(std::chrono::milliseconds(plant_status_ ? 2 : 20));
+  }
+}
+
+void RunSupervisor::StopPlant(std::chrono::milliseconds grace) {
+  // Waits until the plant's process is reaped or `until`.
+  auto wait = [this](std::chrono::steady_clock::time_point until) {
+    while (group_.Find(transport::kPlantNode)->running() &&
+           std::chrono::steady_clock::now() < until) {
+      group_.Poll();
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+  };
+  group_.Kill(transport::kPlantNode, SIGTERM);
+  wait(std::chrono::steady_clock::now() + grace);
+  if (group_.Kill(transport::kPlantNode, SIGKILL)) {
+    wait(std::chrono::steady_clock::now() + std::chrono::seconds(2));
   }
 }
 

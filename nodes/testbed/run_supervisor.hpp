@@ -34,7 +34,7 @@ class RunSupervisor {
   enum class End {
     kPlantExited,  ///< The plant's process exited.
     kInterrupted,  ///< SIGINT or SIGTERM: every node was stopped (3 s grace).
-    kTimedOut,     ///< The time limit passed: every node was stopped (3 s grace), and said.
+    kTimedOut,     ///< The time limit passed: the plant was stopped (3 s grace), and said.
   };
 
   /// @param options, model, launch, hosts, signal must outlive the supervisor; `signal` is the
@@ -78,6 +78,8 @@ class RunSupervisor {
   std::vector<std::string> Args(const std::string& node, std::vector<std::string> argv) const;
   void StartWatcher();
   void TakePlantStatuses(Progress& progress);
+  // SIGTERM to the plant, SIGKILL after `grace`; returns once it is reaped (or 2 s later).
+  void StopPlant(std::chrono::milliseconds grace);
 
   const LauncherOptions& o_;
   const RunModel& model_;

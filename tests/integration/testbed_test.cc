@@ -301,7 +301,8 @@ TEST_F(TestbedTest, ARunPastItsTimeLimitIsReportedAsFarAsItGotAndFails) {
   // Lockstep at 100 Hz for 3000 s: 300,000 steps, far more than 10 s of wall clock gives on
   // any machine this runs on. Past --time-limit every node is stopped, report.json judges what
   // ran (the verdict "interrupted", the limit and the steps named) and the launcher exits 1:
-  // not 0 (it did not finish), not 130 (nobody interrupted it).
+  // not 0 (it did not finish), not 130 (nobody interrupted it). The plant is stopped first,
+  // while the pairs still send, so every step it ran had its commands.
   const fs::path out = dir_ / "tl";
   const auto r = RunDofc({"testbed", "run", "--out", out.string(), "--mode", "lockstep",
                           "--duration", "3000", "--time-limit", "10", "-q"},
@@ -312,11 +313,13 @@ TEST_F(TestbedTest, ARunPastItsTimeLimitIsReportedAsFarAsItGotAndFails) {
   const auto steps = plant["steps"].get<int64_t>();
   ASSERT_GT(steps, 0);
   EXPECT_LT(steps, 300000);
+  // A stop while the plant collects a step's commands is not a missing command.
+  EXPECT_EQ(plant["missing"], 0);
   const json report = Read(out / "report.json");
   EXPECT_EQ(report["verdict"]["observed"], "interrupted");
-  EXPECT_EQ(report["verdict"]["reason"], "the time limit of 10 s (--time-limit) passed after " +
-                                             std::to_string(steps) +
-                                             " of 300000 steps; every node was stopped");
+  EXPECT_EQ(report["verdict"]["reason"],
+            "the time limit of 10 s (--time-limit) passed after " + std::to_string(steps) +
+                " of 300000 steps; the plant was stopped, then the other nodes");
   EXPECT_TRUE(fs::exists(out / "report.html"));
   ExpectNoneAlive(NodePids(out));
   // What ran is the start of the offline loop: its rows 0..steps-1 whole, then the state the
