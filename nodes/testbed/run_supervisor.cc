@@ -193,9 +193,10 @@ RunSupervisor::End RunSupervisor::Watch(Progress& progress) {
     if (plant_status_) TakePlantStatuses(progress);
     if (!group_.Find(transport::kPlantNode)->running()) return End::kPlantExited;
     if (signal_.load() != 0) {
-      // The plant ends its loop on SIGTERM and writes what it has; the report follows.
-      std::cerr << "dofc testbed: interrupted; stopping all nodes\n";
-      group_.Stop(std::chrono::milliseconds(3000));
+      // The plant ends its loop on SIGTERM and writes what it has; the report follows. The
+      // plant first, as on a time-out: its last steps keep the commands the pairs sent.
+      std::cerr << "dofc testbed: interrupted; stopping the plant, then the other nodes\n";
+      StopPlant(std::chrono::milliseconds(3000));
       return End::kInterrupted;
     }
     if (std::chrono::steady_clock::now() > deadline) {

@@ -33,7 +33,7 @@ class RunSupervisor {
   /// How watching ended.
   enum class End {
     kPlantExited,  ///< The plant's process exited.
-    kInterrupted,  ///< SIGINT or SIGTERM: every node was stopped (3 s grace).
+    kInterrupted,  ///< SIGINT or SIGTERM: the plant was stopped (3 s grace).
     kTimedOut,     ///< The time limit passed: the plant was stopped (3 s grace), and said.
   };
 
