@@ -120,9 +120,10 @@ int RunReporter::ReportFailedStart(const RunSupervisor& supervisor, bool interru
   v.predicted_stable = model_.design.certificate.stable && launch_.predicted.stable();
   v.observed = interrupted ? "interrupted" : "not_started";
   v.reason = timed_out ? fmt::format(
-                             "the time limit of {:g} s (--time-limit) passed before the "
-                             "plant wrote its outputs; it was stopped, then the other nodes",
-                             supervisor.time_limit_s())
+                             "the time limit of {:g} s (--time-limit) passed and the plant, "
+                             "stopped, wrote no plant.json; `dofc report {}` judges whatever "
+                             "trajectory.csv holds",
+                             supervisor.time_limit_s(), launch_.out.string())
              : interrupted
                  ? "interrupted before the plant wrote its outputs"
                  : fmt::format("the plant exited with {} without its outputs", plant_exit);
@@ -133,7 +134,7 @@ int RunReporter::ReportFailedStart(const RunSupervisor& supervisor, bool interru
 
 int RunReporter::Report(const RunSupervisor& supervisor, RunSupervisor::End end,
                         Progress& progress) {
-  // A time-out stopped every node as a signal does: the report is of what ran before.
+  // A time-out stopped the plant as a signal does: the report is of what ran before.
   const bool timed_out = end == RunSupervisor::End::kTimedOut;
   const bool interrupted = end != RunSupervisor::End::kPlantExited;
   const fs::path& out = launch_.out;
