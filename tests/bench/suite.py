@@ -514,8 +514,13 @@ def check_shape(result: dict, md: str, lines: list[int]) -> list[str]:
         for c in COLUMNS:
             if c not in r:
                 problems.append(f"row {r.get('case')} lacks {c}")
-        if r["ratio"] is not None and not (isinstance(r["ratio"], (int, float)) and r["ratio"] > 0):
-            problems.append(f"row {r['case']}: ratio {r['ratio']!r}")
+        # A ratio of times or rates is > 0; a fraction of deadlines missed may be 0 (none was,
+        # which a quiet machine can give at the smoke's few steps).
+        ratio = r["ratio"]
+        zero_ok = "miss" in r.get("raw", {})
+        if ratio is not None and not (isinstance(ratio, (int, float)) and
+                                      (ratio > 0 or (zero_ok and ratio == 0))):
+            problems.append(f"row {r['case']}: ratio {ratio!r}")
     if md.count("\n| ") != len(result["table"]) + 1:
         problems.append("markdown rows != table rows")
     return problems
