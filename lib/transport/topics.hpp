@@ -50,9 +50,22 @@ inline constexpr int32_t kCycleHistoryDepth = 1;
 /// step k+1 was written before k was acknowledged (a 1599-of-1600 recording). Cyclone frees
 /// acknowledged samples at once, so the depth costs memory only while a reader lags, and one
 /// key x 64 samples (about 4 kB) stays under Cyclone's initial WHC high-water mark (30 kB):
-/// the writer is never throttled by a lagging recorder. The plant's sensor writer (n keys)
-/// keeps depth 1 for that reason: its samples are also in dofc/plant_state (deep history).
+/// the writer is never throttled by a lagging recorder. The plant's sensor writer has n keys:
+/// SensorWriterHistoryDepth.
 inline constexpr int32_t kCycleWriterHistoryDepth = 64;
+/// Samples the plant's sensor writer keeps over all its n keys for a lagging reliable reader
+/// (the recorder): 256 samples of about 64 bytes, 16 kB, half Cyclone's initial WHC
+/// high-water mark, so the plant is never throttled by the recorder either.
+inline constexpr int32_t kSensorWriterHistorySamples = 256;
+/// Per-key history of the plant's sensor writer for `stations` pairs: kSensorWriterHistorySamples
+/// / stations, at least 1 and at most kCycleWriterHistoryDepth (64 at n <= 4, 8 at n = 32). With
+/// depth 1, step k of a station was gone from the writer once k+1 was written, so a packet to
+/// the recorder lost under load could not be repaired (a recording with a sensor sample missing).
+/// Precondition: stations >= 1.
+constexpr int32_t SensorWriterHistoryDepth(int stations) {
+  const int32_t depth = kSensorWriterHistorySamples / (stations < 1 ? 1 : stations);
+  return depth < 1 ? 1 : depth > kCycleWriterHistoryDepth ? kCycleWriterHistoryDepth : depth;
+}
 /// Per-key history of the cycle topics' validating readers (InjectingReader): the key's
 /// history is shared by all writers of the key, so with depth 1 one forged sample of a second
 /// writer would displace the pinned writer's sample before the node takes (and refuses) it;

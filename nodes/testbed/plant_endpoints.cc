@@ -14,13 +14,17 @@ namespace {
 // copies the domain's batching flag into a writer when it is created, and dds_write_set_batch
 // sets it for every domain of the process, so it is on around this one creation only (no other
 // thread creates writers meanwhile).
+// Its history keeps SensorWriterHistoryDepth(n) samples per station for the recorder's repairs.
 transport::Writer<dofc_wire_SensorSample> MakeBatchingSensorWriter(
-    transport::Participant& participant) {
+    transport::Participant& participant, int stations) {
+  using Wire = transport::WireTopic<dofc_wire_SensorSample>;
   struct Batching {
     Batching() { dds_write_set_batch(true); }
     ~Batching() { dds_write_set_batch(false); }
   } batching;
-  return transport::Writer<dofc_wire_SensorSample>(participant);
+  return transport::Writer<dofc_wire_SensorSample>(
+      participant, Wire::kName, Wire::descriptor(), Wire::DefaultQos(),
+      transport::SensorQos(transport::SensorWriterHistoryDepth(stations)), "");
 }
 
 }  // namespace
@@ -28,7 +32,7 @@ transport::Writer<dofc_wire_SensorSample> MakeBatchingSensorWriter(
 PlantEndpoints::PlantEndpoints(const PlantNodeOptions& o, const RunModel& model)
     : injector(o.join.MakeInjector(transport::kPlantNode)),
       participant(o.join.transport(transport::kPlantNode)),
-      sensor(MakeBatchingSensorWriter(participant)),
+      sensor(MakeBatchingSensorWriter(participant, static_cast<int>(model.design.stations.size()))),
       state_writer(participant),
       commands(participant, injector.get(),
                model.mode == ClockMode::kRealtime ? transport::CycleReliability::kBestEffort

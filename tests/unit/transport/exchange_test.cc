@@ -1,13 +1,14 @@
 // Multi-process data exchange over real Cyclone DDS on loopback: a forked child is one node,
 // the test process another.
 
+#include <gtest/gtest.h>
+
 #include <algorithm>
 #include <cstring>
+#include <functional>
 #include <set>
 #include <string>
 #include <vector>
-
-#include <gtest/gtest.h>
 
 #include "test_support.hpp"
 #include "transport/clock.hpp"
@@ -344,56 +345,108 @@ TEST_F(TransportExchangeTest, TransientLocalGainReachesLateJoiner) {
   EXPECT_EQ(coordinator.Wait(After(20s)), 0) << "child failed; see its stderr above";
 }
 
-// A reliable reader that keeps everything (the recorder) gets every command through a lossy
-// link although the pair writes step k+1 before step k was repaired: the command writer keeps
-// kCycleWriterHistoryDepth samples per key for the repair. With a depth-1 writer history, step
-// k is gone from the writer once k+1 is written and the reader loses it (this test then fails
-// with fewer than kCommands). The writer waits for the acknowledgements every 16 commands, so
-// at most 16 are unacknowledged at once, fewer than the depth: no sample can be lost here.
-TEST_F(TransportExchangeTest, EveryCommandReachesAKeepAllReaderThroughALossyLink) {
-  constexpr int64_t kCommands = 400;
-  static_assert(16 < kCycleWriterHistoryDepth);
-  TransportOptions options = UniqueOptions("lossy");
+// What a reliable reader that keeps everything (the recorder) takes of `count` samples
+// (`sample(k)`) that a child writes with `make_writer` while Cyclone drops 30 % of the child's
+// outgoing packets (data and heartbeats alike). The writer waits for the acknowledgements every
+// 16 samples, so at most 16 are unacknowledged at once: with a writer history deeper than that
+// per key, none can be lost; with depth 1, sample k is gone from the writer once k+1 is
+// written, and the reader loses it.
+template <class T>
+std::vector<Sample<T>> ThroughALossyLink(
+    const TransportOptions& options, int64_t count,
+    const std::function<Writer<T>(Participant&)>& make_writer,
+    const std::function<T(int64_t)>& sample,
+    const std::function<Reader<T>(Participant&)>& make_reader) {
   TransportOptions lossy = options;
-  // Cyclone drops 30 % of the writer's outgoing packets (data and heartbeats alike).
   lossy.config_xml = "<Internal><Test><XmitLossiness>300</XmitLossiness></Test></Internal>";
-  ChildProcess pair([&]() -> int {
+  ChildProcess writer_process([&]() -> int {
     Participant p(lossy);
-    Writer<dofc_wire_Command> command(p, StationPartition(p.partition(), 1));
-    DOFC_CHILD_CHECK(WaitForMatched(command, 1, After(20s)), 10, "command writer matched");
-    for (int64_t k = 0; k < kCommands; ++k) {
-      const dofc_wire_Command c{1, k, NowRealtimeNs(), 0, k, 1, 1, Force(k, 1)};
-      DOFC_CHILD_CHECK(command.Write(c) == DDS_RETCODE_OK, 11, "write command {}", k);
+    Writer<T> writer = make_writer(p);
+    DOFC_CHILD_CHECK(WaitForMatched(writer, 1, After(20s)), 10, "writer matched");
+    for (int64_t k = 0; k < count; ++k) {
+      DOFC_CHILD_CHECK(writer.Write(sample(k)) == DDS_RETCODE_OK, 11, "write {}", k);
       if (k % 16 == 15) {
-        DOFC_CHILD_CHECK(command.WaitForAcks(20s) == DDS_RETCODE_OK, 12, "acks after {}", k);
+        DOFC_CHILD_CHECK(writer.WaitForAcks(20s) == DDS_RETCODE_OK, 12, "acks after {}", k);
       }
     }
-    DOFC_CHILD_CHECK(command.WaitForAcks(20s) == DDS_RETCODE_OK, 13, "final acks");
+    DOFC_CHILD_CHECK(writer.WaitForAcks(20s) == DDS_RETCODE_OK, 13, "final acks");
     return 0;
   });
-
   Participant p(options);
-  Qos keep_all = CommandQos();
-  dds_qset_history(keep_all.get(), DDS_HISTORY_KEEP_ALL, 0);
-  Reader<dofc_wire_Command> command(p, kCommandTopic, &dofc_wire_Command_desc, CommandQos(),
-                                    keep_all, {StationPartitionPattern(p.partition())});
+  Reader<T> reader = make_reader(p);
   WaitSet ws(p);
-  ws.Attach(command);
-  std::vector<Sample<dofc_wire_Command>> got, batch;
+  ws.Attach(reader);
+  std::vector<Sample<T>> got, batch;
   const auto deadline = After(40s);
-  while (got.size() < static_cast<size_t>(kCommands) && Clock::now() < deadline) {
+  while (got.size() < static_cast<size_t>(count) && Clock::now() < deadline) {
     ws.Wait(std::min<Clock::duration>(deadline - Clock::now(), 100ms));
-    command.Take(batch, 64);
+    reader.Take(batch, 64);
     for (auto& c : batch) {
       if (c.info().valid_data) got.push_back(std::move(c));
     }
   }
-  EXPECT_EQ(pair.Wait(After(30s)), 0) << "child failed; see its stderr above";
+  EXPECT_EQ(writer_process.Wait(After(30s)), 0) << "child failed; see its stderr above";
+  return got;
+}
+
+// Every command reaches the recorder although the pair writes step k+1 before step k was
+// repaired: the command writer keeps kCycleWriterHistoryDepth samples per key for the repair.
+TEST_F(TransportExchangeTest, EveryCommandReachesAKeepAllReaderThroughALossyLink) {
+  constexpr int64_t kCommands = 400;
+  static_assert(16 < kCycleWriterHistoryDepth);
+  const auto got = ThroughALossyLink<dofc_wire_Command>(
+      UniqueOptions("lossy"), kCommands,
+      [](Participant& p) {
+        return Writer<dofc_wire_Command>(p, StationPartition(p.partition(), 1));
+      },
+      [](int64_t k) { return dofc_wire_Command{1, k, NowRealtimeNs(), 0, k, 1, 1, Force(k, 1)}; },
+      [](Participant& p) {
+        Qos keep_all = CommandQos();
+        dds_qset_history(keep_all.get(), DDS_HISTORY_KEEP_ALL, 0);
+        return Reader<dofc_wire_Command>(p, kCommandTopic, &dofc_wire_Command_desc, CommandQos(),
+                                         keep_all, {StationPartitionPattern(p.partition())});
+      });
   ASSERT_EQ(got.size(), static_cast<size_t>(kCommands)) << "commands lost for a keep-all reader";
   for (int64_t k = 0; k < kCommands; ++k) {
     EXPECT_EQ(got[static_cast<size_t>(k)]->step, k) << "out of order or missing";
     EXPECT_EQ(got[static_cast<size_t>(k)]->force, Force(k, 1));
   }
+}
+
+// The plant's sensor writer the same way, two stations a step as in a 2-pair run: it keeps
+// SensorWriterHistoryDepth(2) samples per station (depth 1 here loses samples, as a recording
+// under load once lost one of 1600).
+TEST_F(TransportExchangeTest, EverySensorSampleReachesAKeepAllReaderThroughALossyLink) {
+  constexpr int64_t kSamples = 400;  // 200 steps x 2 stations
+  static_assert(16 < SensorWriterHistoryDepth(2));
+  using Wire = WireTopic<dofc_wire_SensorSample>;
+  const auto got = ThroughALossyLink<dofc_wire_SensorSample>(
+      UniqueOptions("lossy-sensor"), kSamples,
+      [](Participant& p) {
+        return Writer<dofc_wire_SensorSample>(p, Wire::kName, Wire::descriptor(),
+                                              Wire::DefaultQos(),
+                                              SensorQos(SensorWriterHistoryDepth(2)), "");
+      },
+      [](int64_t k) {
+        const auto station = static_cast<uint32_t>(1 + k % 2);
+        return dofc_wire_SensorSample{station, k / 2, NowRealtimeNs(), Rate(k / 2, station),
+                                      Displacement(k / 2, station)};
+      },
+      [](Participant& p) {
+        Qos keep_all = SensorQos();
+        dds_qset_history(keep_all.get(), DDS_HISTORY_KEEP_ALL, 0);
+        return Reader<dofc_wire_SensorSample>(p, Wire::kName, Wire::descriptor(), SensorQos(),
+                                              keep_all);
+      });
+  ASSERT_EQ(got.size(), static_cast<size_t>(kSamples)) << "samples lost for a keep-all reader";
+  std::vector<int64_t> next(3, 0);  // per station, in order
+  for (const auto& s : got) {
+    ASSERT_TRUE(s->station == 1 || s->station == 2) << s->station;
+    EXPECT_EQ(s->step, next[s->station]++) << "station " << s->station << ": missing or reordered";
+    EXPECT_EQ(s->rate, Rate(s->step, s->station));
+  }
+  EXPECT_EQ(next[1], kSamples / 2);
+  EXPECT_EQ(next[2], kSamples / 2);
 }
 
 // Two partitions on one domain: each writer matches only the reader in its own partition and
