@@ -18,6 +18,7 @@
 #include "testbed/run_model.hpp"
 #include "testbed/start_gate.hpp"
 #include "transport/node_names.hpp"
+#include "transport/topic_names.hpp"
 
 namespace dofc::nodes {
 namespace {
@@ -67,6 +68,23 @@ bool WaitForStart(const PlantNodeOptions& o, const RunModel& model, PlantEndpoin
   }
   transport::WaitForMatched(io.commands.reader(), static_cast<uint32_t>(stations.size()),
                             start_deadline);
+  // The writers' side of the matches, as a pair waits for its own: a node is READY once its
+  // readers matched the plant's writers, but each side discovers the other on its own, and a
+  // sample written before the writer knows a (volatile) reader never reaches it: a recording
+  // without a station's step 0. The recorder's readers only on the topics it records.
+  const bool recorder_sensor = o.expect_recorder && model.Records(transport::kSensorTopic);
+  const bool recorder_state = o.expect_recorder && model.Records(transport::kPlantStateTopic);
+  const auto sensor_readers = static_cast<uint32_t>(stations.size() + (recorder_sensor ? 1 : 0));
+  const uint32_t state_readers = recorder_state ? 1 : 0;
+  const auto match_deadline = Clock::now() + std::chrono::seconds(20);
+  if (!transport::WaitForMatched(io.sensor, sensor_readers, match_deadline) ||
+      !transport::WaitForMatched(io.state_writer, state_readers, match_deadline)) {
+    std::cerr << fmt::format(
+        "dofc plant: warning: after 20 s the sensor writer matched {} of {} readers (the pairs{}), "
+        "the plant-state writer {} of {}; starting anyway (what they miss is not recorded)\n",
+        io.sensor.Matched(), sensor_readers, recorder_sensor ? " and the recorder" : "",
+        io.state_writer.Matched(), state_readers);
+  }
   return true;
 }
 

@@ -18,6 +18,11 @@
 
 namespace dofc::nodes {
 
+bool RunModel::Records(const std::string& topic) const {
+  return recorded_topics.empty() ||
+         std::find(recorded_topics.begin(), recorded_topics.end(), topic) != recorded_topics.end();
+}
+
 int64_t RunModel::steps() const { return static_cast<int64_t>(std::llround(duration_s * rate_hz)); }
 
 std::vector<int> RunModel::ListenTo(int station) const {
@@ -103,6 +108,8 @@ RunModel LoadRunModel(const std::string& path, const std::string& mode, double r
     m.plant_options.actuator_beta2_per_s2 = m.problem.closed_loop.actuator.beta2_per_s2;
   }
   m.saturation_n = s.proto().design().actuator().saturation();
+  m.recorded_topics.assign(s.proto().recording().topics().begin(),
+                           s.proto().recording().topics().end());
   const auto& safety = s.proto().safety();
   if (safety.has_max_energy_ratio()) {
     m.safety.max_energy_ratio = safety.max_energy_ratio();

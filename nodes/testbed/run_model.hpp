@@ -44,6 +44,10 @@ struct RunModel {
   sim::InterlockLimits safety;        ///< The plant interlock (scenario `safety`).
   /// Cap on trajectory.csv [bytes] (scenario `trajectory { max_size_mb }`); 0: none.
   uint64_t trajectory_max_bytes = 0;
+  /// The topics the run's recorder records (scenario `recording { topics }`); empty: all.
+  std::vector<std::string> recorded_topics;
+  /// Whether the run's recorder records `topic` (recorded_topics empty or naming it).
+  bool Records(const std::string& topic) const;
   /// The data-age limit in whole steps at rate_hz.
   int max_age_steps() const;
   int64_t steps() const;
