@@ -18,7 +18,9 @@ namespace dofc::recorder {
 struct TopicCompleteness {
   uint64_t received = 0;        ///< valid samples taken from DDS
   uint64_t invalid = 0;         ///< dispose/unregister notifications (not data)
-  uint64_t step_gaps = 0;       ///< steps missing between consecutive samples of one writer+key
+  /// Steps missing between consecutive samples of one writer+key (Observe); ToJson adds the
+  /// steps missing at a key's start or end against the other keys of its writer (EndGaps).
+  uint64_t step_gaps = 0;
   uint64_t out_of_order = 0;    ///< a step not above the last one of its writer+key
   uint64_t dds_sample_lost = 0;      ///< Cyclone sample-lost status (total)
   uint64_t dds_sample_rejected = 0;  ///< Cyclone sample-rejected status (total)
@@ -48,13 +50,24 @@ class Completeness {
   std::string ReadInjected(const std::filesystem::path& dir,
                            const std::vector<const TopicCodec*>& topics);
 
-  /// {"<topic>": {received, written, …, lost_in_dds, dropped_by_recorder, injected}, …}.
+  /// Steps of topic `topic` missing at the start or the end of a key's samples against the
+  /// other keys of the same writer, whose keys all carry every step (the plant's sensor writer:
+  /// one key per station; the other step topics' writers have one key): a station whose step 0
+  /// never arrived while the others' did is a gap, which no pair of consecutive samples shows.
+  uint64_t EndGaps(size_t topic) const;
+
+  /// {"<topic>": {received, written, …, step_gaps (with EndGaps), lost_in_dds,
+  /// dropped_by_recorder, injected}, …}.
   nlohmann::json ToJson(const std::vector<const TopicCodec*>& topics,
                         const std::vector<uint64_t>& written) const;
 
  private:
   std::vector<TopicCompleteness> topics_;
-  std::map<std::tuple<size_t, dds_instance_handle_t, uint64_t>, int64_t> last_step_;
+  struct StepRange {
+    int64_t first = 0;  // lowest step seen
+    int64_t last = 0;   // highest step seen
+  };
+  std::map<std::tuple<size_t, dds_instance_handle_t, uint64_t>, StepRange> steps_;
   std::map<std::pair<size_t, dds_instance_handle_t>, bool> writers_;
 };
 

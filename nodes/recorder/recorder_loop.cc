@@ -266,9 +266,10 @@ int RecorderLoop::Finish() {
       "lost_in_dds: Cyclone's sample-lost + sample-rejected statuses of the recorder's readers; "
       "dropped_by_recorder: the recorder's own full buffer; injected: dropped on purpose by "
       "fault injection at the receiving nodes (from their summaries; the recorder itself never "
-      "injects); step_gaps: steps missing between consecutive samples of one writer and key "
-      "(lost in DDS, never published, or superseded in a keep-last writer history) - compare "
-      "with the publishers' counts";
+      "injects); step_gaps: steps missing between consecutive samples of one writer and key, "
+      "and at a key's start or end against the other keys of its writer (the plant's sensor "
+      "writer: one key per station) (lost in DDS, never published, or superseded in a keep-last "
+      "writer history) - compare with the publishers' counts";
   const fs::path sidecar = fs::path(path_).replace_extension(".json");
   std::ofstream(sidecar) << summary.dump(2) << '\n';
   std::cerr << fmt::format(

@@ -41,6 +41,26 @@ TEST(Completeness, CountsGapsPerWriterAndKeyAndOutOfOrderSteps) {
   EXPECT_EQ(c.at(0).LostInDds(), 0u);
 }
 
+// The plant's sensor writer carries every station at every step: a station whose first or last
+// steps never arrived while the others' did is short at an end, which no pair of consecutive
+// samples shows (a recording once lacked station 2's step 0 and said 0 gaps).
+TEST(Completeness, CountsStepsAKeyLacksAtEitherEndAgainstItsWritersOtherKeys) {
+  Completeness c(1);
+  for (int64_t k : {1, 2, 3, 4}) c.Observe(0, 11, Step(k, 2));  // lacks 0 and 5
+  for (int64_t k : {0, 1, 2, 3, 4, 5}) c.Observe(0, 11, Step(k, 9));
+  for (int64_t k : {0, 1, 2, 3, 5}) c.Observe(0, 11, Step(k, 4));  // a gap inside: 4
+  // Another writer's range does not count: writer 12 (a restarted node) from step 3 on.
+  for (int64_t k : {3, 4}) c.Observe(0, 12, Step(k, 2));
+  EXPECT_EQ(c.at(0).step_gaps, 1u);  // between consecutive samples only
+  EXPECT_EQ(c.EndGaps(0), 2u);
+  std::vector<const TopicCodec*> topics{AllTopics().front().get()};
+  EXPECT_EQ(c.ToJson(topics, {})[topics[0]->topic()]["step_gaps"], 3u);
+  // One key per writer (a pair's command writer): nothing to compare with.
+  Completeness single(1);
+  for (int64_t k : {5, 6, 7}) single.Observe(0, 21, Step(k, 2));
+  EXPECT_EQ(single.EndGaps(0), 0u);
+}
+
 TEST(Completeness, ReadsInjectedDropsByTopicFromTheNodesSummaries) {
   char tmpl[] = "/tmp/dofc-completeness-XXXXXX";
   ASSERT_NE(mkdtemp(tmpl), nullptr);
