@@ -155,8 +155,12 @@ TEST_F(NetworkTest, GilbertElliottLossComesInBurstsOfTheConfiguredMeanLength) {
   // Geometric lengths, mean 1 / p_bad_to_good = 4, std sqrt(1 - p) / p = 3.46.
   EXPECT_NEAR((*link)["drop_runs"]["mean_length"].get<double>(), 4.0,
               4.5 * 3.46 / std::sqrt(bursts));
+  // Stationary loss p = p_gb / (p_gb + p_bg); the chain's correlation (lambda = 1 - p_gb - p_bg
+  // = 0.7) widens the fraction's std by sqrt((1 + lambda) / (1 - lambda)): 0.016 at 3000
+  // samples, and the bound 4.5 of them (seeded).
   const double lost = (*link)["injected_dropped"]["burst"].get<double>() / 3000.0;
-  EXPECT_NEAR(lost, 0.05 / 0.30, 0.06);
+  const double p = 0.05 / 0.30, lambda = 0.7;
+  EXPECT_NEAR(lost, p, 4.5 * std::sqrt(p * (1 - p) / 3000.0 * (1 + lambda) / (1 - lambda)));
   // The plant held nothing from a lost command: it applied the newest one it had.
   EXPECT_GT(report["network"]["command_age_steps"]["max"].get<int>(), 4);
 }

@@ -40,9 +40,14 @@ TEST(RecordingWriter, AnIdleChunkReachesTheFileWithinItsWindow) {
   batch[0].log_time_ns = 1'700'000'000'000'000'000;
   const auto pushed = Clock::now();
   w.Push(batch);
-  // Not before it is due (the chunk is still open) ...
+  // Not before it is due (the chunk is still open): checked when this thread got back within
+  // 150 ms of the push (a loaded machine may resume it later, when the chunk may be due) ...
   std::this_thread::sleep_for(std::chrono::milliseconds(50));
-  EXPECT_EQ(Readable(o.path), 0u);
+  const size_t early = Readable(o.path);
+  const double early_ms = std::chrono::duration<double, std::milli>(Clock::now() - pushed).count();
+  if (early_ms < 150.0) {
+    EXPECT_EQ(early, 0u) << "readable after " << early_ms << " ms";
+  }
   // ... and within the window plus scheduling slack after it.
   while (Readable(o.path) == 0 && Clock::now() - pushed < std::chrono::seconds(2)) {
     std::this_thread::sleep_for(std::chrono::milliseconds(5));

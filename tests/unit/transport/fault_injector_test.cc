@@ -95,8 +95,10 @@ TEST(FaultInjectorTest, GilbertElliottBurstsHaveTheConfiguredMeanLength) {
   for (int k = 0; k < n; ++k) link.Decide(k, 0);
   const LinkCounters& c = link.counters();
   const double mean_burst = double(c.drop_run_samples) / double(c.drop_runs);
-  // Burst lengths are geometric with mean 4 (std ~3.5); ~8000 bursts: 2 % is > 5 sigma.
-  EXPECT_NEAR(mean_burst, 4.0, 0.08) << c.drop_runs << " bursts";
+  // Burst lengths are geometric with mean 4 (std sqrt(1 - p) / p = 3.46); ~8300 bursts: the
+  // mean's std is 0.038, and the bound 4.5 of them (seeded: the same draws every run).
+  EXPECT_NEAR(mean_burst, 4.0, 4.5 * 3.46 / std::sqrt(double(c.drop_runs)))
+      << c.drop_runs << " bursts";
   // Stationary loss = p_gb / (p_gb + p_bg).
   EXPECT_NEAR(double(c.dropped_burst) / n, 0.05 / 0.30, 0.01);
   EXPECT_GT(c.max_drop_run, 15u);  // geometric tail: some long bursts
