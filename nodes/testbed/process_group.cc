@@ -119,6 +119,21 @@ void ProcessGroup::Stop(std::chrono::milliseconds grace) {
   WaitAll(std::chrono::steady_clock::now() + std::chrono::seconds(5));
 }
 
+void ProcessGroup::Stop(const std::string& name, std::chrono::milliseconds grace) {
+  // Reaps until the newest child `name` exited or `deadline`; true if it did.
+  auto wait = [this, &name](std::chrono::steady_clock::time_point deadline) {
+    for (;;) {
+      Poll();
+      if (!Find(name)->running()) return true;
+      if (std::chrono::steady_clock::now() >= deadline) return false;
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+  };
+  if (!Kill(name, SIGTERM) || wait(std::chrono::steady_clock::now() + grace)) return;
+  Kill(name, SIGKILL);
+  wait(std::chrono::steady_clock::now() + std::chrono::seconds(5));
+}
+
 ProcessGroup::Child* ProcessGroup::Find(const std::string& name) {
   for (auto it = children_.rbegin(); it != children_.rend(); ++it) {
     if (it->name == name) return &*it;

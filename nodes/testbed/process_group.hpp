@@ -41,6 +41,9 @@ class ProcessGroup {
   void Signal(int signal);
   /// SIGTERM, then SIGKILL after `grace`, then reaps everything.
   void Stop(std::chrono::milliseconds grace);
+  /// The same for the newest child `name` only (if it runs): SIGTERM, SIGKILL after `grace`,
+  /// then reaps it (5 s at most). The others keep running.
+  void Stop(const std::string& name, std::chrono::milliseconds grace);
 
   const std::vector<Child>& children() const { return children_; }
   /// The newest child of that name (a restarted node has several), or null.

@@ -5,7 +5,6 @@
 
 #include <algorithm>
 #include <chrono>
-#include <csignal>
 #include <cstring>
 #include <fstream>
 #include <iostream>
@@ -196,7 +195,7 @@ RunSupervisor::End RunSupervisor::Watch(Progress& progress) {
       // The plant ends its loop on SIGTERM and writes what it has; the report follows. The
       // plant first, as on a time-out: its last steps keep the commands the pairs sent.
       std::cerr << "dofc testbed: interrupted; stopping the plant, then the other nodes\n";
-      StopPlant(std::chrono::milliseconds(3000));
+      group_.Stop(transport::kPlantNode, std::chrono::milliseconds(3000));
       return End::kInterrupted;
     }
     if (std::chrono::steady_clock::now() > deadline) {
@@ -207,26 +206,10 @@ RunSupervisor::End RunSupervisor::Watch(Progress& progress) {
           "dofc testbed: error: the plant did not finish within the time limit of {:g} s "
           "(--time-limit); stopping it, then the other nodes (see {}/plant.log)\n",
           budget_s, launch_.out.string());
-      StopPlant(std::chrono::milliseconds(3000));
+      group_.Stop(transport::kPlantNode, std::chrono::milliseconds(3000));
       return End::kTimedOut;
     }
     std::this_thread::sleep_for(std::chrono::milliseconds(plant_status_ ? 2 : 20));
-  }
-}
-
-void RunSupervisor::StopPlant(std::chrono::milliseconds grace) {
-  // Waits until the plant's process is reaped or `until`.
-  auto wait = [this](std::chrono::steady_clock::time_point until) {
-    while (group_.Find(transport::kPlantNode)->running() &&
-           std::chrono::steady_clock::now() < until) {
-      group_.Poll();
-      std::this_thread::sleep_for(std::chrono::milliseconds(10));
-    }
-  };
-  group_.Kill(transport::kPlantNode, SIGTERM);
-  wait(std::chrono::steady_clock::now() + grace);
-  if (group_.Kill(transport::kPlantNode, SIGKILL)) {
-    wait(std::chrono::steady_clock::now() + std::chrono::seconds(2));
   }
 }
 

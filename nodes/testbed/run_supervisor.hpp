@@ -78,8 +78,6 @@ class RunSupervisor {
   std::vector<std::string> Args(const std::string& node, std::vector<std::string> argv) const;
   void StartWatcher();
   void TakePlantStatuses(Progress& progress);
-  // SIGTERM to the plant, SIGKILL after `grace`; returns once it is reaped (or 2 s later).
-  void StopPlant(std::chrono::milliseconds grace);
 
   const LauncherOptions& o_;
   const RunModel& model_;
